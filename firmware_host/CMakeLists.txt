@@ -1,0 +1,1 @@
+# firmware_host: see DESIGN.md. Nothing to build here yet.

@@ -1,0 +1,1 @@
+# models: see DESIGN.md. Nothing to build here yet.

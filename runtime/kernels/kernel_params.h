@@ -1,0 +1,35 @@
+// Parameters of the kernels, decoded once from a validated op record. Plain structs; pointers
+// point into the model file.
+#pragma once
+
+#include <cstdint>
+
+namespace dodont {
+
+struct FullyConnectedParams {
+  uint32_t input_elements;    // K
+  uint32_t output_elements;   // N
+  const int8_t* weights;      // row-major weights (N x K), in [-127, 127]
+  const void* bias;           // int64_t (16x8) or int32_t (8x8) (N x 1), input zero point folded in
+  const int32_t* multiplier;  // per-channel multiplier m in [2^30, 2^31) (N x 1)
+  const int32_t* shift;       // per-channel right shift s in [30, 62] (N x 1)
+  int32_t output_zero_point;
+  int32_t act_min, act_max;   // output clamp
+};
+
+struct Conv2dParams {
+  uint32_t in_h, in_w, in_c;     // input HWC
+  uint32_t out_h, out_w, out_c;  // output HWC
+  uint32_t kernel_h, kernel_w;
+  uint32_t stride_h, stride_w;
+  uint32_t pad_h, pad_w;         // symmetric padding: taps outside read the input zero point
+  int32_t input_zero_point;
+  const int8_t* weights;         // OHWI weights (out_c x kernel_h x kernel_w x in_c)
+  const int32_t* bias;           // (out_c x 1), input zero point folded in
+  const int32_t* multiplier;     // (out_c x 1)
+  const int32_t* shift;          // (out_c x 1)
+  int32_t output_zero_point;
+  int32_t act_min, act_max;
+};
+
+}  // namespace dodont

@@ -1,0 +1,61 @@
+// Kernel-set dispatch: the reference always, then what the build has and the CPU supports.
+#include "kernels/kernel_set.h"
+
+#include "kernels/reference/conv2d_8x8.h"
+#include "kernels/reference/fully_connected.h"
+
+namespace dodont {
+namespace {
+
+constexpr KernelSet kKernelsReference = {
+    "reference",
+    ref::fully_connected_16x8,
+    ref::fully_connected_8x8,
+    ref::conv2d_8x8,
+};
+
+#if defined(DODONT_KERNELS_AVX2)
+bool cpu_has_avx2() { return __builtin_cpu_supports("avx2"); }
+#endif
+#if defined(DODONT_KERNELS_AVX512VNNI)
+bool cpu_has_avx512vnni() {
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+         __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512vnni");
+}
+#endif
+
+// Sets this machine can run, slowest first.
+struct Available {
+  const KernelSet* sets[4];
+  int count;
+};
+
+Available available_sets() {
+  Available a{{&kKernelsReference, nullptr, nullptr, nullptr}, 1};
+#if defined(DODONT_KERNELS_AVX2) || defined(DODONT_KERNELS_AVX512VNNI)
+  __builtin_cpu_init();
+#endif
+#if defined(DODONT_KERNELS_AVX2)
+  if (cpu_has_avx2()) a.sets[a.count++] = &kKernelsAvx2;
+#endif
+#if defined(DODONT_KERNELS_AVX512VNNI)
+  if (cpu_has_avx512vnni()) a.sets[a.count++] = &kKernelsAvx512Vnni;
+#endif
+#if defined(DODONT_KERNELS_NEON)
+  a.sets[a.count++] = &kKernelsNeon;
+#endif
+  return a;
+}
+
+}  // namespace
+
+int kernel_set_count() { return available_sets().count; }
+
+const KernelSet* kernel_set(int index) {
+  const Available a = available_sets();
+  return index >= 0 && index < a.count ? a.sets[index] : nullptr;
+}
+
+int kernel_set_auto() { return available_sets().count - 1; }
+
+}  // namespace dodont

@@ -1,0 +1,38 @@
+// Reference fully connected kernels, 16x8 and 8x8: the specification every optimised kernel equals.
+// Float model: y = act(W x + b); integer: y[n] = clamp(requantize(b[n] + sum_k w[n,k] x[k]) + zp).
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/kernel_params.h"
+#include "kernels/reference/requantize.h"
+
+namespace dodont::ref {
+
+// int16 activations (zero point 0), int8 weights, int64 accumulator.
+inline void fully_connected_16x8(const FullyConnectedParams& p, const int16_t* input,
+                                 int16_t* output) {
+  const int64_t* bias = static_cast<const int64_t*>(p.bias);
+  for (uint32_t n = 0; n < p.output_elements; ++n) {
+    const int8_t* w = p.weights + static_cast<uint64_t>(n) * p.input_elements;
+    int64_t acc = bias[n];
+    for (uint32_t k = 0; k < p.input_elements; ++k) acc += int64_t{w[k]} * input[k];
+    output[n] = static_cast<int16_t>(requantize_clamp(acc, p.multiplier[n], p.shift[n],
+                                                      p.output_zero_point, p.act_min, p.act_max));
+  }
+}
+
+// int8 activations (input zero point folded into the bias), int8 weights, int32 accumulator.
+inline void fully_connected_8x8(const FullyConnectedParams& p, const int8_t* input,
+                                int8_t* output) {
+  const int32_t* bias = static_cast<const int32_t*>(p.bias);
+  for (uint32_t n = 0; n < p.output_elements; ++n) {
+    const int8_t* w = p.weights + static_cast<uint64_t>(n) * p.input_elements;
+    int32_t acc = bias[n];
+    for (uint32_t k = 0; k < p.input_elements; ++k) acc += int32_t{w[k]} * input[k];
+    output[n] = static_cast<int8_t>(requantize_clamp(acc, p.multiplier[n], p.shift[n],
+                                                     p.output_zero_point, p.act_min, p.act_max));
+  }
+}
+
+}  // namespace dodont::ref

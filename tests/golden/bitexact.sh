@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# bitexact.sh SRC_DIR WORK_DIR: builds the runtime and dodont-golden-check with gcc and clang at
+# -O0 and -O3, for aarch64 and armhf (with and without NEON) with Debian's cross compilers, runs
+# each (under qemu-user where foreign) on the golden models, and requires the committed per-layer
+# hashes from every one of them.
+set -euo pipefail
+src=$1 work=$2
+expected=$src/tests/golden/expected_hashes.txt
+models=("$src/tests/golden/policy_mlp.ddnt" "$src/tests/golden/cnn_scorer.ddnt" "$src/tests/golden/every_op.ddnt")
+tc=$src/cmake/toolchains
+# name | C compiler | C++ compiler | flags | toolchain file | emulator
+variants=(
+  "x86_64-gcc-O0|gcc|g++|-O0||"
+  "x86_64-gcc-O3|gcc|g++|-O3||"
+  "x86_64-clang-O0|clang|clang++|-O0||"
+  "x86_64-clang-O3|clang|clang++|-O3||"
+  "aarch64-gcc-O3|||-O3|$tc/aarch64-linux-gnu.cmake|qemu-aarch64 -L /usr/aarch64-linux-gnu"
+  "armhf-gcc-O3|||-O3|$tc/arm-linux-gnueabihf.cmake|qemu-arm -L /usr/arm-linux-gnueabihf"
+  "armhf-neon-gcc-O2|||-O2 -mfpu=neon|$tc/arm-linux-gnueabihf.cmake|qemu-arm -L /usr/arm-linux-gnueabihf"
+)
+for tool in gcc clang aarch64-linux-gnu-g++ arm-linux-gnueabihf-g++ qemu-aarch64 qemu-arm ninja; do
+  command -v "$tool" >/dev/null || { echo "bitexact: '$tool' is missing (run tools/scripts/bootstrap.sh)"; exit 1; }
+done
+mkdir -p "$work"
+failed=0
+for v in "${variants[@]}"; do
+  IFS='|' read -r name cc cxx flags toolchain emulator <<<"$v"
+  dir=$work/$name
+  args=(-S "$src" -B "$dir" -G Ninja -DDODONT_RUNTIME_ONLY=ON -DCMAKE_BUILD_TYPE=None
+        "-DCMAKE_CXX_FLAGS=$flags" "-DCMAKE_C_FLAGS=$flags")
+  [ -n "$cc" ] && args+=("-DCMAKE_C_COMPILER=$cc" "-DCMAKE_CXX_COMPILER=$cxx")
+  [ -n "$toolchain" ] && args+=("-DCMAKE_TOOLCHAIN_FILE=$toolchain")
+  if ! cmake "${args[@]}" >"$work/$name.log" 2>&1 || ! ninja -C "$dir" dodont-golden-check >>"$work/$name.log" 2>&1; then
+    echo "[$name] build failed:"; tail -20 "$work/$name.log"; failed=1; continue
+  fi
+  emu=()
+  [ -n "$emulator" ] && emu=(--emulator "$emulator")
+  if out=$("$src/tests/golden/compare_hashes.sh" "$expected" "$dir/bin/dodont-golden-check" "${emu[@]}" "${models[@]}"); then
+    echo "[$name] $out"
+  else
+    echo "[$name] $out"; failed=1
+  fi
+done
+[ $failed -eq 0 ] && echo "bit-exact on all ${#variants[@]} builds" || { echo "bit-exactness FAILED"; exit 1; }

@@ -1,0 +1,168 @@
+// Every optimised kernel set against the scalar reference, byte for byte: random shapes, ragged
+// tails, extreme values and the worst-case accumulation depth.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <vector>
+
+#include "dodont/quantization.h"
+#include "kernels/kernel_set.h"
+#include "kernels/reference/conv2d_8x8.h"
+#include "kernels/reference/fully_connected.h"
+#include "support/model_builders.h"
+
+namespace dodont {
+namespace {
+
+using testing::Rng;
+
+struct FcCase {
+  std::vector<int8_t> weights;
+  std::vector<int64_t> bias64;
+  std::vector<int32_t> bias32, mult, shift;
+  FullyConnectedParams p{};
+};
+
+// extreme = 0: random; 1: all weights and inputs at the positive extreme; 2: alternating signs.
+FcCase make_fc(Rng& rng, uint32_t k, uint32_t n, bool is16, int extreme) {
+  FcCase c;
+  c.weights.resize(uint64_t{n} * k);
+  for (size_t i = 0; i < c.weights.size(); ++i) {
+    c.weights[i] = extreme == 1 ? int8_t{-127} : extreme == 2 ? int8_t(i % 2 ? 127 : -127)
+                                                              : int8_t(rng.uniform(-127, 127));
+  }
+  c.bias64.resize(n);
+  c.bias32.resize(n);
+  c.mult.resize(n);
+  c.shift.resize(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    c.bias64[i] = rng.uniform(-(int64_t{1} << 40), int64_t{1} << 40) / (extreme ? 1024 : 1);
+    c.bias32[i] = static_cast<int32_t>(rng.uniform(-100000, 100000));
+    c.mult[i] = static_cast<int32_t>(rng.uniform(int64_t{1} << 30, (int64_t{1} << 31) - 1));
+    c.shift[i] = static_cast<int32_t>(rng.uniform(is16 ? 36 : 34, is16 ? 50 : 44));
+  }
+  c.p.input_elements = k;
+  c.p.output_elements = n;
+  c.p.weights = c.weights.data();
+  c.p.bias = is16 ? static_cast<const void*>(c.bias64.data()) : c.bias32.data();
+  c.p.multiplier = c.mult.data();
+  c.p.shift = c.shift.data();
+  c.p.output_zero_point = is16 ? 0 : static_cast<int32_t>(rng.uniform(-128, 127));
+  c.p.act_min = is16 ? -32768 : -128;
+  c.p.act_max = is16 ? 32767 : 127;
+  return c;
+}
+
+template <typename T>
+std::vector<T> random_input(Rng& rng, uint32_t k, int extreme) {
+  std::vector<T> x(k);
+  const int64_t lo = sizeof(T) == 2 ? -32768 : -128, hi = sizeof(T) == 2 ? 32767 : 127;
+  for (uint32_t i = 0; i < k; ++i) x[i] = static_cast<T>(extreme == 1 ? lo : extreme == 2 ? (i % 2 ? lo : hi) : rng.uniform(lo, hi));
+  return x;
+}
+
+class KernelEquivalence : public ::testing::TestWithParam<int> {
+ protected:
+  const KernelSet& set() const { return *kernel_set(GetParam()); }
+};
+
+TEST_P(KernelEquivalence, FullyConnected16x8) {
+  Rng rng(100 + GetParam());
+  // shapes: tiny, ragged, the policy's, and deep enough to cross every int32 widening boundary
+  const uint32_t ks[] = {1, 3, 7, 15, 16, 17, 31, 33, 63, 64, 65, 85, 127, 255, 256, 257, 513, 1024, 1031, 4099};
+  const uint32_t ns[] = {1, 2, 3, 5, 12, 17, 64};
+  for (uint32_t k : ks) {
+    for (uint32_t n : ns) {
+      for (int extreme = 0; extreme < 3; ++extreme) {
+        FcCase c = make_fc(rng, k, n, true, extreme);
+        const std::vector<int16_t> x = random_input<int16_t>(rng, k, extreme);
+        std::vector<int16_t> want(n + 8, 0x5A5A), got(n + 8, 0x5A5A);
+        ref::fully_connected_16x8(c.p, x.data(), want.data());
+        set().fully_connected_16x8(c.p, x.data(), got.data());
+        ASSERT_EQ(std::memcmp(want.data(), got.data(), got.size() * 2), 0)
+            << set().name << " k=" << k << " n=" << n << " extreme=" << extreme;
+      }
+    }
+  }
+}
+
+TEST_P(KernelEquivalence, FullyConnected8x8) {
+  Rng rng(200 + GetParam());
+  const uint32_t ks[] = {1, 3, 15, 16, 17, 31, 32, 33, 63, 64, 65, 100, 256, 1024, 1031, 4099};
+  const uint32_t ns[] = {1, 2, 3, 7, 16, 33};
+  for (uint32_t k : ks) {
+    for (uint32_t n : ns) {
+      for (int extreme = 0; extreme < 3; ++extreme) {
+        FcCase c = make_fc(rng, k, n, false, extreme);
+        const std::vector<int8_t> x = random_input<int8_t>(rng, k, extreme);
+        std::vector<int8_t> want(n + 8, 0x5A), got(n + 8, 0x5A);
+        ref::fully_connected_8x8(c.p, x.data(), want.data());
+        set().fully_connected_8x8(c.p, x.data(), got.data());
+        ASSERT_EQ(std::memcmp(want.data(), got.data(), got.size()), 0)
+            << set().name << " k=" << k << " n=" << n << " extreme=" << extreme;
+      }
+    }
+  }
+}
+
+TEST_P(KernelEquivalence, Conv2d8x8) {
+  Rng rng(300 + GetParam());
+  for (int trial = 0; trial < 120; ++trial) {
+    Conv2dParams p{};
+    p.in_h = static_cast<uint32_t>(rng.uniform(1, 20));
+    p.in_w = static_cast<uint32_t>(rng.uniform(1, 20));
+    p.in_c = static_cast<uint32_t>(rng.uniform(1, 40));
+    p.kernel_h = static_cast<uint32_t>(rng.uniform(1, 5));
+    p.kernel_w = static_cast<uint32_t>(rng.uniform(1, 5));
+    p.stride_h = static_cast<uint32_t>(rng.uniform(1, 3));
+    p.stride_w = static_cast<uint32_t>(rng.uniform(1, 3));
+    p.pad_h = static_cast<uint32_t>(rng.uniform(0, 2));
+    p.pad_w = static_cast<uint32_t>(rng.uniform(0, 2));
+    if (p.in_h + 2 * p.pad_h < p.kernel_h || p.in_w + 2 * p.pad_w < p.kernel_w) continue;
+    p.out_h = (p.in_h + 2 * p.pad_h - p.kernel_h) / p.stride_h + 1;
+    p.out_w = (p.in_w + 2 * p.pad_w - p.kernel_w) / p.stride_w + 1;
+    p.out_c = static_cast<uint32_t>(rng.uniform(1, 40));
+    p.input_zero_point = static_cast<int32_t>(rng.uniform(-128, 127));
+    const int extreme = trial % 3;
+    const uint64_t taps = uint64_t{p.kernel_h} * p.kernel_w * p.in_c;
+    FcCase c = make_fc(rng, static_cast<uint32_t>(taps), p.out_c, false, extreme);
+    p.weights = c.weights.data();
+    p.bias = c.bias32.data();
+    p.multiplier = c.mult.data();
+    p.shift = c.shift.data();
+    p.output_zero_point = c.p.output_zero_point;
+    p.act_min = static_cast<int32_t>(rng.uniform(-128, 0));
+    p.act_max = 127;
+    const std::vector<int8_t> x = random_input<int8_t>(rng, p.in_h * p.in_w * p.in_c, extreme);
+    const size_t out = uint64_t{p.out_h} * p.out_w * p.out_c;
+    std::vector<int8_t> want(out + 8, 0x5A), got(out + 8, 0x5A);
+    ref::conv2d_8x8(p, x.data(), want.data());
+    set().conv2d_8x8(p, x.data(), got.data());
+    ASSERT_EQ(std::memcmp(want.data(), got.data(), got.size()), 0)
+        << set().name << " trial " << trial << ": " << p.in_h << "x" << p.in_w << "x" << p.in_c
+        << " k" << p.kernel_h << "x" << p.kernel_w << " s" << p.stride_h << "," << p.stride_w
+        << " p" << p.pad_h << "," << p.pad_w << " -> " << p.out_c;
+  }
+}
+
+std::string set_name(const ::testing::TestParamInfo<int>& info) {
+  return kernel_set(info.param)->name;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllSets, KernelEquivalence, ::testing::Range(0, kernel_set_count()),
+                         set_name);
+
+TEST(KernelSets, ReferenceIsAlwaysFirstAndAutoIsTheLast) {
+  ASSERT_GE(kernel_set_count(), 1);
+  EXPECT_STREQ(kernel_set(kKernelSetReference)->name, "reference");
+  EXPECT_EQ(kernel_set_auto(), kernel_set_count() - 1);
+  EXPECT_EQ(kernel_set(kernel_set_count()), nullptr);
+#if defined(__x86_64__)
+  if (__builtin_cpu_supports("avx2")) {
+    EXPECT_GE(kernel_set_count(), 2) << "this CPU has AVX2 but no AVX2 kernel set was built";
+  }
+#endif
+}
+
+}  // namespace
+}  // namespace dodont

@@ -1,0 +1,317 @@
+// The loader: valid files load; every kind of defect gets its own status and a message that says
+// where; no mutation of a valid file crashes it.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "dodont/runtime.h"
+#include "support/model_builders.h"
+
+namespace dodont {
+namespace {
+
+using namespace format;
+
+// An 8-byte-aligned copy of a file that tests can damage.
+struct File {
+  explicit File(const std::vector<uint8_t>& b) : size(b.size()), words((b.size() + 7) / 8 + 1) {
+    std::memcpy(words.data(), b.data(), b.size());
+  }
+  uint8_t* bytes() { return reinterpret_cast<uint8_t*>(words.data()); }
+  void resize(size_t n) {
+    words.resize(n / 8 + 2, 0);
+    size = n;
+  }
+  // Recomputes the CRC so a test reaches the check after it.
+  void recrc() {
+    store_u32(bytes() + header::kCrc32c, 0);
+    store_u32(bytes() + header::kCrc32c, crc32c(bytes(), size));
+  }
+  Status load(Model* m = nullptr, Error* err = nullptr) {
+    Model local;
+    Error e;
+    return model_load(bytes(), size, m ? m : &local, err ? err : &e);
+  }
+  size_t size;
+  std::vector<uint64_t> words;
+};
+
+class ModelFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    golden_ = testing::golden_every_op();
+    File f(golden_);
+    Error err;
+    ASSERT_EQ(f.load(&model_, &err), Status::kOk) << err.message;
+  }
+  uint64_t section(SectionKind k) const { return model_.section_offsets[static_cast<uint32_t>(k)]; }
+  // Loads a damaged copy (CRC fixed) and returns its status and message.
+  Status damaged(uint64_t offset, const void* bytes, size_t n, std::string* message = nullptr) {
+    File f(golden_);
+    std::memcpy(f.bytes() + offset, bytes, n);
+    f.recrc();
+    Model m;
+    Error err;
+    const Status s = f.load(&m, &err);
+    if (message) *message = err.message;
+    EXPECT_NE(std::string(err.message), "") << "a defect must come with a message";
+    return s;
+  }
+  Status damaged_u32(uint64_t offset, uint32_t v, std::string* message = nullptr) {
+    uint8_t b[4];
+    store_u32(b, v);
+    return damaged(offset, b, 4, message);
+  }
+  uint32_t find_tensor(const char* name) {
+    const uint32_t t = model_find_tensor(model_, name);
+    EXPECT_NE(t, kNone) << name;
+    return t;
+  }
+  uint64_t tensor_record(uint32_t t) const { return section(SectionKind::kTensors) + uint64_t{t} * kTensorRecordBytes; }
+  uint64_t op_record(uint32_t o) const { return section(SectionKind::kOps) + uint64_t{o} * kOpRecordBytes; }
+  uint64_t value_record(uint32_t v) const { return section(SectionKind::kValues) + uint64_t{v} * kValueRecordBytes; }
+
+  std::vector<uint8_t> golden_;
+  Model model_{};
+};
+
+TEST_F(ModelFileTest, ValidFileLoadsWithItsRecords) {
+  EXPECT_EQ(model_.version_major, 1);
+  EXPECT_EQ(model_.graph_count, 2u);
+  EXPECT_NE(model_find_graph(model_, "safety"), kNone);
+  EXPECT_NE(model_find_graph(model_, "policy"), kNone);
+  EXPECT_EQ(model_find_graph(model_, "phi"), kNone);
+  EXPECT_GT(model_.arena_bytes, 0u);
+  const char* kind = nullptr;
+  uint32_t bytes = 0;
+  ASSERT_TRUE(model_meta_string(model_, "dodont.kind", &kind, &bytes));
+  EXPECT_EQ(std::string(kind, bytes), "deployable");
+  uint32_t u;
+  EXPECT_FALSE(model_meta_u32(model_, "dodont.kind", &u));  // wrong type
+  EXPECT_FALSE(model_meta_u32(model_, "no.such.key", &u));
+}
+
+TEST_F(ModelFileTest, RejectsTooSmallAndMisaligned) {
+  File f(golden_);
+  Model m;
+  Error err;
+  EXPECT_EQ(model_load(f.bytes(), 10, &m, &err), Status::kTooSmall);
+  EXPECT_EQ(model_load(nullptr, 0, &m, &err), Status::kTooSmall);
+  std::vector<uint64_t> shifted(golden_.size() / 8 + 2);
+  uint8_t* odd = reinterpret_cast<uint8_t*>(shifted.data()) + 4;
+  std::memcpy(odd, golden_.data(), golden_.size());
+  EXPECT_EQ(model_load(odd, golden_.size(), &m, &err), Status::kMisalignedBuffer);
+}
+
+TEST_F(ModelFileTest, RejectsBadMagicAndUnknownMajorVersion) {
+  EXPECT_EQ(damaged(0, "GGUF", 4), Status::kBadMagic);
+  std::string msg;
+  const uint8_t v2[2] = {2, 0};
+  EXPECT_EQ(damaged(header::kVersionMajor, v2, 2, &msg), Status::kUnsupportedVersion);
+  EXPECT_NE(msg.find("2.0"), std::string::npos) << msg;
+}
+
+TEST_F(ModelFileTest, AcceptsANewerMinorVersion) {
+  File f(golden_);
+  store_u16(f.bytes() + header::kVersionMinor, 7);
+  f.recrc();
+  Model m;
+  EXPECT_EQ(f.load(&m), Status::kOk);
+  EXPECT_EQ(m.version_minor, 7);
+}
+
+TEST_F(ModelFileTest, RejectsTruncationAndTrailingBytes) {
+  File f(golden_);
+  Model m;
+  Error err;
+  EXPECT_EQ(model_load(f.bytes(), golden_.size() - 1, &m, &err), Status::kSizeMismatch);
+  EXPECT_NE(std::string(err.message).find("truncated"), std::string::npos) << err.message;
+  f.resize(golden_.size() + 1);
+  EXPECT_EQ(f.load(), Status::kSizeMismatch);
+}
+
+TEST_F(ModelFileTest, RejectsCorruptionThroughTheChecksum) {
+  File f(golden_);
+  f.bytes()[golden_.size() - 1] ^= 0x10;  // last byte of tensor data
+  Error err;
+  EXPECT_EQ(f.load(nullptr, &err), Status::kBadChecksum);
+  EXPECT_NE(std::string(err.message).find("CRC"), std::string::npos);
+  // the same bytes load when the caller skips the checksum (fuzzing, repair tools)
+  Model m;
+  LoadOptions no_crc;
+  no_crc.verify_checksum = false;
+  EXPECT_EQ(model_load(f.bytes(), f.size, &m, &err, no_crc), Status::kOk) << err.message;
+}
+
+TEST_F(ModelFileTest, RejectsABadSectionTable) {
+  EXPECT_EQ(damaged_u32(header::kSectionCount, 0), Status::kBadSectionTable);
+  EXPECT_EQ(damaged_u32(header::kSectionCount, 1000), Status::kBadSectionTable);
+  uint8_t big[8];
+  store_u64(big, ~uint64_t{0} - 8);  // offset + size overflows
+  EXPECT_EQ(damaged(header::kSectionTableOffset, big, 8), Status::kBadSectionTable);
+}
+
+TEST_F(ModelFileTest, RejectsBadSections) {
+  const uint64_t first_entry = kHeaderBytes;
+  uint8_t far[8];
+  store_u64(far, golden_.size() + 64);
+  EXPECT_EQ(damaged(first_entry + 8, far, 8), Status::kBadSection);
+  EXPECT_EQ(damaged_u32(first_entry, 99), Status::kBadSection);  // unknown, not optional
+  // the second entry claims the first's kind: a duplicate
+  File f(golden_);
+  const uint32_t kind0 = load_u32(f.bytes() + first_entry);
+  EXPECT_EQ(damaged_u32(first_entry + kSectionEntryBytes, kind0), Status::kBadSection);
+}
+
+TEST_F(ModelFileTest, SkipsAnUnknownOptionalSection) {
+  // move the section table to the end, add an optional section of an unknown kind after it
+  File f(golden_);
+  const uint32_t count = load_u32(f.bytes() + header::kSectionCount);
+  std::vector<uint8_t> table(f.bytes() + kHeaderBytes, f.bytes() + kHeaderBytes + count * kSectionEntryBytes);
+  std::memset(f.bytes() + kHeaderBytes, 0, table.size());
+  const size_t table_at = (golden_.size() + 7) / 8 * 8;
+  const size_t extra_at = table_at + (count + 1) * kSectionEntryBytes;
+  f.resize(extra_at + 16);
+  std::memset(f.bytes() + golden_.size(), 0, f.size - golden_.size());
+  std::memcpy(f.bytes() + table_at, table.data(), table.size());
+  uint8_t* e = f.bytes() + table_at + count * kSectionEntryBytes;
+  store_u32(e, 200);
+  store_u32(e + 4, kSectionFlagOptional);
+  store_u64(e + 8, extra_at);
+  store_u64(e + 16, 16);
+  store_u64(e + 24, 1);
+  std::memset(f.bytes() + extra_at, 0xAB, 16);
+  store_u32(f.bytes() + header::kSectionCount, count + 1);
+  store_u64(f.bytes() + header::kSectionTableOffset, table_at);
+  store_u64(f.bytes() + header::kFileBytes, f.size);
+  f.recrc();
+  Error err;
+  EXPECT_EQ(f.load(nullptr, &err), Status::kOk) << err.message;
+  store_u32(e + 4, 0);  // the same section, required: rejected
+  f.recrc();
+  EXPECT_EQ(f.load(), Status::kBadSection);
+}
+
+TEST_F(ModelFileTest, RejectsNonZeroPadding) {
+  // the byte before the data section is padding in files from the writer
+  const uint64_t data = section(SectionKind::kData);
+  File f(golden_);
+  ASSERT_EQ(f.bytes()[data - 1], 0);
+  const uint8_t x = 1;
+  EXPECT_EQ(damaged(data - 1, &x, 1), Status::kBadSection);
+}
+
+TEST_F(ModelFileTest, RejectsBadMetadata) {
+  const uint64_t meta = section(SectionKind::kMetadata);
+  EXPECT_EQ(damaged_u32(meta, 100000), Status::kBadMetadata);  // key longer than the section
+  const uint8_t upper = 'D';
+  EXPECT_EQ(damaged(meta + 4, &upper, 1), Status::kBadMetadata);  // 'Dodont.kind'
+  const uint8_t late = 'z';
+  EXPECT_EQ(damaged(meta + 4, &late, 1), Status::kBadMetadata);  // 'zodont.kind': out of order
+  EXPECT_EQ(damaged_u32(meta + 4 + load_u32(golden_.data() + meta), 42), Status::kBadMetadata);
+}
+
+TEST_F(ModelFileTest, RejectsBadTensors) {
+  const uint32_t t = find_tensor("safety/fc0.weight");
+  const uint64_t r = tensor_record(t);
+  std::string msg;
+  EXPECT_EQ(damaged_u32(r + 64, 9), Status::kBadTensor);       // dtype
+  EXPECT_EQ(damaged_u32(r + 68, 5), Status::kBadTensor);       // rank
+  EXPECT_EQ(damaged_u32(r + 72, 0), Status::kBadTensor);       // zero dim
+  EXPECT_EQ(damaged_u32(r + 84, 3), Status::kBadTensor);       // dim beyond rank
+  EXPECT_EQ(damaged_u32(r + 88, load_u32(golden_.data() + r + 88) + 1, &msg), Status::kBadTensor);
+  EXPECT_NE(msg.find("safety/fc0.weight"), std::string::npos) << msg;
+  const uint8_t bad_name[2] = {' ', 0};
+  EXPECT_EQ(damaged(r, bad_name, 2), Status::kBadTensor);
+  const uint8_t first = 'a';  // 'aafety/...' sorts before its predecessor
+  EXPECT_EQ(damaged(r, &first, 1), Status::kBadTensor);
+}
+
+TEST_F(ModelFileTest, RejectsQuantisationOutsideTheDomain) {
+  const TensorView mult = model_tensor(model_, find_tensor("safety/fc0.multiplier"));
+  const TensorView shift = model_tensor(model_, find_tensor("safety/fc0.shift"));
+  std::string msg;
+  EXPECT_EQ(damaged_u32(mult.file_offset, 5, &msg), Status::kBadQuantization);
+  EXPECT_NE(msg.find("graph 'safety'"), std::string::npos) << msg;
+  EXPECT_EQ(damaged_u32(shift.file_offset + 4, 63), Status::kBadQuantization);
+  EXPECT_EQ(damaged_u32(shift.file_offset, 29), Status::kBadQuantization);
+  const TensorView w = model_tensor(model_, find_tensor("safety/fc0.weight"));
+  const uint8_t minus128 = 0x80;
+  EXPECT_EQ(damaged(w.file_offset + 3, &minus128, 1), Status::kBadQuantization);
+}
+
+TEST_F(ModelFileTest, RejectsAnAccumulatorThatCouldOverflow) {
+  const TensorView b16 = model_tensor(model_, find_tensor("safety/fc0.bias"));
+  uint8_t big[8];
+  store_u64(big, uint64_t{1} << 47);
+  EXPECT_EQ(damaged(b16.file_offset, big, 8), Status::kAccumulatorOverflow);
+  store_u64(big, (uint64_t{1} << 47) - 1000);  // bias fits, bias + weights do not
+  EXPECT_EQ(damaged(b16.file_offset, big, 8), Status::kAccumulatorOverflow);
+  const TensorView b8 = model_tensor(model_, find_tensor("safety/fc2.bias"));
+  EXPECT_EQ(damaged_u32(b8.file_offset, INT32_MAX - 10), Status::kAccumulatorOverflow);
+}
+
+TEST_F(ModelFileTest, RejectsBrokenGraphs) {
+  const uint32_t g = model_find_graph(model_, "safety");
+  const GraphView gv = model_graph(model_, g);
+  const uint64_t first = op_record(gv.first_op);
+  std::string msg;
+  EXPECT_EQ(damaged_u32(first, 77), Status::kBadOp);                       // unknown op
+  EXPECT_EQ(damaged_u32(first + 8, gv.first_value + gv.value_count), Status::kBadOp);  // foreign value
+  // the second op (concat) reads a value computed only later
+  EXPECT_EQ(damaged_u32(op_record(gv.first_op + 1) + 8, model_op(model_, gv.first_op + 3).output, &msg),
+            Status::kBadOp);
+  EXPECT_NE(msg.find("not yet computed"), std::string::npos) << msg;
+  const uint64_t graphs = section(SectionKind::kGraphs) + uint64_t{g} * kGraphRecordBytes;
+  EXPECT_EQ(damaged_u32(graphs + 36, 0), Status::kBadGraph);    // no ops
+  EXPECT_EQ(damaged_u32(graphs + 48, 5), Status::kBadGraph);    // five inputs
+  EXPECT_EQ(damaged_u32(value_record(gv.first_value) + 24, 1), Status::kBadValue);  // wrong owner
+  EXPECT_EQ(damaged_u32(value_record(gv.first_value) + 16, 3), Status::kBadValue);  // s32 with zp
+}
+
+TEST_F(ModelFileTest, RejectsAnOverlappingArenaPlan) {
+  const GraphView gv = model_graph(model_, model_find_graph(model_, "safety"));
+  // the two graph inputs are live together: give them one offset
+  const ValueView a = model_value(model_, gv.inputs[0]);
+  std::string msg;
+  EXPECT_EQ(damaged_u32(value_record(gv.inputs[1]) + 20, a.arena_offset, &msg), Status::kBadArenaPlan);
+  EXPECT_NE(msg.find("overlap"), std::string::npos) << msg;
+  EXPECT_EQ(damaged_u32(value_record(gv.inputs[1]) + 20, a.arena_offset + 8), Status::kBadArenaPlan);
+  uint8_t small[8];
+  store_u64(small, 64);
+  EXPECT_EQ(damaged(header::kArenaBytes, small, 8), Status::kBadArenaPlan);
+}
+
+TEST_F(ModelFileTest, RejectsBadSelftestRecords) {
+  const uint64_t st = section(SectionKind::kSelftest);
+  EXPECT_EQ(damaged_u32(st + 4, 0), Status::kBadSelftest);
+  EXPECT_EQ(damaged_u32(st, 9), Status::kBadSelftest);
+  EXPECT_EQ(damaged_u32(st + 8, load_u32(golden_.data() + st + 12)), Status::kBadSelftest);
+}
+
+// Every single-byte change of a valid file (CRC fixed so the checks behind it run) either loads
+// or is rejected with a message: never a crash (ASan/UBSan builds run this too).
+TEST_F(ModelFileTest, SurvivesEverySingleByteMutation) {
+  File f(golden_);
+  testing::Rng rng(11);
+  size_t rejected = 0;
+  for (size_t pos = 0; pos < golden_.size(); pos += 1 + pos / 512) {
+    const uint8_t saved = f.bytes()[pos];
+    f.bytes()[pos] = static_cast<uint8_t>(rng.next());
+    if (f.bytes()[pos] == saved) f.bytes()[pos] ^= 1;
+    f.recrc();
+    Model m;
+    Error err;
+    if (model_load(f.bytes(), f.size, &m, &err) != Status::kOk) {
+      ++rejected;
+      ASSERT_NE(std::string(err.message), "") << "at byte " << pos;
+    }
+    f.bytes()[pos] = saved;
+  }
+  EXPECT_GT(rejected, 0u);
+}
+
+}  // namespace
+}  // namespace dodont

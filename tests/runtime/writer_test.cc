@@ -1,0 +1,78 @@
+// The writer: deterministic bytes, a compact arena plan the loader accepts, one clear error for
+// graphs it cannot write.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "dodont/model_writer.h"
+#include "dodont/runtime.h"
+#include "support/model_builders.h"
+
+namespace dodont {
+namespace {
+
+using namespace format;
+
+TEST(Writer, SameInputsGiveTheSameBytes) {
+  EXPECT_EQ(testing::golden_every_op(), testing::golden_every_op());
+  EXPECT_EQ(testing::golden_cnn_scorer(), testing::golden_cnn_scorer());
+}
+
+TEST(Writer, ArenaPlanReusesMemoryOfDeadValues) {
+  ModelWriter w;
+  w.set_string("dodont.kind", "deployable");
+  testing::MlpSpec spec;
+  spec.hidden = {256, 256, 256, 256};
+  testing::add_mlp_policy(w, spec, 5);
+  std::vector<uint8_t> bytes;
+  std::string error;
+  ASSERT_TRUE(w.finish(&bytes, &error)) << error;
+  std::vector<uint64_t> words((bytes.size() + 7) / 8);
+  std::memcpy(words.data(), bytes.data(), bytes.size());
+  Model m;
+  Error err;
+  ASSERT_EQ(model_load(reinterpret_cast<uint8_t*>(words.data()), bytes.size(), &m, &err), Status::kOk);
+  uint64_t sum = 0;
+  for (uint32_t v = 0; v < m.value_count; ++v) sum += model_value(m, v).bytes;
+  // four hidden layers of 512 bytes are never all live: the plan is well below their sum
+  EXPECT_LT(m.arena_bytes, sum * 2 / 3) << "arena " << m.arena_bytes << " of " << sum;
+}
+
+TEST(Writer, ReportsAnOpOnAMissingValue) {
+  ModelWriter w;
+  const uint32_t g = w.add_graph("policy", false);
+  const uint32_t x = w.add_value(g, DType::kS16, {1, 1, 4});
+  w.add_op(g, OpSpec{OpType::kRelu, {x}, 7});
+  w.set_graph_io(g, {x}, {7});
+  std::vector<uint8_t> bytes;
+  std::string error;
+  EXPECT_FALSE(w.finish(&bytes, &error));
+  EXPECT_NE(error.find("graph 'policy'"), std::string::npos) << error;
+}
+
+TEST(Writer, ReportsWhatTheLoaderRejects) {
+  ModelWriter w;
+  const uint32_t g = w.add_graph("policy", false);
+  const uint32_t x = w.add_value(g, DType::kS16, {1, 1, 4});
+  const uint32_t y = w.add_value(g, DType::kS8, {1, 1, 4});
+  w.add_op(g, OpSpec{OpType::kRelu, {x}, y});  // relu cannot change dtype
+  w.set_graph_io(g, {x}, {y});
+  std::vector<uint8_t> bytes;
+  std::string error;
+  EXPECT_FALSE(w.finish(&bytes, &error));
+  EXPECT_NE(error.find("does not load"), std::string::npos) << error;
+}
+
+TEST(Writer, DuplicateTensorNamesAreRejected) {
+  ModelWriter w;
+  const int32_t v = 1;
+  w.add_tensor("a", DType::kS32, {1}, &v);
+  w.add_tensor("a", DType::kS32, {1}, &v);
+  std::vector<uint8_t> bytes;
+  std::string error;
+  EXPECT_FALSE(w.finish(&bytes, &error));
+  EXPECT_NE(error.find("used twice"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dodont

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# test.sh: every test. Installs what is missing, then
+#   1. the main build (gcc, Release): every ctest label, the cross-architecture bit-exact checks too;
+#   2. the runtime tests again under AddressSanitizer + UndefinedBehaviorSanitizer;
+#   3. the model-file loader fuzzed with libFuzzer (clang, ASan + UBSan) for a bounded time.
+# Build trees: build/, build-asan/, build-fuzz/ (override the parent with DODONT_BUILD_ROOT).
+set -euo pipefail
+src=$(cd "$(dirname "$0")/../.." && pwd)
+root=${DODONT_BUILD_ROOT:-$src}
+jobs=$(nproc)
+"$src/tools/scripts/bootstrap.sh"
+
+echo "== 1/3 main build and all tests"
+cmake -S "$src" -B "$root/build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$root/build" -j "$jobs"
+ctest --test-dir "$root/build" -j "$jobs" --output-on-failure
+
+echo "== 2/3 runtime tests under ASan + UBSan"
+cmake -S "$src" -B "$root/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
+  -DDODONT_SANITIZE=address,undefined -DDODONT_BUILD_TOOLS=OFF >/dev/null
+cmake --build "$root/build-asan" -j "$jobs"
+ctest --test-dir "$root/build-asan" -j "$jobs" -L runtime --output-on-failure
+
+echo "== 3/3 loader fuzzing (libFuzzer, ASan + UBSan)"
+cmake -S "$src" -B "$root/build-fuzz" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DDODONT_FUZZ=ON \
+  -DDODONT_SANITIZE=address,undefined -DDODONT_BUILD_TOOLS=OFF >/dev/null
+cmake --build "$root/build-fuzz" -j "$jobs" --target model_file_fuzz
+ctest --test-dir "$root/build-fuzz" -L fuzz --output-on-failure

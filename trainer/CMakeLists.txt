@@ -1,0 +1,1 @@
+# trainer: see DESIGN.md. Nothing to build here yet.
