@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -42,9 +43,9 @@ class ModelFileTest : public ::testing::Test {
  protected:
   void SetUp() override {
     golden_ = testing::golden_every_op();
-    File f(golden_);
+    file_ = std::make_unique<File>(golden_);
     Error err;
-    ASSERT_EQ(f.load(&model_, &err), Status::kOk) << err.message;
+    ASSERT_EQ(file_->load(&model_, &err), Status::kOk) << err.message;
   }
   uint64_t section(SectionKind k) const { return model_.section_offsets[static_cast<uint32_t>(k)]; }
   // Loads a damaged copy (CRC fixed) and returns its status and message.
@@ -74,6 +75,7 @@ class ModelFileTest : public ::testing::Test {
   uint64_t value_record(uint32_t v) const { return section(SectionKind::kValues) + uint64_t{v} * kValueRecordBytes; }
 
   std::vector<uint8_t> golden_;
+  std::unique_ptr<File> file_;  // the bytes model_ views
   Model model_{};
 };
 
