@@ -51,19 +51,19 @@ int main(int argc, char** argv) {
     if (!bytes.empty()) std::memcpy(words.data(), bytes.data(), bytes.size());
     Model m;
     Error err;
-    if (bytes.empty() ||
-        model_load(reinterpret_cast<uint8_t*>(words.data()), bytes.size(), &m, &err) != Status::kOk) {
+    if (bytes.empty() || model_load(reinterpret_cast<uint8_t*>(words.data()), bytes.size(), &m,
+                                    &err) != Status::kOk) {
       std::fprintf(stderr, "dodont-golden-check: %s: %s\n", argv[a],
                    bytes.empty() ? "cannot read the file" : err.message);
       return 1;
     }
-    std::vector<uint64_t> arena_words(m.arena_bytes / 8 + 16);
+    std::vector<uint64_t> arena_words(static_cast<size_t>(m.arena_bytes / 8 + 16));
     uint8_t* arena = reinterpret_cast<uint8_t*>(
         (reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
     std::vector<uint64_t> reference;  // layer hashes of the reference set, in print order
     for (int k = 0; k < kernel_set_count(); ++k) {
       State s;
-      state_init(m, arena, m.arena_bytes, KernelChoice::kReference, &s, &err);
+      state_init(m, arena, static_cast<size_t>(m.arena_bytes), KernelChoice::kReference, &s, &err);
       s.kernels = k;
       size_t line = 0;
       for (uint32_t si = 0; si < m.selftest_count; ++si) {
@@ -75,12 +75,13 @@ int main(int argc, char** argv) {
             const ValueView v = model_value(m, g.inputs[i]);
             const unsigned char* src =
                 static_cast<const unsigned char*>(model_tensor(m, st.input_tensors[i]).data);
-            std::memcpy(graph_input(m, s, st.graph, i), src + uint64_t{vec} * v.bytes, v.bytes);
+            std::memcpy(graph_input(m, s, st.graph, i), src + uint64_t{vec} * v.bytes,
+                        static_cast<size_t>(v.bytes));
           }
           for (uint32_t o = 0; o < g.op_count; ++o) {
             graph_run_op(m, s, st.graph, o);
             const uint32_t out = model_op(m, g.first_op + o).output;
-            layer[o].add(value_data(m, s, out), model_value(m, out).bytes);
+            layer[o].add(value_data(m, s, out), static_cast<size_t>(model_value(m, out).bytes));
           }
         }
         for (uint32_t o = 0; o < g.op_count; ++o, ++line) {
