@@ -28,8 +28,9 @@ FcCase make_fc(Rng& rng, uint32_t k, uint32_t n, bool is16, int extreme) {
   FcCase c;
   c.weights.resize(uint64_t{n} * k);
   for (size_t i = 0; i < c.weights.size(); ++i) {
-    c.weights[i] = extreme == 1 ? int8_t{-127} : extreme == 2 ? int8_t(i % 2 ? 127 : -127)
-                                                              : int8_t(rng.uniform(-127, 127));
+    c.weights[i] = extreme == 1   ? int8_t{-127}
+                   : extreme == 2 ? int8_t(i % 2 ? 127 : -127)
+                                  : int8_t(rng.uniform(-127, 127));
   }
   c.bias64.resize(n);
   c.bias32.resize(n);
@@ -57,7 +58,10 @@ template <typename T>
 std::vector<T> random_input(Rng& rng, uint32_t k, int extreme) {
   std::vector<T> x(k);
   const int64_t lo = sizeof(T) == 2 ? -32768 : -128, hi = sizeof(T) == 2 ? 32767 : 127;
-  for (uint32_t i = 0; i < k; ++i) x[i] = static_cast<T>(extreme == 1 ? lo : extreme == 2 ? (i % 2 ? lo : hi) : rng.uniform(lo, hi));
+  for (uint32_t i = 0; i < k; ++i)
+    x[i] = static_cast<T>(extreme == 1   ? lo
+                          : extreme == 2 ? (i % 2 ? lo : hi)
+                                         : rng.uniform(lo, hi));
   return x;
 }
 
@@ -69,7 +73,8 @@ class KernelEquivalence : public ::testing::TestWithParam<int> {
 TEST_P(KernelEquivalence, FullyConnected16x8) {
   Rng rng(100 + GetParam());
   // shapes: tiny, ragged, the policy's, and deep enough to cross every int32 widening boundary
-  const uint32_t ks[] = {1, 3, 7, 15, 16, 17, 31, 33, 63, 64, 65, 85, 127, 255, 256, 257, 513, 1024, 1031, 4099};
+  const uint32_t ks[] = {1,  3,  7,   15,  16,  17,  31,  33,   63,   64,
+                         65, 85, 127, 255, 256, 257, 513, 1024, 1031, 4099};
   const uint32_t ns[] = {1, 2, 3, 5, 12, 17, 64};
   for (uint32_t k : ks) {
     for (uint32_t n : ns) {
@@ -142,6 +147,108 @@ TEST_P(KernelEquivalence, Conv2d8x8) {
         << set().name << " trial " << trial << ": " << p.in_h << "x" << p.in_w << "x" << p.in_c
         << " k" << p.kernel_h << "x" << p.kernel_w << " s" << p.stride_h << "," << p.stride_w
         << " p" << p.pad_h << "," << p.pad_w << " -> " << p.out_c;
+  }
+}
+
+// Right at and past the int32 widening boundaries of the 16x8 kernels (AVX2: 256 x 16 terms per
+// block, AVX-512: 256 x 32) with every term at its extreme, and many rows (several row blocks).
+TEST_P(KernelEquivalence, FullyConnected16x8DeepExtremes) {
+  Rng rng(400 + GetParam());
+  const uint32_t ks[] = {4095, 4096, 4097, 4111, 8191, 8192, 8193, 8223, 16385, 20000};
+  for (uint32_t k : ks) {
+    for (int extreme = 1; extreme < 3; ++extreme) {
+      const uint32_t n = k % 2 ? 5 : 3;
+      FcCase c = make_fc(rng, k, n, true, extreme);
+      const std::vector<int16_t> x = random_input<int16_t>(rng, k, extreme);
+      std::vector<int16_t> want(n, 0), got(n, 1);
+      ref::fully_connected_16x8(c.p, x.data(), want.data());
+      set().fully_connected_16x8(c.p, x.data(), got.data());
+      ASSERT_EQ(want, got) << set().name << " k=" << k << " extreme=" << extreme;
+    }
+  }
+  for (uint32_t n : {65u, 130u, 257u}) {
+    FcCase c = make_fc(rng, 85, n, true, 0);
+    const std::vector<int16_t> x = random_input<int16_t>(rng, 85, 0);
+    std::vector<int16_t> want(n, 0), got(n, 1);
+    ref::fully_connected_16x8(c.p, x.data(), want.data());
+    set().fully_connected_16x8(c.p, x.data(), got.data());
+    ASSERT_EQ(want, got) << set().name << " n=" << n;
+  }
+}
+
+// 8x8 rows so deep that the VNNI kernels' unsigned-activation sums (x + 128) wrap int32 although
+// the true accumulator stays inside the loader's bound |bias| + 128 * sum|w| < 2^31.
+TEST_P(KernelEquivalence, FullyConnected8x8DeepWrapping) {
+  Rng rng(500 + GetParam());
+  for (uint32_t k : {66000u, 100001u}) {
+    for (int pattern = 0; pattern < 3; ++pattern) {
+      const uint32_t n = 5;
+      FcCase c = make_fc(rng, k, n, false, 0);
+      std::vector<int8_t> x(k);
+      for (uint32_t i = 0; i < k; ++i) {
+        // 0: w = -127, x = 127 (flipped sum -> -2^31 - ...); 1: w = 127, x = 127; 2: x = -128
+        c.weights[i] = static_cast<int8_t>(pattern == 0 ? -127 : 127);
+        x[i] = static_cast<int8_t>(pattern == 2 ? -128 : 127);
+      }
+      for (uint64_t i = k; i < c.weights.size(); ++i) c.weights[i] = c.weights[i % k];
+      ASSERT_LT(int64_t{128} * 127 * k + 100000, int64_t{1} << 31);
+      std::vector<int8_t> want(n, 0), got(n, 1);
+      ref::fully_connected_8x8(c.p, x.data(), want.data());
+      set().fully_connected_8x8(c.p, x.data(), got.data());
+      ASSERT_EQ(want, got) << set().name << " k=" << k << " pattern=" << pattern;
+    }
+  }
+  for (uint32_t n : {65u, 130u, 257u}) {
+    FcCase c = make_fc(rng, 1024, n, false, 0);
+    const std::vector<int8_t> x = random_input<int8_t>(rng, 1024, 0);
+    std::vector<int8_t> want(n, 0), got(n, 1);
+    ref::fully_connected_8x8(c.p, x.data(), want.data());
+    set().fully_connected_8x8(c.p, x.data(), got.data());
+    ASSERT_EQ(want, got) << set().name << " n=" << n;
+  }
+}
+
+// The CNN scorer's layer shapes (valid, k4 s2), more output channels than one block, and patches
+// deeper than the kernels' patch buffer (8192 taps), with and without padding.
+TEST_P(KernelEquivalence, Conv2d8x8ScorerShapesAndDeepPatches) {
+  Rng rng(600 + GetParam());
+  struct Shape {
+    uint32_t h, w, c, k, stride, pad, out_c;
+  };
+  const Shape shapes[] = {{20, 20, 6, 4, 2, 0, 32},  {14, 14, 32, 4, 2, 0, 64},
+                          {6, 6, 128, 4, 2, 0, 256}, {7, 5, 33, 3, 1, 1, 70},
+                          {5, 6, 530, 4, 2, 1, 6},   {4, 4, 1100, 4, 1, 0, 3},
+                          {3, 3, 7, 3, 1, 1, 131}};
+  for (const Shape& sh : shapes) {
+    for (int extreme = 0; extreme < 3; ++extreme) {
+      Conv2dParams p{};
+      p.in_h = sh.h;
+      p.in_w = sh.w;
+      p.in_c = sh.c;
+      p.kernel_h = p.kernel_w = sh.k;
+      p.stride_h = p.stride_w = sh.stride;
+      p.pad_h = p.pad_w = sh.pad;
+      p.out_h = (p.in_h + 2 * p.pad_h - p.kernel_h) / p.stride_h + 1;
+      p.out_w = (p.in_w + 2 * p.pad_w - p.kernel_w) / p.stride_w + 1;
+      p.out_c = sh.out_c;
+      p.input_zero_point = extreme == 1 ? -128 : static_cast<int32_t>(rng.uniform(-128, 127));
+      FcCase c = make_fc(rng, sh.k * sh.k * sh.c, p.out_c, false, extreme);
+      p.weights = c.weights.data();
+      p.bias = c.bias32.data();
+      p.multiplier = c.mult.data();
+      p.shift = c.shift.data();
+      p.output_zero_point = c.p.output_zero_point;
+      p.act_min = -128;
+      p.act_max = 127;
+      const std::vector<int8_t> x = random_input<int8_t>(rng, p.in_h * p.in_w * p.in_c, extreme);
+      const size_t out = uint64_t{p.out_h} * p.out_w * p.out_c;
+      std::vector<int8_t> want(out, 0), got(out, 1);
+      ref::conv2d_8x8(p, x.data(), want.data());
+      set().conv2d_8x8(p, x.data(), got.data());
+      ASSERT_EQ(want, got) << set().name << " " << sh.h << "x" << sh.w << "x" << sh.c << " k"
+                           << sh.k << " s" << sh.stride << " p" << sh.pad << " -> " << sh.out_c
+                           << " extreme=" << extreme;
+    }
   }
 }
 

@@ -4,7 +4,6 @@
 
 #include "kernels/avx2/dot.h"
 #include "kernels/avx2/patch.h"
-#include "kernels/reference/conv2d_8x8.h"
 
 namespace dodont::avx2 {
 namespace {
@@ -17,7 +16,7 @@ constexpr uint64_t kPatchBytes = 8192;  // deeper patches are processed in segme
 void conv2d_8x8(const Conv2dParams& p, const int8_t* in, int8_t* out) {
   const uint64_t taps = uint64_t{p.kernel_h} * p.kernel_w * p.in_c;
   if (taps < 32) {  // shorter than one vector
-    ref::conv2d_8x8(p, in, out);
+    reference().conv2d_8x8(p, in, out);
     return;
   }
   // 32 readable bytes before the patch: the tail chunk of a short last segment looks back there

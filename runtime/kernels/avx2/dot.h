@@ -1,6 +1,8 @@
 // AVX2 building blocks of the avx2 kernel set: exact dot products of a few weight rows with one
 // activation vector, and requantisation of four accumulators at a time.
-// Included only by the avx2 sources, which CMake compiles with -mavx2.
+// Included only by the avx2 sources, which CMake compiles with -mavx2. Nothing here or there uses
+// the reference's inline functions: a copy compiled with -mavx2 could be the one the linker keeps
+// for the reference set too. The scalar fallbacks go through the reference set's pointers.
 #pragma once
 
 #include <immintrin.h>
@@ -8,11 +10,15 @@
 #include <cstdint>
 
 #include "kernels/kernel_params.h"
-#include "kernels/reference/requantize.h"
+#include "kernels/kernel_set.h"
 
 namespace dodont::avx2 {
 
 void conv2d_8x8(const Conv2dParams& p, const int8_t* in, int8_t* out);
+
+inline const KernelSet& reference() {
+  return *kernel_set(kKernelSetReference);
+}
 
 // A vpmaddwd lane adds two int16 x int16 products, |pair| <= 2 * 32768 * 127 < 2^23, so an int32
 // lane takes 256 of them before it has to be widened to int64.
@@ -137,7 +143,7 @@ inline __m256i srav_epi64(__m256i v, __m256i n) {
   return _mm256_xor_si256(_mm256_srlv_epi64(_mm256_xor_si256(v, sign), n), sign);
 }
 
-// ref::requantize_clamp on four int64 accumulators, lane for lane the same arithmetic:
+// The reference's requantize_clamp on four int64 accumulators, lane for lane the same arithmetic:
 // acc = ah * 2^30 + al, q = ah * m + ((al * m + 2^(s-1)) >> 30), y = q >> (s - 30).
 inline __m256i requantize4(__m256i acc, __m128i m32, __m128i s32, __m256i zp, __m256i lo,
                            __m256i hi) {
@@ -171,9 +177,20 @@ inline void requantize_store(const int64_t* acc, uint32_t n, const int32_t* m, c
                     _mm_loadu_si128(reinterpret_cast<const __m128i*>(s + i)), zp, lo, hi));
     for (int j = 0; j < 4; ++j) out[i + j] = static_cast<T>(y[j]);
   }
-  for (; i < n; ++i) {
-    out[i] =
-        static_cast<T>(ref::requantize_clamp(acc[i], m[i], s[i], zero_point, act_min, act_max));
+  if (i < n) {  // the last one to three, padded with harmless lanes
+    alignas(32) int64_t a[4] = {0, 0, 0, 0}, y[4];
+    alignas(16) int32_t mp[4] = {1 << 30, 1 << 30, 1 << 30, 1 << 30}, sp[4] = {30, 30, 30, 30};
+    for (uint32_t j = 0; i + j < n; ++j) {
+      a[j] = acc[i + j];
+      mp[j] = m[i + j];
+      sp[j] = s[i + j];
+    }
+    _mm256_store_si256(
+        reinterpret_cast<__m256i*>(y),
+        requantize4(_mm256_load_si256(reinterpret_cast<const __m256i*>(a)),
+                    _mm_load_si128(reinterpret_cast<const __m128i*>(mp)),
+                    _mm_load_si128(reinterpret_cast<const __m128i*>(sp)), zp, lo, hi));
+    for (uint32_t j = 0; i + j < n; ++j) out[i + j] = static_cast<T>(y[j]);
   }
 }
 

@@ -1,5 +1,4 @@
 // AVX2 fully connected kernels (16x8 and 8x8) and the avx2 kernel set; bytes equal the reference.
-#include "kernels/reference/fully_connected.h"
 #include "kernels/avx2/dot.h"
 #include "kernels/kernel_set.h"
 
@@ -13,7 +12,7 @@ constexpr uint32_t kRowBlock = 64;
 void fully_connected_16x8(const FullyConnectedParams& p, const int16_t* in, int16_t* out) {
   const uint32_t k = p.input_elements;
   if (k < 16) {  // shorter than one vector: the scalar loop is as fast
-    ref::fully_connected_16x8(p, in, out);
+    reference().fully_connected_16x8(p, in, out);
     return;
   }
   const int64_t* bias = static_cast<const int64_t*>(p.bias);
@@ -34,7 +33,7 @@ void fully_connected_16x8(const FullyConnectedParams& p, const int16_t* in, int1
 void fully_connected_8x8(const FullyConnectedParams& p, const int8_t* in, int8_t* out) {
   const uint32_t k = p.input_elements;
   if (k < 32) {
-    ref::fully_connected_8x8(p, in, out);
+    reference().fully_connected_8x8(p, in, out);
     return;
   }
   const int32_t* bias = static_cast<const int32_t*>(p.bias);

@@ -1,6 +1,8 @@
 // The receptive field ("patch") of one conv2d output position as a contiguous byte run in the
 // weights' (kh, kw, c) order, so the conv becomes dot products of weight rows with the patch.
-// Plain C++, shared by the x86 kernel sets.
+// Plain C++, shared by the x86 kernel sets. Internal linkage on purpose: each ISA's sources are
+// compiled with their own -m flags, and one merged inline copy could carry AVX-512 code into the
+// AVX2 set.
 #pragma once
 
 #include <cstdint>
@@ -9,6 +11,7 @@
 #include "kernels/kernel_params.h"
 
 namespace dodont::x86 {
+namespace {  // NOLINT: see above
 
 // Writes patch elements [t0, t0 + len) of output (oy, ox) to dst. Taps outside the image read the
 // input zero point, as in the reference.
@@ -54,4 +57,5 @@ inline void gather_patch(const Conv2dParams& p, const int8_t* in, uint32_t oy, u
   }
 }
 
+}  // namespace
 }  // namespace dodont::x86
