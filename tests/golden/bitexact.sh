@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # bitexact.sh SRC_DIR WORK_DIR: builds the runtime and dodont-golden-check with gcc and clang at
-# -O0 and -O3, for aarch64 and armhf (with and without NEON) with Debian's cross compilers, runs
-# each (under qemu-user where foreign) on the golden models, and requires the committed per-layer
-# hashes from every one of them. Where the last column says so it also builds and runs
+# -O0 and -O3, for aarch64 (with and without the dot-product extension) and armhf (with and
+# without NEON) with Debian's cross compilers, runs each (under qemu-user where foreign) on the
+# golden models, and requires the committed per-layer hashes from every one of them. Where the last column says so it also builds and runs
 # dodont-kernel-equivalence-check (every optimised kernel set against the reference on random and
 # worst-case shapes); "neon" additionally requires that the NEON set is in the build.
 set -euo pipefail
@@ -18,6 +18,7 @@ variants=(
   "x86_64-clang-O0|clang|clang++|-O0|||"
   "x86_64-clang-O3|clang|clang++|-O3|||any"
   "aarch64-gcc-O3|||-O3|$tc/aarch64-linux-gnu.cmake|qemu-aarch64 -L /usr/aarch64-linux-gnu|neon"
+  "aarch64-dotprod-gcc-O3|||-O3 -march=armv8.2-a+dotprod|$tc/aarch64-linux-gnu.cmake|qemu-aarch64 -L /usr/aarch64-linux-gnu|neon"
   "armhf-gcc-O3|||-O3|$tc/arm-linux-gnueabihf.cmake|qemu-arm -L /usr/arm-linux-gnueabihf|"
   "armhf-neon-gcc-O2|||-O2 -mfpu=neon|$tc/arm-linux-gnueabihf.cmake|qemu-arm -L /usr/arm-linux-gnueabihf|neon"
 )
@@ -35,7 +36,7 @@ for v in "${variants[@]}"; do
   [ -n "$toolchain" ] && args+=("-DCMAKE_TOOLCHAIN_FILE=$toolchain")
   targets=(dodont-golden-check)
   [ -n "$equivalence" ] && targets+=(dodont-kernel-equivalence-check)
-  if ! cmake "${args[@]}" >"$work/$name.log" 2>&1 || ! ninja -C "$dir" "${targets[@]}" >>"$work/$name.log" 2>&1; then
+  if ! cmake "${args[@]}" >"$work/$name.log" 2>&1 || ! ninja -C "$dir" -j2 "${targets[@]}" >>"$work/$name.log" 2>&1; then
     echo "[$name] build failed:"; tail -20 "$work/$name.log"; failed=1; continue
   fi
   emu=()

@@ -5,7 +5,8 @@
 //  - s8 x s8: weights are in [-127, 127] and inputs in [-128, 127], so one product is at most
 //    127 * 128 = 16256 in magnitude and two of them (vmull_s8 + vmlal_s8) fit an int16 lane
 //    (32512 <= 32767). The int32 lanes then hold partial sums of the accumulator, which the
-//    loader bounds by |bias| + 128 * sum|w| < 2^31.
+//    loader bounds by |bias| + 128 * sum|w| < 2^31. With the dot-product extension (built with
+//    e.g. -march=armv8.2-a+dotprod) SDOT adds four products straight into an int32 lane instead.
 //  - s16 x s8: one product is at most 32768 * 127 < 2^22, so an int32 lane takes at most 512 of
 //    them; the kernels fold the int32 lanes into int64 (vpadalq_s32) every kBlock16x8 inputs.
 #pragma once
@@ -46,9 +47,13 @@ inline void dot_s8_lanes(const int8_t* x, const int8_t* w, uint64_t w_stride, ui
     const int8x16_t xv = vld1q_s8(x + i);
     for (int r = 0; r < R; ++r) {
       const int8x16_t wv = vld1q_s8(w + uint64_t(r) * w_stride + i);
+#if defined(__ARM_FEATURE_DOTPROD)
+      acc[r] = vdotq_s32(acc[r], wv, xv);  // 4 products per lane, summed without saturation
+#else
       int16x8_t pair = vmull_s8(vget_low_s8(wv), vget_low_s8(xv));
       pair = vmlal_s8(pair, vget_high_s8(wv), vget_high_s8(xv));
       acc[r] = vpadalq_s16(acc[r], pair);
+#endif
     }
   }
   if (len - i >= 8) {

@@ -395,9 +395,11 @@ int main(int argc, char** argv) {
         c.fully_connected(k, n, is16 == 1, pattern);
       }
     }
-    for (uint32_t n : ns) {
-      if (!c.failed)
-        c.fully_connected(static_cast<uint32_t>(c.rng.uniform(1, 300)), n, is16 == 1, 0);
+    // random shapes and patterns, every tenth one deep
+    for (int trial = 0; trial < 300 && !c.failed; ++trial) {
+      const uint32_t k = static_cast<uint32_t>(c.rng.uniform(1, trial % 10 ? 300 : 5000));
+      const uint32_t n = static_cast<uint32_t>(c.rng.uniform(1, trial % 10 ? 40 : 6));
+      c.fully_connected(k, n, is16 == 1, static_cast<int>(c.rng.uniform(0, kPatterns - 1)));
     }
     // the policy MLP's layers (100 -> 1024, 1024 -> 1024 -> 20)
     if (!c.failed) c.fully_connected(100, 1024, is16 == 1, 0);
@@ -412,7 +414,7 @@ int main(int argc, char** argv) {
   if (!c.failed) c.conv2d(geometry(6, 6, 64, 3, 3, 1, 1, 0, 0, 64), 1);
   const uint32_t channels[] = {1, 2, 3, 4, 5, 7, 8, 9, 15, 16, 17, 24, 31, 32, 33, 48, 64, 65};
   const uint32_t out_channels[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 16, 17, 33};
-  for (int trial = 0; trial < 400 && !c.failed; ++trial) {
+  for (int trial = 0; trial < 1500 && !c.failed; ++trial) {
     const uint32_t kh = static_cast<uint32_t>(c.rng.uniform(1, 6));
     const uint32_t kw = static_cast<uint32_t>(c.rng.uniform(1, 6));
     const uint32_t ph = static_cast<uint32_t>(c.rng.uniform(0, kh));
