@@ -1,0 +1,103 @@
+// One simulated episode stream of a robot: reset(seed) -> observation, step(action) ->
+// observation, 200 env steps per episode, evaluation rewards and the x-y position for coverage.
+//
+// Lifecycle (mjpc's Allocate / Reset): the constructor allocates everything (one mjData, the
+// observation and control buffers); reset() and step() never allocate. The RobotModel is shared
+// and never written; one Env per thread.
+//
+// One env step = action_repeat (2) control steps; one control step = control_substeps physics
+// steps with ctrl held (cheetah 1 x 0.01 s, quadruped 4 x 0.005 s, point mass 1 x 0.01 s). The
+// stepping follows dm_control's legacy step: mj_step2 then mj_step1 per physics step, so positions,
+// velocities and velocity sensors describe the final state, and acceleration-stage sensors
+// (accelerometer, force, torque) come from the last mj_step2. Task rewards are evaluated after
+// each control step and summed over the action repeat, as METRA's ActionRepeatWrapper does, so
+// each lies in [0, action_repeat] per env step.
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "envs/rng.h"
+#include "envs/robot.h"
+#include "envs/robot_model.h"
+
+namespace dodont::envs {
+
+// World position of the torso geom in metres (METRA's coverage coordinate; y = 0 for the cheetah).
+struct Position {
+  double x = 0.0;
+  double y = 0.0;
+};
+
+class Env {
+ public:
+  static constexpr int kMaxTasks = 3;
+
+  // Allocates the mjData and buffers. The env must be reset() before the first step().
+  explicit Env(std::shared_ptr<const RobotModel> model);
+  ~Env();
+  Env(const Env&) = delete;
+  Env& operator=(const Env&) = delete;
+
+  const RobotModel& model() const { return *model_; }
+  const RobotSpec& spec() const { return model_->spec(); }
+  int obs_dim() const { return spec().obs_dim; }
+  int action_dim() const { return spec().action_dim; }
+
+  // Starts an episode from the robot's reset distribution (see env.cc, per robot) and returns the
+  // first observation (obs_dim floats, valid until the next reset or step). The same seed gives
+  // the same episode for the same actions, bit for bit.
+  std::span<const float> reset(uint64_t seed);
+  // The same, drawing from the caller's stream (one stream for many episodes).
+  std::span<const float> reset(Rng& rng);
+
+  // Applies action (action_dim values in [-1, 1], clamped; ctrl = lo + (a + 1) / 2 (hi - lo) per
+  // actuator) for one env step and returns the new observation. Throws EnvError for a wrong
+  // size, a non-finite value, a step before reset() or after done().
+  std::span<const float> step(std::span<const float> action);
+
+  // True after episode_steps steps: the last transition of an episode (METRA stores it with
+  // done = 1). Nothing terminates earlier.
+  bool done() const { return steps_ >= spec().episode_steps; }
+  // Env steps taken since reset().
+  int steps() const { return steps_; }
+
+  std::span<const float> observation() const { return obs_; }
+  Position position() const;
+
+  // The task rewards of the last step, in spec().tasks order (0 right after reset).
+  std::span<const double> rewards() const {
+    return std::span<const double>(rewards_.data(), spec().tasks.size());
+  }
+  // One of them; throws EnvError for a task of another robot.
+  double reward(Task task) const;
+
+  // MuJoCo warnings (unstable simulation, contact buffer full, ...) counted since reset().
+  int simulation_warnings() const;
+
+  // For rendering and tests. Writing through mj_data() is the caller's risk: call
+  // refresh_observation() afterwards.
+  const mjModel* mj_model() const { return model_->mj(); }
+  mjData* mj_data() const { return data_; }
+  // Recomputes the derived quantities (mj_forward) and the observation from qpos/qvel/act.
+  void refresh_observation();
+
+ private:
+  void reset_state(Rng& rng);
+  void write_observation();
+
+  std::shared_ptr<const RobotModel> model_;
+  mjData* data_ = nullptr;
+  std::vector<float> obs_;
+  std::vector<double> ctrl_lo_, ctrl_hi_;  // per actuator, from ctrlrange
+  std::array<double, kMaxTasks> rewards_{};
+  int steps_ = 0;
+  bool started_ = false;
+};
+
+}  // namespace dodont::envs
