@@ -1,0 +1,223 @@
+// dodont-bench-runtime: batch-1, one-core, warm-cache latency of our runtime (every kernel set this
+// CPU runs, on model files made by the writer, through graph_run) against Eigen fp32 and XNNPACK
+// fp32/qs8, for the policy MLPs and the CNN scorer. Prints medians, speed-ups and MACs per cycle.
+#include <sched.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench_models.h"
+#include "dodont/runtime.h"
+#include "kernels/kernel_set.h"
+#include "peer.h"
+
+namespace dodont::bench {
+namespace {
+
+// No performance counters on the development VMs: cycles are wall time times the effective core
+// clock measured there (performance-facts.md), not the 2.096 GHz TSC.
+constexpr double kCoreGhz = 3.16;
+
+double g_seconds = 1.0;  // measuring time per row
+
+// Median of single-call wall times after a warm-up, at least 15 calls and about g_seconds.
+double median_us(const std::function<void()>& f) {
+  using clock = std::chrono::steady_clock;
+  for (int i = 0; i < 5; ++i) f();
+  std::vector<double> t;
+  const auto start = clock::now();
+  while (t.size() < 15 ||
+         (std::chrono::duration<double>(clock::now() - start).count() < g_seconds &&
+          t.size() < 200000)) {
+    const auto t0 = clock::now();
+    f();
+    t.push_back(std::chrono::duration<double, std::micro>(clock::now() - t0).count());
+  }
+  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
+  return t[t.size() / 2];
+}
+
+struct Row {
+  std::string name;
+  double us;
+  bool ours;
+};
+
+// A loaded model with its arena, run through the public API; the kernel set is chosen by index.
+class RuntimeNet {
+ public:
+  explicit RuntimeNet(std::vector<uint8_t> bytes, const char* graph)
+      : storage_((bytes.size() + 7) / 8) {
+    std::memcpy(storage_.data(), bytes.data(), bytes.size());
+    Error err;
+    if (model_load(reinterpret_cast<const uint8_t*>(storage_.data()), bytes.size(), &model_,
+                   &err) != Status::kOk) {
+      fail(err.message);
+    }
+    arena_.resize(model_.arena_bytes + 64);
+    uint8_t* arena = arena_.data() + (64 - reinterpret_cast<uintptr_t>(arena_.data()) % 64) % 64;
+    if (state_init(model_, arena, model_.arena_bytes, KernelChoice::kAuto, &state_, &err) !=
+        Status::kOk) {
+      fail(err.message);
+    }
+    graph_ = model_find_graph(model_, graph);
+    if (graph_ == format::kNone) fail("graph not found");
+  }
+  // Selects kernel set `index` and proves it with the file's self-test vectors.
+  void use(int index) {
+    state_.kernels = index;
+    Error err;
+    if (model_selftest(model_, state_, &err) != Status::kOk) fail(err.message);
+    const ValueView in = model_value(model_, model_graph(model_, graph_).inputs[0]);
+    auto* x = static_cast<uint8_t*>(graph_input(model_, state_, graph_, 0));
+    for (uint64_t i = 0; i < in.bytes; ++i) x[i] = static_cast<uint8_t>((i * 37 + 11) & 0x7F);
+  }
+  void run() { graph_run(model_, state_, graph_); }
+  double time_op(uint32_t k) {
+    return median_us([&] { graph_run_op(model_, state_, graph_, k); });
+  }
+  uint32_t op_count() const { return model_graph(model_, graph_).op_count; }
+  std::string op_label(uint32_t k) const {
+    const OpView o = model_op(model_, model_graph(model_, graph_).first_op + k);
+    const ValueView in = model_value(model_, o.inputs[0]), out = model_value(model_, o.output);
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%-15s %ux%ux%u -> %ux%ux%u", format::op_name(o.op), in.dims[0],
+                  in.dims[1], in.dims[2], out.dims[0], out.dims[1], out.dims[2]);
+    return buf;
+  }
+
+ private:
+  [[noreturn]] static void fail(const char* what) {
+    std::fprintf(stderr, "dodont-bench-runtime: %s\n", what);
+    std::exit(1);
+  }
+  std::vector<uint64_t> storage_;
+  std::vector<uint8_t> arena_;
+  Model model_{};
+  State state_{};
+  uint32_t graph_ = 0;
+};
+
+void report(const char* title, uint64_t macs, const std::vector<Row>& rows) {
+  std::printf("\n%s  (%.3f M MAC)\n", title, static_cast<double>(macs) / 1e6);
+  std::printf("  %-26s %10s %9s", "implementation", "median us", "MAC/cyc");
+  std::vector<const Row*> peers;
+  for (const Row& r : rows) {
+    if (!r.ours) {
+      peers.push_back(&r);
+      std::printf("  x vs %-13s", r.name.c_str());
+    }
+  }
+  std::printf("\n");
+  for (const Row& r : rows) {
+    std::printf("  %-26s %10.2f %9.2f", r.name.c_str(), r.us,
+                static_cast<double>(macs) / (r.us * kCoreGhz * 1e3));
+    if (r.ours) {
+      for (const Row* p : peers) std::printf("  %18.2f", p->us / r.us);
+    }
+    std::printf("\n");
+  }
+}
+
+void ours(RuntimeNet& net, std::vector<Row>& rows) {
+  for (int i = 0; i < kernel_set_count(); ++i) {
+    net.use(i);
+    rows.push_back(
+        {std::string("dodont ") + kernel_set(i)->name, median_us([&] { net.run(); }), true});
+  }
+}
+
+void breakdown(RuntimeNet& net, const char* title) {
+  net.use(kernel_set_auto());
+  net.run();
+  std::printf("  per op, %s kernels (%s):\n", kernel_set(kernel_set_auto())->name, title);
+  for (uint32_t k = 0; k < net.op_count(); ++k) {
+    std::printf("    %2u %-40s %9.2f us\n", k, net.op_label(k).c_str(), net.time_op(k));
+  }
+}
+
+void bench_mlp(const std::vector<uint32_t>& dims) {
+  std::string title = "MLP";
+  for (size_t i = 0; i < dims.size(); ++i) {
+    title += i ? "-" : " ";
+    title += std::to_string(dims[i]);
+  }
+  title += ", tanh hidden, 16x8";
+  RuntimeNet net(build_mlp_16x8(dims, 1), "policy");
+  std::vector<Row> rows;
+  ours(net, rows);
+  std::unique_ptr<Peer> eigen = make_eigen_mlp(dims);
+  rows.push_back({"Eigen fp32", median_us([&] { eigen->run(); }), false});
+  if (std::unique_ptr<Peer> xf = make_xnnpack_mlp_f32(dims)) {
+    rows.push_back({"XNNPACK fp32", median_us([&] { xf->run(); }), false});
+  }
+  if (std::unique_ptr<Peer> xq = make_xnnpack_mlp_qs8(dims)) {
+    rows.push_back({"XNNPACK qs8", median_us([&] { xq->run(); }), false});
+  }
+  report(title.c_str(), mlp_macs(dims), rows);
+  breakdown(net, title.c_str());
+}
+
+void bench_cnn(const CnnShape& s) {
+  const char* title = "CNN 6x64x64 -> conv k4 s2 32-64-128-256 -> FC 1024-256-256-1, 8x8";
+  RuntimeNet net(build_cnn_8x8(s, 2), "scorer");
+  std::vector<Row> rows;
+  ours(net, rows);
+  std::unique_ptr<Peer> eigen = make_eigen_cnn(s);
+  rows.push_back({"Eigen fp32", median_us([&] { eigen->run(); }), false});
+  if (std::unique_ptr<Peer> xf = make_xnnpack_cnn_f32(s)) {
+    rows.push_back({"XNNPACK fp32", median_us([&] { xf->run(); }), false});
+  }
+  report(title, cnn_macs(s), rows);
+  breakdown(net, "CNN");
+}
+
+int usage(const char* why) {
+  std::fprintf(stderr, "dodont-bench-runtime: %s (usage: dodont-bench-runtime [--seconds S])\n",
+               why);
+  return 2;
+}
+
+}  // namespace
+}  // namespace dodont::bench
+
+int main(int argc, char** argv) {
+  using namespace dodont::bench;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) {
+      char* end = nullptr;
+      g_seconds = std::strtod(argv[++i], &end);
+      if (*end != '\0' || !(g_seconds > 0 && g_seconds <= 60))
+        return usage("--seconds takes 0 < S <= 60");
+    } else {
+      std::fprintf(stderr, "dodont-bench-runtime: unknown argument '%s'\n", argv[i]);
+      return 2;
+    }
+  }
+  // one core: stay on the CPU we start on
+  cpu_set_t cpus;
+  CPU_ZERO(&cpus);
+  CPU_SET(sched_getcpu(), &cpus);
+  if (sched_setaffinity(0, sizeof cpus, &cpus) != 0) std::fprintf(stderr, "warning: not pinned\n");
+  if (!xnnpack_init()) return 1;
+  std::printf(
+      "dodont-bench-runtime: batch 1, one thread pinned to CPU %d, warm cache, median of "
+      "single-call wall times over ~%.1f s per row.\nMAC/cyc = MACs / (median x %.2f GHz, "
+      "the effective core clock; no perf counters, TSC 2.096 GHz). \"x vs P\" = P's time / "
+      "ours.\nkernel sets on this CPU:",
+      sched_getcpu(), g_seconds, kCoreGhz);
+  for (int i = 0; i < dodont::kernel_set_count(); ++i)
+    std::printf(" %s", dodont::kernel_set(i)->name);
+  std::printf(" (auto: %s)\n", dodont::kernels_auto_name());
+  bench_mlp({85, 1024, 1024, 12});
+  bench_mlp({85, 256, 256, 12});
+  bench_cnn(CnnShape{64, 64, 6, {32, 64, 128, 256}, 4, 2, {256, 256, 1}});
+  return 0;
+}
