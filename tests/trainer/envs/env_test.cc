@@ -233,3 +233,21 @@ TEST(PointMass, FullThrottleRightMovesRightAndIsBounded) {
 
 }  // namespace
 }  // namespace dodont::envs
+
+namespace dodont::envs {
+namespace {
+
+TEST(Quadruped, StandsThroughAnEpisodeAtZeroAction) {
+  // Zero action = the middle of every servo range: the legs must carry the 107 kg body.
+  Env env(load_robot(Robot::kQuadruped));
+  env.reset(1);
+  std::vector<float> zero(12, 0.0f);
+  while (!env.done()) env.step(zero);
+  EXPECT_GT(env.observation()[quadruped_obs::kTorsoUpright], 0.95f);
+  EXPECT_GT(env.observation()[quadruped_obs::kXyz + 2], 0.4f);
+  EXPECT_LT(std::hypot(env.position().x, env.position().y), 0.2);
+  EXPECT_EQ(env.simulation_warnings(), 0);
+}
+
+}  // namespace
+}  // namespace dodont::envs
