@@ -48,14 +48,17 @@ void pixel_channels(const Conv2dParams& p, const int8_t* input, const Window& wi
   const uint64_t taps = uint64_t{p.kernel_h} * row_len;
   const int8_t* w = p.weights + uint64_t{oc0} * taps;
   int32_t sums[R];
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) sums[r] = p.bias[oc0 + static_cast<uint32_t>(r)];
   int32x4_t acc[R];
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) acc[r] = vdupq_n_s32(0);
   const uint32_t run = (win.kx_hi - win.kx_lo) * p.in_c;
   for (uint32_t ky = win.ky_lo; ky < win.ky_hi; ++ky) {
     const int8_t* in = input + ((win.iy0 + ky) * p.in_w + win.ix0 + win.kx_lo) * p.in_c;
     dot_s8_lanes<R>(in, w + uint64_t{ky} * row_len + win.kx_lo * p.in_c, taps, run, acc, sums);
   }
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) sums[r] += sum_lanes(acc[r]);
   const bool all_inside =
       win.ky_lo == 0 && win.ky_hi == p.kernel_h && win.kx_lo == 0 && win.kx_hi == p.kernel_w;
@@ -70,8 +73,10 @@ void pixel_channels(const Conv2dParams& p, const int8_t* input, const Window& wi
       sum_s8<R>(wrow, taps, win.kx_lo * p.in_c, pad);
       sum_s8<R>(wrow + win.kx_hi * p.in_c, taps, (p.kernel_w - win.kx_hi) * p.in_c, pad);
     }
+#pragma GCC unroll 4
     for (int r = 0; r < R; ++r) sums[r] += p.input_zero_point * pad[r];
   }
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) {
     const uint32_t oc = oc0 + static_cast<uint32_t>(r);
     out[oc] = static_cast<int8_t>(ref::requantize_clamp(sums[r], p.multiplier[oc], p.shift[oc],

@@ -19,23 +19,28 @@ void fc16x8_rows(const FullyConnectedParams& p, const int16_t* x, uint32_t n0, i
   const uint32_t k_total = p.input_elements;
   const int8_t* w = p.weights + uint64_t{n0} * k_total;
   int64x2_t wide[R];
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) wide[r] = vdupq_n_s64(0);
   uint32_t k = 0;
   while (k_total - k >= 8) {
     const uint32_t end = k_total - k > neon::kBlock16x8 ? k + neon::kBlock16x8 : k_total;
     int32x4_t acc[R];
+#pragma GCC unroll 4
     for (int r = 0; r < R; ++r) acc[r] = vdupq_n_s32(0);
     for (; end - k >= 8; k += 8) {
       const int16x8_t xv = vld1q_s16(x + k);
+#pragma GCC unroll 4
       for (int r = 0; r < R; ++r) {
         const int16x8_t wv = vmovl_s8(vld1_s8(w + uint64_t(r) * k_total + k));
         acc[r] = vmlal_s16(acc[r], vget_low_s16(wv), vget_low_s16(xv));
         acc[r] = vmlal_s16(acc[r], vget_high_s16(wv), vget_high_s16(xv));
       }
     }
+#pragma GCC unroll 4
     for (int r = 0; r < R; ++r) wide[r] = vpadalq_s32(wide[r], acc[r]);
   }
   const int64_t* bias = static_cast<const int64_t*>(p.bias);
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) {
     const uint32_t n = n0 + static_cast<uint32_t>(r);
     const int8_t* row = w + uint64_t(r) * k_total;
@@ -58,8 +63,10 @@ void fc8x8_rows(const FullyConnectedParams& p, const int8_t* x, uint32_t n0, int
   const uint32_t k_total = p.input_elements;
   const int32_t* bias = static_cast<const int32_t*>(p.bias);
   int32_t sums[R];
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) sums[r] = bias[n0 + static_cast<uint32_t>(r)];
   neon::dot_s8<R>(x, p.weights + uint64_t{n0} * k_total, k_total, k_total, sums);
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) {
     const uint32_t n = n0 + static_cast<uint32_t>(r);
     out[n] = static_cast<int8_t>(ref::requantize_clamp(sums[r], p.multiplier[n], p.shift[n],

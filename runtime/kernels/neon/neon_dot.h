@@ -9,6 +9,9 @@
 //    e.g. -march=armv8.2-a+dotprod) SDOT adds four products straight into an int32 lane instead.
 //  - s16 x s8: one product is at most 32768 * 127 < 2^22, so an int32 lane takes at most 512 of
 //    them; the kernels fold the int32 lanes into int64 (vpadalq_s32) every kBlock16x8 inputs.
+//
+// The loops over the R rows carry `#pragma GCC unroll 4` (gcc and clang): without it gcc -O2 on
+// AArch32 keeps them as loops and the accumulators live on the stack.
 #pragma once
 
 #include <arm_neon.h>
@@ -45,6 +48,7 @@ inline void dot_s8_lanes(const int8_t* x, const int8_t* w, uint64_t w_stride, ui
   uint32_t i = 0;
   for (; len - i >= 16; i += 16) {
     const int8x16_t xv = vld1q_s8(x + i);
+#pragma GCC unroll 4
     for (int r = 0; r < R; ++r) {
       const int8x16_t wv = vld1q_s8(w + uint64_t(r) * w_stride + i);
 #if defined(__ARM_FEATURE_DOTPROD)
@@ -58,12 +62,14 @@ inline void dot_s8_lanes(const int8_t* x, const int8_t* w, uint64_t w_stride, ui
   }
   if (len - i >= 8) {
     const int8x8_t xv = vld1_s8(x + i);
+#pragma GCC unroll 4
     for (int r = 0; r < R; ++r) {
       acc[r] = vpadalq_s16(acc[r], vmull_s8(vld1_s8(w + uint64_t(r) * w_stride + i), xv));
     }
     i += 8;
   }
   if (i == len) return;
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) {
     const int8_t* row = w + uint64_t(r) * w_stride;
     int32_t s = 0;
@@ -77,8 +83,10 @@ template <int R>
 inline void dot_s8(const int8_t* x, const int8_t* w, uint64_t w_stride, uint32_t len,
                    int32_t* sums) {
   int32x4_t acc[R];
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) acc[r] = vdupq_n_s32(0);
   dot_s8_lanes<R>(x, w, w_stride, len, acc, sums);
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) sums[r] += sum_lanes(acc[r]);
 }
 
@@ -86,12 +94,15 @@ inline void dot_s8(const int8_t* x, const int8_t* w, uint64_t w_stride, uint32_t
 template <int R>
 inline void sum_s8(const int8_t* w, uint64_t w_stride, uint32_t len, int32_t* sums) {
   int32x4_t acc[R];
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) acc[r] = vdupq_n_s32(0);
   uint32_t i = 0;
   for (; len - i >= 16; i += 16) {
+#pragma GCC unroll 4
     for (int r = 0; r < R; ++r)
       acc[r] = vpadalq_s16(acc[r], vpaddlq_s8(vld1q_s8(w + uint64_t(r) * w_stride + i)));
   }
+#pragma GCC unroll 4
   for (int r = 0; r < R; ++r) {
     int32_t s = sum_lanes(acc[r]);
     const int8_t* row = w + uint64_t(r) * w_stride;
