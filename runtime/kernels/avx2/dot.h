@@ -20,9 +20,10 @@ inline const KernelSet& reference() {
   return *kernel_set(kKernelSetReference);
 }
 
-// A vpmaddwd lane adds two int16 x int16 products, |pair| <= 2 * 32768 * 127 < 2^23, so an int32
-// lane takes 256 of them before it has to be widened to int64.
-inline constexpr uint32_t kChunksPerBlock16 = 256;
+// A vpmaddwd lane adds two int16 x int16 products per chunk, |pair| <= 2 * 32768 * 127 =
+// 8323072. After 32 chunks all 8 lanes together stay below 2^31 (8 * 32 * 8323072 =
+// 2130706432), so a block of 32 chunks is summed horizontally in int32 and only then widened.
+inline constexpr uint32_t kChunksPerBlock16 = 32;
 
 // Lanes below `zeros` cleared, the others all ones; for the overlapping last chunk of a row, whose
 // leading lanes the full chunks already covered.
@@ -50,13 +51,10 @@ inline __m256i tail_8(const int8_t* x, uint32_t k) {
   return _mm256_and_si256(v, keep_from_epi8(32 - k % 32));
 }
 
-// Exact sum of eight int32 lanes.
-inline int64_t sum_epi32_wide(__m256i v) {
-  const __m256i lo = _mm256_cvtepi32_epi64(_mm256_castsi256_si128(v));
-  const __m256i hi = _mm256_cvtepi32_epi64(_mm256_extracti128_si256(v, 1));
-  const __m256i s = _mm256_add_epi64(lo, hi);
-  const __m128i t = _mm_add_epi64(_mm256_castsi256_si128(s), _mm256_extracti128_si256(s, 1));
-  return _mm_cvtsi128_si64(t) + _mm_extract_epi64(t, 1);
+// Wrapping sums of the lanes of four vectors: lane i of the result is the sum of vector i.
+inline __m128i sum4_epi32(__m256i a, __m256i b, __m256i c, __m256i d) {
+  const __m256i abcd = _mm256_hadd_epi32(_mm256_hadd_epi32(a, b), _mm256_hadd_epi32(c, d));
+  return _mm_add_epi32(_mm256_castsi256_si128(abcd), _mm256_extracti128_si256(abcd, 1));
 }
 
 // Sums of R rows (row r at w + r * stride) with x[0, k), exact in int64; k >= 16.
@@ -86,14 +84,15 @@ inline void dot_rows_16x8(const int8_t* w, uint64_t stride, const int16_t* x, ui
         acc[r] = _mm256_add_epi32(acc[r], _mm256_madd_epi16(_mm256_cvtepi8_epi16(wb), xtail));
       }
     }
-    for (int r = 0; r < R; ++r) sums[r] += sum_epi32_wide(acc[r]);
+    if constexpr (R == 4) {
+      alignas(16) int32_t t[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(t), sum4_epi32(acc[0], acc[1], acc[2], acc[3]));
+      for (int r = 0; r < 4; ++r) sums[r] += t[r];
+    } else {
+      for (int r = 0; r < R; ++r)
+        sums[r] += _mm_cvtsi128_si32(sum4_epi32(acc[r], acc[r], acc[r], acc[r]));
+    }
   }
-}
-
-// Wrapping sums of the lanes of four vectors: lane i of the result is the sum of vector i.
-inline __m128i sum4_epi32(__m256i a, __m256i b, __m256i c, __m256i d) {
-  const __m256i abcd = _mm256_hadd_epi32(_mm256_hadd_epi32(a, b), _mm256_hadd_epi32(c, d));
-  return _mm_add_epi32(_mm256_castsi256_si128(abcd), _mm256_extracti128_si256(abcd, 1));
 }
 
 // Sums of R rows with int8 x[0, k), modulo 2^32 (the exact int32 accumulator once the bias is

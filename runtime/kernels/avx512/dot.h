@@ -21,25 +21,16 @@ namespace dodont::avx512 {
 
 void conv2d_8x8(const Conv2dParams& p, const int8_t* in, int8_t* out);
 
-// A vpdpwssd lane adds two int16 x int16 products per instruction, |pair| < 2^23, so an int32
-// lane takes 256 instructions before it has to be widened to int64.
-inline constexpr uint32_t kChunksPerBlock16 = 256;
+// A vpdpwssd lane adds two int16 x int16 products per chunk, |pair| <= 2 * 32768 * 127 =
+// 8323072. After 16 chunks all 16 lanes together stay below 2^31 (16 * 16 * 8323072 =
+// 2130706432), so a block of 16 chunks is summed horizontally in int32 and only then widened.
+inline constexpr uint32_t kChunksPerBlock16 = 16;
 
 inline __mmask32 mask32(uint32_t n) {
   return n >= 32 ? ~__mmask32{0} : (__mmask32{1} << n) - 1;
 }
 inline __mmask64 mask64(uint32_t n) {
   return n >= 64 ? ~__mmask64{0} : (__mmask64{1} << n) - 1;
-}
-
-// Exact sum of sixteen int32 lanes.
-inline int64_t sum_epi32_wide(__m512i v) {
-  const __m512i lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(v));
-  const __m512i hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(v, 1));
-  const __m512i s = _mm512_add_epi64(lo, hi);
-  const __m256i h = _mm256_add_epi64(_mm512_castsi512_si256(s), _mm512_extracti64x4_epi64(s, 1));
-  const __m128i t = _mm_add_epi64(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
-  return _mm_cvtsi128_si64(t) + _mm_extract_epi64(t, 1);
 }
 
 // Wrapping lane sums of four vectors: lane i of the result is the sum of vector i.
@@ -84,7 +75,13 @@ inline void dot_rows_16x8(const int8_t* w, uint64_t stride, const int16_t* x, ui
         acc[r] = _mm512_dpwssd_epi32(acc[r], _mm512_cvtepi8_epi16(wb), xv);
       }
     }
-    for (int r = 0; r < R; ++r) sums[r] += sum_epi32_wide(acc[r]);
+    if constexpr (R == 4) {
+      alignas(16) int32_t t[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(t), sum4_epi32(acc[0], acc[1], acc[2], acc[3]));
+      for (int r = 0; r < 4; ++r) sums[r] += t[r];
+    } else {
+      for (int r = 0; r < R; ++r) sums[r] += static_cast<int32_t>(sum_epi32(acc[r]));
+    }
   }
 }
 
