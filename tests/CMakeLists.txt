@@ -11,6 +11,7 @@ add_subdirectory(runtime)
 add_subdirectory(golden)
 add_subdirectory(fuzz)
 add_subdirectory(package)
+add_subdirectory(tools)
 
 # Folders that land with their issues (firmware_host, trainer, integration).
 foreach(dir firmware_host trainer integration)

@@ -131,7 +131,7 @@ void run_op(const Model& m, State& s, const KernelSet& k, const OpView& o) {
       uint64_t at = 0;
       for (uint32_t i = 0; i < o.input_count; ++i) {
         const ValueView v = model_value(m, o.inputs[i]);
-        std::memcpy(y + at, value_ptr(m, s, o.inputs[i]), v.bytes);
+        std::memcpy(y + at, value_ptr(m, s, o.inputs[i]), static_cast<size_t>(v.bytes));
         at += v.bytes;
       }
       return;
@@ -200,7 +200,8 @@ Status model_selftest(const Model& m, State& s, Error* err) {
       for (uint32_t i = 0; i < g.input_count; ++i) {
         const ValueView v = model_value(m, g.inputs[i]);
         const uint8_t* src = static_cast<const uint8_t*>(model_tensor(m, st.input_tensors[i]).data);
-        std::memcpy(graph_input(m, s, st.graph, i), src + uint64_t{vec} * v.bytes, v.bytes);
+        std::memcpy(graph_input(m, s, st.graph, i), src + uint64_t{vec} * v.bytes,
+                    static_cast<size_t>(v.bytes));
       }
       graph_run(m, s, st.graph);
       for (uint32_t o = 0; o < g.output_count; ++o) {
@@ -209,7 +210,7 @@ Status model_selftest(const Model& m, State& s, Error* err) {
             static_cast<const uint8_t*>(model_tensor(m, st.output_tensors[o]).data) +
             uint64_t{vec} * v.bytes;
         const uint8_t* got = static_cast<const uint8_t*>(graph_output(m, s, st.graph, o));
-        if (std::memcmp(want, got, v.bytes) == 0) continue;
+        if (std::memcmp(want, got, static_cast<size_t>(v.bytes)) == 0) continue;
         const size_t size = dtype_size(v.dtype);
         uint64_t e = 0;
         while (std::memcmp(want + e * size, got + e * size, size) == 0) ++e;

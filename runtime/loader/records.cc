@@ -162,6 +162,8 @@ bool meta_decode(const uint8_t* p, uint64_t remaining, MetaView* out, uint64_t* 
   }
   if (value_bytes > remaining - at) return false;
   v.value = p + at;
+  v.raw = p + 8 + key_bytes;
+  v.raw_bytes = at + value_bytes - 8 - key_bytes;
   *out = v;
   *entry_bytes = at + value_bytes;
   return true;

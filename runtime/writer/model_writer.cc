@@ -96,6 +96,10 @@ void ModelWriter::set_array_string(const std::string& k, const std::vector<std::
   set_meta(k, MetaType::kArray, std::move(b));
 }
 
+void ModelWriter::set_raw(const std::string& k, uint32_t type, const uint8_t* raw, uint64_t raw_bytes) {
+  set_meta(k, static_cast<MetaType>(type), std::vector<uint8_t>(raw, raw + raw_bytes));
+}
+
 uint32_t ModelWriter::add_tensor(const std::string& name, DType dtype,
                                  const std::vector<uint32_t>& dims, const void* data) {
   uint64_t elements = 1;

@@ -38,6 +38,9 @@ class ModelWriter {
   void set_array_i32(const std::string& key, const std::vector<int32_t>& v);
   void set_array_f32(const std::string& key, const std::vector<float>& v);
   void set_array_string(const std::string& key, const std::vector<std::string>& v);
+  // Copies an entry as encoded in a file (MetaView::type and raw bytes), e.g. from a checkpoint
+  // into the deployable exported from it.
+  void set_raw(const std::string& key, uint32_t type, const uint8_t* raw, uint64_t raw_bytes);
 
   // Adds a tensor (data copied, dims outermost first) and returns its handle for OpSpec::tensors.
   uint32_t add_tensor(const std::string& name, format::DType dtype,

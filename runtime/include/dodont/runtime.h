@@ -106,6 +106,8 @@ struct MetaView {
   uint32_t array_type;  // element type when type is kArray
   uint32_t count;       // string bytes, array elements, 1 for scalars
   const uint8_t* value; // first byte of the value (after the length fields)
+  const uint8_t* raw;   // the value as encoded (after the type field), for copying entries
+  uint64_t raw_bytes;
 };
 
 // A loaded, validated model: a view of the file's bytes (the immutable half, like mjModel).

@@ -1,0 +1,107 @@
+// dodont-export: float checkpoints to fixed-point model files (quantize), and random checkpoints of a
+// given architecture with calibration data (synth).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+
+#include "dodont/model_writer.h"
+#include "export/export.h"
+#include "export/synth.h"
+
+namespace {
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "dodont-export: %s\n", message.c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace dodont;
+  using namespace dodont::exporter;
+  CLI::App app{
+      "dodont-export: turn float checkpoints into fixed-point model files.\n\n"
+      "Examples:\n"
+      "  dodont-export synth --graph policy --arch mlp:85-1024-1024-12 --skill-dim 2 --seed 1 \\\n"
+      "      -o policy.ckpt --calib-out policy.calib\n"
+      "  dodont-export quantize policy.ckpt --calib policy.calib -o policy.ddnt --report report.json\n"
+      "  dodont-export synth --graph instruction --arch cnn:64x64x6:32-64-128-256:256-256-1 \\\n"
+      "      -o scorer.ckpt --calib-out scorer.calib --calib-rows 64"};
+  app.require_subcommand(1);
+
+  ExportOptions options;
+  std::string checkpoint, calib_path, out, report_path;
+  bool force = false;
+  CLI::App* quantize = app.add_subcommand("quantize", "quantise every float graph of CHECKPOINT");
+  quantize->add_option("CHECKPOINT", checkpoint, "f32 checkpoint (dodont.kind = checkpoint)")->required();
+  quantize->add_option("--calib", calib_path, "calibration data (dodont.kind = calibration)")->required();
+  quantize->add_option("-o,--output", out, "deployable model file to write")->required();
+  quantize->add_option("--report", report_path, "also write the accuracy report as JSON");
+  quantize->add_option("--percentile", options.quantize.percentile,
+                       "calibration range: percentile of |x| (100 = min/max)")
+      ->check(CLI::Range(50.0, 100.0));
+  quantize->add_option("--headroom", options.quantize.headroom,
+                       "16x8: scales cover this multiple of the calibrated range (default 1.5)")
+      ->check(CLI::Range(1.0, 16.0));
+  quantize->add_option("--max-action-error", options.max_action_error,
+                       "policy/controller: max |action error| as a fraction of the range (default 0.02)")
+      ->check(CLI::Range(0.0, 1.0));
+  quantize->add_option("--min-agreement", options.min_agreement,
+                       "safety/instruction: minimum fraction of agreeing decisions (default 0.99)")
+      ->check(CLI::Range(0.0, 1.0));
+  quantize->add_flag("--force", force, "write the model even when the accuracy check fails");
+
+  SynthSpec spec;
+  std::string calib_out;
+  CLI::App* synth = app.add_subcommand("synth", "write a random f32 checkpoint of a given architecture");
+  synth->add_option("--graph", spec.graph, "policy, phi, instruction, safety or controller");
+  synth->add_option("--arch", spec.arch, "mlp:IN-H1-...-OUT or cnn:HxWxC:C1-...-Ck:F1-...-OUT")->required();
+  synth->add_option("--skill-dim", spec.skill_dim, "mlp: the last D inputs form a second input (the skill)");
+  synth->add_option("--seed", spec.seed, "random seed");
+  synth->add_option("-o,--output", out, "checkpoint file to write")->required();
+  synth->add_option("--calib-out", calib_out, "also write matching random calibration data");
+  synth->add_option("--calib-rows", spec.calib_rows, "calibration rows (default 512)")->check(CLI::Range(1u, 1u << 20));
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "dodont-export: %s (see --help)\n", e.what());
+    return 2;
+  }
+  std::string error;
+  if (synth->parsed()) {
+    std::vector<uint8_t> bytes;
+    CalibrationSet calib;
+    if (!synth_checkpoint(spec, &bytes, calib_out.empty() ? nullptr : &calib, &error)) return fail(error);
+    if (!write_file_atomic(out, bytes, &error)) return fail(error);
+    if (!calib_out.empty() && !write_calibration(calib_out, calib, &error)) return fail(error);
+    std::printf("wrote %s (%zu bytes)%s\n", out.c_str(), bytes.size(),
+                calib_out.empty() ? "" : (" and " + calib_out).c_str());
+    return 0;
+  }
+  std::vector<uint64_t> storage;
+  size_t size = 0;
+  if (!read_file_aligned(checkpoint, &storage, &size, &error)) return fail(error);
+  const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
+  const std::vector<uint8_t> bytes(p, p + size);
+  CalibrationSet calib;
+  if (!read_calibration(calib_path, &calib, &error)) return fail(error);
+  std::vector<uint8_t> model;
+  Report report;
+  if (!export_model(bytes, calib, options, &model, &report, &error)) return fail(checkpoint + ": " + error);
+  std::fputs(report.to_table().c_str(), stdout);
+  if (!report_path.empty()) {
+    std::ofstream f(report_path);
+    f << report.to_json();
+    if (!f) return fail(report_path + ": cannot write the report");
+  }
+  if (!report.pass && !force) {
+    return fail("accuracy check failed; " + out + " not written (use --force to write it anyway)");
+  }
+  if (!write_file_atomic(out, model, &error)) return fail(error);
+  std::printf("wrote %s (%zu bytes)\n", out.c_str(), model.size());
+  return report.pass ? 0 : 3;
+}

@@ -1,0 +1,265 @@
+// The exporter's pipeline: load the checkpoint, quantise each float graph, write the deployable
+// with its metadata and self-tests, then measure it against float on held-out rows.
+#include "export/export.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <iomanip>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace dodont::exporter {
+
+using namespace format;
+
+namespace {
+
+struct AlignedModel {
+  std::vector<uint64_t> words;
+  Model model{};
+  bool load(const std::vector<uint8_t>& bytes, std::string* error, const std::string& what) {
+    words.assign(bytes.size() / 8 + 1, 0);
+    std::memcpy(words.data(), bytes.data(), bytes.size());
+    Error err;
+    if (model_load(reinterpret_cast<const uint8_t*>(words.data()), bytes.size(), &model, &err) != Status::kOk) {
+      *error = what + ": " + err.message;
+      return false;
+    }
+    return true;
+  }
+};
+
+bool reserved_key(const std::string& key) {
+  return key == "dodont.kind" || key == "dodont.producer" || key == "dodont.exporter" ||
+         key == "dodont.source_checkpoint_crc32c" || key.find(".input") != std::string::npos ||
+         key.find(".output") != std::string::npos;
+}
+
+double meta_f32_or(const Model& m, const char* key, double fallback) {
+  const uint32_t i = model_find_meta(m, key);
+  if (i == kNone) return fallback;
+  const MetaView v = model_meta(m, i);
+  if (v.type != static_cast<uint32_t>(MetaType::kF32)) return fallback;
+  const uint32_t bits = load_u32(v.value);
+  float f;
+  std::memcpy(&f, &bits, 4);
+  return f;
+}
+
+void set_io_metadata(ModelWriter& w, const QuantizedGraph& q, const FloatGraph& fg) {
+  const GraphView& g = fg.graph();
+  const auto put = [&](const std::string& key, uint32_t v) {
+    const ValueQuant& vq = q.quant[v - g.first_value];
+    w.set_array_f32(key + ".scale", std::vector<float>(vq.scale.begin(), vq.scale.end()));
+    w.set_array_i32(key + ".zero_point", vq.zero_point);
+  };
+  for (uint32_t i = 0; i < g.input_count; ++i) put(q.name + ".input" + std::to_string(i), g.inputs[i]);
+  for (uint32_t i = 0; i < g.output_count; ++i) put(q.name + ".output" + std::to_string(i), g.outputs[i]);
+}
+
+}  // namespace
+
+bool export_model(const std::vector<uint8_t>& checkpoint_bytes, const CalibrationSet& calib,
+                  const ExportOptions& options, std::vector<uint8_t>* model_bytes, Report* report,
+                  std::string* error) {
+  AlignedModel ckpt;
+  if (!ckpt.load(checkpoint_bytes, error, "checkpoint")) return false;
+  const Model& m = ckpt.model;
+  const char* kind = nullptr;
+  uint32_t kind_bytes = 0;
+  if (!model_meta_string(m, "dodont.kind", &kind, &kind_bytes) || std::string(kind, kind_bytes) != "checkpoint") {
+    *error = "checkpoint: dodont.kind is not \"checkpoint\" (already exported, or not a checkpoint)";
+    return false;
+  }
+  std::vector<uint32_t> graphs;
+  for (uint32_t g = 0; g < m.graph_count; ++g) {
+    if (model_graph(m, g).flags & kGraphFlagFloat) graphs.push_back(g);
+  }
+  if (graphs.empty()) {
+    *error = "checkpoint: no float graph to export";
+    return false;
+  }
+
+  ModelWriter w;
+  for (uint32_t i = 0; i < m.metadata_count; ++i) {  // carry the checkpoint's own metadata over
+    const MetaView v = model_meta(m, i);
+    const std::string key(reinterpret_cast<const char*>(v.key), v.key_bytes);
+    if (!reserved_key(key)) w.set_raw(key, v.type, v.raw, v.raw_bytes);
+  }
+  w.set_string("dodont.kind", "deployable");
+  w.set_string("dodont.producer", kExporterVersion);
+  w.set_string("dodont.exporter", kExporterVersion);
+  w.set_u32("dodont.source_checkpoint_crc32c", load_u32(m.file + header::kCrc32c));
+
+  std::vector<FloatGraph> fgs(graphs.size());
+  std::vector<QuantizedGraph> qs(graphs.size());
+  std::vector<InputRows> held(graphs.size());
+  for (size_t i = 0; i < graphs.size(); ++i) {
+    if (!fgs[i].init(m, graphs[i], error)) return false;
+    const std::string name = fgs[i].graph().name;
+    const auto it = calib.graphs.find(name);
+    if (it == calib.graphs.end() || it->second.empty()) {
+      *error = "calibration data has no rows for graph '" + name + "'";
+      return false;
+    }
+    const InputRows& rows = it->second;
+    size_t n_held = static_cast<size_t>(std::ceil(static_cast<double>(rows.size()) * options.held_out_fraction));
+    n_held = std::clamp<size_t>(n_held, 1, rows.size());
+    const size_t n_cal = rows.size() > n_held ? rows.size() - n_held : rows.size();
+    const InputRows cal(rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(n_cal));
+    held[i] = InputRows(rows.end() - static_cast<std::ptrdiff_t>(n_held), rows.end());
+    if (!quantize_graph(fgs[i], cal, held[i], options.quantize, w, &qs[i], error)) return false;
+    set_io_metadata(w, qs[i], fgs[i]);
+  }
+  if (!w.finish(model_bytes, error)) return false;
+
+  // accuracy on held-out rows: every layer, dequantised, against float
+  AlignedModel dep;
+  if (!dep.load(*model_bytes, error, "exported model")) return false;
+  std::vector<uint64_t> arena_words(dep.model.arena_bytes / 8 + 16);
+  uint8_t* arena = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
+  State s;
+  Error err;
+  if (state_init(dep.model, arena, dep.model.arena_bytes, KernelChoice::kAuto, &s, &err) != Status::kOk) {
+    *error = err.message;
+    return false;
+  }
+  *report = Report{};
+  for (size_t i = 0; i < graphs.size(); ++i) {
+    FloatGraph& fg = fgs[i];
+    const QuantizedGraph& q = qs[i];
+    const GraphView fgv = fg.graph();
+    const uint32_t ig = model_find_graph(dep.model, q.name.c_str());
+    const GraphView igv = model_graph(dep.model, ig);
+    std::map<uint32_t, uint32_t> float_of_int;  // int graph-local value -> float graph-local value
+    for (uint32_t v = 0; v < fgv.value_count; ++v) float_of_int[q.int_value[v]] = v;
+    GraphReport gr;
+    gr.graph = q.name;
+    gr.mode = q.is16 ? "16x8" : "8x8";
+    gr.held_out_rows = static_cast<uint32_t>(held[i].size());
+    std::vector<LayerAccuracy> acc(fgv.value_count);
+    std::vector<double> sum_err(fgv.value_count, 0), count(fgv.value_count, 0);
+    const uint32_t out_v = fgv.outputs[0] - fgv.first_value;
+    const bool is_action = q.name == "policy" || q.name == "controller";
+    const bool is_decision = q.name == "safety" || q.name == "instruction";
+    gr.threshold = meta_f32_or(m, "dodont.safety_threshold", 0.5);
+    double out_lo = 1e300, out_hi = -1e300;
+    uint64_t agree = 0, decisions = 0;
+    for (const auto& row : held[i]) {
+      fg.run(row);
+      for (uint32_t in = 0; in < fgv.input_count; ++in) {
+        const std::vector<uint8_t> b = quantize_inputs(q, fg, in, row[in]);
+        std::memcpy(graph_input(dep.model, s, ig, in), b.data(), b.size());
+      }
+      for (uint32_t k = 0; k < igv.op_count; ++k) {
+        graph_run_op(dep.model, s, ig, k);
+        const uint32_t iv = model_op(dep.model, igv.first_op + k).output;
+        const auto f = float_of_int.find(iv - igv.first_value);
+        if (f == float_of_int.end()) continue;  // an inserted requantize
+        const uint32_t v = f->second;
+        const ValueQuant& vq = q.quant[v];
+        const void* data = value_data(dep.model, s, iv);
+        const std::vector<double>& ref = fg.value(q.compare_to[v]);
+        for (size_t e = 0; e < ref.size(); ++e) {
+          const int32_t qv = q.is16 ? static_cast<const int16_t*>(data)[e] : static_cast<const int8_t*>(data)[e];
+          const double real = (qv - vq.zero_point[e]) * vq.scale[e];
+          const double d = std::fabs(real - ref[e]);
+          acc[v].max_abs_error = std::max(acc[v].max_abs_error, d);
+          acc[v].float_abs_max = std::max(acc[v].float_abs_max, std::fabs(ref[e]));
+          sum_err[v] += d;
+          count[v] += 1;
+          if (v == out_v) {
+            out_lo = std::min(out_lo, ref[e]);
+            out_hi = std::max(out_hi, ref[e]);
+            if (is_action) gr.action_max_error = std::max(gr.action_max_error, d);
+            if (is_decision && e == 0) {
+              ++decisions;
+              agree += (real >= gr.threshold) == (ref[e] >= gr.threshold);
+            }
+          }
+        }
+      }
+    }
+    for (uint32_t v = 0; v < fgv.value_count; ++v) {
+      if (q.layer_name[v] == "input") continue;
+      acc[v].layer = q.layer_name[v];
+      acc[v].mean_abs_error = count[v] ? sum_err[v] / count[v] : 0;
+      gr.layers.push_back(acc[v]);
+    }
+    std::sort(gr.layers.begin(), gr.layers.end(), [](const LayerAccuracy& a, const LayerAccuracy& b) {
+      return std::stoi(a.layer.substr(2)) < std::stoi(b.layer.substr(2));
+    });
+    if (is_action) {
+      gr.check = "action";
+      // a tanh output spans [-1, 1]; otherwise the float outputs' observed span
+      const uint32_t producer_op = [&] {
+        for (uint32_t k = 0; k < fgv.op_count; ++k) {
+          if (model_op(m, fgv.first_op + k).output == fgv.outputs[0]) return model_op(m, fgv.first_op + k).op;
+        }
+        return 0u;
+      }();
+      gr.action_range = producer_op == static_cast<uint32_t>(OpType::kTanh) ? 2.0 : std::max(out_hi - out_lo, 1e-12);
+      gr.pass = gr.action_max_error <= options.max_action_error * gr.action_range;
+    } else if (is_decision) {
+      gr.check = "decision";
+      gr.agreement = decisions ? static_cast<double>(agree) / static_cast<double>(decisions) : 1.0;
+      gr.pass = gr.agreement >= options.min_agreement;
+    }
+    report->pass = report->pass && gr.pass;
+    report->graphs.push_back(gr);
+  }
+  return true;
+}
+
+std::string Report::to_json() const {
+  nlohmann::ordered_json j;
+  j["pass"] = pass;
+  j["graphs"] = nlohmann::ordered_json::array();
+  for (const GraphReport& g : graphs) {
+    nlohmann::ordered_json jg;
+    jg["graph"] = g.graph;
+    jg["mode"] = g.mode;
+    jg["held_out_rows"] = g.held_out_rows;
+    jg["layers"] = nlohmann::ordered_json::array();
+    for (const LayerAccuracy& l : g.layers) {
+      jg["layers"].push_back({{"layer", l.layer}, {"max_abs_error", l.max_abs_error},
+                              {"mean_abs_error", l.mean_abs_error}, {"float_abs_max", l.float_abs_max}});
+    }
+    if (g.check == "action") {
+      jg["action"] = {{"range", g.action_range}, {"max_abs_error", g.action_max_error},
+                      {"max_error_fraction", g.action_max_error / g.action_range}};
+    } else if (g.check == "decision") {
+      jg["decision"] = {{"threshold", g.threshold}, {"agreement", g.agreement}};
+    }
+    jg["pass"] = g.pass;
+    j["graphs"].push_back(jg);
+  }
+  return j.dump(2) + "\n";
+}
+
+std::string Report::to_table() const {
+  std::ostringstream o;
+  o << std::setprecision(4);
+  for (const GraphReport& g : graphs) {
+    o << "graph '" << g.graph << "' (" << g.mode << ", " << g.held_out_rows << " held-out rows)\n";
+    o << "  " << std::left << std::setw(24) << "layer" << std::right << std::setw(12) << "max|err|"
+      << std::setw(12) << "mean|err|" << std::setw(12) << "max|float|" << "\n";
+    for (const LayerAccuracy& l : g.layers) {
+      o << "  " << std::left << std::setw(24) << l.layer << std::right << std::setw(12) << l.max_abs_error
+        << std::setw(12) << l.mean_abs_error << std::setw(12) << l.float_abs_max << "\n";
+    }
+    if (g.check == "action") {
+      o << "  action error: max " << g.action_max_error << " of range " << g.action_range << " = "
+        << 100.0 * g.action_max_error / g.action_range << " % -> " << (g.pass ? "pass" : "FAIL") << "\n";
+    } else if (g.check == "decision") {
+      o << "  decisions at threshold " << g.threshold << ": " << 100.0 * g.agreement << " % agree -> "
+        << (g.pass ? "pass" : "FAIL") << "\n";
+    }
+  }
+  o << "accuracy: " << (pass ? "pass" : "FAIL") << "\n";
+  return o.str();
+}
+
+}  // namespace dodont::exporter

@@ -1,0 +1,51 @@
+// The exporter: an f32 checkpoint and calibration data in, one deployable fixed-point model file and
+// an accuracy report out.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "export/quantize.h"
+
+namespace dodont::exporter {
+
+inline constexpr const char* kExporterVersion = "dodont-export 0.1.0";
+
+struct ExportOptions {
+  QuantizeOptions quantize;
+  double max_action_error = 0.02;  // policy/controller: max |Δa| as a fraction of the action range
+  double min_agreement = 0.99;     // safety/instruction: decisions that agree at the threshold
+  double held_out_fraction = 0.2;  // of the calibration rows, kept for the report and self-tests
+};
+
+// Accuracy of one layer (a value written by an op) against float, on held-out rows, in real units.
+struct LayerAccuracy {
+  std::string layer;
+  double max_abs_error = 0, mean_abs_error = 0, float_abs_max = 0;
+};
+
+struct GraphReport {
+  std::string graph, mode;
+  uint32_t held_out_rows = 0;
+  std::vector<LayerAccuracy> layers;
+  std::string check;  // "action" (policy, controller), "decision" (safety, instruction) or ""
+  double action_range = 0, action_max_error = 0;  // real units
+  double threshold = 0, agreement = 1;
+  bool pass = true;
+};
+
+struct Report {
+  std::vector<GraphReport> graphs;
+  bool pass = true;
+  std::string to_json() const;
+  std::string to_table() const;
+};
+
+// Quantises every float graph of the checkpoint. Returns false with one line when an input is bad;
+// a model that fails the accuracy thresholds is still returned (report.pass says so).
+bool export_model(const std::vector<uint8_t>& checkpoint, const CalibrationSet& calib,
+                  const ExportOptions& options, std::vector<uint8_t>* model, Report* report,
+                  std::string* error);
+
+}  // namespace dodont::exporter
