@@ -35,63 +35,50 @@ double seconds_since(Clock::time_point t0) {
 struct Figures {
   double env_steps_per_s;      // env steps (action repeat and sub-steps inside), resets included
   double reset_ms;             // mean reset() time
+  double step_only_per_s;      // env steps/s with the reset time left out
   double raw_env_steps_per_s;  // the same physics steps by bare mj_step, resets excluded
 };
 
-// One timing run: `episodes` env episodes with uniform random actions, then the same trajectories
-// (same start states, same ctrl) replayed with bare mj_step: no observation, no reward, no reset.
+// One timing run of `episodes` episodes with uniform random actions. Each episode runs twice from
+// the same start (the whole mjData copied after reset): through the env, and replayed with bare
+// mj_step and the same ctrl (no observation, no reward, no reset).
 Figures measure_once(const std::shared_ptr<const dodont::envs::RobotModel>& model, int episodes) {
   const auto& spec = model->spec();
   const mjModel* m = model->mj();
   Env env(model);
+  mjData* raw = mj_makeData(m);
   Rng rng(1);
   const size_t nu = static_cast<size_t>(spec.action_dim);
   const size_t steps = static_cast<size_t>(spec.episode_steps);
-  std::vector<float> actions(static_cast<size_t>(episodes) * steps * nu);
-  for (float& a : actions) a = static_cast<float>(rng.uniform(-1.0, 1.0));
-  // Start states of each episode, for the replay.
-  std::vector<mjtNum> qpos(static_cast<size_t>(episodes * m->nq));
-  std::vector<mjtNum> qvel(static_cast<size_t>(episodes * m->nv));
-  std::vector<mjtNum> act(static_cast<size_t>(episodes * m->na));
+  const int physics_per_step = spec.control_substeps * spec.action_repeat;
+  std::vector<float> actions(steps * nu);
 
-  double reset_s = 0.0;
-  auto t0 = Clock::now();
+  double env_s = 0.0, reset_s = 0.0, raw_s = 0.0;
   for (int e = 0; e < episodes; ++e) {
-    auto r0 = Clock::now();
+    for (float& a : actions) a = static_cast<float>(rng.uniform(-1.0, 1.0));
+    auto t0 = Clock::now();
     env.reset(rng);
-    reset_s += seconds_since(r0);
-    const mjData* d = env.mj_data();
-    std::copy(d->qpos, d->qpos + m->nq, qpos.begin() + e * m->nq);
-    std::copy(d->qvel, d->qvel + m->nv, qvel.begin() + e * m->nv);
-    std::copy(d->act, d->act + m->na, act.begin() + e * m->na);
+    reset_s += seconds_since(t0);
+    mj_copyData(raw, m, env.mj_data());
     for (size_t t = 0; t < steps; ++t) {
-      env.step(
-          std::span<const float>(actions).subspan((static_cast<size_t>(e) * steps + t) * nu, nu));
+      env.step(std::span<const float>(actions).subspan(t * nu, nu));
     }
-  }
-  double env_s = seconds_since(t0);
+    env_s += seconds_since(t0);
 
-  mjData* d = mj_makeData(m);
-  double raw_s = 0.0;
-  for (int e = 0; e < episodes; ++e) {
-    mj_resetData(m, d);
-    std::copy(qpos.begin() + e * m->nq, qpos.begin() + (e + 1) * m->nq, d->qpos);
-    std::copy(qvel.begin() + e * m->nv, qvel.begin() + (e + 1) * m->nv, d->qvel);
-    std::copy(act.begin() + e * m->na, act.begin() + (e + 1) * m->na, d->act);
-    auto r0 = Clock::now();
+    t0 = Clock::now();
     for (size_t t = 0; t < steps; ++t) {
-      const float* a = actions.data() + (static_cast<size_t>(e) * steps + t) * nu;
+      const float* a = actions.data() + t * nu;
       for (int u = 0; u < m->nu; ++u) {
         double lo = m->actuator_ctrlrange[2 * u], hi = m->actuator_ctrlrange[2 * u + 1];
-        d->ctrl[u] = lo + 0.5 * (a[u] + 1.0) * (hi - lo);
+        raw->ctrl[u] = lo + 0.5 * (a[u] + 1.0) * (hi - lo);
       }
-      for (int k = 0; k < spec.control_substeps * spec.action_repeat; ++k) mj_step(m, d);
+      for (int k = 0; k < physics_per_step; ++k) mj_step(m, raw);
     }
-    raw_s += seconds_since(r0);
+    raw_s += seconds_since(t0);
   }
-  mj_deleteData(d);
+  mj_deleteData(raw);
   double n = static_cast<double>(episodes) * static_cast<double>(steps);
-  return Figures{n / env_s, 1e3 * reset_s / episodes, n / raw_s};
+  return Figures{n / env_s, 1e3 * reset_s / episodes, n / (env_s - reset_s), n / raw_s};
 }
 
 // Median of three runs per figure: the machine is shared, single runs are noisy.
@@ -106,7 +93,7 @@ Figures measure(Robot robot, int episodes) {
     return v[1];
   };
   return Figures{median(&Figures::env_steps_per_s), median(&Figures::reset_ms),
-                 median(&Figures::raw_env_steps_per_s)};
+                 median(&Figures::step_only_per_s), median(&Figures::raw_env_steps_per_s)};
 }
 
 [[noreturn]] void usage_error(const char* message) {
@@ -147,14 +134,16 @@ int main(int argc, char** argv) {
   }
   try {
     std::printf("%d episodes x 200 steps per run, median of 3 runs\n", episodes);
-    std::printf("%-11s %8s %13s %10s %19s %8s\n", "robot", "physics", "env steps/s", "reset ms",
-                "raw mj_step (env/s)", "env/raw");
+    std::printf("%-11s %8s %13s %10s %13s %19s %8s %13s\n", "robot", "physics", "env steps/s",
+                "reset ms", "steps only/s", "raw mj_step (env/s)", "env/raw", "steps only/raw");
     for (Robot r : robots) {
       const auto& spec = dodont::envs::robot_spec(r);
       Figures f = measure(r, episodes);
-      std::printf("%-11s %8d %13.0f %10.3f %19.0f %8.3f\n", spec.name,
+      std::printf("%-11s %8d %13.0f %10.3f %13.0f %19.0f %8.3f %13.3f\n", spec.name,
                   spec.control_substeps * spec.action_repeat, f.env_steps_per_s, f.reset_ms,
-                  f.raw_env_steps_per_s, f.env_steps_per_s / f.raw_env_steps_per_s);
+                  f.step_only_per_s, f.raw_env_steps_per_s,
+                  f.env_steps_per_s / f.raw_env_steps_per_s,
+                  f.step_only_per_s / f.raw_env_steps_per_s);
     }
   } catch (const dodont::envs::EnvError& e) {
     std::fprintf(stderr, "dodont_env_bench: %s\n", e.what());
