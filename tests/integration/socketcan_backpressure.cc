@@ -76,6 +76,7 @@ void check_enobufs() {
                errno_text(b.error));
   checks.check("exactly the queue limit was accepted before", b.written == kLimit,
                std::to_string(b.written) + " accepted");
+  std::printf("info ENOBUFS after %u accepted frames (netem limit %u)\n", b.written, kLimit);
   checks.check("poll() reports POLLOUT although the queue is full", writable_now(tx.get(), 0));
   const canfd_frame again = numbered(999);
   errno = 0;
@@ -115,6 +116,10 @@ void check_eagain() {
   checks.check("write fails with EAGAIN once the send buffer is full",
                b.error == EAGAIN && b.written > 0 && b.written < 10000,
                errno_text(b.error) + " after " + std::to_string(b.written));
+  int sndbuf = 0;
+  socklen_t len = sizeof sndbuf;
+  getsockopt(tx.get(), SOL_SOCKET, SO_SNDBUF, &sndbuf, &len);
+  std::printf("info EAGAIN after %u frames with SO_SNDBUF %d bytes\n", b.written, sndbuf);
   checks.check("poll() gives no POLLOUT while the queue is stuck (200 ms)",
                !writable_now(tx.get(), 200));
   checks.check("plug released", release_plug(kLink).empty());
@@ -192,6 +197,8 @@ void check_receive_overflow() {
         std::memcpy(&dropped, CMSG_DATA(c), 4);
     }
   }
+  std::printf("info receive overflow: %u of %u frames received, %u dropped\n", received, kSent + 1,
+              dropped);
   checks.check("receive buffer overflowed (frames dropped)", dropped > 0 && received < kSent + 1,
                std::to_string(received) + " received, " + std::to_string(dropped) + " dropped");
   checks.check("received + SO_RXQ_OVFL drop count == frames sent", received + dropped == kSent + 1,

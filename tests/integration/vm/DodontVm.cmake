@@ -44,12 +44,17 @@ function(dodont_vm_test)
                        FIXTURES_REQUIRED dodont_vm PROCESSORS 2)
 endfunction()
 
-# A program that runs inside the VM: linked statically, so the guest needs no libraries.
+# A program that runs inside the VM: linked statically, so the guest needs no libraries. Where the
+# directory carries sanitizer or fuzzer link flags (which cannot link statically) it stays dynamic,
+# and run.sh copies its libraries into the guest instead.
 # dodont_vm_executable(target sources... [LIBS libs...])
 function(dodont_vm_executable target)
   cmake_parse_arguments(E "" "" "LIBS" ${ARGN})
   add_executable(${target} ${E_UNPARSED_ARGUMENTS})
   target_link_libraries(${target} PRIVATE ${E_LIBS})
-  target_link_options(${target} PRIVATE -static)
+  get_property(dir_link_options DIRECTORY PROPERTY LINK_OPTIONS)
+  if(NOT dir_link_options MATCHES "-fsanitize")
+    target_link_options(${target} PRIVATE -static)
+  endif()
   dodont_target_options(${target})
 endfunction()
