@@ -1,1 +1,26 @@
-# firmware_host: see DESIGN.md. Nothing to build here yet.
+# firmware_host: the robot host (CAN transport, MIT codec, robot profiles, command bridge) and
+# dodont-bridge. Links only libc and header-only parsers used at configure time (see DESIGN.md).
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_library(dodont_host STATIC
+  can/error_frame.cc
+  can/socketcan.cc
+  can/inproc_bus.cc
+  can/candump_log.cc
+  protocol/mit/codec.cc
+  profile/profile.cc
+  bridge/bridge.cc
+  bridge/setpoint_line.cc)
+add_library(dodont::host ALIAS dodont_host)
+target_include_directories(dodont_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dodont_host PRIVATE nlohmann_json::nlohmann_json)
+dodont_target_options(dodont_host)
+# Bit-exact float32 quantisation: no fused multiply-add, no fast-math reassociation.
+set_source_files_properties(protocol/mit/codec.cc PROPERTIES COMPILE_OPTIONS
+                            "-ffp-contract=off;-fno-fast-math")
+
+add_executable(dodont-bridge apps/dodont_bridge.cc)
+target_link_libraries(dodont-bridge PRIVATE dodont::host CLI11::CLI11)
+dodont_target_options(dodont-bridge)
+install(TARGETS dodont-bridge RUNTIME DESTINATION bin)

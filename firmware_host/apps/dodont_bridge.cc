@@ -1,0 +1,457 @@
+// dodont-bridge: operator front end of the command bridge: status, zero, enable, disable and
+// setpoint streaming over SocketCAN, with candump -l logging and a latched e-stop on
+// SIGINT/SIGTERM.
+#include <fcntl.h>
+#include <poll.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bridge/bridge.h"
+#include "bridge/setpoint_line.h"
+#include "can/candump_log.h"
+#include "can/socketcan.h"
+#include "profile/profile.h"
+
+namespace {
+
+using namespace dodont;
+
+// Exit codes (also in --help).
+constexpr int kExitOk = 0;
+constexpr int kExitUsage = 1;    // bad arguments, profile, interface or input line
+constexpr int kExitFault = 2;    // bus fault, enable failed, motors not answering
+constexpr int kExitStopped = 3;  // e-stop by SIGINT / SIGTERM
+
+volatile std::sig_atomic_t g_signal = 0;
+extern "C" void on_signal(int sig) {
+  g_signal = sig;
+}
+
+[[noreturn]] void die(int code, const std::string& message) {
+  std::fprintf(stderr, "dodont-bridge: %s\n", message.c_str());
+  std::exit(code);
+}
+
+int64_t clock_ns(clockid_t id) {
+  timespec ts{};
+  clock_gettime(id, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+// candump -l log of every frame sent and received; RX frames carry their kernel timestamps.
+class LogSink final : public bridge::FrameSink {
+ public:
+  LogSink(can::CandumpWriter* w, std::vector<std::string> names)
+      : w_(w), names_(std::move(names)) {}
+  void on_frame(int bus, const can::CanFrame& f, bool tx) override {
+    w_->write(f, tx || f.wall_ns == 0 ? clock_ns(CLOCK_REALTIME) : f.wall_ns,
+              names_[static_cast<size_t>(bus)].c_str());
+  }
+
+ private:
+  can::CandumpWriter* w_;
+  std::vector<std::string> names_;
+};
+
+// Non-blocking line reader over a file or stdin: at most one line per call, bounded buffer.
+class LineReader {
+ public:
+  explicit LineReader(int fd) : fd_(fd) {
+    const int fl = fcntl(fd_, F_GETFL);
+    if (fl >= 0) fcntl(fd_, F_SETFL, fl | O_NONBLOCK);
+  }
+  // 1: *line set; 0: nothing yet; -1: end of input. Lines longer than the buffer are an error.
+  int next(std::string_view* line, bool* too_long) {
+    *too_long = false;
+    for (;;) {
+      if (consumed_ > 0) {
+        std::memmove(buf_, buf_ + consumed_, used_ - consumed_);
+        used_ -= consumed_;
+        consumed_ = 0;
+      }
+      const void* nl = std::memchr(buf_, '\n', used_);
+      if (nl != nullptr) {
+        const size_t n = static_cast<size_t>(static_cast<const char*>(nl) - buf_);
+        *line = std::string_view(buf_, n);
+        consumed_ = n + 1;
+        return 1;
+      }
+      if (eof_) {
+        if (used_ == 0) return -1;
+        *line = std::string_view(buf_, used_);  // last line without a newline
+        consumed_ = used_;
+        return 1;
+      }
+      if (used_ == sizeof buf_) {
+        *too_long = true;
+        used_ = 0;
+        return 1;
+      }
+      const ssize_t r = ::read(fd_, buf_ + used_, sizeof buf_ - used_);
+      if (r > 0) {
+        used_ += static_cast<size_t>(r);
+      } else if (r == 0) {
+        eof_ = true;
+      } else if (errno == EAGAIN || errno == EINTR) {
+        return 0;
+      } else {
+        eof_ = true;
+      }
+    }
+  }
+
+ private:
+  int fd_;
+  char buf_[8192];
+  size_t used_ = 0, consumed_ = 0;
+  bool eof_ = false;
+};
+
+void print_status(const bridge::Bridge& b, const std::vector<std::string>& ifaces, int64_t now) {
+  const profile::RobotProfile& p = b.profile();
+  std::printf("state %s, cycles %llu, clamps %llu, stale trips %llu, setpoints rejected %llu\n",
+              bridge::state_name(b.state()), static_cast<unsigned long long>(b.counters().cycles),
+              static_cast<unsigned long long>(b.counters().clamps),
+              static_cast<unsigned long long>(b.counters().stale_trips),
+              static_cast<unsigned long long>(b.counters().setpoints_rejected));
+  std::printf("%-20s %-8s %3s %8s %10s %10s %9s %7s %4s %4s\n", "joint", "bus", "id", "replies",
+              "q_rad", "qd_rad_s", "tau_nm", "age_ms", "err", "sat");
+  for (int i = 0; i < p.motor_count; ++i) {
+    const auto& m = p.motors[i];
+    const auto& s = b.motor(i);
+    const double age =
+        s.reply_mono_ns < 0 ? -1.0 : static_cast<double>(now - s.reply_mono_ns) * 1e-6;
+    std::printf("%-20s %-8s %3d %8llu %10.4f %10.3f %9.3f %7.1f %4d %4llu\n", m.joint,
+                ifaces[m.bus].c_str(), m.can_id, static_cast<unsigned long long>(s.replies),
+                s.joint.q, s.joint.qd, s.joint.tau, age, s.raw.error_code,
+                static_cast<unsigned long long>(s.saturated));
+  }
+  for (int k = 0; k < p.bus_count; ++k) {
+    const auto& s = b.bus(k);
+    const char* mode = s.mode == bridge::BusMode::kNormal    ? "normal"
+                       : s.mode == bridge::BusMode::kDamping ? "damping"
+                                                             : "stopped";
+    std::printf(
+        "bus %d %-8s %-8s bus-off %d error-passive %d dropped %llu send-errors %llu "
+        "malformed %llu unknown-ids %llu\n",
+        k, ifaces[k].c_str(), mode, s.bus_off ? 1 : 0, s.error_passive ? 1 : 0,
+        static_cast<unsigned long long>(s.dropped), static_cast<unsigned long long>(s.send_errors),
+        static_cast<unsigned long long>(s.malformed),
+        static_cast<unsigned long long>(s.unknown_ids));
+  }
+  std::fflush(stdout);
+}
+
+std::vector<std::string> split_ifaces(const std::string& s) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (true) {
+    const size_t c = s.find(',', start);
+    out.push_back(s.substr(start, c == std::string::npos ? std::string::npos : c - start));
+    if (c == std::string::npos) break;
+    start = c + 1;
+  }
+  for (const auto& n : out) {
+    if (n.empty()) die(kExitUsage, "--can: empty interface name in '" + s + "'");
+  }
+  return out;
+}
+
+const char* kFooter = R"(Commands:
+  status           poll every motor with zero-gain commands for --count periods (default 10),
+                   print a table; exit 2 if a motor did not answer
+  zero JOINT|all   set-zero (motors must not be enabled); waits 1.5 s, then prints status
+  disable          exit motor mode on every motor (damping first if the bridge enabled them)
+  enable           enable, hold the measured pose for --timeout s (default 5), then disable
+  stream [FILE|-]  enable, then apply one input line per period from FILE or stdin (default);
+                   at end of input disable and exit
+
+Input lines (stream):
+  JOINT=q[,qd[,kp[,kd[,tau]]]] ...   setpoints in rad, rad/s, Nm/rad, Nm*s/rad, Nm; omitted
+                                     fields: qd 0, kp/kd the profile defaults, tau 0
+  *=q[,...]                          the same setpoint for every joint
+  enable | disable | estop | rearm | status | zero JOINT|all | wait MS
+  # comment
+  A setpoint older than the profile's setpoint_timeout puts the robot in damping; lines are
+  read one per period, so a file plays back at the control rate.
+
+Examples:
+  dodont-bridge --can can0,can1 --profile models/profiles/cheetah.json status
+  dodont-bridge --can can0,can1 --profile models/profiles/cheetah.json zero all
+  printf 'bthigh=0.1 fthigh=-0.2,0,30,1\n*=0\n' | \
+    dodont-bridge --can vcan0,vcan1 --profile models/profiles/cheetah.json --log run.log stream -
+  dodont-bridge --can can0,can1,can2,can3 --profile models/profiles/quadruped.json enable --timeout 2
+
+Safety: every setpoint is clamped to the profile limits; stale setpoints give damping; missing
+replies damp the bus, then stop it; bus-off or persistent ENOBUFS stop the bus and need 'rearm';
+SIGINT/SIGTERM latch an e-stop (damp, exit motor mode, exit code 3).
+Exit codes: 0 ok, 1 bad arguments or input, 2 bus fault / enable failed / motor silent, 3 e-stop.
+Log (--log FILE): candump -l format, '(sec.usec) iface ID#DATA', replay with canplayer -I FILE.)";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"dodont-bridge: MIT-protocol motor bridge with a safety layer over SocketCAN"};
+  app.footer(kFooter);
+  std::string can_list, profile_path, log_path, command, arg;
+  int count = 10;
+  double timeout_s = -1;
+  bool quiet = false;
+  app.add_option("--can", can_list, "CAN interfaces, one per profile bus: IFACE[,IFACE...]")
+      ->required();
+  app.add_option("--profile", profile_path, "robot profile JSON (models/profiles/*.json)")
+      ->required();
+  app.add_option("--log", log_path, "write every frame sent and received, candump -l format");
+  app.add_option("--count", count, "status: periods to poll (default 10)")
+      ->check(CLI::Range(1, 100000));
+  app.add_option(
+         "--timeout", timeout_s,
+         "seconds: enable holds this long (default 5); stream stops after it (default none)")
+      ->check(CLI::Range(0.0, 86400.0));
+  app.add_flag("--quiet", quiet, "do not print events");
+  app.add_option("command", command, "status | zero | disable | enable | stream")->required();
+  app.add_option("arg", arg, "zero: JOINT or all; stream: FILE or - (stdin)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::string msg = e.what();
+    die(kExitUsage, msg + " (see --help)");
+  }
+  if (command != "status" && command != "zero" && command != "disable" && command != "enable" &&
+      command != "stream") {
+    die(kExitUsage, "unknown command '" + command + "' (status, zero, disable, enable, stream)");
+  }
+  if (command == "zero" && arg.empty()) die(kExitUsage, "zero: needs a joint name or 'all'");
+  if ((command == "status" || command == "disable" || command == "enable") && !arg.empty()) {
+    die(kExitUsage, command + ": unexpected argument '" + arg + "'");
+  }
+
+  profile::RobotProfile prof;
+  std::string error;
+  if (!profile::load_profile(profile_path, &prof, &error)) die(kExitUsage, error);
+  const std::vector<std::string> ifaces = split_ifaces(can_list);
+  if (static_cast<int>(ifaces.size()) != prof.bus_count) {
+    die(kExitUsage, "--can lists " + std::to_string(ifaces.size()) + " interface(s) but profile '" +
+                        prof.name + "' has " + std::to_string(prof.bus_count) + " bus(es)");
+  }
+  int zero_motor = -1;
+  if (command == "zero" && arg != "all") {
+    zero_motor = prof.find_joint(arg);
+    if (zero_motor < 0) die(kExitUsage, "zero: unknown joint '" + arg + "'");
+  }
+  int input_fd = -1;
+  if (command == "stream") {
+    if (arg.empty() || arg == "-") {
+      input_fd = STDIN_FILENO;
+    } else {
+      input_fd = ::open(arg.c_str(), O_RDONLY | O_CLOEXEC);
+      if (input_fd < 0) die(kExitUsage, arg + ": " + std::strerror(errno));
+    }
+  }
+
+  // Open every bus; only replies (host id) and error frames pass the kernel filter.
+  std::vector<std::unique_ptr<can::SocketCan>> sockets;
+  std::vector<can::CanTransport*> transports;
+  for (const auto& name : ifaces) {
+    can::SocketCanOptions o;
+    o.interface = name;
+    o.filters = {can::exact_sff_filter(prof.host_id)};
+    auto s = can::SocketCan::open(o, &error);
+    if (!s) die(kExitUsage, error);
+    transports.push_back(s.get());
+    sockets.push_back(std::move(s));
+  }
+  bridge::Bridge br;
+  if (!br.configure(prof, transports, &error)) die(kExitUsage, error);
+  can::CandumpWriter log;
+  std::unique_ptr<LogSink> sink;
+  if (!log_path.empty()) {
+    if (!log.open(log_path, &error)) die(kExitUsage, "--log " + error);
+    sink = std::make_unique<LogSink>(&log, ifaces);
+    br.set_frame_sink(sink.get());
+  }
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  const int64_t period = prof.timing.period_ns;
+  const int64_t t0 = clock_ns(CLOCK_MONOTONIC);
+  const int64_t deadline = timeout_s >= 0 ? t0 + static_cast<int64_t>(timeout_s * 1e9)
+                                          : (command == "enable" ? t0 + 5000000000LL : INT64_MAX);
+  std::unique_ptr<LineReader> reader;
+  if (input_fd >= 0) reader = std::make_unique<LineReader>(input_fd);
+  bridge::ParsedLine parsed;
+  std::array<bridge::JointCommand, profile::kMaxMotors> held{};
+  int64_t wait_until = 0;
+  bool input_done = false, was_active = false, held_init = false, enable_failed = false,
+       signalled = false;
+  int exit_code = kExitOk;
+  int cycles = 0;
+
+  if (command == "zero") br.zero(zero_motor, t0);
+  if (command == "enable" || command == "stream") br.activate(t0);
+  if (command == "disable") {
+    // Nothing of ours is enabled: send exit-motor-mode through the e-stop-free disable path.
+    br.activate(t0);
+    br.deactivate(t0);
+  }
+
+  timespec next{};
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  for (;; ++cycles) {
+    const int64_t now = clock_ns(CLOCK_MONOTONIC);
+    if (g_signal != 0 && !signalled) {
+      signalled = true;
+      br.estop(now);
+    }
+    br.read(now);
+    bridge::Event ev;
+    char line[256];
+    while (br.pop_event(&ev)) {
+      if (ev.kind == bridge::EventKind::kEnableFailedNoReply ||
+          ev.kind == bridge::EventKind::kEnableFailedOutOfLimits ||
+          ev.kind == bridge::EventKind::kEnableFailedMotorError) {
+        enable_failed = true;
+      }
+      if (!quiet) {
+        br.format_event(ev, line, sizeof line);
+        std::fprintf(stderr, "dodont-bridge: %s\n", line);
+      }
+    }
+    const bridge::State st = br.state();
+    if (st == bridge::State::kActive) was_active = true;
+    // Entering ACTIVE starts from the measured pose: hold it until the input says otherwise.
+    if (st == bridge::State::kActive && !held_init) {
+      for (int i = 0; i < prof.motor_count; ++i) {
+        held[i] = {br.motor(i).joint.q, 0.0f, prof.motors[i].default_kp, prof.motors[i].default_kd,
+                   0.0f};
+      }
+      held_init = true;
+    }
+    if (st == bridge::State::kInactive) held_init = false;
+
+    // What this command does this cycle; `done` ends the loop after the write.
+    bool done = false;
+    if (st == bridge::State::kEstop) {
+      exit_code = kExitStopped;
+      done = true;
+    } else if (st == bridge::State::kFault) {
+      exit_code = kExitFault;
+      done = true;
+    } else if (command == "status") {
+      done = cycles + 1 >= count;
+    } else if (command == "zero") {
+      done = now - t0 > bridge::Bridge::kZeroSilenceNs + 10 * period;
+    } else if (command == "disable") {
+      done = st == bridge::State::kInactive && cycles > 0;
+    } else if (command == "enable") {
+      if (st == bridge::State::kActive) {
+        if (now >= deadline)
+          br.deactivate(now);
+        else
+          br.set_setpoints({held.data(), static_cast<size_t>(prof.motor_count)}, now);
+      }
+      done = st == bridge::State::kInactive && cycles > 0;
+    } else {  // stream
+      if (now >= deadline && st == bridge::State::kActive) br.deactivate(now);
+      if (now < wait_until && st == bridge::State::kActive) {
+        br.set_setpoints({held.data(), static_cast<size_t>(prof.motor_count)}, now);
+      } else if (!input_done && (st == bridge::State::kActive || st == bridge::State::kInactive)) {
+        std::string_view text;
+        bool too_long = false;
+        const int r = reader->next(&text, &too_long);
+        if (r < 0) {
+          input_done = true;
+          br.deactivate(now);
+        } else if (r > 0) {
+          if (too_long) die(kExitUsage, "input: line longer than 8191 bytes");
+          if (!bridge::parse_setpoint_line(text, prof, &parsed, &error)) {
+            // Bad input is never turned into a command: disable, then report.
+            br.estop(now);
+            std::fprintf(stderr, "dodont-bridge: input: %s\n", error.c_str());
+            exit_code = kExitUsage;
+          }
+          switch (parsed.kind) {
+            case bridge::LineKind::kEmpty:
+              break;
+            case bridge::LineKind::kSetpoints:
+              for (int i = 0; i < prof.motor_count; ++i) {
+                if (parsed.set[i]) held[i] = parsed.command[i];
+              }
+              if (st == bridge::State::kActive) {
+                br.set_setpoints({held.data(), static_cast<size_t>(prof.motor_count)}, now);
+              }
+              break;
+            case bridge::LineKind::kEnable:
+              br.activate(now);
+              break;
+            case bridge::LineKind::kDisable:
+              br.deactivate(now);
+              break;
+            case bridge::LineKind::kEstop:
+              br.estop(now);
+              break;
+            case bridge::LineKind::kRearm:
+              br.rearm(now);
+              break;
+            case bridge::LineKind::kStatus:
+              print_status(br, ifaces, now);
+              break;
+            case bridge::LineKind::kZero:
+              br.zero(parsed.zero_motor, now);
+              break;
+            case bridge::LineKind::kWait:
+              wait_until = now + parsed.wait_ns;
+              break;
+          }
+        }
+      }
+      done = (input_done || now >= deadline) && st == bridge::State::kInactive;
+    }
+    br.write(now);
+    if (done) break;
+    // Absolute-time sleep to the next period: no drift, no busy wait.
+    next.tv_nsec += period;
+    while (next.tv_nsec >= 1000000000) {
+      next.tv_nsec -= 1000000000;
+      ++next.tv_sec;
+    }
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr) == EINTR) {
+      if (g_signal != 0) break;
+    }
+  }
+
+  const int64_t end = clock_ns(CLOCK_MONOTONIC);
+  if (command == "status" || command == "zero") {
+    print_status(br, ifaces, end);
+    for (int i = 0; i < prof.motor_count; ++i) {
+      if (br.motor(i).replies == 0) {
+        std::fprintf(stderr, "dodont-bridge: motor '%s' (bus %d %s id %d) did not reply\n",
+                     prof.motors[i].joint, prof.motors[i].bus, ifaces[prof.motors[i].bus].c_str(),
+                     prof.motors[i].can_id);
+        if (exit_code == kExitOk) exit_code = kExitFault;
+        break;
+      }
+    }
+  }
+  if ((command == "enable" || command == "stream") && (enable_failed || !was_active) &&
+      exit_code == kExitOk) {
+    exit_code = kExitFault;
+  }
+  if (log.is_open() && !log.close(&error)) die(kExitFault, "--log " + error);
+  return exit_code;
+}

@@ -1,0 +1,219 @@
+// Command bridge: runs the MIT motors of one robot profile over CAN transports with a lifecycle
+// (configure, activate, read, write, deactivate) and the safety layer (limits, watchdogs, e-stop).
+//
+// What each state guarantees:
+//   kUnconfigured  no transport, nothing is sent.
+//   kInactive      buses open; each write() sends only zero-gain commands (kp = kd = v = t = 0)
+//                  to poll feedback, or set-zero when requested. Setpoints are ignored (counted):
+//                  no write() in this state can make a motor produce torque.
+//   kEnabling      zero-gain command, then enter motor mode, then zero-gain commands until every
+//                  motor has replied after enter with a sane reply (inside its joint limits, no
+//                  error code); else it disables again. Never sends set-zero.
+//   kActive        one limited setpoint per motor per write(), gains ramped from 0 over
+//                  gain_ramp. No fresh setpoint for setpoint_timeout -> damping (kp 0, kd
+//                  damping_kd); for setpoint_exit more -> disable. A motor whose last reply is
+//                  older than reply_timeout puts its bus in damping until the next enable.
+//   kDisabling     damping for damp_before_exit, then exit motor mode (3 frames), then the
+//                  target state (kInactive, kFault or kEstop).
+//   kFault         a bus went bus-off, lost its motors for bus_lost or dropped frames for
+//                  enobufs_fault_cycles cycles: that bus is silent, the others were damped and
+//                  exited. Only rearm() leaves this state (to kInactive), and only once the bus
+//                  is usable again.
+//   kEstop         latched: damping, exit motor mode, then silence until the process ends.
+//
+// Time: every method takes now_ns on CLOCK_MONOTONIC; watchdogs compare it with receive
+// timestamps (CanFrame::mono_ns), never with loop counts. read() and write() do not allocate.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+
+#include "bridge/joint_map.h"
+#include "bridge/safety/limiter.h"
+#include "can/transport.h"
+#include "profile/profile.h"
+
+namespace dodont::bridge {
+
+enum class State { kUnconfigured, kInactive, kEnabling, kActive, kDisabling, kFault, kEstop };
+enum class Status { kOk, kError, kDeactivate };
+enum class BusMode { kNormal, kDamping, kStopped };
+
+const char* state_name(State s);
+
+// Observes every frame the bridge sends or receives (for candump logs). Must not block.
+class FrameSink {
+ public:
+  virtual ~FrameSink() = default;
+  virtual void on_frame(int bus, const can::CanFrame& frame, bool transmitted) = 0;
+};
+
+enum class EventKind : uint8_t {
+  kEnableStarted,
+  kEnabled,
+  kEnableFailedNoReply,      // motor did not reply to enter-motor-mode in time
+  kEnableFailedOutOfLimits,  // reply position outside the joint limits
+  kEnableFailedMotorError,   // reply carried an error code
+  kEnableRefused,            // activate() in the wrong state or during set-zero silence
+  kDisableStarted,
+  kDisabled,
+  kSetpointStale,  // -> damping
+  kSetpointResumed,
+  kReplyTimeout,  // motor reply too old: its bus damps
+  kBusLost,       // motor silent for bus_lost: fault
+  kBusOff,
+  kErrorPassive,
+  kErrorWarning,
+  kRestarted,
+  kDropFault,   // ENOBUFS/EAGAIN for enobufs_fault_cycles cycles
+  kSendFault,   // transport send error
+  kMotorError,  // reply error code while active
+  kFault,
+  kEstop,
+  kRearmed,
+  kRearmRefused,
+  kZeroSent,
+};
+
+const char* event_name(EventKind k);
+
+struct Event {
+  int64_t t_ns = 0;
+  EventKind kind = EventKind::kFault;
+  int16_t motor = -1;  // profile index, -1 if none
+  int16_t bus = -1;
+  int32_t detail = 0;  // error code, count, ...
+};
+
+struct MotorStatus {
+  JointState joint;             // last valid feedback, joint space
+  mit::ReplyRaw raw;            // last reply as on the wire
+  bool position_valid = false;  // a reply with an unsaturated position has arrived
+  int64_t reply_mono_ns = -1;   // receive time of the last reply, -1: never
+  bool replied_since_enter = false;
+  uint64_t replies = 0;
+  uint64_t saturated = 0;      // replies with position at the field's end (0 or 0xFFFF)
+  uint64_t error_replies = 0;  // replies with a CubeMars error code
+  uint64_t clamps = 0;         // setpoints the limiter changed
+  uint64_t reply_timeouts = 0;
+};
+
+struct BusStatus {
+  BusMode mode = BusMode::kNormal;
+  bool bus_off = false;  // latched until a restarted event
+  bool error_passive = false;
+  uint64_t malformed = 0;    // replies of a wrong length or kind (FD, extended, remote)
+  uint64_t unknown_ids = 0;  // frames from ids / motor ids not in the profile
+  uint64_t dropped = 0;      // ENOBUFS / EAGAIN drops
+  uint64_t send_errors = 0;
+  int drop_cycles = 0;  // consecutive write() cycles with a drop or error
+  uint64_t bus_events = 0;
+};
+
+struct BridgeCounters {
+  uint64_t cycles = 0;
+  uint64_t setpoints_accepted = 0;
+  uint64_t setpoints_ignored = 0;   // not active
+  uint64_t setpoints_rejected = 0;  // non-finite or bad index: never turned into a command
+  uint64_t clamps = 0;
+  uint64_t stale_trips = 0;
+  uint64_t events_lost = 0;  // event ring overflow
+};
+
+class Bridge {
+ public:
+  static constexpr int kExitFrames = 3;      // exit-motor-mode frames sent when disabling
+  static constexpr int kEventCapacity = 64;  // event ring size
+  static constexpr int64_t kZeroSilenceNs = 1500000000;  // motors are silent ~1 s after set-zero
+  static constexpr int kMaxFramesPerRead = 256;          // per bus per read(): bounded loop
+
+  // Validates the profile and binds one transport per profile bus (same order). kInactive on
+  // success; on failure *error says why and the bridge stays kUnconfigured.
+  bool configure(const profile::RobotProfile& profile, std::span<can::CanTransport* const> buses,
+                 std::string* error);
+
+  // Starts the enable sequence (kInactive only).
+  Status activate(int64_t now_ns);
+  // Damps, then exits motor mode, then kInactive.
+  Status deactivate(int64_t now_ns);
+  // Latched emergency stop: damping, exit motor mode, then silence. Safe to call repeatedly.
+  void estop(int64_t now_ns);
+  // kFault -> kInactive once no bus is bus-off. Refused otherwise (event says why).
+  Status rearm(int64_t now_ns);
+  // Sends set-zero to one motor (index) or all (-1) at the next write(); kInactive only.
+  Status zero(int motor, int64_t now_ns);
+
+  // Setpoint for one joint, or all joints in profile order. Ignored unless active; rejected
+  // (counted) when non-finite or the index is out of range.
+  bool set_setpoint(int motor, const JointCommand& c, int64_t now_ns);
+  bool set_setpoints(std::span<const JointCommand> c, int64_t now_ns);
+
+  // Drains every bus: replies update feedback; error frames update bus state; then watchdogs.
+  Status read(int64_t now_ns);
+  // Sends this cycle's frame to every motor according to the state.
+  Status write(int64_t now_ns);
+
+  State state() const { return state_; }
+  const profile::RobotProfile& profile() const { return profile_; }
+  const MotorStatus& motor(int i) const { return motors_[i]; }
+  const BusStatus& bus(int b) const { return buses_[b]; }
+  const BridgeCounters& counters() const { return counters_; }
+  bool setpoint_stale() const { return stale_; }
+  // Gain ramp factor in [0, 1] at now_ns (1 when not ramping).
+  float ramp(int64_t now_ns) const;
+
+  // Oldest unread event; false when none.
+  bool pop_event(Event* out);
+  // One line for an event ("motor 'bthigh' (bus 0 id 1): reply-timeout").
+  void format_event(const Event& e, char* buf, size_t size) const;
+
+  void set_frame_sink(FrameSink* sink) { sink_ = sink; }
+
+ private:
+  struct Slot {
+    JointCommand setpoint;
+    bool pending_zero = false;
+  };
+
+  void push_event(int64_t t, EventKind k, int motor = -1, int bus = -1, int32_t detail = 0);
+  void handle_frame(int b, const can::CanFrame& f, int64_t now_ns);
+  void handle_bus_event(int b, uint32_t events, int64_t now_ns);
+  void stop_bus(int b, EventKind why, int64_t now_ns, int motor = -1);
+  void begin_disable(State target, int64_t now_ns);
+  void run_watchdogs(int64_t now_ns);
+  void finish_enable_check(int64_t now_ns);
+  bool send(int b, const can::CanFrame& f);
+  bool send_command(int i, const mit::Command& c);
+  bool send_special(int i, const uint8_t (&payload)[8]);
+  JointCommand damping(int i) const;
+
+  profile::RobotProfile profile_;
+  std::array<can::CanTransport*, profile::kMaxBuses> transports_{};
+  std::array<BusStatus, profile::kMaxBuses> buses_{};
+  std::array<std::array<int8_t, 128>, profile::kMaxBuses> by_id_{};  // motor index by can id
+  std::array<MotorStatus, profile::kMaxMotors> motors_{};
+  std::array<Slot, profile::kMaxMotors> slots_{};
+  std::array<bool, profile::kMaxBuses> dropped_this_cycle_{};
+  BridgeCounters counters_;
+
+  State state_ = State::kUnconfigured;
+  State disable_target_ = State::kInactive;
+  enum class EnablePhase { kZeroGain, kEnter, kAwaitReplies } phase_ = EnablePhase::kZeroGain;
+  int64_t enter_sent_ns_ = 0;
+  int64_t active_since_ns_ = 0;  // watchdog reference right after enabling
+  int64_t ramp_start_ns_ = 0;
+  int64_t last_setpoint_ns_ = 0;
+  int64_t stale_since_ns_ = 0;
+  bool stale_ = false;
+  int64_t disable_start_ns_ = 0;
+  int exit_frames_sent_ = 0;
+  int64_t zero_quiet_until_ns_ = 0;
+
+  std::array<Event, kEventCapacity> events_{};
+  int event_head_ = 0, event_count_ = 0;
+  FrameSink* sink_ = nullptr;
+};
+
+}  // namespace dodont::bridge

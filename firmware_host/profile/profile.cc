@@ -1,0 +1,313 @@
+// Robot profile parsing (nlohmann::json, configure time only) and validation.
+#include "profile/profile.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+namespace dodont::profile {
+namespace {
+
+using nlohmann::json;
+
+// Thrown inside this file only; parse_profile() turns it into the error line.
+struct ProfileError {
+  std::string message;
+};
+
+[[noreturn]] void fail(const std::string& where, const std::string& what) {
+  throw ProfileError{where + ": " + what};
+}
+
+void reject_unknown_keys(const json& obj, const std::set<std::string>& allowed,
+                         const std::string& where) {
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    if (!allowed.count(it.key())) fail(where, "unknown key '" + it.key() + "'");
+  }
+}
+
+const json& field(const json& obj, const char* key, const std::string& where) {
+  if (!obj.contains(key)) fail(where, std::string("missing '") + key + "'");
+  return obj.at(key);
+}
+
+double number(const json& obj, const char* key, const std::string& where) {
+  const json& v = field(obj, key, where);
+  if (!v.is_number()) fail(where, std::string("'") + key + "' must be a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) fail(where, std::string("'") + key + "' must be finite");
+  return d;
+}
+
+double number_or(const json& obj, const char* key, double fallback, const std::string& where) {
+  return obj.contains(key) ? number(obj, key, where) : fallback;
+}
+
+int64_t integer(const json& obj, const char* key, const std::string& where) {
+  const json& v = field(obj, key, where);
+  if (!v.is_number_integer()) fail(where, std::string("'") + key + "' must be an integer");
+  return v.get<int64_t>();
+}
+
+int64_t us_or(const json& obj, const char* key, int64_t fallback_ns, const std::string& where) {
+  if (!obj.contains(key)) return fallback_ns;
+  const int64_t us = integer(obj, key, where);
+  if (us <= 0 || us > 3600LL * 1000000) {
+    fail(where, std::string("'") + key + "' must be 1 .. 3600000000 us, got " + std::to_string(us));
+  }
+  return us * 1000;
+}
+
+mit::Ranges parse_ranges(const json& r, const std::string& where) {
+  if (!r.is_object()) fail(where, "ranges must be an object or a motor_types name");
+  reject_unknown_keys(r, {"p_max", "v_max", "kp_max", "kd_max", "t_max", "source"}, where);
+  mit::Ranges out;
+  out.p_max = static_cast<float>(number(r, "p_max", where));
+  out.v_max = static_cast<float>(number(r, "v_max", where));
+  out.kp_max = static_cast<float>(number(r, "kp_max", where));
+  out.kd_max = static_cast<float>(number(r, "kd_max", where));
+  out.t_max = static_cast<float>(number(r, "t_max", where));
+  return out;
+}
+
+std::string motor_where(const RobotProfile& p, int i) {
+  return "motors[" + std::to_string(i) + "] '" + p.motors[i].joint + "'";
+}
+
+std::string fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+}  // namespace
+
+int RobotProfile::find_joint(const std::string& joint) const {
+  for (int i = 0; i < motor_count; ++i) {
+    if (joint == motors[i].joint) return i;
+  }
+  return -1;
+}
+
+std::string validate_profile(const RobotProfile& p) {
+  const Timing& t = p.timing;
+  if (p.bus_count < 1 || p.bus_count > kMaxBuses) {
+    return "buses must be 1.." + std::to_string(kMaxBuses) + ", got " + std::to_string(p.bus_count);
+  }
+  if (p.motor_count < 1 || p.motor_count > kMaxMotors) {
+    return "motors: need 1.." + std::to_string(kMaxMotors) + ", got " +
+           std::to_string(p.motor_count);
+  }
+  if (p.host_id > 0x7FF) return "host_id must be a standard id 0..0x7FF";
+  if (t.period_ns < 100000 || t.period_ns > 100000000) return "period_us must be 100 .. 100000";
+  if (t.setpoint_timeout_ns < t.period_ns) return "setpoint_timeout_us is shorter than one period";
+  if (t.reply_timeout_ns < t.period_ns) return "reply_timeout_us is shorter than one period";
+  if (t.bus_lost_ns < t.reply_timeout_ns) return "bus_lost_us is shorter than reply_timeout_us";
+  if (t.enable_reply_timeout_ns < 2 * t.period_ns) {
+    return "enable_reply_timeout_us is shorter than two periods";
+  }
+  if (t.enobufs_fault_cycles < 1 || t.enobufs_fault_cycles > 10000) {
+    return "enobufs_fault_cycles must be 1..10000";
+  }
+  std::array<int, kMaxBuses> per_bus{};
+  for (int i = 0; i < p.motor_count; ++i) {
+    const MotorProfile& m = p.motors[i];
+    const std::string w = motor_where(p, i);
+    const mit::Ranges& r = m.ranges;
+    if (m.joint[0] == '\0') return "motors[" + std::to_string(i) + "]: empty joint name";
+    for (int j = 0; j < i; ++j) {
+      if (std::string(p.motors[j].joint) == m.joint) return w + ": joint name used twice";
+      if (p.motors[j].bus == m.bus && p.motors[j].can_id == m.can_id) {
+        return w + ": can_id " + std::to_string(m.can_id) + " on bus " + std::to_string(m.bus) +
+               " already used by " + motor_where(p, j);
+      }
+    }
+    if (m.can_id < 1 || m.can_id > kMaxCanId) {
+      return w + ": can_id " + std::to_string(m.can_id) + " outside 1.." +
+             std::to_string(kMaxCanId);
+    }
+    // Replies arrive on host_id; a motor with that id could not be told apart from them.
+    if (m.can_id == p.host_id) return w + ": can_id equals host_id " + std::to_string(p.host_id);
+    if (m.bus >= p.bus_count) {
+      return w + ": bus " + std::to_string(m.bus) + " but the profile has " +
+             std::to_string(p.bus_count) + " bus(es)";
+    }
+    ++per_bus[m.bus];
+    if (m.direction != 1 && m.direction != -1) return w + ": direction must be 1 or -1";
+    if (!(r.p_max > 0 && r.v_max > 0 && r.kp_max > 0 && r.kd_max > 0 && r.t_max > 0)) {
+      return w + ": every protocol range (p_max, v_max, kp_max, kd_max, t_max) must be > 0";
+    }
+    if (!(m.position_min_rad < m.position_max_rad)) {
+      return w + ": position_limits_rad min " + fmt(m.position_min_rad) + " is not below max " +
+             fmt(m.position_max_rad);
+    }
+    // Joint limits mapped to motor space must stay inside +-P_MAX, else the 16-bit field saturates
+    // (or the motor wraps) and feedback is meaningless.
+    const float a = static_cast<float>(m.direction) * (m.position_min_rad - m.offset_rad);
+    const float b = static_cast<float>(m.direction) * (m.position_max_rad - m.offset_rad);
+    if (std::fabs(a) >= r.p_max || std::fabs(b) >= r.p_max) {
+      return w + ": position limits [" + fmt(m.position_min_rad) + ", " + fmt(m.position_max_rad) +
+             "] rad with offset " + fmt(m.offset_rad) + " leave the protocol range +-" +
+             fmt(r.p_max);
+    }
+    if (!(m.torque_limit_nm > 0 && m.torque_limit_nm <= r.t_max)) {
+      return w + ": torque_limit_nm " + fmt(m.torque_limit_nm) + " outside (0, t_max " +
+             fmt(r.t_max) + "]";
+    }
+    if (!(m.default_kp >= 0 && m.default_kp <= r.kp_max)) {
+      return w + ": default_kp " + fmt(m.default_kp) + " outside [0, kp_max " + fmt(r.kp_max) + "]";
+    }
+    if (!(m.default_kd >= 0 && m.default_kd <= r.kd_max)) {
+      return w + ": default_kd " + fmt(m.default_kd) + " outside [0, kd_max " + fmt(r.kd_max) + "]";
+    }
+    if (!(m.damping_kd > 0 && m.damping_kd <= r.kd_max)) {
+      return w + ": damping_kd " + fmt(m.damping_kd) + " outside (0, kd_max " + fmt(r.kd_max) + "]";
+    }
+  }
+  // Bus budget: every exchange of a cycle must fit in 80% of the period (worst-case stuffing).
+  for (int b = 0; b < p.bus_count; ++b) {
+    const int64_t need = per_bus[b] * kExchangeWorstNs;
+    if (need * 10 > t.period_ns * 8) {
+      return "bus " + std::to_string(b) + ": " + std::to_string(per_bus[b]) + " motors need " +
+             std::to_string(need / 1000) + " us per cycle, over 80% of period " +
+             std::to_string(t.period_ns / 1000) + " us (at 1 Mbit/s)";
+    }
+    if (per_bus[b] == 0) return "bus " + std::to_string(b) + " has no motors";
+  }
+  return "";
+}
+
+bool parse_profile(const std::string& text, const std::string& source, RobotProfile* out,
+                   std::string* error) {
+  RobotProfile p;
+  try {
+    const json doc = json::parse(text);
+    if (!doc.is_object()) fail(source, "top level must be an object");
+    reject_unknown_keys(doc,
+                        {"name", "model", "comment", "host_id", "buses", "period_us", "watchdog",
+                         "motor_types", "motors"},
+                        source);
+    const json& name = field(doc, "name", source);
+    if (!name.is_string()) fail(source, "'name' must be a string");
+    p.name = name.get<std::string>();
+    if (doc.contains("model")) p.model = doc.at("model").get<std::string>();
+    if (doc.contains("host_id")) p.host_id = static_cast<uint32_t>(integer(doc, "host_id", source));
+    p.bus_count = static_cast<int>(integer(doc, "buses", source));
+    p.timing.period_ns = us_or(doc, "period_us", p.timing.period_ns, source);
+    if (doc.contains("watchdog")) {
+      const json& w = doc.at("watchdog");
+      const std::string ww = source + ": watchdog";
+      if (!w.is_object()) fail(ww, "must be an object");
+      reject_unknown_keys(w,
+                          {"setpoint_timeout_us", "setpoint_exit_us", "reply_timeout_us",
+                           "bus_lost_us", "enable_reply_timeout_us", "gain_ramp_us",
+                           "damp_before_exit_us", "enobufs_fault_cycles"},
+                          ww);
+      Timing& t = p.timing;
+      t.setpoint_timeout_ns = us_or(w, "setpoint_timeout_us", t.setpoint_timeout_ns, ww);
+      t.setpoint_exit_ns = us_or(w, "setpoint_exit_us", t.setpoint_exit_ns, ww);
+      t.reply_timeout_ns = us_or(w, "reply_timeout_us", t.reply_timeout_ns, ww);
+      t.bus_lost_ns = us_or(w, "bus_lost_us", t.bus_lost_ns, ww);
+      t.enable_reply_timeout_ns =
+          us_or(w, "enable_reply_timeout_us", t.enable_reply_timeout_ns, ww);
+      t.gain_ramp_ns = us_or(w, "gain_ramp_us", t.gain_ramp_ns, ww);
+      t.damp_before_exit_ns = us_or(w, "damp_before_exit_us", t.damp_before_exit_ns, ww);
+      if (w.contains("enobufs_fault_cycles")) {
+        t.enobufs_fault_cycles = static_cast<int>(integer(w, "enobufs_fault_cycles", ww));
+      }
+    }
+    std::map<std::string, mit::Ranges> types;
+    if (doc.contains("motor_types")) {
+      const json& mt = doc.at("motor_types");
+      if (!mt.is_object()) fail(source, "'motor_types' must be an object of named ranges");
+      for (auto it = mt.begin(); it != mt.end(); ++it) {
+        types[it.key()] = parse_ranges(it.value(), source + ": motor_types." + it.key());
+      }
+    }
+    const json& motors = field(doc, "motors", source);
+    if (!motors.is_array()) fail(source, "'motors' must be an array");
+    if (motors.size() > static_cast<size_t>(kMaxMotors)) {
+      fail(source,
+           std::to_string(motors.size()) + " motors, at most " + std::to_string(kMaxMotors));
+    }
+    p.motor_count = static_cast<int>(motors.size());
+    for (int i = 0; i < p.motor_count; ++i) {
+      const json& m = motors[static_cast<size_t>(i)];
+      std::string w = source + ": motors[" + std::to_string(i) + "]";
+      if (!m.is_object()) fail(w, "must be an object");
+      reject_unknown_keys(
+          m,
+          {"joint", "can_id", "bus", "direction", "offset_rad", "ranges", "position_limits_rad",
+           "torque_limit_nm", "default_kp", "default_kd", "damping_kd", "comment"},
+          w);
+      MotorProfile& mp = p.motors[i];
+      const json& joint = field(m, "joint", w);
+      if (!joint.is_string()) fail(w, "'joint' must be a string");
+      const std::string jn = joint.get<std::string>();
+      if (jn.empty() || jn.size() >= static_cast<size_t>(kMaxJointName)) {
+        fail(w, "joint name must be 1.." + std::to_string(kMaxJointName - 1) + " characters");
+      }
+      std::snprintf(mp.joint, sizeof mp.joint, "%s", jn.c_str());
+      w += " '" + jn + "'";
+      const int64_t id = integer(m, "can_id", w);
+      const int64_t bus = integer(m, "bus", w);
+      if (id < 0 || id > 255) fail(w, "can_id " + std::to_string(id) + " outside 1..127");
+      if (bus < 0 || bus >= kMaxBuses) fail(w, "bus " + std::to_string(bus) + " outside 0..7");
+      mp.can_id = static_cast<uint8_t>(id);
+      mp.bus = static_cast<uint8_t>(bus);
+      const int64_t dir = m.contains("direction") ? integer(m, "direction", w) : 1;
+      if (dir != 1 && dir != -1) fail(w, "direction must be 1 or -1");
+      mp.direction = static_cast<int8_t>(dir);
+      mp.offset_rad = static_cast<float>(number_or(m, "offset_rad", 0.0, w));
+      const json& r = field(m, "ranges", w);
+      if (r.is_string()) {
+        const auto t = types.find(r.get<std::string>());
+        if (t == types.end()) fail(w, "ranges '" + r.get<std::string>() + "' not in motor_types");
+        mp.ranges = t->second;
+      } else {
+        mp.ranges = parse_ranges(r, w + ": ranges");
+      }
+      const json& lim = field(m, "position_limits_rad", w);
+      if (!lim.is_array() || lim.size() != 2 || !lim[0].is_number() || !lim[1].is_number()) {
+        fail(w, "'position_limits_rad' must be [min, max]");
+      }
+      mp.position_min_rad = lim[0].get<float>();
+      mp.position_max_rad = lim[1].get<float>();
+      mp.torque_limit_nm = static_cast<float>(number(m, "torque_limit_nm", w));
+      mp.default_kp = static_cast<float>(number(m, "default_kp", w));
+      mp.default_kd = static_cast<float>(number(m, "default_kd", w));
+      mp.damping_kd = static_cast<float>(number(m, "damping_kd", w));
+    }
+  } catch (const ProfileError& e) {
+    *error = e.message;
+    return false;
+  } catch (const json::exception& e) {
+    // nlohmann messages carry the byte position for syntax errors.
+    *error = source + ": " + e.what();
+    return false;
+  }
+  const std::string problem = validate_profile(p);
+  if (!problem.empty()) {
+    *error = source + ": " + problem;
+    return false;
+  }
+  *out = std::move(p);
+  return true;
+}
+
+bool load_profile(const std::string& path, RobotProfile* out, std::string* error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    *error = path + ": cannot open profile";
+    return false;
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_profile(ss.str(), path, out, error);
+}
+
+}  // namespace dodont::profile

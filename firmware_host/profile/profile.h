@@ -1,0 +1,74 @@
+// Robot hardware profile: joint <-> CAN id mapping, protocol ranges, limits, gains and watchdog
+// timeouts, loaded from a JSON file (format in models/profiles/README.md) and validated.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "protocol/mit/codec.h"
+
+namespace dodont::profile {
+
+inline constexpr int kMaxMotors = 32;  // bounded state: every per-motor array has this size
+inline constexpr int kMaxBuses = 8;
+inline constexpr int kMaxJointName = 32;  // bytes including NUL
+inline constexpr int kMaxCanId = 127;     // the firmware's CAN_ID setting is 7 bits
+
+struct MotorProfile {
+  char joint[kMaxJointName] = {};  // joint name as in the MJCF model
+  uint8_t can_id = 0;              // 1..127, unique per bus
+  uint8_t bus = 0;                 // index into the interface list (--can IFACE,IFACE...)
+  int8_t direction = 1;            // +1 or -1: joint = direction * motor + offset
+  float offset_rad = 0;            // joint angle at motor zero
+  mit::Ranges ranges;              // protocol ranges, must match the motor's firmware
+  float position_min_rad = 0;      // joint-space position limits
+  float position_max_rad = 0;
+  float torque_limit_nm = 0;  // |feed-forward torque| cap, <= ranges.t_max
+  float default_kp = 0;       // Nm/rad, gains used when holding and for streams without gains
+  float default_kd = 0;       // Nm*s/rad
+  float damping_kd = 0;       // Nm*s/rad, damping mode: kp = 0, kd = damping_kd, v = t = 0
+};
+
+// Watchdogs and sequencing, all in nanoseconds on CLOCK_MONOTONIC.
+struct Timing {
+  int64_t period_ns = 2000000;                  // control period (500 Hz, Mini Cheetah)
+  int64_t setpoint_timeout_ns = 6000000;        // no fresh setpoint for this long -> damping
+  int64_t setpoint_exit_ns = 500000000;         // damping from staleness for this long -> exit
+  int64_t reply_timeout_ns = 6000000;           // motor reply older than this -> its bus damps
+  int64_t bus_lost_ns = 100000000;              // motor silent this long -> bus lost, fault
+  int64_t enable_reply_timeout_ns = 100000000;  // replies to enter-motor-mode must arrive by then
+  int64_t gain_ramp_ns = 500000000;             // kp, kd ramp from 0 after enabling
+  int64_t damp_before_exit_ns = 100000000;      // disable / e-stop: damp this long, then exit
+  int enobufs_fault_cycles = 10;                // consecutive cycles with drops -> fault
+};
+
+struct RobotProfile {
+  std::string name;                 // "cheetah", "quadruped"
+  std::string model;                // MJCF file name in models/mjcf/ the joints refer to
+  uint32_t host_id = mit::kHostId;  // id the motors reply on
+  int bus_count = 0;
+  int motor_count = 0;
+  std::array<MotorProfile, kMaxMotors> motors{};
+  Timing timing;
+
+  // Index of a joint by name, or -1.
+  int find_joint(const std::string& joint) const;
+};
+
+// Parses and validates JSON text. source names the file in messages. On failure returns false and
+// *error is one line saying what and where ("motors[3] 'knee': can_id 2 already used by ...").
+bool parse_profile(const std::string& json_text, const std::string& source, RobotProfile* out,
+                   std::string* error);
+
+// Reads path, then parse_profile().
+bool load_profile(const std::string& path, RobotProfile* out, std::string* error);
+
+// Checks a profile built in code; returns an empty string when it is valid, else the message.
+std::string validate_profile(const RobotProfile& p);
+
+// Worst-case bus time of one MIT exchange (8-byte command + 8-byte reply, fully stuffed,
+// 1 Mbit/s): 2 x (55 + 10 * 8) bits = 270 us (can-protocol-facts.md 6.3).
+inline constexpr int64_t kExchangeWorstNs = 270000;
+
+}  // namespace dodont::profile

@@ -1,0 +1,515 @@
+// Command bridge over the in-process bus with fake MIT motors and a test-driven clock: enable
+// sequence, INACTIVE write, limits, watchdogs, bus faults, ENOBUFS and the e-stop.
+#include "bridge/bridge.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fake_motors.h"
+
+namespace dodont::bridge {
+namespace {
+
+using testing::FakeMotor;
+using testing::FakeMotors;
+
+constexpr int64_t kMs = 1000000;
+
+profile::RobotProfile make_profile() {
+  profile::RobotProfile p;
+  p.name = "test";
+  p.bus_count = 2;
+  p.motor_count = 4;
+  const char* names[4] = {"a_hip", "a_knee", "b_hip", "b_knee"};
+  for (int i = 0; i < 4; ++i) {
+    profile::MotorProfile& m = p.motors[i];
+    std::snprintf(m.joint, sizeof m.joint, "%s", names[i]);
+    m.bus = static_cast<uint8_t>(i / 2);
+    m.can_id = static_cast<uint8_t>(1 + i % 2);
+    m.position_min_rad = -1.0f;
+    m.position_max_rad = 1.0f;
+    m.torque_limit_nm = 10.0f;
+    m.default_kp = 20.0f;
+    m.default_kd = 0.5f;
+    m.damping_kd = 1.0f;
+  }
+  p.motors[1].direction = -1;
+  p.motors[1].offset_rad = 0.25f;
+  return p;
+}
+
+struct WireFrame {
+  int bus;
+  can::CanFrame frame;
+};
+
+struct Rig {
+  profile::RobotProfile prof = make_profile();
+  can::InprocBus bus[2] = {can::InprocBus("inproc0"), can::InprocBus("inproc1")};
+  can::InprocPort* host[2];
+  can::InprocPort* motor_port[2];
+  std::unique_ptr<FakeMotors> motors[2];
+  Bridge br;
+  int64_t t = 1000 * kMs;
+  std::vector<WireFrame> wire;  // every frame the bridge put on a bus
+
+  Rig() {
+    for (int b = 0; b < 2; ++b) {
+      host[b] = bus[b].add_port("host");
+      motor_port[b] = bus[b].add_port("motors");
+      std::vector<FakeMotor> ms(2);
+      ms[0].id = 1;
+      ms[1].id = 2;
+      motors[b] = std::make_unique<FakeMotors>(motor_port[b], ms);
+      bus[b].set_tap([this, b](const can::CanFrame& f, const char* sender) {
+        if (std::string(sender) == "host") wire.push_back({b, f});
+      });
+    }
+    can::CanTransport* tr[2] = {host[0], host[1]};
+    std::string error;
+    EXPECT_TRUE(br.configure(prof, tr, &error)) << error;
+  }
+  FakeMotor& fake(int i) { return motors[i / 2]->motor(static_cast<size_t>(i % 2)); }
+  void cycle() {
+    for (auto& b : bus) b.set_time_ns(t);
+    br.read(t);
+    br.write(t);
+    for (auto& m : motors) m->service();
+    t += prof.timing.period_ns;
+  }
+  void run_ms(int64_t ms) {
+    const int64_t end = t + ms * kMs;
+    while (t < end) cycle();
+  }
+  bool enable() {
+    br.activate(t);
+    for (int k = 0; k < 20; ++k) {
+      cycle();
+      if (br.state() == State::kActive) return true;
+    }
+    return false;
+  }
+  // Commands (not special frames) sent to motor i since wire index `from`.
+  std::vector<mit::Command> commands_to(int i, size_t from = 0) {
+    std::vector<mit::Command> out;
+    const auto& m = prof.motors[i];
+    for (size_t k = from; k < wire.size(); ++k) {
+      const auto& w = wire[k];
+      if (w.bus != m.bus || w.frame.raw_id() != m.can_id) continue;
+      if (mit::classify_frame(w.frame.data, w.frame.len) != mit::FrameKind::kCommand) continue;
+      out.push_back(mit::dequantize(m.ranges, mit::unpack_command(w.frame.data)));
+    }
+    return out;
+  }
+  int specials_to(int i, mit::FrameKind kind, size_t from = 0) {
+    int n = 0;
+    const auto& m = prof.motors[i];
+    for (size_t k = from; k < wire.size(); ++k) {
+      const auto& w = wire[k];
+      if (w.bus == m.bus && w.frame.raw_id() == m.can_id &&
+          mit::classify_frame(w.frame.data, w.frame.len) == kind) {
+        ++n;
+      }
+    }
+    return n;
+  }
+  bool has_event(EventKind k) {
+    Event e;
+    bool found = false;
+    while (br.pop_event(&e)) found = found || e.kind == k;
+    return found;
+  }
+};
+
+bool zero_gain(const mit::Command& c) {
+  return c.kp == 0.0f && c.kd == 0.0f && std::fabs(c.t) < 0.01f;
+}
+
+TEST(Bridge, ConfigureRejectsWrongBusCount) {
+  Bridge br;
+  can::InprocBus bus;
+  can::CanTransport* one[1] = {bus.add_port("host")};
+  std::string error;
+  EXPECT_FALSE(br.configure(make_profile(), one, &error));
+  EXPECT_NE(error.find("needs 2 CAN interface(s), got 1"), std::string::npos) << error;
+  EXPECT_EQ(br.state(), State::kUnconfigured);
+}
+
+TEST(Bridge, InactiveWriteCannotMoveAJoint) {
+  Rig r;
+  ASSERT_EQ(r.br.state(), State::kInactive);
+  const JointCommand strong{0.9f, 10.0f, 500.0f, 5.0f, 10.0f};
+  for (int k = 0; k < 200; ++k) {
+    for (int i = 0; i < 4; ++i) EXPECT_FALSE(r.br.set_setpoint(i, strong, r.t));
+    r.cycle();
+  }
+  EXPECT_EQ(r.br.state(), State::kInactive);
+  EXPECT_EQ(r.br.counters().setpoints_ignored, 800u);
+  for (int i = 0; i < 4; ++i) {
+    const auto cmds = r.commands_to(i);
+    EXPECT_EQ(cmds.size(), 200u);  // polled once per cycle for feedback
+    for (const auto& c : cmds) ASSERT_TRUE(zero_gain(c));
+    EXPECT_EQ(r.specials_to(i, mit::FrameKind::kEnterMotorMode), 0);
+    EXPECT_FALSE(r.fake(i).motor_mode);
+    EXPECT_GT(r.br.motor(i).replies, 190u);  // feedback stays live while inactive
+  }
+}
+
+TEST(Bridge, EnableSequenceZeroGainThenEnterThenRamp) {
+  Rig r;
+  r.fake(0).p = 0.3f;
+  r.fake(1).p = -0.5f;  // joint = -1 * -0.5 + 0.25 = 0.75
+  ASSERT_TRUE(r.enable());
+  for (int i = 0; i < 4; ++i) {
+    // The very first frame is a zero-gain command (kills the firmware's stored-command kick),
+    // then enter-motor-mode, then zero gain until every reply has been checked.
+    const auto& m = r.prof.motors[i];
+    std::vector<mit::FrameKind> kinds;
+    for (const auto& w : r.wire) {
+      if (w.bus == m.bus && w.frame.raw_id() == m.can_id) {
+        kinds.push_back(mit::classify_frame(w.frame.data, w.frame.len));
+      }
+    }
+    ASSERT_GE(kinds.size(), 3u);
+    EXPECT_EQ(kinds[0], mit::FrameKind::kCommand);
+    EXPECT_EQ(kinds[1], mit::FrameKind::kEnterMotorMode);
+    for (const auto& c : r.commands_to(i)) EXPECT_TRUE(zero_gain(c));
+    EXPECT_EQ(r.fake(i).commands_with_gain_in_menu, 0);
+    EXPECT_TRUE(r.fake(i).motor_mode);
+  }
+  EXPECT_NEAR(r.br.motor(0).joint.q, 0.3f, 1e-3f);
+  EXPECT_NEAR(r.br.motor(1).joint.q, 0.75f, 1e-3f);
+}
+
+TEST(Bridge, GainsRampWhileHolding) {
+  Rig r;
+  r.fake(0).p = 0.3f;
+  ASSERT_TRUE(r.enable());
+  const size_t mark = r.wire.size();
+  for (int k = 0; k < 300; ++k) {  // 600 ms of fresh hold setpoints
+    for (int i = 0; i < 4; ++i) {
+      r.br.set_setpoint(i, {r.br.motor(i).joint.q, 0, 20.0f, 0.5f, 0}, r.t);
+    }
+    r.cycle();
+  }
+  const auto cmds = r.commands_to(0, mark);
+  ASSERT_EQ(cmds.size(), 300u);
+  EXPECT_LT(cmds.front().kp, 0.5f);        // first active command: ramp just started
+  EXPECT_NEAR(cmds[125].kp, 10.0f, 0.5f);  // 250 ms: half way
+  EXPECT_NEAR(cmds.back().kp, 20.0f, 0.15f);
+  EXPECT_NEAR(cmds.back().p, 0.3f, 1e-3f);
+  for (size_t k = 1; k < cmds.size(); ++k) EXPECT_GE(cmds[k].kp, cmds[k - 1].kp);
+  EXPECT_EQ(r.br.counters().stale_trips, 0u);
+}
+
+TEST(Bridge, EnableFailsWhenAMotorDoesNotReply) {
+  Rig r;
+  r.fake(3).silent = true;
+  r.br.activate(r.t);
+  r.run_ms(400);
+  EXPECT_EQ(r.br.state(), State::kInactive);
+  EXPECT_TRUE(r.has_event(EventKind::kEnableFailedNoReply));
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(r.specials_to(i, mit::FrameKind::kExitMotorMode), Bridge::kExitFrames);
+    for (const auto& c : r.commands_to(i)) EXPECT_EQ(c.kp, 0.0f);  // never a position gain
+    EXPECT_FALSE(r.fake(i).motor_mode);
+  }
+}
+
+TEST(Bridge, EnableRefusedWhenAJointIsOutsideItsLimits) {
+  Rig r;
+  r.fake(2).p = 1.5f;  // limit is 1.0 rad
+  r.br.activate(r.t);
+  r.run_ms(300);
+  EXPECT_EQ(r.br.state(), State::kInactive);
+  EXPECT_TRUE(r.has_event(EventKind::kEnableFailedOutOfLimits));
+  for (int i = 0; i < 4; ++i) {
+    for (const auto& c : r.commands_to(i)) EXPECT_EQ(c.kp, 0.0f);
+  }
+}
+
+TEST(Bridge, EnableRefusedOnMotorErrorCode) {
+  Rig r;
+  r.fake(1).error_code = 1;  // over-temperature
+  r.br.activate(r.t);
+  r.run_ms(300);
+  EXPECT_EQ(r.br.state(), State::kInactive);
+  EXPECT_TRUE(r.has_event(EventKind::kEnableFailedMotorError));
+}
+
+TEST(Bridge, SixAndSevenByteRepliesAreAccepted) {
+  Rig r;
+  r.fake(0).reply_len = 6;
+  r.fake(1).reply_len = 7;
+  r.fake(0).p = 0.5f;
+  ASSERT_TRUE(r.enable());
+  EXPECT_NEAR(r.br.motor(0).joint.q, 0.5f, 1e-3f);
+  EXPECT_EQ(r.br.motor(0).raw.len, 6);
+  EXPECT_EQ(r.br.motor(1).raw.len, 7);
+}
+
+TEST(Bridge, ClampsEverySetpointToTheProfileAndCounts) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  const size_t mark = r.wire.size();
+  for (int k = 0; k < 300; ++k) {  // past the ramp
+    r.br.set_setpoint(0, {5.0f, 100.0f, 900.0f, 9.0f, -50.0f}, r.t);
+    for (int i = 1; i < 4; ++i) r.br.set_setpoint(i, {0, 0, 20, 0.5f, 0}, r.t);
+    r.cycle();
+  }
+  const auto cmds = r.commands_to(0, mark);
+  ASSERT_FALSE(cmds.empty());
+  for (const auto& c : cmds) {
+    EXPECT_LE(c.p, 1.0f + 1e-3f);  // position limit, not P_MAX
+    EXPECT_LE(c.v, 65.0f);
+    EXPECT_LE(c.kp, 500.0f);
+    EXPECT_GE(c.t, -10.0f - 0.01f);  // torque_limit_nm, not T_MAX
+  }
+  EXPECT_NEAR(cmds.back().p, 1.0f, 1e-3f);
+  EXPECT_NEAR(cmds.back().t, -10.0f, 0.01f);
+  EXPECT_EQ(r.br.motor(0).clamps, 300u);
+  EXPECT_EQ(r.br.motor(1).clamps, 0u);
+  EXPECT_EQ(r.br.counters().clamps, 300u);
+  // Direction and offset: motor 1 joint 0 -> motor -(0 - 0.25) = 0.25.
+  EXPECT_NEAR(r.commands_to(1, mark).back().p, 0.25f, 1e-3f);
+}
+
+TEST(Bridge, NonFiniteSetpointsAreRejectedNotSent) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  EXPECT_FALSE(r.br.set_setpoint(0, {NAN, 0, 20, 0.5f, 0}, r.t));
+  EXPECT_FALSE(r.br.set_setpoint(0, {0, 0, INFINITY, 0.5f, 0}, r.t));
+  EXPECT_FALSE(r.br.set_setpoint(7, {0, 0, 1, 0.5f, 0}, r.t));
+  EXPECT_EQ(r.br.counters().setpoints_rejected, 3u);
+}
+
+TEST(Bridge, StaleSetpointDampsThenExits) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  const int64_t enabled_at = r.t;
+  r.run_ms(4);  // within setpoint_timeout (6 ms): still holding
+  EXPECT_FALSE(r.br.setpoint_stale());
+  const size_t mark = r.wire.size();
+  r.run_ms(10);
+  EXPECT_TRUE(r.br.setpoint_stale());
+  EXPECT_TRUE(r.has_event(EventKind::kSetpointStale));
+  const auto cmds = r.commands_to(2, mark);
+  ASSERT_FALSE(cmds.empty());
+  EXPECT_EQ(cmds.back().kp, 0.0f);
+  EXPECT_NEAR(cmds.back().kd, 1.0f, 0.01f);  // damping_kd
+  EXPECT_NEAR(cmds.back().v, 0.0f, 0.04f);
+  EXPECT_EQ(r.br.state(), State::kActive);
+  // After setpoint_exit (500 ms) of damping: damp_before_exit, then exit motor mode.
+  r.run_ms(700);
+  EXPECT_EQ(r.br.state(), State::kInactive);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(r.specials_to(i, mit::FrameKind::kExitMotorMode), 3);
+    EXPECT_FALSE(r.fake(i).motor_mode);
+  }
+  EXPECT_GT(r.t - enabled_at, 500 * kMs);
+}
+
+TEST(Bridge, FreshSetpointLeavesDampingWithARamp) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  r.run_ms(20);
+  ASSERT_TRUE(r.br.setpoint_stale());
+  const size_t mark = r.wire.size();
+  for (int k = 0; k < 10; ++k) {
+    for (int i = 0; i < 4; ++i) r.br.set_setpoint(i, {0, 0, 20, 0.5f, 0}, r.t);
+    r.cycle();
+  }
+  EXPECT_FALSE(r.br.setpoint_stale());
+  EXPECT_TRUE(r.has_event(EventKind::kSetpointResumed));
+  const auto cmds = r.commands_to(0, mark);
+  EXPECT_LT(cmds.back().kp, 1.0f);  // ramping again from zero, not a jump to 20
+  EXPECT_GT(cmds.back().kp, 0.0f);
+}
+
+TEST(Bridge, WatchdogsUseTimeNotLoopTicks) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  // Many reads at one instant: no time passes, nothing trips.
+  for (int k = 0; k < 1000; ++k) r.br.read(r.t);
+  EXPECT_FALSE(r.br.setpoint_stale());
+  EXPECT_EQ(r.br.bus(0).mode, BusMode::kNormal);
+  // One read 7 ms later trips both the setpoint and the reply watchdog at once.
+  r.br.read(r.t + 7 * kMs);
+  EXPECT_TRUE(r.br.setpoint_stale());
+  EXPECT_EQ(r.br.bus(0).mode, BusMode::kDamping);
+  EXPECT_EQ(r.br.bus(1).mode, BusMode::kDamping);
+}
+
+TEST(Bridge, SilentMotorDampsItsBusThenStopsIt) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  r.fake(1).silent = true;  // bus 0, id 2
+  const size_t mark = r.wire.size();
+  for (int k = 0; k < 5; ++k) {  // 10 ms of fresh setpoints
+    for (int i = 0; i < 4; ++i) r.br.set_setpoint(i, {0, 0, 20, 0.5f, 0}, r.t);
+    r.cycle();
+  }
+  EXPECT_EQ(r.br.bus(0).mode, BusMode::kDamping);
+  EXPECT_EQ(r.br.bus(1).mode, BusMode::kNormal);  // the other bus keeps its setpoints
+  EXPECT_EQ(r.commands_to(0, mark).back().kp, 0.0f);
+  EXPECT_GT(r.commands_to(2, mark).back().kp, 0.0f);
+  EXPECT_EQ(r.br.motor(1).reply_timeouts, 1u);
+  // Silent past bus_lost (100 ms): bus 0 stops, the bridge faults and disables bus 1.
+  for (int k = 0; k < 100; ++k) {
+    for (int i = 0; i < 4; ++i) r.br.set_setpoint(i, {0, 0, 20, 0.5f, 0}, r.t);
+    r.cycle();
+  }
+  r.run_ms(200);
+  EXPECT_EQ(r.br.state(), State::kFault);
+  EXPECT_EQ(r.br.bus(0).mode, BusMode::kStopped);
+  EXPECT_EQ(r.specials_to(2, mit::FrameKind::kExitMotorMode), 3);
+  EXPECT_EQ(r.specials_to(0, mit::FrameKind::kExitMotorMode), 0);  // stopped bus: silence
+  const size_t quiet = r.wire.size();
+  r.run_ms(50);
+  EXPECT_EQ(r.wire.size(), quiet);                // a faulted bridge sends nothing
+  EXPECT_EQ(r.br.activate(r.t), Status::kError);  // needs re-arm first
+  EXPECT_EQ(r.br.rearm(r.t), Status::kOk);
+  EXPECT_EQ(r.br.state(), State::kInactive);
+}
+
+TEST(Bridge, BusOffStopsAndNeedsRestartBeforeRearm) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  const uint8_t data[8] = {};
+  r.bus[1].inject_error_frame(0x40 /* CAN_ERR_BUSOFF */, data);
+  r.run_ms(300);
+  EXPECT_EQ(r.br.state(), State::kFault);
+  EXPECT_TRUE(r.br.bus(1).bus_off);
+  EXPECT_EQ(r.br.bus(1).mode, BusMode::kStopped);
+  EXPECT_EQ(r.specials_to(2, mit::FrameKind::kExitMotorMode), 0);
+  EXPECT_EQ(r.specials_to(0, mit::FrameKind::kExitMotorMode), 3);
+  EXPECT_EQ(r.br.rearm(r.t), Status::kError);
+  EXPECT_TRUE(r.has_event(EventKind::kRearmRefused));
+  r.bus[1].inject_error_frame(0x100 /* CAN_ERR_RESTARTED */, data);
+  r.cycle();
+  EXPECT_FALSE(r.br.bus(1).bus_off);
+  EXPECT_EQ(r.br.state(), State::kFault);  // no automatic re-enable
+  EXPECT_EQ(r.br.rearm(r.t), Status::kOk);
+  ASSERT_TRUE(r.enable());
+}
+
+TEST(Bridge, ErrorPassiveIsReportedNotFatal) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  const uint8_t data[8] = {0, 0x20 /* TX passive */, 0, 0, 0, 0, 140, 0};
+  r.bus[0].inject_error_frame(0x04 | 0x200, data);
+  r.cycle();
+  EXPECT_TRUE(r.br.bus(0).error_passive);
+  EXPECT_TRUE(r.has_event(EventKind::kErrorPassive));
+  EXPECT_EQ(r.br.state(), State::kActive);
+}
+
+TEST(Bridge, PersistentEnobufsStopsTheBus) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  // A few drops: counted, no fault.
+  r.host[0]->drop_next_sends(2);
+  r.run_ms(4);
+  EXPECT_EQ(r.br.bus(0).dropped, 2u);
+  EXPECT_EQ(r.br.state(), State::kActive);
+  // Drops for enobufs_fault_cycles (10) consecutive cycles: fault.
+  r.host[0]->drop_next_sends(1000000);
+  for (int k = 0; k < 9; ++k) {
+    for (int i = 0; i < 4; ++i) r.br.set_setpoint(i, {0, 0, 20, 0.5f, 0}, r.t);
+    r.cycle();
+  }
+  EXPECT_NE(r.br.state(), State::kFault);
+  // The motors heard nothing, so their replies stopped too: the reply watchdog damps the bus.
+  EXPECT_EQ(r.br.bus(0).mode, BusMode::kDamping);
+  r.cycle();
+  EXPECT_EQ(r.br.bus(0).mode, BusMode::kStopped);
+  EXPECT_TRUE(r.has_event(EventKind::kDropFault));
+  r.run_ms(300);
+  EXPECT_EQ(r.br.state(), State::kFault);
+  EXPECT_EQ(r.br.bus(0).dropped, 2u + 20u);  // 2 motors x 10 cycles, never resent
+}
+
+TEST(Bridge, EstopDampsThenExitsAndLatches) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  const size_t mark = r.wire.size();
+  r.br.estop(r.t);
+  r.run_ms(90);
+  for (int i = 0; i < 4; ++i) {
+    const auto cmds = r.commands_to(i, mark);
+    ASSERT_FALSE(cmds.empty());
+    for (const auto& c : cmds) {
+      EXPECT_EQ(c.kp, 0.0f);
+      EXPECT_NEAR(c.kd, 1.0f, 0.01f);
+    }
+    EXPECT_EQ(r.specials_to(i, mit::FrameKind::kExitMotorMode, mark), 0);
+  }
+  r.run_ms(30);
+  EXPECT_EQ(r.br.state(), State::kEstop);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(r.specials_to(i, mit::FrameKind::kExitMotorMode, mark), 3);
+    EXPECT_FALSE(r.fake(i).motor_mode);
+  }
+  const size_t quiet = r.wire.size();
+  EXPECT_EQ(r.br.activate(r.t), Status::kError);
+  EXPECT_EQ(r.br.rearm(r.t), Status::kError);
+  EXPECT_FALSE(r.br.set_setpoint(0, {0, 0, 20, 0.5f, 0}, r.t));
+  r.run_ms(50);
+  EXPECT_EQ(r.wire.size(), quiet);
+}
+
+TEST(Bridge, BadRepliesAreCountedAndIgnored) {
+  Rig r;
+  r.cycle();
+  r.br.read(r.t);  // take the poll replies first
+  const uint64_t before = r.br.motor(0).replies;
+  can::CanFrame f;
+  f.id = 0;   // host id
+  f.len = 5;  // too short
+  r.motor_port[0]->send(f);
+  f.len = 8;
+  f.data[0] = 9;  // no motor 9 on this bus
+  r.motor_port[0]->send(f);
+  can::CanFrame fd = f;
+  fd.fd = true;
+  fd.len = 12;
+  r.motor_port[0]->send(fd);
+  can::CanFrame other;
+  other.id = 0x123;
+  other.len = 2;
+  r.motor_port[0]->send(other);
+  r.br.read(r.t);
+  EXPECT_EQ(r.br.bus(0).malformed, 2u);
+  EXPECT_EQ(r.br.bus(0).unknown_ids, 2u);
+  EXPECT_EQ(r.br.motor(0).replies, before);
+}
+
+TEST(Bridge, SaturatedPositionIsNotFeedback) {
+  Rig r;
+  r.fake(0).p = 20.0f;  // beyond P_MAX: the field saturates at 0xFFFF
+  r.br.activate(r.t);
+  r.run_ms(300);
+  EXPECT_GT(r.br.motor(0).saturated, 0u);
+  EXPECT_FALSE(r.br.motor(0).position_valid);
+  EXPECT_EQ(r.br.state(), State::kInactive);  // enable refused
+}
+
+TEST(Bridge, ZeroOnlyWhileInactiveThenQuiet) {
+  Rig r;
+  ASSERT_EQ(r.br.zero(-1, r.t), Status::kOk);
+  r.cycle();
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(r.fake(i).zeros, 1);
+  EXPECT_EQ(r.br.activate(r.t), Status::kError);  // motors are writing flash
+  r.run_ms(1600);
+  ASSERT_TRUE(r.enable());
+  EXPECT_EQ(r.br.zero(0, r.t), Status::kError);  // never while enabled
+  r.run_ms(100);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(r.fake(i).zeros, 1);
+}
+
+}  // namespace
+}  // namespace dodont::bridge
