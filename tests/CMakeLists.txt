@@ -13,6 +13,9 @@ add_subdirectory(fuzz)
 add_subdirectory(package)
 add_subdirectory(tools)
 
+# dodont_vm_test(): tests that run inside the QEMU VM with real SocketCAN (tests/integration/vm/).
+include(${CMAKE_CURRENT_SOURCE_DIR}/integration/vm/DodontVm.cmake)
+
 # Folders that land with their issues (firmware_host, trainer, integration).
 foreach(dir firmware_host trainer integration)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
