@@ -347,7 +347,7 @@ int main(int argc, char** argv) {
     // What this command does this cycle; `done` ends the loop after the write.
     bool done = false;
     if (st == bridge::State::kEstop) {
-      exit_code = kExitStopped;
+      if (exit_code == kExitOk) exit_code = kExitStopped;  // a bad input line keeps exit 1
       done = true;
     } else if (st == bridge::State::kFault) {
       exit_code = kExitFault;
