@@ -1,11 +1,12 @@
 // The persistent worker thread behind matmul_add's two-way split.
 #include "nn/matmul.h"
 
+#include <pthread.h>
 #include <atomic>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <thread>
+#include <cstring>
 
 namespace dodont::nn {
 namespace {
@@ -14,7 +15,8 @@ namespace {
 // `posted` into `finished`. std::atomic wait/notify sleep on a futex after a short spin, so an idle
 // worker costs nothing.
 struct Worker {
-  std::thread thread;
+  pthread_t thread{};
+  bool started = false;
   void (*fn)(void*, int) = nullptr;
   void* ctx = nullptr;
   std::atomic<uint32_t> posted{0};
@@ -33,16 +35,17 @@ struct Worker {
     }
   }
   ~Worker() {
-    if (thread.joinable()) {
+    if (started) {
       stop.store(true, std::memory_order_release);
       posted.fetch_add(1, std::memory_order_release);
       posted.notify_one();
-      thread.join();
+      pthread_join(thread, nullptr);
     }
   }
 };
 
 Worker g_worker;
+constexpr size_t kWorkerStackBytes = size_t{16} << 20;
 int g_threads = 1;
 
 }  // namespace
@@ -53,8 +56,26 @@ void set_num_threads(int threads) {
                  threads);
     std::abort();
   }
-  if (threads == 2 && !g_worker.thread.joinable()) {
-    g_worker.thread = std::thread([] { g_worker.loop(); });
+  if (threads == 2 && !g_worker.started) {
+    // Eigen packs up to 2 x 4 MiB of GEMM blocks on the stack (CMakeLists.txt): give the worker
+    // room for that whatever the default thread stack size is.
+    pthread_attr_t attr;
+    pthread_attr_init(&attr);
+    pthread_attr_setstacksize(&attr, kWorkerStackBytes);
+    const int rc = pthread_create(
+        &g_worker.thread, &attr,
+        [](void*) -> void* {
+          g_worker.loop();
+          return nullptr;
+        },
+        nullptr);
+    pthread_attr_destroy(&attr);
+    if (rc != 0) {
+      std::fprintf(stderr, "nn::set_num_threads: cannot start the worker thread: %s\n",
+                   std::strerror(rc));
+      std::abort();
+    }
+    g_worker.started = true;
   }
   g_threads = threads;
 }
