@@ -118,13 +118,12 @@ void run_op(const Model& m, State& s, const KernelSet& k, const OpView& o) {
     case OpType::kSigmoid:
     case OpType::kElu:
       if (is16) {
-        ref::lookup_s16(tensor_data<int16_t>(m, o.tensors[kSlotTable]),
-                        reinterpret_cast<const int16_t*>(x), reinterpret_cast<int16_t*>(y),
-                        in.elements);
+        k.lookup_s16(tensor_data<int16_t>(m, o.tensors[kSlotTable]),
+                     reinterpret_cast<const int16_t*>(x), reinterpret_cast<int16_t*>(y),
+                     in.elements);
       } else {
-        ref::lookup_s8(tensor_data<int8_t>(m, o.tensors[kSlotTable]),
-                       reinterpret_cast<const int8_t*>(x), reinterpret_cast<int8_t*>(y),
-                       in.elements);
+        k.lookup_s8(tensor_data<int8_t>(m, o.tensors[kSlotTable]),
+                    reinterpret_cast<const int8_t*>(x), reinterpret_cast<int8_t*>(y), in.elements);
       }
       return;
     case OpType::kConcat: {
@@ -138,23 +137,56 @@ void run_op(const Model& m, State& s, const KernelSet& k, const OpView& o) {
     }
     case OpType::kRequantize:
       switch (static_cast<DType>(in.dtype)) {
-        case DType::kS8: run_requantize_from(m, o, reinterpret_cast<const int8_t*>(x), y, out); return;
-        case DType::kS16: run_requantize_from(m, o, reinterpret_cast<const int16_t*>(x), y, out); return;
-        default: run_requantize_from(m, o, reinterpret_cast<const int32_t*>(x), y, out); return;
+        case DType::kS8:
+          run_requantize_from(m, o, reinterpret_cast<const int8_t*>(x), y, out);
+          return;
+        case DType::kS16:
+          run_requantize_from(m, o, reinterpret_cast<const int16_t*>(x), y, out);
+          return;
+        default:
+          run_requantize_from(m, o, reinterpret_cast<const int32_t*>(x), y, out);
+          return;
       }
   }
 }
 
 }  // namespace
 
-const char* kernels_auto_name() { return kernel_set(kernel_set_auto())->name; }
+const char* kernels_auto_name() {
+  return kernel_set(kernel_set_auto())->name;
+}
+
+int kernels_count() {
+  return kernel_set_count();
+}
+
+const char* kernels_name(int index) {
+  const KernelSet* k = kernel_set(index);
+  return k ? k->name : nullptr;
+}
+
+Status state_use_kernels(State& s, const char* name, Error* err) {
+  if (err) err->message[0] = '\0';
+  const int index = kernel_set_find(name);
+  if (index < 0) {
+    return Fail(err, Status::kNotFound)
+        .s("kernel set '")
+        .s(name ? name : "(null)")
+        .s("' is not built or this CPU cannot run it");
+  }
+  s.kernels = index;
+  return Status::kOk;
+}
 
 Status state_init(const Model& m, uint8_t* arena, size_t arena_bytes, KernelChoice kernels,
                   State* out, Error* err) {
   if (err) err->message[0] = '\0';
   if (arena_bytes < m.arena_bytes) {
-    return Fail(err, Status::kArenaTooSmall).s("arena of ").u(arena_bytes)
-        .s(" bytes is smaller than the model's plan of ").u(m.arena_bytes);
+    return Fail(err, Status::kArenaTooSmall)
+        .s("arena of ")
+        .u(arena_bytes)
+        .s(" bytes is smaller than the model's plan of ")
+        .u(m.arena_bytes);
   }
   if (m.arena_bytes && (!arena || reinterpret_cast<uintptr_t>(arena) % kDataAlignment != 0)) {
     return Fail(err, Status::kArenaTooSmall).s("arena is null or not 64-byte aligned");
@@ -173,13 +205,16 @@ const void* graph_output(const Model& m, const State& s, uint32_t graph, uint32_
   return value_ptr(m, s, model_graph(m, graph).outputs[i]);
 }
 
-const void* value_data(const Model& m, const State& s, uint32_t v) { return value_ptr(m, s, v); }
+const void* value_data(const Model& m, const State& s, uint32_t v) {
+  return value_ptr(m, s, v);
+}
 
 Status graph_run(const Model& m, State& s, uint32_t graph) {
   const GraphView g = model_graph(m, graph);
   if (g.flags & kGraphFlagFloat) return Status::kFloatGraph;
   const KernelSet& k = *kernel_set(s.kernels);
-  for (uint32_t oi = g.first_op; oi < g.first_op + g.op_count; ++oi) run_op(m, s, k, model_op(m, oi));
+  for (uint32_t oi = g.first_op; oi < g.first_op + g.op_count; ++oi)
+    run_op(m, s, k, model_op(m, oi));
   return Status::kOk;
 }
 
@@ -216,13 +251,35 @@ Status model_selftest(const Model& m, State& s, Error* err) {
         while (std::memcmp(want + e * size, got + e * size, size) == 0) ++e;
         int64_t a = 0, b = 0;
         switch (static_cast<DType>(v.dtype)) {
-          case DType::kS8: a = reinterpret_cast<const int8_t*>(want)[e]; b = reinterpret_cast<const int8_t*>(got)[e]; break;
-          case DType::kS16: a = reinterpret_cast<const int16_t*>(want)[e]; b = reinterpret_cast<const int16_t*>(got)[e]; break;
-          default: a = reinterpret_cast<const int32_t*>(want)[e]; b = reinterpret_cast<const int32_t*>(got)[e]; break;
+          case DType::kS8:
+            a = reinterpret_cast<const int8_t*>(want)[e];
+            b = reinterpret_cast<const int8_t*>(got)[e];
+            break;
+          case DType::kS16:
+            a = reinterpret_cast<const int16_t*>(want)[e];
+            b = reinterpret_cast<const int16_t*>(got)[e];
+            break;
+          default:
+            a = reinterpret_cast<const int32_t*>(want)[e];
+            b = reinterpret_cast<const int32_t*>(got)[e];
+            break;
         }
-        return Fail(err, Status::kSelftestMismatch).s("graph '").s(g.name).s("' vector ").u(vec)
-            .s(" output ").u(o).s(" element ").u(e).s(": expected ").i(a).s(", got ").i(b)
-            .s(" (kernels: ").s(kernel_set(s.kernels)->name).s(")");
+        return Fail(err, Status::kSelftestMismatch)
+            .s("graph '")
+            .s(g.name)
+            .s("' vector ")
+            .u(vec)
+            .s(" output ")
+            .u(o)
+            .s(" element ")
+            .u(e)
+            .s(": expected ")
+            .i(a)
+            .s(", got ")
+            .i(b)
+            .s(" (kernels: ")
+            .s(kernel_set(s.kernels)->name)
+            .s(")");
       }
     }
   }

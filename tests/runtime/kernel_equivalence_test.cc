@@ -6,8 +6,10 @@
 #include <vector>
 
 #include "dodont/quantization.h"
+#include "dodont/runtime.h"
 #include "kernels/kernel_set.h"
 #include "kernels/reference/conv2d_8x8.h"
+#include "kernels/reference/elementwise.h"
 #include "kernels/reference/fully_connected.h"
 #include "support/model_builders.h"
 
@@ -252,6 +254,49 @@ TEST_P(KernelEquivalence, Conv2d8x8ScorerShapesAndDeepPatches) {
   }
 }
 
+// Every int16 input through random and extreme 513-entry tables (steepest slopes both ways,
+// +-32768 deltas), at every start offset and length up to 40 (ragged tails of every width).
+TEST_P(KernelEquivalence, LookupS16AllInputs) {
+  Rng rng(700 + GetParam());
+  std::vector<int16_t> x(65536);
+  for (size_t i = 0; i < x.size(); ++i) x[i] = static_cast<int16_t>(int64_t(i) - 32768);
+  for (int pattern = 0; pattern < 3; ++pattern) {
+    std::vector<int16_t> table(513);
+    for (size_t i = 0; i < table.size(); ++i) {
+      table[i] = static_cast<int16_t>(pattern == 0   ? rng.uniform(-32768, 32767)
+                                      : pattern == 1 ? (i % 2 ? 32767 : -32768)
+                                                     : (i < 256 ? -32768 : 32767));
+    }
+    std::vector<int16_t> want(x.size()), got(x.size() + 16, 0x5A5A);
+    ref::lookup_s16(table.data(), x.data(), want.data(), x.size());
+    set().lookup_s16(table.data(), x.data(), got.data(), x.size());
+    ASSERT_EQ(std::memcmp(want.data(), got.data(), want.size() * 2), 0) << set().name;
+    ASSERT_EQ(got[x.size()], 0x5A5A) << set().name << " wrote past the end";
+    for (uint64_t start = 0; start < 17; ++start) {
+      for (uint64_t n = 0; n <= 40; ++n) {
+        std::vector<int16_t> out(n + 16, 0x5A5A), expect(n + 16, 0x5A5A);
+        ref::lookup_s16(table.data(), x.data() + 1000 + start, expect.data(), n);
+        set().lookup_s16(table.data(), x.data() + 1000 + start, out.data(), n);
+        ASSERT_EQ(out, expect) << set().name << " start=" << start << " n=" << n;
+      }
+    }
+  }
+}
+
+TEST_P(KernelEquivalence, LookupS8AllInputs) {
+  Rng rng(800 + GetParam());
+  std::vector<int8_t> table(256);
+  for (int8_t& t : table) t = static_cast<int8_t>(rng.uniform(-128, 127));
+  std::vector<int8_t> x(256 * 3 + 5);
+  for (size_t i = 0; i < x.size(); ++i) x[i] = static_cast<int8_t>(int64_t(i * 7 % 256) - 128);
+  for (uint64_t n = 0; n <= x.size(); n += n < 70 ? 1 : 37) {
+    std::vector<int8_t> want(n + 64, 0x5A), got(n + 64, 0x5A);
+    ref::lookup_s8(table.data(), x.data(), want.data(), n);
+    set().lookup_s8(table.data(), x.data(), got.data(), n);
+    ASSERT_EQ(want, got) << set().name << " n=" << n;
+  }
+}
+
 std::string set_name(const ::testing::TestParamInfo<int>& info) {
   return kernel_set(info.param)->name;
 }
@@ -264,6 +309,27 @@ TEST(KernelSets, ReferenceIsAlwaysFirstAndAutoIsTheLast) {
   EXPECT_STREQ(kernel_set(kKernelSetReference)->name, "reference");
   EXPECT_EQ(kernel_set_auto(), kernel_set_count() - 1);
   EXPECT_EQ(kernel_set(kernel_set_count()), nullptr);
+  EXPECT_EQ(kernel_set(-1), nullptr);
+  // listed once: the same pointers on every call, and every set found by its name
+  for (int i = 0; i < kernel_set_count(); ++i) {
+    EXPECT_EQ(kernel_set(i), kernel_set(i));
+    EXPECT_EQ(kernel_set_find(kernel_set(i)->name), i);
+  }
+  EXPECT_EQ(kernel_set_find("avx9000"), -1);
+  EXPECT_EQ(kernel_set_find(nullptr), -1);
+  // the public listing and selection by name
+  ASSERT_EQ(kernels_count(), kernel_set_count());
+  EXPECT_STREQ(kernels_name(kernels_count() - 1), kernels_auto_name());
+  EXPECT_EQ(kernels_name(kernels_count()), nullptr);
+  State s{};
+  Error err;
+  for (int i = kernels_count() - 1; i >= 0; --i) {
+    ASSERT_EQ(state_use_kernels(s, kernels_name(i), &err), Status::kOk) << err.message;
+    EXPECT_EQ(s.kernels, i);
+  }
+  EXPECT_EQ(state_use_kernels(s, "avx9000", &err), Status::kNotFound);
+  EXPECT_NE(std::strstr(err.message, "avx9000"), nullptr) << err.message;
+  EXPECT_EQ(s.kernels, 0) << "a failed selection must leave the state as it was";
 #if defined(__x86_64__)
   if (__builtin_cpu_supports("avx2")) {
     EXPECT_GE(kernel_set_count(), 2) << "this CPU has AVX2 but no AVX2 kernel set was built";

@@ -13,9 +13,7 @@ dodont_target_options(dodont_bench_eigen)
 target_compile_options(dodont_bench_eigen PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
 add_executable(dodont-bench-runtime runtime_bench.cc bench_models.cc xnnpack_peer.cc)
-# kernels/kernel_set.h (runtime-internal) lists the kernel sets, so every one of them is timed
-target_include_directories(dodont-bench-runtime PRIVATE ${PROJECT_SOURCE_DIR}/runtime
-                                                        ${XNNPACK_INCLUDE_DIR})
+target_include_directories(dodont-bench-runtime PRIVATE ${XNNPACK_INCLUDE_DIR})
 target_link_libraries(dodont-bench-runtime PRIVATE dodont::model_writer dodont_bench_eigen
                       ${XNNPACK_LIBRARY} ${PTHREADPOOL_LIBRARY})
 dodont_target_options(dodont-bench-runtime)

@@ -15,7 +15,6 @@
 
 #include "bench_models.h"
 #include "dodont/runtime.h"
-#include "kernels/kernel_set.h"
 #include "peer.h"
 
 namespace dodont::bench {
@@ -50,7 +49,7 @@ struct Row {
   bool ours;
 };
 
-// A loaded model with its arena, run through the public API; the kernel set is chosen by index.
+// A loaded model with its arena, run through the public API; the kernel set is chosen by name.
 class RuntimeNet {
  public:
   explicit RuntimeNet(std::vector<uint8_t> bytes, const char* graph)
@@ -70,10 +69,10 @@ class RuntimeNet {
     graph_ = model_find_graph(model_, graph);
     if (graph_ == format::kNone) fail("graph not found");
   }
-  // Selects kernel set `index` and proves it with the file's self-test vectors.
-  void use(int index) {
-    state_.kernels = index;
+  // Selects kernel set `name` and proves it with the file's self-test vectors.
+  void use(const char* name) {
     Error err;
+    if (state_use_kernels(state_, name, &err) != Status::kOk) fail(err.message);
     if (model_selftest(model_, state_, &err) != Status::kOk) fail(err.message);
     const ValueView in = model_value(model_, model_graph(model_, graph_).inputs[0]);
     auto* x = static_cast<uint8_t*>(graph_input(model_, state_, graph_, 0));
@@ -127,17 +126,16 @@ void report(const char* title, uint64_t macs, const std::vector<Row>& rows) {
 }
 
 void ours(RuntimeNet& net, std::vector<Row>& rows) {
-  for (int i = 0; i < kernel_set_count(); ++i) {
-    net.use(i);
-    rows.push_back(
-        {std::string("dodont ") + kernel_set(i)->name, median_us([&] { net.run(); }), true});
+  for (int i = 0; i < kernels_count(); ++i) {
+    net.use(kernels_name(i));
+    rows.push_back({std::string("dodont ") + kernels_name(i), median_us([&] { net.run(); }), true});
   }
 }
 
 void breakdown(RuntimeNet& net, const char* title) {
-  net.use(kernel_set_auto());
+  net.use(kernels_auto_name());
   net.run();
-  std::printf("  per op, %s kernels (%s):\n", kernel_set(kernel_set_auto())->name, title);
+  std::printf("  per op, %s kernels (%s):\n", kernels_auto_name(), title);
   for (uint32_t k = 0; k < net.op_count(); ++k) {
     std::printf("    %2u %-40s %9.2f us\n", k, net.op_label(k).c_str(), net.time_op(k));
   }
@@ -213,8 +211,7 @@ int main(int argc, char** argv) {
       "the effective core clock; no perf counters, TSC 2.096 GHz). \"x vs P\" = P's time / "
       "ours.\nkernel sets on this CPU:",
       sched_getcpu(), g_seconds, kCoreGhz);
-  for (int i = 0; i < dodont::kernel_set_count(); ++i)
-    std::printf(" %s", dodont::kernel_set(i)->name);
+  for (int i = 0; i < dodont::kernels_count(); ++i) std::printf(" %s", dodont::kernels_name(i));
   std::printf(" (auto: %s)\n", dodont::kernels_auto_name());
   bench_mlp({85, 1024, 1024, 12});
   bench_mlp({85, 256, 256, 12});

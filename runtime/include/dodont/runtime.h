@@ -4,7 +4,8 @@
 // Lifetimes and ownership (all of it belongs to the caller):
 //   - the file bytes: read in place, never written, must outlive the Model and be 8-byte aligned;
 //   - the Model: a plain view of those bytes, filled by model_load(), immutable afterwards;
-//   - the arena: every mutable byte (activations); at least model.arena_bytes bytes, 64-byte aligned.
+//   - the arena: every mutable byte (activations); at least model.arena_bytes bytes, 64-byte
+//   aligned.
 // Nothing here allocates, throws, uses floating point or calls libm. Functions that read the model
 // take it first; functions that change state take the State second (MuJoCo's mj_ convention).
 #pragma once
@@ -102,11 +103,11 @@ struct SelftestView {
 struct MetaView {
   const uint8_t* key;  // not NUL-terminated
   uint32_t key_bytes;
-  uint32_t type;        // format::MetaType
-  uint32_t array_type;  // element type when type is kArray
-  uint32_t count;       // string bytes, array elements, 1 for scalars
-  const uint8_t* value; // first byte of the value (after the length fields)
-  const uint8_t* raw;   // the value as encoded (after the type field), for copying entries
+  uint32_t type;         // format::MetaType
+  uint32_t array_type;   // element type when type is kArray
+  uint32_t count;        // string bytes, array elements, 1 for scalars
+  const uint8_t* value;  // first byte of the value (after the length fields)
+  const uint8_t* raw;    // the value as encoded (after the type field), for copying entries
   uint64_t raw_bytes;
 };
 
@@ -126,8 +127,8 @@ struct LoadOptions {
   bool verify_checksum = true;  // false only for fuzzing and for repairing tools
 };
 
-// Validates every byte of `data` (FORMAT.md §8) and fills `out`. On failure returns the defect's code,
-// writes one line to `err` (nullable) and leaves `out` unusable.
+// Validates every byte of `data` (FORMAT.md §8) and fills `out`. On failure returns the defect's
+// code, writes one line to `err` (nullable) and leaves `out` unusable.
 Status model_load(const uint8_t* data, size_t size, Model* out, Error* err,
                   const LoadOptions& options = LoadOptions{});
 
@@ -156,6 +157,10 @@ enum class KernelChoice : int {
 // Name of the kernel set that kAuto selects on this machine ("reference", "avx2", "avx512vnni",
 // "neon").
 const char* kernels_auto_name();
+// The kernel sets this build and CPU can run, slowest first: index 0 is "reference", the last one
+// is what kAuto picks. kernels_name() returns nullptr for an index out of [0, kernels_count()).
+int kernels_count();
+const char* kernels_name(int index);
 
 // The mutable half (like mjData): the arena and the chosen kernels.
 struct State {
@@ -167,6 +172,10 @@ struct State {
 // Binds an arena to a model. Fails when the arena is too small or not 64-byte aligned.
 Status state_init(const Model& m, uint8_t* arena, size_t arena_bytes, KernelChoice kernels,
                   State* out, Error* err);
+
+// Switches an initialised state to the kernel set called `name` (one of kernels_name()); fails
+// with kNotFound, and leaves the state as it was, when that set is absent.
+Status state_use_kernels(State& s, const char* name, Error* err);
 
 // Where the caller writes graph input `i` and reads graph output `i` (in the arena).
 void* graph_input(const Model& m, State& s, uint32_t graph, uint32_t i);

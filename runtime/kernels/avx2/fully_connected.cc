@@ -1,5 +1,6 @@
 // AVX2 fully connected kernels (16x8 and 8x8) and the avx2 kernel set; bytes equal the reference.
 #include "kernels/avx2/dot.h"
+#include "kernels/avx2/lookup.h"
 #include "kernels/kernel_set.h"
 
 namespace dodont {
@@ -59,10 +60,8 @@ void fully_connected_8x8(const FullyConnectedParams& p, const int8_t* in, int8_t
 }  // namespace avx2
 
 const KernelSet kKernelsAvx2 = {
-    "avx2",
-    avx2::fully_connected_16x8,
-    avx2::fully_connected_8x8,
-    avx2::conv2d_8x8,
+    "avx2",          avx2::fully_connected_16x8, avx2::fully_connected_8x8, avx2::conv2d_8x8,
+    avx2::lookup_s8, avx2::lookup_s16,
 };
 
 }  // namespace dodont

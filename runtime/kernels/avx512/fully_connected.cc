@@ -1,6 +1,7 @@
 // AVX-512 VNNI fully connected kernels (16x8 with vpdpwssd, 8x8 with vpdpbusd) and the
 // avx512vnni kernel set; bytes equal the reference.
 #include "kernels/avx512/dot.h"
+#include "kernels/avx512/lookup.h"
 #include "kernels/kernel_set.h"
 
 namespace dodont {
@@ -55,6 +56,8 @@ const KernelSet kKernelsAvx512Vnni = {
     avx512::fully_connected_16x8,
     avx512::fully_connected_8x8,
     avx512::conv2d_8x8,
+    avx512::lookup_s8,
+    avx512::lookup_s16,
 };
 
 }  // namespace dodont

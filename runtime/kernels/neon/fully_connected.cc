@@ -7,6 +7,7 @@
 #include "kernels/kernel_params.h"
 #include "kernels/kernel_set.h"
 #include "kernels/neon/neon_dot.h"
+#include "kernels/reference/elementwise.h"
 #include "kernels/reference/requantize.h"
 
 namespace dodont {
@@ -87,6 +88,9 @@ extern const KernelSet kKernelsNeon = {
     fully_connected_16x8,
     fully_connected_8x8,
     neon::conv2d_8x8,
+    // NEON has no gather instruction: the tables use the scalar reference loops
+    ref::lookup_s8,
+    ref::lookup_s16,
 };
 
 }  // namespace dodont

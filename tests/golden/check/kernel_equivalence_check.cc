@@ -20,6 +20,7 @@
 
 #include "kernels/kernel_set.h"
 #include "kernels/reference/conv2d_8x8.h"
+#include "kernels/reference/elementwise.h"
 #include "kernels/reference/fully_connected.h"
 
 namespace {
@@ -323,6 +324,58 @@ struct Checker {
     }
     ++cases;
   }
+
+  // Table lookups: every int16 input (s16, 513 entries with interpolation) and every int8 input
+  // (s8, 256 entries), through random and extreme tables; tables and inputs end at a guard page
+  // (a gather past t[512] faults), and lengths 0..40 cover every ragged tail.
+  void lookups(int pattern) {
+    Guarded<int16_t> t16(513);
+    for (size_t i = 0; i < t16.size(); ++i) {
+      t16[i] = static_cast<int16_t>(pattern == 0   ? rng.uniform(-32768, 32767)
+                                    : pattern == 1 ? (i % 2 ? 32767 : -32768)
+                                                   : (i < 256 ? -32768 : 32767));
+    }
+    Guarded<int16_t> x16(65536);
+    for (size_t i = 0; i < x16.size(); ++i) x16[i] = static_cast<int16_t>(int64_t(i) - 32768);
+    std::snprintf(g_case, sizeof g_case, "lookup_s16 all 65536 inputs pattern=%d", pattern);
+    std::vector<int16_t> want(x16.size() + 16, 0x5A5A);
+    ref::lookup_s16(t16.data(), x16.data(), want.data(), x16.size());
+    for (const KernelSet* s : sets) {
+      std::vector<int16_t> got(x16.size() + 16, 0x5A5A);
+      s->lookup_s16(t16.data(), x16.data(), got.data(), x16.size());
+      if (!same(s->name, want, got, x16.size())) return;
+    }
+    for (uint64_t n = 0; n <= 40; ++n) {
+      const int16_t* tail = x16.data() + x16.size() - n;  // ends at the guard page
+      std::snprintf(g_case, sizeof g_case, "lookup_s16 last %u inputs pattern=%d",
+                    static_cast<unsigned>(n), pattern);
+      std::vector<int16_t> expect(n + 16, 0x5A5A);
+      ref::lookup_s16(t16.data(), tail, expect.data(), n);
+      for (const KernelSet* s : sets) {
+        std::vector<int16_t> got(n + 16, 0x5A5A);
+        s->lookup_s16(t16.data(), tail, got.data(), n);
+        if (!same(s->name, expect, got, n)) return;
+      }
+    }
+    Guarded<int8_t> t8(256);
+    for (size_t i = 0; i < t8.size(); ++i) {
+      t8[i] = static_cast<int8_t>(pattern == 1 ? (i % 2 ? 127 : -128) : rng.uniform(-128, 127));
+    }
+    for (uint64_t n = 0; n <= 256 + 70; n += n < 70 ? 1 : 64) {
+      Guarded<int8_t> x8(n);
+      for (size_t i = 0; i < n; ++i) x8[i] = static_cast<int8_t>(int64_t(i * 7 % 256) - 128);
+      std::snprintf(g_case, sizeof g_case, "lookup_s8 %u inputs pattern=%d",
+                    static_cast<unsigned>(n), pattern);
+      std::vector<int8_t> expect(n + 16, 0x5A);
+      ref::lookup_s8(t8.data(), x8.data(), expect.data(), n);
+      for (const KernelSet* s : sets) {
+        std::vector<int8_t> got(n + 16, 0x5A);
+        s->lookup_s8(t8.data(), x8.data(), got.data(), n);
+        if (!same(s->name, expect, got, n)) return;
+      }
+    }
+    ++cases;
+  }
 };
 
 Conv2dParams geometry(uint32_t h, uint32_t w, uint32_t c, uint32_t kh, uint32_t kw, uint32_t sh,
@@ -427,6 +480,7 @@ int main(int argc, char** argv) {
     const uint32_t sw = static_cast<uint32_t>(c.rng.uniform(1, 4));
     c.conv2d(geometry(h, w, ic, kh, kw, sh, sw, ph, pw, oc), trial % kPatterns);
   }
+  for (int pattern = 0; pattern < 3 && !c.failed; ++pattern) c.lookups(pattern);
   if (c.failed) return 1;
   std::printf("kernel-equivalence: %ld cases, every set equal to the reference:", c.cases);
   for (const KernelSet* s : c.sets) std::printf(" %s", s->name);
