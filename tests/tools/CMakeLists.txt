@@ -3,3 +3,6 @@ dodont_test(export_test SOURCES export_test.cc LIBS dodont_export LABELS unit to
 add_test(NAME export_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export_cli_test.sh
          ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/export_cli)
 set_tests_properties(export_cli_test PROPERTIES LABELS "unit;tools")
+add_test(NAME inspect_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/inspect_cli_test.sh
+         ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/tests/golden ${CMAKE_CURRENT_BINARY_DIR}/inspect_cli)
+set_tests_properties(inspect_cli_test PROPERTIES LABELS "unit;tools")

@@ -186,6 +186,12 @@ void print_summary(const Model& m) {
   }
 }
 
+std::string tok_text(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
 int64_t element(const ValueView& v, const void* p, uint64_t i) {
   switch (static_cast<DType>(v.dtype)) {
     case DType::kS8: return static_cast<const int8_t*>(p)[i];
@@ -202,7 +208,32 @@ void set_element(const ValueView& v, void* p, uint64_t i, int64_t x) {
   }
 }
 
-int run_graph(const Model& m, State& s, const std::string& name) {
+// The quantisation the exporter publishes for a graph input or output (models/FORMAT.md §10):
+// real = (q - zero_point) * scale. False when the model does not carry it.
+bool io_quant(const Model& m, const std::string& key, uint64_t elements, std::vector<double>* scale,
+              std::vector<double>* zero_point) {
+  const uint32_t si = model_find_meta(m, (key + ".scale").c_str());
+  const uint32_t zi = model_find_meta(m, (key + ".zero_point").c_str());
+  if (si == kNone || zi == kNone) return false;
+  const MetaView sv = model_meta(m, si), zv = model_meta(m, zi);
+  if (sv.type != static_cast<uint32_t>(MetaType::kArray) || sv.array_type != static_cast<uint32_t>(MetaType::kF32) ||
+      zv.type != static_cast<uint32_t>(MetaType::kArray) || zv.array_type != static_cast<uint32_t>(MetaType::kI32) ||
+      sv.count != elements || zv.count != elements) {
+    return false;
+  }
+  scale->clear();
+  zero_point->clear();
+  for (uint32_t e = 0; e < sv.count; ++e) {
+    const uint32_t bits = load_u32(sv.value + 4 * e);
+    float f;
+    std::memcpy(&f, &bits, 4);
+    scale->push_back(f);
+    zero_point->push_back(load_i32(zv.value + 4 * e));
+  }
+  return true;
+}
+
+int run_graph(const Model& m, State& s, const std::string& name, bool real) {
   const uint32_t g = model_find_graph(m, name.c_str());
   if (g == kNone) {
     std::string names;
@@ -213,24 +244,43 @@ int run_graph(const Model& m, State& s, const std::string& name) {
   if (gv.flags & kGraphFlagFloat) die("graph '" + name + "' is a float graph; export it to run it");
   uint64_t want = 0;
   for (uint32_t i = 0; i < gv.input_count; ++i) want += model_value(m, gv.inputs[i]).elements;
+  // --real: inputs and outputs in real units through the published quantisation
+  std::vector<std::vector<double>> in_scale(gv.input_count), in_zp(gv.input_count);
+  std::vector<std::vector<double>> out_scale(gv.output_count), out_zp(gv.output_count);
+  if (real) {
+    for (uint32_t i = 0; i < gv.input_count; ++i) {
+      const std::string key = name + ".input" + std::to_string(i);
+      if (!io_quant(m, key, model_value(m, gv.inputs[i]).elements, &in_scale[i], &in_zp[i])) {
+        die("--real needs the metadata " + key + ".scale/.zero_point (written by dodont-export)");
+      }
+    }
+    for (uint32_t o = 0; o < gv.output_count; ++o) {
+      const std::string key = name + ".output" + std::to_string(o);
+      if (!io_quant(m, key, model_value(m, gv.outputs[o]).elements, &out_scale[o], &out_zp[o])) {
+        die("--real needs the metadata " + key + ".scale/.zero_point (written by dodont-export)");
+      }
+    }
+  }
   std::string line;
   uint64_t line_no = 0;
   while (std::getline(std::cin, line)) {
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     std::istringstream in(line);
-    std::vector<int64_t> xs;
+    std::vector<double> xs;
     std::string tok;
     while (in >> tok) {
       char* end = nullptr;
       errno = 0;
-      const long long x = std::strtoll(tok.c_str(), &end, 10);
-      if (*end || errno) die("stdin line " + std::to_string(line_no) + ": '" + tok + "' is not an integer");
+      const double x = real ? std::strtod(tok.c_str(), &end) : static_cast<double>(std::strtoll(tok.c_str(), &end, 10));
+      if (*end || errno || !std::isfinite(x)) {
+        die("stdin line " + std::to_string(line_no) + ": '" + tok + "' is not " + (real ? "a number" : "an integer"));
+      }
       xs.push_back(x);
     }
     if (xs.size() != want) {
       die("stdin line " + std::to_string(line_no) + ": expected " + std::to_string(want) +
-          " integers (all inputs of graph '" + name + "' in order), got " + std::to_string(xs.size()));
+          " values (all inputs of graph '" + name + "' in order), got " + std::to_string(xs.size()));
     }
     uint64_t at = 0;
     for (uint32_t i = 0; i < gv.input_count; ++i) {
@@ -241,11 +291,13 @@ int run_graph(const Model& m, State& s, const std::string& name) {
                          : v.dtype == static_cast<uint32_t>(DType::kS16) ? 32767 : INT32_MAX;
       void* dst = graph_input(m, s, g, i);
       for (uint64_t e = 0; e < v.elements; ++e, ++at) {
-        if (xs[at] < lo || xs[at] > hi) {
-          die("stdin line " + std::to_string(line_no) + ": value " + std::to_string(xs[at]) +
-              " of input " + std::to_string(i) + " is outside " + dtype_name(v.dtype));
+        // real inputs are rounded and saturated as a robot host would; integers must fit
+        const double q = real ? std::round(xs[at] / in_scale[i][e]) + in_zp[i][e] : xs[at];
+        if (!real && (q < static_cast<double>(lo) || q > static_cast<double>(hi))) {
+          die("stdin line " + std::to_string(line_no) + ": value " + tok_text(xs[at]) + " of input " +
+              std::to_string(i) + " is outside " + dtype_name(v.dtype));
         }
-        set_element(v, dst, e, xs[at]);
+        set_element(v, dst, e, static_cast<int64_t>(std::clamp(q, static_cast<double>(lo), static_cast<double>(hi))));
       }
     }
     graph_run(m, s, g);
@@ -253,7 +305,11 @@ int run_graph(const Model& m, State& s, const std::string& name) {
     for (uint32_t o = 0; o < gv.output_count; ++o) {
       const ValueView v = model_value(m, gv.outputs[o]);
       const void* src = graph_output(m, s, g, o);
-      for (uint64_t e = 0; e < v.elements; ++e) out += (out.empty() ? "" : " ") + std::to_string(element(v, src, e));
+      for (uint64_t e = 0; e < v.elements; ++e) {
+        const int64_t q = element(v, src, e);
+        out += (out.empty() ? "" : " ") +
+               (real ? tok_text((static_cast<double>(q) - out_zp[o][e]) * out_scale[o][e]) : std::to_string(q));
+      }
     }
     std::printf("%s\n", out.c_str());
   }
@@ -271,13 +327,17 @@ int main(int argc, char** argv) {
       "  echo '1 2 3 ...' | dodont-inspect --run policy policy.ddnt\n"
       "                                                one input vector per line (all graph\n"
       "                                                inputs in order, integers), one output\n"
-      "                                                line each"};
+      "                                                line each\n"
+      "  echo '0.1 -0.3 ...' | dodont-inspect --run policy --real policy.ddnt\n"
+      "                                                the same in real units, quantised with the\n"
+      "                                                scales dodont-export published"};
   std::string path, run;
-  bool self_test = false;
+  bool self_test = false, real = false;
   std::string kernels = "auto";
   app.add_option("MODEL", path, "model file")->required();
   app.add_flag("--self-test", self_test, "run the self-test vectors; prints 'self-test: pass' or the first mismatch");
   app.add_option("--run", run, "run GRAPH on integer inputs from stdin");
+  app.add_flag("--real", real, "with --run: inputs and outputs in real units (the exported quantisation)");
   app.add_option("--kernels", kernels, "kernel set: auto (fastest this CPU runs) or reference")
       ->check(CLI::IsMember({"auto", "reference"}));
   try {
@@ -314,7 +374,7 @@ int main(int argc, char** argv) {
                 m.selftest_count, choice == KernelChoice::kReference ? "reference" : kernels_auto_name());
     return 0;
   }
-  if (!run.empty()) return run_graph(m, s, run);
+  if (!run.empty()) return run_graph(m, s, run, real);
   print_summary(m);
   return 0;
 }
