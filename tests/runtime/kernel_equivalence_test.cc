@@ -211,16 +211,18 @@ TEST_P(KernelEquivalence, FullyConnected8x8DeepWrapping) {
 }
 
 // The CNN scorer's layer shapes (valid, k4 s2), more output channels than one block, and patches
-// deeper than the kernels' patch buffer (8192 taps), with and without padding.
+// deeper than the kernels' patch buffer (8192 taps), with and without padding; for the AVX-512
+// channel-lane path: 1, 2 and 4 channel vectors, partly empty blocks, padded windows.
 TEST_P(KernelEquivalence, Conv2d8x8ScorerShapesAndDeepPatches) {
   Rng rng(600 + GetParam());
   struct Shape {
     uint32_t h, w, c, k, stride, pad, out_c;
   };
-  const Shape shapes[] = {{20, 20, 6, 4, 2, 0, 32},  {14, 14, 32, 4, 2, 0, 64},
-                          {6, 6, 128, 4, 2, 0, 256}, {7, 5, 33, 3, 1, 1, 70},
-                          {5, 6, 530, 4, 2, 1, 6},   {4, 4, 1100, 4, 1, 0, 3},
-                          {3, 3, 7, 3, 1, 1, 131}};
+  const Shape shapes[] = {
+      {20, 20, 6, 4, 2, 0, 32},  {14, 14, 32, 4, 2, 0, 64}, {6, 6, 128, 4, 2, 0, 256},
+      {7, 5, 33, 3, 1, 1, 70},   {5, 6, 530, 4, 2, 1, 6},   {4, 4, 1100, 4, 1, 0, 3},
+      {3, 3, 7, 3, 1, 1, 131},   {9, 9, 8, 3, 1, 1, 40},    {10, 10, 4, 4, 2, 2, 17},
+      {12, 12, 16, 3, 1, 1, 64}, {6, 6, 128, 4, 1, 0, 20},  {8, 8, 36, 3, 1, 1, 200}};
   for (const Shape& sh : shapes) {
     for (int extreme = 0; extreme < 3; ++extreme) {
       Conv2dParams p{};

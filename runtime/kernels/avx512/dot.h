@@ -10,6 +10,8 @@
 // they are inlined (GCC PR 105593); the warning is a false positive, so it is off for these files.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+// the same false positive, reported as definite once more of these intrinsics inline together
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #endif
 #include <immintrin.h>
 
