@@ -18,9 +18,9 @@ namespace dodont::nn {
 void set_num_threads(int threads);
 int num_threads();
 
-// Products with fewer multiply-adds than this run on one thread: measured on the development
-// machine, the hand-off costs more than it saves below about 128 x 128 x 128
-// (trainer/nn/bench/nn_bench.cc).
+// Products with fewer multiply-adds than this run on one thread. A chosen value, not yet tuned
+// (the shared machine was too loaded to time the hand-off): a futex wake-up costs ~10 us, a
+// 128 x 128 x 128 product ~40 us at 100 GFLOP/s.
 inline constexpr double kParallelMinMacs = 128.0 * 128.0 * 128.0;
 
 namespace detail {

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <functional>
 #include <vector>
 
@@ -31,17 +32,26 @@ Matrix random_matrix(Index rows, Index cols, nn::Rng& rng) {
   return m;
 }
 
-// Median steps per second of `step` over `runs` runs of `steps` steps, after 3 warm-up steps.
-double steps_per_second(const std::function<void()>& step, int runs, int steps) {
+struct Rate {
+  double steps_per_s;      // wall clock, median run
+  double cpu_ms_per_step;  // process CPU time (all threads), same run
+};
+
+// Median rate of `step` over `runs` runs of `steps` steps, after 3 warm-up steps. CPU time is
+// printed too: on a shared 2-vCPU machine it shows what a step costs when the neighbours are busy.
+Rate measure(const std::function<void()>& step, int runs, int steps) {
   for (int i = 0; i < 3; ++i) step();
-  std::vector<double> rates;
+  std::vector<Rate> rates;
   for (int r = 0; r < runs; ++r) {
+    const std::clock_t c0 = std::clock();
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < steps; ++i) step();
     const std::chrono::duration<double> dt = std::chrono::steady_clock::now() - t0;
-    rates.push_back(steps / dt.count());
+    const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+    rates.push_back({steps / dt.count(), 1e3 * cpu / steps});
   }
-  std::sort(rates.begin(), rates.end());
+  std::sort(rates.begin(), rates.end(),
+            [](const Rate& a, const Rate& b) { return a.steps_per_s < b.steps_per_s; });
   return rates[rates.size() / 2];
 }
 
@@ -157,19 +167,21 @@ int main(int argc, char** argv) {
       "trainer/nn benchmark: batch %td, cheetah sizes (obs %td, act %td, skill %td), "
       "median of %d runs\n",
       kBatch, kObs, kAct, kSkill, runs);
-  std::printf("%-44s %6s %8s %12s %10s\n", "work", "width", "threads", "steps/s", "ms/step");
+  std::printf("%-44s %6s %8s %10s %10s %12s\n", "work", "width", "threads", "steps/s", "ms/step",
+              "cpu-ms/step");
   for (Index width : {Index{256}, Index{1024}}) {
     for (int threads : {1, 2}) {
       nn::set_num_threads(threads);
       const int steps = quick ? 3 : (width == 256 ? 200 : 20);
       MlpStep mlp_step(width);
-      const double a = steps_per_second(std::ref(mlp_step), runs, steps * 4);
-      std::printf("%-44s %6td %8d %12.1f %10.3f\n", "MLP 28-w-w-1 fwd+bwd+Adam", width, threads, a,
-                  1e3 / a);
+      const Rate a = measure(std::ref(mlp_step), runs, steps * 4);
+      std::printf("%-44s %6td %8d %10.1f %10.3f %12.3f\n", "MLP 28-w-w-1 fwd+bwd+Adam", width,
+                  threads, a.steps_per_s, 1e3 / a.steps_per_s, a.cpu_ms_per_step);
       MetraSacStep metra(width);
-      const double b = steps_per_second(std::ref(metra), runs, steps);
-      std::printf("%-44s %6td %8d %12.1f %10.3f\n", "METRA+SAC network passes (PyTorch: see top)",
-                  width, threads, b, 1e3 / b);
+      const Rate b = measure(std::ref(metra), runs, steps);
+      std::printf("%-44s %6td %8d %10.1f %10.3f %12.3f\n",
+                  "METRA+SAC network passes (PyTorch: see top)", width, threads, b.steps_per_s,
+                  1e3 / b.steps_per_s, b.cpu_ms_per_step);
     }
   }
   nn::set_num_threads(1);
