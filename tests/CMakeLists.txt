@@ -17,7 +17,7 @@ add_subdirectory(tools)
 include(${CMAKE_CURRENT_SOURCE_DIR}/integration/vm/DodontVm.cmake)
 
 # Folders that land with their issues (firmware_host, trainer, integration).
-foreach(dir firmware_host trainer integration)
+foreach(dir firmware_host trainer integration simbus)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

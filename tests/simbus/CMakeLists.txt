@@ -1,0 +1,4 @@
+# tests/simbus: the simulated motor bus: firmware emulation (unit) and closed loops with the
+# command bridge over the in-process bus (integration).
+dodont_test(simbus_firmware_test SOURCES firmware_test.cc LIBS dodont::simbus
+            LABELS unit simbus)

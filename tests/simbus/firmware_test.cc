@@ -1,0 +1,322 @@
+// Unit tests of the emulated MIT motor firmware, alone and behind the simbus on the in-process
+// bus: one reply per frame, reply encoding, watchdog, enter / exit / set-zero, the kept command,
+// the PD law, profile checks and the limit counter.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "command_check.h"
+#include "faults.h"
+#include "firmware.h"
+#include "rig.h"
+
+namespace dodont::simbus {
+namespace {
+
+constexpr int64_t kMs = 1000000;
+
+// Packs a command with the given ranges (what a host sends).
+void command_bytes(const mit::Ranges& r, const mit::Command& c, uint8_t out[8]) {
+  ASSERT_TRUE(mit::pack_command(r, c, out));
+}
+
+FirmwareConfig config() {
+  FirmwareConfig c;
+  c.can_id = 3;
+  c.ranges = {12.5f, 50.0f, 500.0f, 5.0f, 18.0f};
+  return c;
+}
+
+TEST(MotorFirmware, RepliesOnceToEveryFrameKindInAnyMode) {
+  MotorFirmware fw(config());
+  can::CanFrame reply;
+  uint8_t cmd[8];
+  command_bytes(fw.config().ranges, {0.1f, 0, 5, 0.1f, 0}, cmd);
+  const uint8_t short_frame[3] = {1, 2, 3};
+  int64_t t = 10 * kMs;
+  EXPECT_TRUE(fw.receive(cmd, 8, t, 0, 0, &reply));                        // menu: command
+  EXPECT_TRUE(fw.receive(short_frame, 3, t, 0, 0, &reply));                // malformed
+  EXPECT_TRUE(fw.receive(mit::kEnterMotorModeFrame, 8, t, 0, 0, &reply));  // enter
+  EXPECT_TRUE(fw.receive(mit::kSetZeroFrame, 8, t, 0, 0, &reply));         // ignored in motor
+  EXPECT_TRUE(fw.receive(cmd, 8, t, 0, 0, &reply));
+  EXPECT_TRUE(fw.receive(mit::kExitMotorModeFrame, 8, t, 0, 0, &reply));
+  EXPECT_EQ(fw.counters().replies, 6u);
+  EXPECT_EQ(fw.counters().malformed, 1u);
+  EXPECT_EQ(fw.counters().zeros_ignored, 1u);
+  EXPECT_EQ(reply.id, mit::kHostId);
+  EXPECT_EQ(reply.data[0], 3);
+}
+
+TEST(MotorFirmware, ReplyEncodesPositionVelocityTorqueAtEachLength) {
+  for (const uint8_t len : {uint8_t{6}, uint8_t{7}, uint8_t{8}}) {
+    FirmwareConfig c = config();
+    c.reply_len = len;
+    MotorFirmware fw(c);
+    can::CanFrame reply;
+    ASSERT_TRUE(fw.receive(mit::kEnterMotorModeFrame, 8, kMs, 1.0f, -2.0f, &reply));
+    ASSERT_EQ(reply.len, len);
+    mit::Reply r;
+    ASSERT_TRUE(mit::unpack_reply(c.ranges, reply.data, reply.len, &r));
+    EXPECT_EQ(r.motor_id, 3);
+    EXPECT_NEAR(r.p, 1.0f, 4e-4f);
+    EXPECT_NEAR(r.v, -2.0f, 0.03f);
+    EXPECT_NEAR(r.t, 0.0f, 0.01f);
+    // The facts' test vector (p 1, v -2, t 3, V +-65) has the same p field bits: 0x8A3C.
+    EXPECT_EQ(reply.data[1], 0x8A);
+    EXPECT_EQ(reply.data[2], 0x3C);
+  }
+}
+
+TEST(MotorFirmware, PdLawWithClampAndFilteredFeedForward) {
+  MotorFirmware fw(config());
+  can::CanFrame reply;
+  uint8_t cmd[8];
+  fw.receive(mit::kEnterMotorModeFrame, 8, kMs, 0, 0, &reply);
+  command_bytes(fw.config().ranges, {0.5f, 1.0f, 20.0f, 0.5f, 2.0f}, cmd);
+  fw.receive(cmd, 8, kMs, 0, 0, &reply);
+  const mit::Command c = fw.command();  // quantised values, as the firmware sees them
+  // After many 25 us cycles the filtered t_ff has reached t_ff.
+  const float tau = fw.torque(0.2f, -0.4f, 2 * kMs, 0.01);
+  EXPECT_NEAR(tau, c.kp * (c.p - 0.2f) + c.kd * (c.v + 0.4f) + c.t, 1e-4f);
+  // One cycle after a step in t_ff only 10 % of the step has passed the filter.
+  command_bytes(fw.config().ranges, {0.0f, 0.0f, 0.0f, 0.0f, 10.0f}, cmd);
+  fw.receive(cmd, 8, 3 * kMs, 0, 0, &reply);
+  EXPECT_NEAR(fw.torque(0, 0, 3 * kMs, 25e-6), c.t + 0.1f * (fw.command().t - c.t), 0.01f);
+  // Far from the target the torque saturates at t_max.
+  command_bytes(fw.config().ranges, {10.0f, 0.0f, 500.0f, 0.0f, 0.0f}, cmd);
+  fw.receive(cmd, 8, 4 * kMs, 0, 0, &reply);
+  EXPECT_FLOAT_EQ(fw.torque(0, 0, 4 * kMs, 0.001), 18.0f);
+  EXPECT_FLOAT_EQ(fw.torque(20.0f, 0, 4 * kMs, 0.001), -18.0f);
+}
+
+TEST(MotorFirmware, WatchdogZeroesTheCommandAfter25ms) {
+  MotorFirmware fw(config());
+  can::CanFrame reply;
+  uint8_t cmd[8];
+  fw.receive(mit::kEnterMotorModeFrame, 8, 0, 0, 0, &reply);
+  command_bytes(fw.config().ranges, {0.5f, 0, 20.0f, 0.5f, 0}, cmd);
+  fw.receive(cmd, 8, 10 * kMs, 0, 0, &reply);
+  EXPECT_GT(fw.torque(0, 0, 34 * kMs, 0.001), 5.0f);  // 24 ms after the command
+  EXPECT_EQ(fw.counters().watchdog_trips, 0u);
+  // 26 ms: limp (only the t_ff filter's residue of the -0.004 Nm zero code), still in motor mode
+  EXPECT_NEAR(fw.torque(0, 0, 36 * kMs, 0.001), 0.0f, 1e-3f);
+  EXPECT_EQ(fw.counters().watchdog_trips, 1u);
+  EXPECT_EQ(fw.mode(), Mode::kMotor);
+  EXPECT_EQ(fw.command().kp, 0.0f);
+  EXPECT_EQ(fw.command().kd, 0.0f);
+  // A special frame does not feed the watchdog; a fresh setpoint does.
+  fw.receive(cmd, 8, 40 * kMs, 0, 0, &reply);
+  EXPECT_GT(fw.torque(0, 0, 41 * kMs, 0.001), 5.0f);
+  fw.receive(mit::kEnterMotorModeFrame, 8, 60 * kMs, 0, 0, &reply);
+  EXPECT_NEAR(fw.torque(0, 0, 66 * kMs, 0.001), 0.0f, 1e-3f);
+  EXPECT_EQ(fw.counters().watchdog_trips, 2u);
+}
+
+TEST(MotorFirmware, CommandFromBeforeEnableIsAppliedOnEnter) {
+  MotorFirmware fw(config());
+  can::CanFrame reply;
+  uint8_t cmd[8];
+  command_bytes(fw.config().ranges, {1.0f, 0, 30.0f, 0, 0}, cmd);
+  fw.receive(cmd, 8, kMs, 0, 0, &reply);
+  EXPECT_EQ(fw.torque(0, 0, 2 * kMs, 0.001), 0.0f);  // menu mode: gate driver off
+  fw.receive(mit::kEnterMotorModeFrame, 8, 3 * kMs, 0, 0, &reply);
+  EXPECT_NEAR(fw.torque(0, 0, 4 * kMs, 0.001), 18.0f, 1e-4f);  // the kick: 30 Nm/rad, clamped
+  // Exit zeroes the commands: entering again gives no torque.
+  fw.receive(mit::kExitMotorModeFrame, 8, 5 * kMs, 0, 0, &reply);
+  fw.receive(mit::kEnterMotorModeFrame, 8, 6 * kMs, 0, 0, &reply);
+  EXPECT_EQ(fw.torque(0, 0, 7 * kMs, 0.001), 0.0f);
+}
+
+TEST(MotorFirmware, SetZeroOnlyInMenuModeThenSilentForASecond) {
+  MotorFirmware fw(config());
+  can::CanFrame reply;
+  ASSERT_TRUE(fw.receive(mit::kSetZeroFrame, 8, kMs, 0.7f, 0, &reply));
+  mit::Reply r;
+  ASSERT_TRUE(mit::unpack_reply(fw.config().ranges, reply.data, reply.len, &r));
+  EXPECT_NEAR(r.p, 0.0f, 4e-4f);  // the reply already reads the new zero
+  EXPECT_FALSE(fw.receive(mit::kEnterMotorModeFrame, 8, 500 * kMs, 0.7f, 0, &reply));
+  EXPECT_EQ(fw.counters().silenced, 1u);
+  EXPECT_EQ(fw.mode(), Mode::kMenu);  // the lost frame was not acted on
+  ASSERT_TRUE(fw.receive(mit::kEnterMotorModeFrame, 8, 1002 * kMs, 0.9f, 0, &reply));
+  ASSERT_TRUE(mit::unpack_reply(fw.config().ranges, reply.data, reply.len, &r));
+  EXPECT_NEAR(r.p, 0.2f, 4e-4f);
+  // In motor mode set-zero is ignored (zero unchanged).
+  fw.receive(mit::kSetZeroFrame, 8, 1003 * kMs, 0.9f, 0, &reply);
+  EXPECT_FLOAT_EQ(fw.zero_offset(), 0.7f);
+}
+
+TEST(CommandCheck, FlagsTargetsAndTorquesOutsideTheProfile) {
+  const profile::RobotProfile p = test::load("cheetah");
+  const profile::MotorProfile& m = p.motors[p.find_joint("fthigh")];  // [-0.99484, 0.00698]
+  uint8_t cmd[8];
+  char why[128];
+  command_bytes(m.ranges, {0.00698f, 0, 40, 1, 0}, cmd);  // clamped exactly to the limit
+  EXPECT_TRUE(command_within_limits(m, cmd, why, sizeof why));
+  command_bytes(m.ranges, {0.05f, 0, 40, 1, 0}, cmd);
+  EXPECT_FALSE(command_within_limits(m, cmd, why, sizeof why));
+  EXPECT_NE(std::string(why).find("q_des"), std::string::npos);
+  command_bytes(m.ranges, {0.05f, 0, 0, 1.5f, 0}, cmd);  // damping: target exerts nothing
+  EXPECT_TRUE(command_within_limits(m, cmd, why, sizeof why));
+  command_bytes(m.ranges, {0, 0, 0, 0, 50.0f}, cmd);  // torque cap 48
+  EXPECT_FALSE(command_within_limits(m, cmd, why, sizeof why));
+}
+
+TEST(FaultLine, ParsesTheGrammarAndRejectsBadLines) {
+  const profile::RobotProfile p = test::load("cheetah");
+  Fault f;
+  bool is_fault = false;
+  std::string error;
+  ASSERT_TRUE(parse_fault_line("250 drop bthigh p=0.5 for=100", p, &f, &is_fault, &error));
+  EXPECT_TRUE(is_fault);
+  EXPECT_EQ(f.kind, FaultKind::kDrop);
+  EXPECT_EQ(f.start_ns, 250 * kMs);
+  EXPECT_EQ(f.end_ns, 350 * kMs);
+  EXPECT_DOUBLE_EQ(f.value, 0.5);
+  ASSERT_TRUE(parse_fault_line("  # only a comment", p, &f, &is_fault, &error));
+  EXPECT_FALSE(is_fault);
+  ASSERT_TRUE(parse_fault_line("0 bus-off bus1", p, &f, &is_fault, &error));
+  EXPECT_EQ(f.bus, 1);
+  EXPECT_EQ(f.end_ns, kForever);
+  for (const char* bad :
+       {"10 drop", "x drop all", "10 melt all", "10 drop knee", "10 drop bus2", "10 drop all p=2",
+        "10 delay all p=1", "10 bus-off bthigh", "10 reply-len all len=9", "10 drop all for=-1"}) {
+    EXPECT_FALSE(parse_fault_line(bad, p, &f, &is_fault, &error)) << bad;
+    EXPECT_FALSE(error.empty());
+  }
+}
+
+// ---- behind the simbus, over the in-process bus ----
+
+TEST(SimBus, RejectsAProfileThatDoesNotMatchTheModel) {
+  test::Rig rig;
+  const std::string error = rig.setup("cheetah", "quadruped");
+  EXPECT_NE(error.find("joint 'yaw_front_left' is not in the model"), std::string::npos) << error;
+  test::Rig rig2;
+  EXPECT_NE(rig2.setup("no_such_robot", "cheetah").find("not a robot name"), std::string::npos);
+}
+
+TEST(SimBus, OneReplyPerFrameOnTheRightBusWithTheMotorId) {
+  test::Rig rig;
+  ASSERT_EQ(rig.setup("cheetah", "cheetah"), "");
+  const uint8_t zero_gain[8] = {0x7F, 0xFF, 0x7F, 0xF0, 0x00, 0x00, 0x07, 0xFF};
+  for (int round = 0; round < 3; ++round) {
+    for (int i = 0; i < rig.profile.motor_count; ++i) rig.send(i, zero_gain, 8);
+    rig.sim.service(rig.now);
+    for (int b = 0; b < rig.profile.bus_count; ++b) {
+      const auto r = rig.replies(b);
+      ASSERT_EQ(r.size(), 3u);
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(r[k].id, rig.profile.host_id);
+        EXPECT_EQ(r[k].len, 8);
+        EXPECT_EQ(r[k].data[0], k + 1);  // ids 1, 2, 3 in send order
+      }
+    }
+    rig.set_time(rig.now + 2 * kMs);
+  }
+  // A frame for an id that is not on that bus gets no reply and is counted.
+  can::CanFrame f;
+  f.id = 9;
+  f.len = 8;
+  rig.host[0]->send(f);
+  rig.sim.service(rig.now);
+  EXPECT_TRUE(rig.replies(0).empty());
+  EXPECT_EQ(rig.sim.counters().unknown_ids, 1u);
+  EXPECT_EQ(rig.sim.violations(), 0u);
+}
+
+TEST(SimBus, JointTracksAPdCommandAndOutOfLimitCommandsAreCounted) {
+  test::Rig rig;
+  ASSERT_EQ(rig.setup("cheetah", "cheetah"), "");
+  const int i = rig.profile.find_joint("bthigh");  // limits [-0.52, 1.05], AK10-9: 65 Nm
+  const mit::Ranges& r = rig.profile.motors[i].ranges;
+  uint8_t cmd[8];
+  // Stiff gains: the DMC cheetah's joints carry a stiffness-8 spring, a soft PD settles short.
+  command_bytes(r, {0.4f, 0, 200.0f, 2.0f, 0}, cmd);
+  rig.send(i, mit::kEnterMotorModeFrame, 8);
+  for (int k = 0; k < 1000; ++k) {  // 2 s at 500 Hz
+    rig.send(i, cmd, 8);
+    rig.set_time(rig.now + 2 * kMs);
+    rig.sim.service(rig.now);
+  }
+  // The leg pushes the body up off the ground, so the joint settles short of the target where
+  // the PD torque balances that load: it moved from 0 towards 0.4 and came to rest.
+  const double q0 = 0.0;
+  EXPECT_GT(rig.sim.joint_q(i) - q0, 0.15);
+  EXPECT_LT(std::fabs(rig.sim.joint_qd(i)), 0.05);
+  // The torque on the joint is the firmware's PD law on the simulated state.
+  const mit::Command c = rig.sim.firmware(i).command();
+  EXPECT_NEAR(rig.sim.joint_tau(i),
+              c.kp * (c.p - rig.sim.joint_q(i)) + c.kd * (c.v - rig.sim.joint_qd(i)) + c.t, 0.5);
+  EXPECT_GT(std::fabs(rig.sim.joint_tau(i)), 1.0);
+  EXPECT_NEAR(rig.sim.sim_time_s(), 2.0, 0.01);
+  // The reply reports the simulated joint.
+  rig.replies(rig.profile.motors[i].bus);
+  rig.send(i, cmd, 8);
+  rig.sim.service(rig.now);
+  const auto rep = rig.replies(rig.profile.motors[i].bus);
+  ASSERT_EQ(rep.size(), 1u);
+  mit::Reply decoded;
+  ASSERT_TRUE(mit::unpack_reply(r, rep[0].data, rep[0].len, &decoded));
+  EXPECT_NEAR(decoded.p, rig.sim.joint_q(i), 1e-3);
+  EXPECT_EQ(rig.sim.violations(), 0u);
+  command_bytes(r, {1.5f, 0, 20.0f, 0.5f, 0}, cmd);  // above the 1.05 limit
+  rig.send(i, cmd, 8);
+  rig.sim.service(rig.now);
+  EXPECT_EQ(rig.sim.violations(), 1u);
+  EXPECT_NE(std::string(rig.sim.traffic(i).first_violation).find("q_des"), std::string::npos);
+}
+
+TEST(SimBus, LockstepIsDeterministicAndStepsOncePerCycle) {
+  double q[2] = {0, 0};
+  for (int run = 0; run < 2; ++run) {
+    test::Rig rig;
+    SimOptions o;
+    o.lockstep = true;
+    ASSERT_EQ(rig.setup("cheetah", "cheetah", o), "");
+    uint8_t cmd[8];
+    command_bytes(rig.profile.motors[0].ranges, {0.5f, 0, 40.0f, 1.0f, 0}, cmd);
+    rig.send(0, mit::kEnterMotorModeFrame, 8);
+    rig.sim.service(rig.now);
+    for (int k = 0; k < 200; ++k) {
+      rig.send(0, cmd, 8);
+      // Wall time jitters by run: lockstep physics must not care.
+      rig.set_time(rig.now + (run == 0 ? 2 : 3) * kMs);
+      rig.sim.service(rig.now);
+    }
+    EXPECT_EQ(rig.sim.counters().cycles, 200u);
+    EXPECT_NEAR(rig.sim.sim_time_s(), 200 * 0.002, 1e-9);
+    q[run] = rig.sim.joint_q(0);
+  }
+  EXPECT_EQ(q[0], q[1]);
+}
+
+TEST(SimBus, FaultsAreLoggedWithTheirTimes) {
+  test::Rig rig;
+  const profile::RobotProfile p = test::load("cheetah");
+  std::vector<Fault> faults(2);
+  bool is_fault = false;
+  std::string error;
+  ASSERT_TRUE(parse_fault_line("10 silent bthigh for=20", p, &faults[0], &is_fault, &error));
+  ASSERT_TRUE(parse_fault_line("40 reply-len bus1 len=4", p, &faults[1], &is_fault, &error));
+  ASSERT_EQ(rig.setup("cheetah", "cheetah", {}, faults), "");
+  const uint8_t zero_gain[8] = {0x7F, 0xFF, 0x7F, 0xF0, 0x00, 0x00, 0x07, 0xFF};
+  int bthigh_replies = 0, short_replies = 0;
+  for (int k = 0; k < 30; ++k) {  // 60 ms
+    for (int i = 0; i < rig.profile.motor_count; ++i) rig.send(i, zero_gain, 8);
+    rig.sim.service(rig.now);
+    for (const auto& f : rig.replies(0)) bthigh_replies += f.data[0] == 1 ? 1 : 0;
+    for (const auto& f : rig.replies(1)) short_replies += f.len == 4 ? 1 : 0;
+    rig.set_time(rig.now + 2 * kMs);
+  }
+  EXPECT_EQ(bthigh_replies, 30 - 10);  // silent from 10 ms to 30 ms: 10 cycles
+  EXPECT_EQ(short_replies, 3 * 10);    // from 40 ms on
+  const auto& log = rig.sim.fault_log();
+  ASSERT_EQ(log.size(), 3u);
+  EXPECT_EQ(log[0].t_ns, 10 * kMs);
+  EXPECT_EQ(log[1].t_ns, 30 * kMs);
+  EXPECT_FALSE(log[1].started);
+  EXPECT_EQ(log[2].t_ns, 40 * kMs);
+}
+
+}  // namespace
+}  // namespace dodont::simbus
