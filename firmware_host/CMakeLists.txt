@@ -24,3 +24,15 @@ add_executable(dodont-bridge apps/dodont_bridge.cc)
 target_link_libraries(dodont-bridge PRIVATE dodont::host CLI11::CLI11)
 dodont_target_options(dodont-bridge)
 install(TARGETS dodont-bridge RUNTIME DESTINATION bin)
+
+# The onboard skill runner: integer path from MIT feedback to MIT commands over the runtime.
+add_library(dodont_runner STATIC runner/runner.cc runner/replay.cc)
+add_library(dodont::runner ALIAS dodont_runner)
+target_include_directories(dodont_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dodont_runner PUBLIC dodont::host dodont::runtime)
+dodont_target_options(dodont_runner)
+
+add_executable(dodont-run apps/dodont_run.cc)
+target_link_libraries(dodont-run PRIVATE dodont::runner CLI11::CLI11)
+dodont_target_options(dodont-run)
+install(TARGETS dodont-run RUNTIME DESTINATION bin)

@@ -11,3 +11,15 @@ dodont_test(setpoint_line_test SOURCES setpoint_line_test.cc LIBS dodont::host
 dodont_test(dodont_bridge_cli_test SOURCES dodont_bridge_cli_test.cc LIBS dodont::host
             LABELS unit firmware_host)
 add_dependencies(dodont_bridge_cli_test dodont-bridge)
+
+# Onboard skill runner (firmware_host/runner/).
+add_library(dodont_runner_models STATIC runner_models.cc)
+target_include_directories(dodont_runner_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dodont_runner_models PUBLIC dodont_test_support)
+dodont_target_options(dodont_runner_models)
+add_executable(runner_golden_gen runner_golden_gen.cc)
+target_link_libraries(runner_golden_gen PRIVATE dodont_runner_models dodont::host)
+dodont_target_options(runner_golden_gen)
+dodont_test(runner_test SOURCES runner_test.cc LIBS dodont::runner dodont_runner_models
+            LABELS unit firmware_host bitexact)
+add_dependencies(runner_test dodont-run)

@@ -1,0 +1,129 @@
+// Replay of a candump -l feedback log through the runner (no bus, log time as the clock).
+#include "runner/replay.h"
+
+#include <ctime>
+#include <fstream>
+
+namespace dodont::runner {
+
+bool read_replay_log(const std::string& path, ReplayLog* log, std::FILE* diag, std::string* error) {
+  std::ifstream in(path);
+  if (!in) {
+    *error = path + ": cannot open";
+    return false;
+  }
+  std::string line, why;
+  uint64_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    can::CandumpRecord rec;
+    const can::ParseResult r = can::parse_candump_line(line, &rec, &why);
+    if (r == can::ParseResult::kRecord) {
+      log->records.push_back(rec);
+    } else if (r == can::ParseResult::kError) {
+      if (++log->bad_lines <= 10 && diag != nullptr) {
+        std::fprintf(diag, "%s:%llu: %s (line skipped)\n", path.c_str(),
+                     static_cast<unsigned long long>(n), why.c_str());
+      }
+    }
+  }
+  return true;
+}
+
+can::CanFrame command_frame(const profile::MotorProfile& m, const mit::CommandRaw& c) {
+  can::CanFrame f;
+  f.id = m.can_id;
+  f.len = mit::kCommandLen;
+  mit::pack_command(c, f.data);
+  return f;
+}
+
+void print_decision(std::FILE* out, const Runner& r, const DecisionRecord& d, int64_t t_ns) {
+  std::fprintf(
+      out, "runner: step %llu t %lld.%06lld: safety mean %d (trip < %d, recover >= %d) -> %s\n",
+      static_cast<unsigned long long>(d.step), static_cast<long long>(t_ns / 1000000000),
+      static_cast<long long>((t_ns % 1000000000) / 1000), d.mean_q, r.monitor().config().trip_q,
+      r.monitor().config().recover_q, d.what == Decision::kTrip ? "fallback" : "normal");
+}
+
+namespace {
+int64_t mono_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
+}
+}  // namespace
+
+bool run_replay(Runner& runner, const profile::RobotProfile& profile, const ReplayLog& log,
+                std::vector<std::string> ifaces, can::CandumpWriter* out, std::FILE* diag,
+                LoopStats* stats, ReplayResult* result, std::string* error) {
+  *result = {};
+  const bool learn = ifaces.empty();
+  if (!learn && static_cast<int>(ifaces.size()) != profile.bus_count) {
+    *error = "--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
+             profile.name + "' has " + std::to_string(profile.bus_count) + " buses";
+    return false;
+  }
+  if (learn) {
+    for (const auto& rec : log.records) {
+      bool seen = false;
+      for (const auto& n : ifaces) seen = seen || n == rec.iface;
+      if (!seen) ifaces.emplace_back(rec.iface);
+    }
+    if (static_cast<int>(ifaces.size()) > profile.bus_count) {
+      *error = "log uses " + std::to_string(ifaces.size()) + " interfaces, profile '" +
+               profile.name + "' has " + std::to_string(profile.bus_count) +
+               " buses (name them with --can)";
+      return false;
+    }
+  }
+  if (log.records.empty()) {
+    *error = "replay log holds no frames";
+    return false;
+  }
+  FeedbackDecoder decoder;
+  decoder.configure(profile);
+  std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
+  const int64_t period = runner.period_ns();
+
+  auto tick = [&](int64_t t) {
+    ++result->ticks;
+    if (!decoder.complete()) {
+      ++result->waiting;
+      return;
+    }
+    const int64_t t0 = mono_now();
+    runner.step(decoder.latest(), cmd.data());
+    if (stats != nullptr) stats->compute.add(mono_now() - t0);
+    ++result->steps;
+    DecisionRecord d;
+    while (runner.pop_decision(&d)) print_decision(diag, runner, d, t);
+    for (int i = 0; i < profile.motor_count; ++i) {
+      const profile::MotorProfile& m = profile.motors[static_cast<size_t>(i)];
+      out->write(command_frame(m, cmd[static_cast<size_t>(i)]), t, ifaces[m.bus].c_str());
+      ++result->frames_out;
+    }
+  };
+
+  int64_t next = log.records.front().wall_ns + period;
+  for (const auto& rec : log.records) {
+    while (rec.wall_ns > next) {
+      tick(next);
+      next += period;
+    }
+    int bus = -1;
+    for (size_t b = 0; b < ifaces.size(); ++b) {
+      if (ifaces[b] == rec.iface) bus = static_cast<int>(b);
+    }
+    if (bus < 0) {
+      ++result->foreign_iface;
+      continue;
+    }
+    decoder.handle(bus, rec.frame);
+  }
+  tick(next);  // the replies after the last tick
+  result->feedback = decoder.counters();
+  return true;
+}
+
+}  // namespace dodont::runner

@@ -1,0 +1,49 @@
+// Replay: a recorded candump -l feedback log through the runner's loop with no bus. Control ticks
+// are log time t0 + k * period; each tick uses the replies received up to it and writes one
+// command frame per motor stamped with the tick time. Integer only, so the same model and log give
+// the same frames byte for byte on every platform.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "can/candump_log.h"
+#include "runner/feedback.h"
+#include "runner/loop_stats.h"
+#include "runner/runner.h"
+
+namespace dodont::runner {
+
+struct ReplayLog {
+  std::vector<can::CandumpRecord> records;
+  uint64_t bad_lines = 0;  // lines that did not parse: counted, reported, skipped
+};
+
+// Reads the whole log before the loop (the loop allocates nothing). Prints at most 10 parse
+// errors to `diag` as "PATH:LINE: message". False only when the file cannot be read.
+bool read_replay_log(const std::string& path, ReplayLog* log, std::FILE* diag, std::string* error);
+
+struct ReplayResult {
+  uint64_t ticks = 0;
+  uint64_t steps = 0;    // ticks with complete feedback: commands written
+  uint64_t waiting = 0;  // ticks before every motor had replied
+  uint64_t frames_out = 0;
+  uint64_t foreign_iface = 0;  // records on an interface not in the bus list
+  FeedbackCounters feedback;
+};
+
+// ifaces: the bus list (index = profile bus). Empty: interfaces are numbered in order of first
+// appearance in the log. Runner decisions are printed to `diag`.
+bool run_replay(Runner& runner, const profile::RobotProfile& profile, const ReplayLog& log,
+                std::vector<std::string> ifaces, can::CandumpWriter* out, std::FILE* diag,
+                LoopStats* stats, ReplayResult* result, std::string* error);
+
+// Writes one command frame (id = motor CAN id, 8 bytes) for motor i.
+can::CanFrame command_frame(const profile::MotorProfile& m, const mit::CommandRaw& c);
+
+// Prints a runner decision as one log line.
+void print_decision(std::FILE* out, const Runner& r, const DecisionRecord& d, int64_t t_ns);
+
+}  // namespace dodont::runner

@@ -1,0 +1,164 @@
+// Onboard skill runner: one control step from raw MIT feedback to raw MIT command fields, all in
+// integers: observation mapping, skill selection (fixed, goal via phi, controller), policy, safety
+// score of the last transition, safety monitor (fallback skill or damping) and command limits.
+//
+// Configure time (doubles allowed): reads the model's metadata (DESIGN.md, "Runner metadata")
+// and input/output quantisation, the profile's ranges and limits, and builds one integer affine
+// map per observation element and per command field. Step time: integers only, no allocation.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dodont/runtime.h"
+#include "profile/profile.h"
+#include "protocol/mit/codec.h"
+#include "runner/affine.h"
+#include "runner/safety_monitor.h"
+
+namespace dodont::runner {
+
+inline constexpr int kMaxObs = 256;   // observation elements
+inline constexpr int kMaxSkill = 64;  // skill dimension
+inline constexpr int kMaxOut = 256;   // elements of any graph output the runner reads
+inline constexpr int kDecisionCapacity = 64;
+
+enum class SkillMode : uint8_t { kFixed, kGoal, kController };
+
+struct RunnerOptions {
+  SkillMode mode = SkillMode::kFixed;
+  std::vector<double>
+      skill;                 // kFixed: the skill z (real units); empty with skill_name empty: zeros
+  std::string skill_name;    // kFixed: a named skill from runner.skill_names
+  std::vector<double> goal;  // kGoal: goal values for runner.goal_indices
+  KernelChoice kernels = KernelChoice::kAuto;
+};
+
+enum class Decision : uint8_t { kTrip, kRecover };
+
+// One safety-monitor decision (the app logs them).
+struct DecisionRecord {
+  uint64_t step = 0;
+  Decision what = Decision::kTrip;
+  int32_t mean_q = 0;  // windowed mean score, score units
+};
+
+struct StepCounters {
+  uint64_t steps = 0;
+  uint64_t fallback_steps = 0;  // steps run with the fallback skill or damping
+  uint64_t clamped = 0;         // command fields the limits changed
+  uint64_t goal_reached = 0;    // goal steps with phi(g) == phi(s): previous z kept
+};
+
+// Observation source of one element.
+enum class Field : uint8_t { kQ, kQd, kTau };
+
+class Runner {
+ public:
+  // Loads nothing itself: `model` must stay valid (and its file bytes) while the runner is used.
+  // On failure *error is one line ("observation: policy.input0 has 24 elements, the layout
+  // gives 12 (...)").
+  bool configure(const Model& model, const profile::RobotProfile& profile,
+                 const RunnerOptions& options, std::string* error);
+
+  // One control step. feedback[i]: the latest accepted reply of motor i (profile order).
+  // Writes one command per motor to out[i]. Integer only; allocates nothing.
+  void step(const mit::ReplyRaw* feedback, mit::CommandRaw* out);
+
+  // Damping command for motor i from its feedback (kp 0, kd damping_kd, v 0, t 0).
+  mit::CommandRaw damping(int i, const mit::ReplyRaw& feedback) const;
+
+  int64_t period_ns() const { return period_ns_; }
+  int obs_size() const { return obs_n_; }
+  int skill_dim() const { return skill_n_; }
+  bool has_safety() const { return safety_g_ != format::kNone; }
+  MonitorMode mode() const { return monitor_.mode(); }
+  const SafetyMonitor& monitor() const { return monitor_; }
+  const StepCounters& counters() const { return counters_; }
+  // Last step's values (tests and logs).
+  const int16_t* observation() const { return obs_.data(); }
+  const int16_t* skill() const { return z_.data(); }
+  const int16_t* action() const { return action_.data(); }
+  int32_t last_score() const { return score_; }
+  // Score threshold in real units, and a description of the configuration for the start log.
+  std::string describe() const;
+  // Oldest unread decision; false when none.
+  bool pop_decision(DecisionRecord* out);
+
+ private:
+  struct Input {  // one s16 graph input the observation feeds
+    uint32_t graph = format::kNone;
+    uint32_t index = 0;
+    std::array<AffineMap, kMaxObs> map{};
+  };
+  bool bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* error);
+  void map_obs(const mit::ReplyRaw* fb, const Input& in, int16_t* out) const;
+  void run_policy(const int16_t* z);
+  void select_goal_skill();
+  void select_controller_skill();
+  void push_decision(Decision d);
+
+  const Model* model_ = nullptr;
+  const profile::RobotProfile* profile_ = nullptr;
+  std::vector<uint64_t> arena_storage_;  // 64-byte aligned arena inside, allocated at configure
+  State state_{};
+  int64_t period_ns_ = 0;
+
+  // observation layout
+  int obs_n_ = 0;
+  std::array<int8_t, kMaxObs> obs_motor_{};
+  std::array<Field, kMaxObs> obs_field_{};
+
+  uint32_t policy_g_ = format::kNone, safety_g_ = format::kNone;
+  uint32_t phi_g_ = format::kNone, controller_g_ = format::kNone;
+  bool policy_concat_ = false;  // policy has one input: obs then z
+  Input policy_obs_, safety_s_, safety_s2_, phi_s_, controller_s_;
+  bool safety_concat_ = false;  // safety has one input: s then s'
+
+  // skills
+  SkillMode mode_ = SkillMode::kFixed;
+  int skill_n_ = 0;
+  std::array<int16_t, kMaxSkill> z_{}, z_fixed_{}, z_fallback_{};
+  bool fallback_damp_ = true;
+  // goal: phi on the goal observation, normalise in integers
+  std::array<int, kMaxObs> goal_index_{};
+  std::array<int16_t, kMaxObs> goal_q_{};  // goal values in phi.input0 units
+  int goal_n_ = 0;
+  int phi_n_ = 0;
+  std::array<int32_t, kMaxSkill> phi_weight_{};  // phi output scale / max scale * 2^10
+  std::array<int64_t, kMaxSkill> z_recip_{};     // 2^8 / policy z scale
+  std::array<int32_t, kMaxSkill> z_zp_{};
+  // controller output -> policy z
+  std::array<AffineMap, kMaxSkill> controller_map_{};
+  int controller_interval_ = 50;
+
+  // commands
+  int action_n_ = 0;
+  std::array<int8_t, profile::kMaxMotors> action_motor_{};   // action element -> motor
+  std::array<AffineMap, profile::kMaxMotors> p_map_{};       // action -> p field, clamped
+  std::array<mit::CommandRaw, profile::kMaxMotors> hold_{};  // v, kp, kd, t fields (limited)
+  std::array<mit::CommandRaw, profile::kMaxMotors> damp_{};
+  std::array<uint16_t, profile::kMaxMotors> p_lo_{}, p_hi_{};  // limiter bounds, raw
+  int32_t action_zp_ = 0;
+
+  // safety
+  SafetyMonitor monitor_;
+  int32_t score_ = 0;
+  bool have_prev_ = false;
+  std::array<mit::ReplyRaw, profile::kMaxMotors> prev_{};
+  double score_scale_ = 0, score_zp_ = 0, trip_real_ = 0, recover_real_ = 0;
+
+  std::array<int16_t, kMaxObs> obs_{};
+  std::array<int16_t, kMaxOut> action_{};
+  StepCounters counters_;
+  std::array<DecisionRecord, kDecisionCapacity> decisions_{};
+  int decision_head_ = 0, decision_count_ = 0;
+};
+
+// Reads a whole model file into 8-byte aligned storage and loads it (checksum verified).
+bool load_model_file(const std::string& path, std::vector<uint64_t>* storage, Model* model,
+                     std::string* error);
+
+}  // namespace dodont::runner
