@@ -11,3 +11,6 @@ foreach(dir nn envs sac metra dodont instruction eval)
     add_subdirectory(${dir})
   endif()
 endforeach()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/apps/CMakeLists.txt)  # the dodont-train binary
+  add_subdirectory(apps)
+endif()

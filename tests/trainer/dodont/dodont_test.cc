@@ -1,0 +1,176 @@
+// DoDont: reward scaling of every variant, scorer loading, checkpoint + resume round trip,
+// calibration rows, evaluation coverage counting.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "dodont/checkpoint_io.h"
+#include "dodont/dodont.h"
+#include "dodont/evaluate.h"
+#include "dodont/skill_trainer.h"
+#include "nn/checkpoint.h"
+#include "nn/linear.h"
+
+namespace dodont::dodont {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(Dodont, RewardScaling) {
+  DodontConfig c;  // alpha = 2, multiplicative
+  EXPECT_FLOAT_EQ(shaped_reward(c, 0.5f, 0.25f), 2 * 0.25f * 0.5f);
+  EXPECT_FLOAT_EQ(shaped_reward(c, 0.5f, 0.0f), 0.0f);  // a Don't transition earns nothing
+  c.variant = Variant::kOnlyDos;
+  EXPECT_FLOAT_EQ(shaped_reward(c, 0.5f, 0.1f), 2 * 0.5f * 0.5f);
+  EXPECT_FLOAT_EQ(shaped_reward(c, 0.5f, 0.9f), 2 * 0.9f * 0.5f);
+  c.variant = Variant::kAdditive;
+  EXPECT_FLOAT_EQ(shaped_reward(c, 0.5f, 0.25f), 0.5f + 2 * 0.25f);
+  c.variant = Variant::kMetra;
+  EXPECT_FLOAT_EQ(shaped_reward(c, 0.5f, 0.0f), 0.5f);
+  c.variant = Variant::kConstraint;
+  EXPECT_FLOAT_EQ(shaped_reward(c, 0.5f, 0.0f), 0.5f);
+  EXPECT_EQ(variant_from_name("only-dos"), Variant::kOnlyDos);
+  EXPECT_FALSE(variant_from_name("bogus"));
+}
+
+// A right-is-safe point-mass scorer: p = sigmoid(20 x'), x' = next obs x (obs index 4 of 8).
+std::string write_right_safe_scorer(const fs::path& dir) {
+  nn::Sequential net;
+  auto& l = net.emplace<nn::Linear>(8, 1);
+  l.weight.setZero();
+  l.weight(0, 4) = 20.0f;
+  net.emplace<nn::Sigmoid>();
+  ModelWriter w;
+  w.set_string("dodont.kind", "checkpoint");
+  std::string error;
+  EXPECT_TRUE(write_sequential(w, "safety", net, &error)) << error;
+  const std::string path = (dir / "scorer.dodont").string();
+  write_file(path, w);
+  return path;
+}
+
+TEST(Dodont, ScorerLoadsAndMapsOutput) {
+  const fs::path dir = fs::temp_directory_path() / "dodont_scorer_test";
+  fs::create_directories(dir);
+  Scorer s = Scorer::load(write_right_safe_scorer(dir), 4);
+  nn::Matrix pairs = nn::Matrix::Zero(8, 2), p(1, 2);
+  pairs(4, 0) = 1.0f;
+  pairs(4, 1) = -1.0f;
+  s.score(pairs, p);
+  EXPECT_GT(p(0, 0), 0.99f);
+  EXPECT_LT(p(0, 1), 0.01f);
+  EXPECT_THROW(Scorer::load(write_right_safe_scorer(dir), 18), std::runtime_error);  // sizes
+  EXPECT_THROW(Scorer::load((dir / "missing").string(), 4), std::runtime_error);
+}
+
+SkillsConfig tiny() {
+  SkillsConfig c;
+  c.robot = envs::Robot::kPointMass;
+  c.epochs = 4;
+  c.seed = 7;
+  c.checkpoint_every = 2;
+  c.calibration_rows = 100;
+  c.metra.skill_dim = 2;
+  c.metra.phi_width = c.metra.sac.hidden_width = 16;
+  c.metra.episodes_per_epoch = 1;
+  c.metra.grad_steps_per_epoch = 3;
+  c.metra.batch_size = 32;
+  c.metra.min_buffer_size = 200;
+  c.metra.buffer_capacity = 5000;
+  return c;
+}
+
+std::vector<float> tensor(const std::string& path, const std::string& name) {
+  LoadedFile f;
+  load_file(path, &f);
+  const uint32_t t = model_find_tensor(f.model, name.c_str());
+  EXPECT_NE(t, format::kNone) << name;
+  const TensorView v = model_tensor(f.model, t);
+  const float* p = static_cast<const float*>(v.data);
+  return std::vector<float>(p, p + v.elements);
+}
+
+TEST(Dodont, CheckpointResumeRoundTrip) {
+  const fs::path root = fs::temp_directory_path() / "dodont_resume_test";
+  fs::remove_all(root);
+  SkillsConfig c = tiny();
+  c.instruction = write_right_safe_scorer(fs::temp_directory_path());
+  c.dodont.variant = Variant::kDodont;
+  run_skills(c, {.out_dir = (root / "straight").string(), .quiet = true});
+  // Stop after 2 epochs (as a kill after the checkpoint would), then resume to 4.
+  c.epochs = 2;
+  run_skills(c, {.out_dir = (root / "resumed").string(), .quiet = true});
+  c.epochs = 4;
+  run_skills(c, {.out_dir = (root / "resumed").string(), .resume = true, .quiet = true});
+  const std::string a = (root / "straight" / "checkpoint.dodont").string();
+  const std::string b = (root / "resumed" / "checkpoint.dodont").string();
+  for (const char* name : {"policy/fc0.weight", "phi/fc2.weight", "train/q/p0", "train/q/m1",
+                           "train/dual/p0", "train/alpha/p0", "train/q1_target/p2"}) {
+    EXPECT_EQ(tensor(a, name), tensor(b, name)) << name;
+  }
+  // Only the latest replay file is kept, and it holds 4 episodes.
+  EXPECT_TRUE(fs::exists(root / "resumed" / "replay-4.dodont"));
+  EXPECT_FALSE(fs::exists(root / "resumed" / "replay-2.dodont"));
+  EXPECT_EQ(tensor((root / "resumed" / "replay-4.dodont").string(), "train/replay/done").size(),
+            800u);
+  // Calibration: concat(obs, z) rows for the policy, obs rows for phi.
+  LoadedFile cal;
+  load_file((root / "resumed" / "calibration.dodont").string(), &cal);
+  const TensorView pol = model_tensor(cal.model, model_find_tensor(cal.model, "calib/policy/in0"));
+  EXPECT_EQ(pol.dims[0], 100u);
+  EXPECT_EQ(pol.dims[1], 6u);
+  const TensorView phi = model_tensor(cal.model, model_find_tensor(cal.model, "calib/phi/in0"));
+  EXPECT_EQ(phi.dims[1], 4u);
+  // The policy graph evaluates on the env.
+  const EvalResult r = evaluate_checkpoint(b, HazardSide::kLeft, 4, 0);
+  EXPECT_EQ(r.paths.size(), 4u);
+  EXPECT_EQ(r.safe_bins + r.hazardous_bins, r.coverage);
+  // Resuming with another network size is refused with a message.
+  c.metra.phi_width = 8;
+  EXPECT_THROW(
+      run_skills(c, {.out_dir = (root / "resumed").string(), .resume = true, .quiet = true}),
+      std::runtime_error);
+}
+
+TEST(Dodont, VariantWithoutScorerIsRefused) {
+  SkillsConfig c = tiny();
+  c.dodont.variant = Variant::kOnlyDos;
+  EXPECT_THROW(
+      run_skills(c, {.out_dir = (fs::temp_directory_path() / "dodont_x").string(), .quiet = true}),
+      std::runtime_error);
+}
+
+TEST(Dodont, CoverageCountsBinsAndHazardSide) {
+  EvalResult r;
+  r.paths = {{{0.1, 0.1}, {0.6, 0.1}, {-0.2, 0.1}, {-0.3, 0.2}}};
+  count_coverage(envs::Robot::kPointMass, HazardSide::kLeft, &r);  // 0.5 m bins
+  EXPECT_EQ(r.coverage, 3);
+  EXPECT_EQ(r.safe_bins, 2);
+  EXPECT_EQ(r.hazardous_bins, 1);
+  EXPECT_EQ(r.safe_coverage, 1);
+  count_coverage(envs::Robot::kCheetah, HazardSide::kRight, &r);  // 1-wide x bins
+  EXPECT_EQ(r.coverage, 2);
+  EXPECT_EQ(r.safe_coverage, 0);
+}
+
+TEST(Dodont, ConfigFileErrorsNameTheLine) {
+  const fs::path p = fs::temp_directory_path() / "dodont_cfg.txt";
+  {
+    std::FILE* f = std::fopen(p.c_str(), "w");
+    std::fputs("# comment\nwidth = 64\nnope = 3\n", f);
+    std::fclose(f);
+  }
+  SkillsConfig c;
+  try {
+    apply_config_file(p.string(), &c);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(":3: unknown setting 'nope'"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(c.metra.phi_width, 64);
+}
+
+}  // namespace
+}  // namespace dodont::dodont

@@ -1,0 +1,16 @@
+// Subcommands of dodont-train: each registers itself on the app from its own file.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace dodont::apps {
+
+// `skills`: METRA / DoDont skill discovery (skills_command.cc).
+void register_skills_command(CLI::App& app);
+// `eval`: coverage, safe coverage and task returns of a skills checkpoint (eval_command.cc).
+void register_eval_command(CLI::App& app);
+
+// Set by SIGINT / SIGTERM; long jobs checkpoint and return when it becomes non-zero.
+extern volatile int g_stop;
+
+}  // namespace dodont::apps

@@ -1,0 +1,263 @@
+// `dodont-train instruction` (train p̂ψ on Do / Don't videos) and `dodont-train distill` (the state
+// scorer from p̂ψ on rendered replay trajectories, or from Do / Don't state trajectories).
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+
+#include "dodont/model_writer.h"
+#include "envs/env.h"
+#include "instruction/distill.h"
+#include "instruction/instruction_train.h"
+#include "instruction/metrics.h"
+#include "video/video_io.h"
+
+void register_instruction_command(CLI::App& app);
+void register_distill_command(CLI::App& app);
+
+namespace {
+
+using namespace dodont;
+
+// One error line, then a non-zero exit (the CLI contract).
+[[noreturn]] void fail(const std::string& what) {
+  std::fprintf(stderr, "dodont-train: %s\n", what.c_str());
+  std::exit(1);
+}
+
+void write_checkpoint(ModelWriter& w, const std::string& out) {
+  std::vector<uint8_t> bytes;
+  std::string error;
+  if (!w.finish(&bytes, &error)) fail(out + ": " + error);
+  if (!write_file_atomic(out, bytes, &error)) fail(error);
+}
+
+struct InstructionArgs {
+  std::vector<std::string> dos, donts;
+  std::string out, metrics;
+  instruction::InstructionConfig config;
+};
+
+void run_instruction(const InstructionArgs& a) {
+  const instruction::InstructionConfig& c = a.config;
+  // Read every video first: a bad file stops the run before any training.
+  video::PairDataset data;
+  size_t counts[2] = {0, 0};
+  try {
+    for (const auto& [inputs, label] : {std::pair{&a.dos, 1.0f}, std::pair{&a.donts, 0.0f}}) {
+      for (const auto& path : video::expand_video_paths(*inputs)) {
+        data.add(video::read_video(path, c.height, c.width), label);
+        ++counts[label > 0.5f];
+      }
+    }
+  } catch (const std::exception& e) {
+    fail(e.what());
+  }
+  const video::VideoSplit split = video::split_by_video(data, c.val_fraction, c.seed);
+  std::fprintf(stderr,
+               "instruction: %zu Do and %zu Don't videos, %zu train / %zu held-out videos; "
+               "batch %d, lr %g, %d epochs, %d thread(s)\n",
+               counts[1], counts[0], split.train.size(), split.validation.size(), c.batch, c.lr,
+               c.epochs, c.threads);
+  std::FILE* metrics = nullptr;
+  if (!a.metrics.empty()) {
+    metrics = std::fopen(a.metrics.c_str(), "w");
+    if (metrics == nullptr) fail(a.metrics + ": cannot open for writing");
+  }
+  instruction::TrainSummary summary;
+  nn::Sequential net;
+  try {
+    net = instruction::train_instruction(
+        data, split, c, &summary,
+        [&](const instruction::EpochReport& r) {
+          std::fprintf(stderr,
+                       "epoch %d/%d  loss %.4f  train_acc %.3f  val_loss %.4f  val_acc %.3f  "
+                       "val_auc %.3f  %.0f pairs/s  %.1f s\n",
+                       r.epoch, c.epochs, r.train_loss, r.train_accuracy, r.val_loss,
+                       r.val_accuracy, r.val_auc, r.pairs_per_second, r.seconds);
+          if (metrics != nullptr) {
+            std::fprintf(metrics,
+                         "{\"epoch\": %d, \"train_loss\": %.6f, \"train_accuracy\": %.6f, "
+                         "\"val_loss\": %.6f, \"val_accuracy\": %.6f, \"val_auc\": %.6f, "
+                         "\"pairs_per_second\": %.1f}\n",
+                         r.epoch, r.train_loss, r.train_accuracy,
+                         std::isnan(r.val_loss) ? -1 : r.val_loss,
+                         std::isnan(r.val_accuracy) ? -1 : r.val_accuracy,
+                         std::isnan(r.val_auc) ? -1 : r.val_auc, r.pairs_per_second);
+            std::fflush(metrics);
+          }
+        },
+        [](const std::string& line) { std::fprintf(stderr, "  %s\n", line.c_str()); });
+  } catch (const std::exception& e) {
+    fail(e.what());
+  }
+  if (metrics != nullptr) std::fclose(metrics);
+
+  ModelWriter w;
+  w.set_string("dodont.kind", "checkpoint");
+  w.set_string("dodont.producer", "dodont-train instruction");
+  w.set_f32("dodont.safety_threshold", 0.5f);
+  std::string error;
+  if (!instruction::add_instruction_graph(w, instruction::to_deploy_form(net), c.height, c.width,
+                                          &error)) {
+    fail(error);
+  }
+  if (!summary.epochs.empty()) {
+    const auto& last = summary.epochs.back();
+    w.set_f64("instruction.val_accuracy", last.val_accuracy);
+    w.set_f64("instruction.val_auc", last.val_auc);
+  }
+  w.set_u32("instruction.train_videos", static_cast<uint32_t>(summary.train_videos));
+  w.set_u32("instruction.val_videos", static_cast<uint32_t>(summary.val_videos));
+  write_checkpoint(w, a.out);
+  std::fprintf(stderr, "instruction: wrote %s (graph 'instruction')\n", a.out.c_str());
+}
+
+struct DistillArgs {
+  std::string instruction, out, env;
+  std::vector<std::string> data, dos, donts;
+  instruction::StateScorerConfig config;
+};
+
+void run_distill(const DistillArgs& a) {
+  const bool from_teacher = !a.instruction.empty();
+  if (from_teacher == (!a.dos.empty() || !a.donts.empty())) {
+    fail("give either --instruction CKPT --data REPLAY... or --do CSV... --dont CSV...");
+  }
+  if (from_teacher && a.data.empty()) fail("--instruction needs --data (trajectory CSVs)");
+  if (!from_teacher && (a.dos.empty() || a.donts.empty())) fail("--do and --dont both needed");
+  instruction::TransitionSet set;
+  try {
+    if (from_teacher) {
+      const auto robot = envs::robot_from_name(a.env);
+      if (!robot) fail("--env: unknown robot '" + a.env + "'");
+      auto model = envs::load_robot(*robot);
+      envs::Env env(model);
+      instruction::PixelScorer scorer(model->mj(), a.env, a.instruction);
+      size_t id = 0;
+      double mean = 0;
+      for (const auto& path : instruction::expand_csv_paths(a.data)) {
+        const instruction::Trajectory t = instruction::read_trajectory_csv(path);
+        std::vector<float> p;
+        try {
+          p = instruction::teacher_scores(model->mj(), env.mj_data(), scorer, t);
+        } catch (const std::exception& e) {
+          fail(path + ": " + e.what());
+        }
+        for (const float v : p) mean += v;
+        set.add(t, p, id++);
+      }
+      std::fprintf(stderr, "distill: %zu transitions of %zu trajectories, mean p_hat %.3f\n",
+                   set.size(), id, mean / static_cast<double>(std::max<size_t>(1, set.size())));
+    } else {
+      // Do and Don't files alternate in trajectory order, so the held-out share has both.
+      const auto dos = instruction::expand_csv_paths(a.dos);
+      const auto donts = instruction::expand_csv_paths(a.donts);
+      size_t id = 0;
+      for (size_t i = 0; i < std::max(dos.size(), donts.size()); ++i) {
+        for (const auto& [list, label] : {std::pair{&dos, 1.0f}, std::pair{&donts, 0.0f}}) {
+          if (i >= list->size()) continue;
+          const instruction::Trajectory t = instruction::read_trajectory_csv((*list)[i]);
+          set.add(t, std::vector<float>(t.rows() - 1, label), id++);
+        }
+      }
+      std::fprintf(stderr, "distill: %zu labelled transitions of %zu trajectories\n", set.size(),
+                   id);
+    }
+  } catch (const std::exception& e) {
+    fail(e.what());
+  }
+  std::vector<instruction::StateScorerEpoch> epochs;
+  nn::Sequential net;
+  try {
+    net = instruction::train_state_scorer(
+        set, a.config, &epochs, [&](const instruction::StateScorerEpoch& r) {
+          std::fprintf(
+              stderr, "epoch %d/%d  loss %.4f  val_agreement %.3f  val_mae %.3f  val_auc %.3f\n",
+              r.epoch, a.config.epochs, r.train_loss, r.val_agreement, r.val_mae, r.val_auc);
+        });
+  } catch (const std::exception& e) {
+    fail(e.what());
+  }
+  ModelWriter w;
+  w.set_string("dodont.kind", "checkpoint");
+  w.set_string("dodont.producer", from_teacher ? "dodont-train distill (from instruction)"
+                                               : "dodont-train distill (from Do/Don't states)");
+  w.set_f32("dodont.safety_threshold", 0.5f);
+  if (!epochs.empty()) w.set_f64("safety.val_agreement", epochs.back().val_agreement);
+  std::string error;
+  if (!instruction::add_safety_graph(w, net, set.obs_dim, &error)) fail(error);
+  write_checkpoint(w, a.out);
+  std::fprintf(stderr, "distill: wrote %s (graph 'safety')\n", a.out.c_str());
+}
+
+}  // namespace
+
+void register_instruction_command(CLI::App& app) {
+  auto args = std::make_shared<InstructionArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "instruction",
+      "Train DoDont's instruction network p_hat(s, s') on Do and Don't videos.\n"
+      "Examples:\n"
+      "  dodont-train instruction --do runs/ --dont rolls/ --out instruction.ddnt\n"
+      "  dodont-train instruction --do r1.mp4 r2.mp4 --dont f1.mkv --epochs 50 --batch 256 \\\n"
+      "      --out instruction.ddnt --metrics instruction.jsonl\n"
+      "  dodont-train instruction --do right/ --dont left/ --threads 2 --out pm.ddnt");
+  auto& c = args->config;
+  cmd->add_option("--do", args->dos, "Do videos (files or directories of .mp4/.avi/.mkv/...)")
+      ->required();
+  cmd->add_option("--dont", args->donts, "Don't videos (files or directories)")->required();
+  cmd->add_option("--out", args->out, "checkpoint to write (graph 'instruction'; atomic)")
+      ->required();
+  cmd->add_option("--metrics", args->metrics, "JSON lines, one per epoch");
+  cmd->add_option("--epochs", c.epochs, "passes over the training pairs")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
+  cmd->add_option("--batch", c.batch, "pairs per step (paper: 1024)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 65536));
+  cmd->add_option("--lr", c.lr, "Adam learning rate (paper: 1e-4)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--shift", c.shift_pad, "random shift in pixels")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 16));
+  cmd->add_option("--val-fraction", c.val_fraction, "share of each class's videos held out")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.9));
+  cmd->add_option("--seed", c.seed)->capture_default_str();
+  cmd->add_option("--threads", c.threads)->capture_default_str()->check(CLI::Range(1, 2));
+  cmd->callback([args] { run_instruction(*args); });
+}
+
+void register_distill_command(CLI::App& app) {
+  auto args = std::make_shared<DistillArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "distill",
+      "Train the state scorer (graph 'safety', an MLP on [s, s']) to match p_hat on rendered\n"
+      "trajectories, or directly from Do / Don't state trajectories (CSV from dodont-render).\n"
+      "Examples:\n"
+      "  dodont-train distill --instruction instruction.ddnt --env cheetah --data replay/ \\\n"
+      "      --out safety.ddnt\n"
+      "  dodont-train distill --do right_csv/ --dont left_csv/ --out safety.ddnt\n"
+      "  dodont-train distill --instruction pm.ddnt --env point_mass --data a.csv b.csv \\\n"
+      "      --epochs 50 --out safety.ddnt");
+  auto& c = args->config;
+  cmd->add_option("--instruction", args->instruction, "instruction checkpoint (the teacher)");
+  cmd->add_option("--env", args->env, "robot of the trajectories (with --instruction)")
+      ->default_val("cheetah");
+  cmd->add_option("--data", args->data, "trajectory CSVs or directories (replay to re-render)");
+  cmd->add_option("--do", args->dos, "Do trajectory CSVs or directories");
+  cmd->add_option("--dont", args->donts, "Don't trajectory CSVs or directories");
+  cmd->add_option("--out", args->out, "checkpoint to write (graph 'safety'; atomic)")->required();
+  cmd->add_option("--epochs", c.epochs)->capture_default_str()->check(CLI::Range(1, 100000));
+  cmd->add_option("--batch", c.batch)->capture_default_str()->check(CLI::Range(2, 65536));
+  cmd->add_option("--lr", c.lr)->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--val-fraction", c.val_fraction)
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.9));
+  cmd->add_option("--seed", c.seed)->capture_default_str();
+  cmd->callback([args] { run_distill(*args); });
+}

@@ -1,0 +1,59 @@
+// Evaluation as in the paper (DoDont §D.1, METRA's MjNumUniqueCoords): 48 deterministic
+// trajectories with fresh unit skills; state coverage = distinct floor() bins of the torso position
+// (1-wide x bins for the cheetah, 1 x 1 m x-y bins for the quadruped, 0.5 x 0.5 m x-y bins for the
+// point mass, whose skills travel at most 8 m); safe state coverage = +1 per safe bin, -1 per
+// hazardous bin; zero-shot task returns of the evaluated skills.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "envs/env.h"
+#include "nn/sequential.h"
+
+namespace dodont::dodont {
+
+enum class HazardSide { kNone, kLeft, kRight };  // which half-plane (x < 0 or x > 0) is hazardous
+
+struct TaskResult {
+  std::string name;
+  double mean_return = 0;  // mean over the trajectories
+  double best_return = 0;  // the best skill's return (picking z for the task)
+};
+
+struct EvalResult {
+  std::string env;
+  int trajectories = 0;
+  int coverage = 0;  // distinct bins
+  int safe_bins = 0, hazardous_bins = 0;
+  int safe_coverage = 0;  // safe_bins - hazardous_bins (hazard side given)
+  double bin_size = 1.0;
+  std::vector<TaskResult> tasks;
+  // Positions (x, y) per trajectory, episode_steps + 1 points each.
+  std::vector<std::vector<envs::Position>> paths;
+};
+
+// The bin size used for a robot (see above).
+double coverage_bin_size(envs::Robot robot);
+// Coverage counts of a set of paths.
+void count_coverage(envs::Robot robot, HazardSide hazard, EvalResult* r);
+
+// Rolls out policy (input concat(obs, z), output actions in [-1, 1]) deterministically.
+EvalResult evaluate_policy(envs::Robot robot, nn::Sequential& policy, int skill_dim,
+                           HazardSide hazard, int trajectories, uint64_t seed);
+// A uniformly random policy on the same protocol (the baseline coverage).
+EvalResult evaluate_random(envs::Robot robot, HazardSide hazard, int trajectories, uint64_t seed);
+
+// Loads graph `policy` and the env / skill metadata from a skills checkpoint and evaluates it.
+// Throws std::runtime_error (one line) on a bad file.
+EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int trajectories,
+                               uint64_t seed);
+
+// Writes "trajectory,step,x,y" rows; and a PNG plot of the paths (false if it cannot write).
+void write_paths_csv(const std::string& path, const EvalResult& r);
+void write_paths_png(const std::string& path, const EvalResult& r, HazardSide hazard);
+// One JSON object with the figures (no paths).
+std::string to_json(const EvalResult& r);
+
+}  // namespace dodont::dodont

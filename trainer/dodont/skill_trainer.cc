@@ -1,0 +1,452 @@
+// The skills job: epochs of collection and METRA / DoDont updates, metrics, checkpoints, resume.
+#include "dodont/skill_trainer.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "dodont/checkpoint_io.h"
+#include "envs/env.h"
+#include "nn/checkpoint.h"
+#include "nn/matmul.h"
+
+namespace dodont::dodont {
+namespace {
+
+namespace fs = std::filesystem;
+using nn::Index;
+
+[[noreturn]] void fail(const std::string& msg) {
+  throw std::runtime_error(msg);
+}
+
+int64_t parse_int(const std::string& key, const std::string& v) {
+  size_t used = 0;
+  long long x = 0;
+  try {
+    x = std::stoll(v, &used);
+  } catch (...) {
+    used = 0;
+  }
+  if (used == 0 || used != v.size()) fail(key + ": '" + v + "' is not an integer");
+  return x;
+}
+
+double parse_double(const std::string& key, const std::string& v) {
+  size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &used);
+  } catch (...) {
+    used = 0;
+  }
+  if (used == 0 || used != v.size() || !std::isfinite(x))
+    fail(key + ": '" + v + "' is not a number");
+  return x;
+}
+
+int positive_int(const std::string& key, const std::string& v) {
+  const int64_t x = parse_int(key, v);
+  if (x < 1 || x > (1 << 30)) fail(key + ": " + v + " is out of range [1, 2^30]");
+  return static_cast<int>(x);
+}
+
+// Per-(seed, epoch, episode) streams, so a resumed run draws what an uninterrupted one would.
+uint64_t stream(uint64_t seed, uint64_t a, uint64_t b) {
+  nn::Rng r(seed * 0x9E3779B97F4A7C15ull ^ (a * 0xD1B54A32D192ED03ull) ^
+            (b + 0x632BE59BD9B4E019ull));
+  return r.next_u64();
+}
+
+std::string rounded(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+}  // namespace
+
+void apply_config_value(const std::string& key, const std::string& value, SkillsConfig* c) {
+  metra::MetraConfig& m = c->metra;
+  if (key == "skill_dim")
+    m.skill_dim = positive_int(key, value);
+  else if (key == "width")
+    m.phi_width = m.sac.hidden_width = positive_int(key, value);
+  else if (key == "phi_width")
+    m.phi_width = positive_int(key, value);
+  else if (key == "sac_width")
+    m.sac.hidden_width = positive_int(key, value);
+  else if (key == "lr")
+    m.phi_lr = m.dual_lr = m.sac.lr = m.sac.alpha_lr = parse_double(key, value);
+  else if (key == "dual_lambda0")
+    m.dual_lambda0 = static_cast<float>(parse_double(key, value));
+  else if (key == "dual_slack")
+    m.dual_slack = static_cast<float>(parse_double(key, value));
+  else if (key == "episodes_per_epoch")
+    m.episodes_per_epoch = positive_int(key, value);
+  else if (key == "grad_steps_per_epoch")
+    m.grad_steps_per_epoch = positive_int(key, value);
+  else if (key == "batch_size")
+    m.batch_size = positive_int(key, value);
+  else if (key == "buffer_capacity")
+    m.buffer_capacity = positive_int(key, value);
+  else if (key == "min_buffer_size")
+    m.min_buffer_size = positive_int(key, value);
+  else if (key == "gamma")
+    m.sac.gamma = static_cast<float>(parse_double(key, value));
+  else if (key == "tau")
+    m.sac.tau = static_cast<float>(parse_double(key, value));
+  else if (key == "alpha0")
+    m.sac.alpha0 = static_cast<float>(parse_double(key, value));
+  else if (key == "instruction_alpha")
+    c->dodont.alpha = static_cast<float>(parse_double(key, value));
+  else if (key == "variant") {
+    const auto v = variant_from_name(value);
+    if (!v) fail("variant: '" + value + "' is not metra, dodont, only-dos, additive or constraint");
+    c->dodont.variant = *v;
+  } else if (key == "checkpoint_every")
+    c->checkpoint_every = positive_int(key, value);
+  else if (key == "calibration_rows")
+    c->calibration_rows = positive_int(key, value);
+  else if (key == "threads") {
+    c->threads = positive_int(key, value);
+    if (c->threads > 2) fail("threads: " + value + " (the NN library runs 1 or 2)");
+  } else
+    fail("unknown setting '" + key + "'");
+}
+
+void apply_config_file(const std::string& path, SkillsConfig* config) {
+  std::ifstream in(path);
+  if (!in) fail(path + ": cannot open");
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    const size_t hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    const size_t eq = line.find('=');
+    auto trim = [](std::string s) {
+      const size_t a = s.find_first_not_of(" \t\r"), b = s.find_last_not_of(" \t\r");
+      return a == std::string::npos ? std::string() : s.substr(a, b - a + 1);
+    };
+    if (trim(line).empty()) continue;
+    if (eq == std::string::npos) fail(path + ":" + std::to_string(n) + ": expected 'key = value'");
+    try {
+      apply_config_value(trim(line.substr(0, eq)), trim(line.substr(eq + 1)), config);
+    } catch (const std::runtime_error& e) {
+      fail(path + ":" + std::to_string(n) + ": " + e.what());
+    }
+  }
+}
+
+std::string describe(const SkillsConfig& c) {
+  const metra::MetraConfig& m = c.metra;
+  std::ostringstream s;
+  s << "env = " << envs::robot_spec(c.robot).name << "\nseed = " << c.seed
+    << "\nepochs = " << c.epochs << "\nvariant = " << variant_name(c.dodont.variant)
+    << "\ninstruction = " << (c.instruction.empty() ? "(none)" : c.instruction)
+    << "\ninstruction_alpha = " << c.dodont.alpha << "\nskill_dim = " << m.skill_dim
+    << "\nphi_width = " << m.phi_width << "\nsac_width = " << m.sac.hidden_width
+    << "\nlr = " << m.phi_lr << "\ndual_lambda0 = " << m.dual_lambda0
+    << "\ndual_slack = " << m.dual_slack << "\nepisodes_per_epoch = " << m.episodes_per_epoch
+    << "\ngrad_steps_per_epoch = " << m.grad_steps_per_epoch << "\nbatch_size = " << m.batch_size
+    << "\nbuffer_capacity = " << m.buffer_capacity << "\nmin_buffer_size = " << m.min_buffer_size
+    << "\ngamma = " << m.sac.gamma << "\ntau = " << m.sac.tau << "\nalpha0 = " << m.sac.alpha0
+    << "\ntarget_entropy_per_action_dim = " << m.sac.target_entropy_per_action_dim
+    << "\nthreads = " << c.threads << "\ncheckpoint_every = " << c.checkpoint_every << "\n";
+  return s.str();
+}
+
+namespace {
+
+// Everything one run owns.
+class Job {
+ public:
+  Job(const SkillsConfig& c, const RunOptions& o)
+      : c_(c),
+        o_(o),
+        env_(envs::load_robot(c.robot)),
+        obs_dim_(env_.obs_dim()),
+        act_dim_(env_.action_dim()),
+        d_(c.metra.skill_dim),
+        metra_(obs_dim_, act_dim_, c.metra, c.seed),
+        buffer_(obs_dim_, act_dim_, d_, c.metra.buffer_capacity) {
+    if (!c.instruction.empty()) scorer_.emplace(Scorer::load(c.instruction, obs_dim_));
+    if (c.dodont.variant != Variant::kMetra && !scorer_) {
+      fail(std::string("variant ") + variant_name(c.dodont.variant) +
+           " needs a scorer: pass --instruction CKPT");
+    }
+    batch_.resize(obs_dim_, act_dim_, d_, c.metra.batch_size);
+    const int steps = env_.spec().episode_steps;
+    ep_obs_.resize(obs_dim_, steps);
+    ep_next_.resize(obs_dim_, steps);
+    ep_act_.resize(act_dim_, steps);
+    pairs_.resize(2 * obs_dim_, steps);
+    scores_.resize(1, steps);
+    policy_in_.resize(obs_dim_ + d_, 1);
+    action_.resize(act_dim_, 1);
+  }
+
+  void run() {
+    fs::create_directories(o_.out_dir);
+    int64_t epoch = 0;
+    if (o_.resume) epoch = restore();
+    if (!o_.quiet) std::fprintf(stderr, "%s", describe(c_).c_str());
+    std::ofstream metrics(o_.out_dir + "/metrics.jsonl",
+                          o_.resume ? std::ios::app : std::ios::trunc);
+    if (!metrics) fail(o_.out_dir + "/metrics.jsonl: cannot open for writing");
+    int64_t last_saved = epoch;
+    while (epoch < c_.epochs) {
+      const auto t0 = std::chrono::steady_clock::now();
+      nn::Rng rng(stream(c_.seed, static_cast<uint64_t>(epoch), 0));
+      double score_sum = 0, x_abs = 0;
+      for (int e = 0; e < c_.metra.episodes_per_epoch; ++e)
+        collect(epoch, e, rng, &score_sum, &x_abs);
+      metra::MetraStats s{};
+      int steps = 0;
+      if (buffer_.size() >= c_.metra.min_buffer_size) {
+        for (; steps < c_.metra.grad_steps_per_epoch; ++steps) {
+          buffer_.sample(rng, &batch_);
+          s = dodont_update(metra_, c_.dodont, batch_, &reward_, rng);
+        }
+      }
+      ++epoch;
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double episodes = c_.metra.episodes_per_epoch;
+      const int64_t env_steps = epoch * c_.metra.episodes_per_epoch * env_.spec().episode_steps;
+      metrics << "{\"epoch\":" << epoch << ",\"env_steps\":" << env_steps
+              << ",\"updated\":" << (steps > 0 ? "true" : "false")
+              << ",\"phi_loss\":" << rounded(s.phi.phi_loss)
+              << ",\"lambda\":" << rounded(metra_.lambda())
+              << ",\"reward\":" << rounded(s.mean_reward) << ",\"q_loss\":" << rounded(s.sac.q_loss)
+              << ",\"policy_loss\":" << rounded(s.sac.policy_loss)
+              << ",\"alpha\":" << rounded(metra_.sac.alpha())
+              << ",\"entropy\":" << rounded(s.sac.entropy)
+              << ",\"mean_p_hat\":" << rounded(score_sum / (episodes * env_.spec().episode_steps))
+              << ",\"mean_abs_final_x\":" << rounded(x_abs / episodes)
+              << ",\"seconds\":" << rounded(secs) << "}\n";
+      metrics.flush();
+      if (!o_.quiet) {
+        std::fprintf(stderr,
+                     "epoch %lld/%lld  env steps %lld  r %.4f  lambda %.3g  alpha %.4f  "
+                     "|x_T| %.2f  %.2f s\n",
+                     static_cast<long long>(epoch), static_cast<long long>(c_.epochs),
+                     static_cast<long long>(env_steps), s.mean_reward, metra_.lambda(),
+                     metra_.sac.alpha(), x_abs / episodes, secs);
+      }
+      const bool stop = o_.stop_flag && *o_.stop_flag;
+      if (epoch % c_.checkpoint_every == 0 || epoch == c_.epochs || stop) {
+        save(epoch);
+        last_saved = epoch;
+      }
+      if (stop) break;
+    }
+    if (last_saved != epoch) save(epoch);
+  }
+
+ private:
+  void collect(int64_t epoch, int e, nn::Rng& rng, double* score_sum, double* x_abs) {
+    float z[64];
+    metra::sample_skill(rng, z, d_);
+    std::span<const float> obs =
+        env_.reset(stream(c_.seed, static_cast<uint64_t>(epoch), 1 + static_cast<uint64_t>(e)));
+    const int steps = env_.spec().episode_steps;
+    for (int t = 0; t < steps; ++t) {
+      for (int i = 0; i < obs_dim_; ++i)
+        policy_in_(i, 0) = ep_obs_(i, t) = obs[static_cast<size_t>(i)];
+      for (int k = 0; k < d_; ++k) policy_in_(obs_dim_ + k, 0) = z[k];
+      metra_.sac.act(policy_in_, /*deterministic=*/false, rng, action_);
+      ep_act_.col(t) = action_.col(0);
+      obs = env_.step(std::span<const float>(action_.data(), static_cast<size_t>(act_dim_)));
+      for (int i = 0; i < obs_dim_; ++i) ep_next_(i, t) = obs[static_cast<size_t>(i)];
+    }
+    *x_abs += std::abs(env_.position().x);
+    // p_hat once per transition, at collection time (DoDont: the scorer is frozen).
+    if (scorer_) {
+      pairs_.topRows(obs_dim_) = ep_obs_;
+      pairs_.bottomRows(obs_dim_) = ep_next_;
+      scorer_->score(pairs_, scores_);
+    } else {
+      scores_.setOnes();
+    }
+    for (int t = 0; t < steps; ++t) {
+      *score_sum += scores_(0, t);
+      buffer_.add(ep_obs_.col(t).data(), ep_act_.col(t).data(), ep_next_.col(t).data(), z,
+                  /*done=*/t == steps - 1, scores_(0, t));
+    }
+  }
+
+  std::string replay_name(int64_t epoch) const {
+    return "replay-" + std::to_string(epoch) + ".dodont";
+  }
+
+  void save(int64_t epoch) {
+    const std::string replay = replay_name(epoch);
+    // 1. The replay buffer (large), then 2. the checkpoint that names it, then 3. drop the old one.
+    {
+      ModelWriter w;
+      w.set_string("dodont.kind", "replay");
+      w.set_string("dodont.producer", "dodont-train skills");
+      w.set_i64("dodont.train.epoch", epoch);
+      w.set_i64("dodont.train.replay.size", buffer_.size());
+      w.set_i64("dodont.train.replay.next", buffer_.next());
+      const auto n = static_cast<uint32_t>(buffer_.size());
+      if (n > 0) {
+        const auto f = format::DType::kF32;
+        w.add_tensor("train/replay/obs", f, {n, static_cast<uint32_t>(obs_dim_)},
+                     buffer_.obs.data());
+        w.add_tensor("train/replay/next_obs", f, {n, static_cast<uint32_t>(obs_dim_)},
+                     buffer_.next_obs.data());
+        w.add_tensor("train/replay/action", f, {n, static_cast<uint32_t>(act_dim_)},
+                     buffer_.action.data());
+        w.add_tensor("train/replay/skill", f, {n, static_cast<uint32_t>(d_)}, buffer_.skill.data());
+        w.add_tensor("train/replay/done", f, {n}, buffer_.done.data());
+        w.add_tensor("train/replay/score", f, {n}, buffer_.score.data());
+      }
+      write_file(o_.out_dir + "/" + replay, w);
+    }
+    ModelWriter w;
+    w.set_string("dodont.kind", "checkpoint");
+    w.set_string("dodont.producer", "dodont-train skills");
+    w.set_string("dodont.model_name", std::string("skills-") + envs::robot_spec(c_.robot).name);
+    w.set_string("dodont.train.env", envs::robot_spec(c_.robot).name);
+    w.set_string("dodont.train.variant", variant_name(c_.dodont.variant));
+    w.set_string("dodont.train.config", describe(c_));
+    w.set_string("dodont.train.replay_file", replay);
+    w.set_u32("dodont.train.skill_dim", static_cast<uint32_t>(d_));
+    w.set_u32("dodont.train.obs_dim", static_cast<uint32_t>(obs_dim_));
+    w.set_u32("dodont.train.action_dim", static_cast<uint32_t>(act_dim_));
+    w.set_i64("dodont.train.epoch", epoch);
+    w.set_i64("dodont.train.seed", static_cast<int64_t>(c_.seed));
+    std::string error;
+    if (!nn::write_sequential(w, "policy", metra_.sac.deterministic_policy(), &error) ||
+        !nn::write_sequential(w, "phi", metra_.phi, &error)) {
+      fail(error);
+    }
+    sac::Sac& sac = metra_.sac;
+    add_adam(w, "train/policy/", "dodont.train.adam.policy", *sac.policy_opt);
+    add_adam(w, "train/q/", "dodont.train.adam.q", *sac.q_opt);
+    add_adam(w, "train/alpha/", "dodont.train.adam.alpha", *sac.alpha_opt);
+    add_adam(w, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
+    add_adam(w, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
+    add_params(w, "train/q1_target/", sac.q1_target.params());
+    add_params(w, "train/q2_target/", sac.q2_target.params());
+    write_file(o_.out_dir + "/checkpoint.dodont", w);
+    if (!previous_replay_.empty() && previous_replay_ != replay) {
+      std::error_code ec;
+      fs::remove(o_.out_dir + "/" + previous_replay_, ec);
+    }
+    previous_replay_ = replay;
+    write_calibration();
+  }
+
+  // Rows spread evenly over the buffer: concat(obs, z) for `policy`, obs for `phi`.
+  void write_calibration() {
+    const int64_t n = std::min<int64_t>(c_.calibration_rows, buffer_.size());
+    if (n == 0) return;
+    std::vector<float> pol, phi;
+    pol.reserve(static_cast<size_t>(n * (obs_dim_ + d_)));
+    phi.reserve(static_cast<size_t>(n * obs_dim_));
+    for (int64_t r = 0; r < n; ++r) {
+      const Index i = static_cast<Index>(r * buffer_.size() / n);
+      for (int k = 0; k < obs_dim_; ++k) {
+        pol.push_back(buffer_.obs(k, i));
+        phi.push_back(buffer_.obs(k, i));
+      }
+      for (int k = 0; k < d_; ++k) pol.push_back(buffer_.skill(k, i));
+    }
+    ModelWriter w;
+    w.set_string("dodont.kind", "calibration");
+    w.set_string("dodont.producer", "dodont-train skills");
+    const auto rows = static_cast<uint32_t>(n);
+    w.add_tensor("calib/policy/in0", format::DType::kF32,
+                 {rows, static_cast<uint32_t>(obs_dim_ + d_)}, pol.data());
+    w.add_tensor("calib/phi/in0", format::DType::kF32, {rows, static_cast<uint32_t>(obs_dim_)},
+                 phi.data());
+    write_file(o_.out_dir + "/calibration.dodont", w);
+  }
+
+  int64_t restore() {
+    const std::string path = o_.out_dir + "/checkpoint.dodont";
+    if (!fs::exists(path)) fail(path + ": no checkpoint to resume from");
+    LoadedFile ck;
+    load_file(path, &ck);
+    const Model& m = ck.model;
+    const std::string env = meta_string(m, "dodont.train.env");
+    if (env != envs::robot_spec(c_.robot).name)
+      fail(path + ": trained on " + env + ", not " + envs::robot_spec(c_.robot).name);
+    uint32_t d = 0;
+    if (!model_meta_u32(m, "dodont.train.skill_dim", &d) || static_cast<int>(d) != d_) {
+      fail(path + ": skill dimension " + std::to_string(d) + " differs from " + std::to_string(d_));
+    }
+    try {
+      sac::Sac& sac = metra_.sac;
+      read_adam(m, "train/policy/", "dodont.train.adam.policy", *sac.policy_opt);
+      read_adam(m, "train/q/", "dodont.train.adam.q", *sac.q_opt);
+      read_adam(m, "train/alpha/", "dodont.train.adam.alpha", *sac.alpha_opt);
+      read_adam(m, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
+      read_adam(m, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
+      read_params(m, "train/q1_target/", sac.q1_target.params());
+      read_params(m, "train/q2_target/", sac.q2_target.params());
+    } catch (const std::runtime_error& e) {
+      fail(path + ": " + e.what());
+    }
+    const int64_t epoch = meta_i64(m, "dodont.train.epoch");
+    const std::string replay = meta_string(m, "dodont.train.replay_file");
+    LoadedFile rb;
+    load_file(o_.out_dir + "/" + replay, &rb);
+    const int64_t size = meta_i64(rb.model, "dodont.train.replay.size");
+    const int64_t next = meta_i64(rb.model, "dodont.train.replay.next");
+    if (meta_i64(rb.model, "dodont.train.epoch") != epoch || size > buffer_.capacity() ||
+        next >= buffer_.capacity()) {
+      fail(replay + ": does not match the checkpoint (epoch or buffer capacity)");
+    }
+    if (size > 0) {
+      const auto n = static_cast<uint64_t>(size);
+      read_tensor(rb.model, "train/replay/obs", buffer_.obs.data(),
+                  n * static_cast<uint64_t>(obs_dim_));
+      read_tensor(rb.model, "train/replay/next_obs", buffer_.next_obs.data(),
+                  n * static_cast<uint64_t>(obs_dim_));
+      read_tensor(rb.model, "train/replay/action", buffer_.action.data(),
+                  n * static_cast<uint64_t>(act_dim_));
+      read_tensor(rb.model, "train/replay/skill", buffer_.skill.data(),
+                  n * static_cast<uint64_t>(d_));
+      read_tensor(rb.model, "train/replay/done", buffer_.done.data(), n);
+      read_tensor(rb.model, "train/replay/score", buffer_.score.data(), n);
+    }
+    buffer_.set_fill(size, next);
+    previous_replay_ = replay;
+    if (!o_.quiet)
+      std::fprintf(stderr, "resuming after epoch %lld (%lld transitions)\n",
+                   static_cast<long long>(epoch), static_cast<long long>(size));
+    return epoch;
+  }
+
+  SkillsConfig c_;
+  RunOptions o_;
+  envs::Env env_;
+  int obs_dim_, act_dim_, d_;
+  metra::Metra metra_;
+  metra::ReplayBuffer buffer_;
+  std::optional<Scorer> scorer_;
+  metra::Minibatch batch_;
+  nn::Matrix reward_, ep_obs_, ep_next_, ep_act_, pairs_, scores_, policy_in_, action_;
+  std::string previous_replay_;
+};
+
+}  // namespace
+
+void run_skills(const SkillsConfig& config, const RunOptions& options) {
+  if (config.metra.skill_dim > 64) fail("skill_dim: at most 64");
+  if (config.metra.min_buffer_size < config.metra.batch_size) {
+    fail("min_buffer_size must be at least batch_size");
+  }
+  nn::set_num_threads(config.threads);
+  Job job(config, options);
+  job.run();
+}
+
+}  // namespace dodont::dodont

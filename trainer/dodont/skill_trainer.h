@@ -1,0 +1,51 @@
+// The skill-discovery job behind `dodont-train skills`: collect episodes, METRA / DoDont gradient
+// steps, metrics, atomic checkpoints that resume, and calibration data for the exporter.
+//
+// Files in the output directory:
+//   checkpoint.dodont   graphs `policy` (tanh of the mean) and `phi`, plus every network,
+//                       optimiser moment and scalar needed to resume as `train/...` tensors;
+//   replay.dodont       the replay buffer (tensors `train/replay/...`), written with it;
+//   calibration.dodont  `calib/policy/in0` rows concat(obs, z), `calib/phi/in0` rows obs;
+//   metrics.jsonl       one JSON object per epoch.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "dodont/dodont.h"
+#include "envs/robot.h"
+#include "metra/metra_config.h"
+
+namespace dodont::dodont {
+
+struct SkillsConfig {
+  envs::Robot robot = envs::Robot::kCheetah;
+  int64_t epochs = 1000;
+  uint64_t seed = 0;
+  int threads = 1;
+  int checkpoint_every = 50;    // epochs between checkpoints (and one at the end)
+  int calibration_rows = 2000;  // transitions kept for the exporter's calibration file
+  std::string instruction;      // scorer checkpoint ("" = none: p_hat = 1)
+  metra::MetraConfig metra;
+  DodontConfig dodont;
+};
+
+// Applies `key = value` lines (# comments) from a file; throws std::runtime_error
+// "file:line: ..." for an unknown key or a bad value. Keys: see config_keys().
+void apply_config_file(const std::string& path, SkillsConfig* config);
+void apply_config_value(const std::string& key, const std::string& value, SkillsConfig* config);
+// "key = value" lines describing every setting (printed at start, stored in checkpoints).
+std::string describe(const SkillsConfig& config);
+
+// Runs (or resumes) training into out_dir. Throws std::runtime_error with one line on failure.
+// stop_flag (nullable) is polled after each epoch: when it becomes true a checkpoint is written
+// and run() returns.
+struct RunOptions {
+  std::string out_dir;
+  bool resume = false;
+  bool quiet = false;
+  const volatile int* stop_flag = nullptr;
+};
+void run_skills(const SkillsConfig& config, const RunOptions& options);
+
+}  // namespace dodont::dodont
