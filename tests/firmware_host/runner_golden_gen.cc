@@ -1,6 +1,6 @@
 // Writes the committed golden inputs of runner_replay_bitexact: the model and a feedback log of
-// the cheetah's six motors on two buses (replies every 2 ms, plus malformed, unknown and saturated frames).
-// Run once by hand; the test only reads the files: runner_golden_gen OUT_DIR
+// the cheetah's six motors on two buses (replies every 2 ms, plus malformed, unknown and saturated
+// frames). Run once by hand; the test only reads the files: runner_golden_gen OUT_DIR
 #include <cstdio>
 #include <string>
 
@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   std::string error;
   if (!log.open(dir + "/runner_feedback.log", &error)) return 1;
   const int64_t t0 = 1704067200LL * 1000000000LL;
-  uint32_t x = 12345;  // LCG: portable and fixed
+  uint32_t x = 12345;              // LCG: portable and fixed
   for (int k = 0; k < 400; ++k) {  // 0.8 s at 2 ms
     for (int m = 1; m <= 6; ++m) {
       x = x * 1103515245u + 12345u;
@@ -39,10 +39,10 @@ int main(int argc, char** argv) {
       fr.id = 0;
       fr.len = static_cast<uint8_t>(6 + (m % 3));
       dodont::mit::pack_reply(r, fr.len, fr.data);
-      if (k == 50 && m == 2) fr.len = 5;                  // malformed
-      if (k == 60 && m == 3) fr.data[0] = 9;              // unknown motor id
+      if (k == 50 && m == 2) fr.len = 5;                      // malformed
+      if (k == 60 && m == 3) fr.data[0] = 9;                  // unknown motor id
       if (k == 70 && m == 4) fr.data[1] = fr.data[2] = 0xFF;  // saturated position
-      if (k == 80 && m == 5) fr.id = 0x55;                // another node
+      if (k == 80 && m == 5) fr.id = 0x55;                    // another node
       log.write(fr, t0 + int64_t{k} * 2000000 + m * 100000, m <= 3 ? "can0" : "can1");
     }
   }

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -27,8 +27,12 @@ void* operator new(size_t n) {
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, size_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, size_t) noexcept {
+  std::free(p);
+}
 
 namespace dodont::runner {
 namespace {
@@ -51,7 +55,8 @@ std::string slurp(const std::string& path) {
 profile::RobotProfile load(const char* name) {
   profile::RobotProfile p;
   std::string error;
-  EXPECT_TRUE(profile::load_profile(source_dir() + "/models/profiles/" + name, &p, &error)) << error;
+  EXPECT_TRUE(profile::load_profile(source_dir() + "/models/profiles/" + name, &p, &error))
+      << error;
   return p;
 }
 
@@ -63,7 +68,10 @@ void load_bytes(const std::vector<uint8_t>& bytes, Loaded* l) {
   l->storage.assign(bytes.size() / 8 + 1, 0);
   std::memcpy(l->storage.data(), bytes.data(), bytes.size());
   Error err{};
-  ASSERT_EQ(model_load(reinterpret_cast<const uint8_t*>(l->storage.data()), bytes.size(), &l->model, &err), Status::kOk) << err.message;
+  ASSERT_EQ(model_load(reinterpret_cast<const uint8_t*>(l->storage.data()), bytes.size(), &l->model,
+                       &err),
+            Status::kOk)
+      << err.message;
 }
 
 // Feedback with every field moving, deterministic.
@@ -80,14 +88,16 @@ TEST(RunnerReplay, BitexactGoldenLog) {
   const std::string dir = source_dir() + "/tests/firmware_host/testdata/";
   for (const char* kernels : {"auto", "reference"}) {
     const std::string out = ::testing::TempDir() + "runner_out_" + kernels + ".log";
-    const std::string cmd = binary_dir() + "/bin/dodont-run --model " + dir + "runner_golden.ddnt --profile " +
-                            source_dir() + "/models/profiles/cheetah.json --replay " + dir +
-                            "runner_feedback.log --can can0,can1 --skill forward -q --kernels " + kernels +
-                            " -o " + out + " 2>/dev/null";
+    const std::string cmd = binary_dir() + "/bin/dodont-run --model " + dir +
+                            "runner_golden.ddnt --profile " + source_dir() +
+                            "/models/profiles/cheetah.json --replay " + dir +
+                            "runner_feedback.log --can can0,can1 --skill forward -q --kernels " +
+                            kernels + " -o " + out + " 2>/dev/null";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     const std::string want = slurp(dir + "runner_commands.log");
     ASSERT_FALSE(want.empty());
-    EXPECT_TRUE(slurp(out) == want) << "command frames differ from the golden log (" << kernels << ")";
+    EXPECT_TRUE(slurp(out) == want)
+        << "command frames differ from the golden log (" << kernels << ")";
   }
 }
 
@@ -151,7 +161,8 @@ TEST(Runner, ProfileThatDoesNotFitIsOneClearError) {
   Loaded l2;  // observation fits (24), actions do not (6 vs 12)
   load_bytes(testing::runner_test_model(false, 0.0f, 24, 6), &l2);
   EXPECT_FALSE(r.configure(l2.model, quad, RunnerOptions{}, &error));
-  EXPECT_NE(error.find("6 actions but profile 'quadruped' has 12 motors"), std::string::npos) << error;
+  EXPECT_NE(error.find("6 actions but profile 'quadruped' has 12 motors"), std::string::npos)
+      << error;
 
   RunnerOptions bad;
   bad.skill = {1, 2, 3};
