@@ -2,3 +2,5 @@
 # command bridge over the in-process bus (integration).
 dodont_test(simbus_firmware_test SOURCES firmware_test.cc LIBS dodont::simbus
             LABELS unit simbus)
+dodont_test(simbus_bridge_closed_loop_test SOURCES bridge_closed_loop_test.cc
+            LIBS dodont::simbus LABELS integration simbus)
