@@ -15,6 +15,7 @@
 
 #include "bench_models.h"
 #include "dodont/runtime.h"
+#include "packed_fc_prototype.h"
 #include "peer.h"
 
 namespace dodont::bench {
@@ -216,5 +217,15 @@ int main(int argc, char** argv) {
   bench_mlp({85, 1024, 1024, 12});
   bench_mlp({85, 256, 256, 12});
   bench_cnn(CnnShape{64, 64, 6, {32, 64, 128, 256}, 4, 2, {256, 256, 1}});
+  // what a pre-packed weight layout in the model file would give (a proposed format change)
+  PackedFcResult r{};
+  if (packed_fc_prototype(1024, 1024, median_us, &r)) {
+    std::printf(
+        "\nprototype, 16x8 fully connected 1024 -> 1024 with weights pre-packed channel-in-lane "
+        "[N/16][K/4][16][4]:\n  row-major (today's format, %s kernels) %8.2f us\n  pre-packed "
+        "prototype %32.2f us  (%.2fx; outputs %s the reference)\n",
+        dodont::kernels_auto_name(), r.row_major_us, r.packed_us, r.row_major_us / r.packed_us,
+        r.equal ? "equal" : "DIFFER FROM");
+  }
   return 0;
 }
