@@ -345,7 +345,7 @@ struct Checker {
       s->lookup_s16(t16.data(), x16.data(), got.data(), x16.size());
       if (!same(s->name, want, got, x16.size())) return;
     }
-    for (uint64_t n = 0; n <= 40; ++n) {
+    for (size_t n = 0; n <= 40; ++n) {
       const int16_t* tail = x16.data() + x16.size() - n;  // ends at the guard page
       std::snprintf(g_case, sizeof g_case, "lookup_s16 last %u inputs pattern=%d",
                     static_cast<unsigned>(n), pattern);
@@ -361,7 +361,7 @@ struct Checker {
     for (size_t i = 0; i < t8.size(); ++i) {
       t8[i] = static_cast<int8_t>(pattern == 1 ? (i % 2 ? 127 : -128) : rng.uniform(-128, 127));
     }
-    for (uint64_t n = 0; n <= 256 + 70; n += n < 70 ? 1 : 64) {
+    for (size_t n = 0; n <= 256 + 70; n += n < 70 ? 1 : 64) {
       Guarded<int8_t> x8(n);
       for (size_t i = 0; i < n; ++i) x8[i] = static_cast<int8_t>(int64_t(i * 7 % 256) - 128);
       std::snprintf(g_case, sizeof g_case, "lookup_s8 %u inputs pattern=%d",
