@@ -11,13 +11,19 @@ add_subdirectory(runtime)
 add_subdirectory(golden)
 add_subdirectory(fuzz)
 add_subdirectory(package)
-add_subdirectory(tools)
 
 # dodont_vm_test(): tests that run inside the QEMU VM with real SocketCAN (tests/integration/vm/).
 include(${CMAKE_CURRENT_SOURCE_DIR}/integration/vm/DodontVm.cmake)
 
-# Folders that land with their issues (firmware_host, trainer, integration).
-foreach(dir firmware_host trainer integration simbus)
+# Folders that land with their issues; trainer and tool tests only when those are built.
+set(DODONT_TEST_DIRS firmware_host integration)
+if(DODONT_BUILD_TRAINER)
+  list(APPEND DODONT_TEST_DIRS trainer)
+  if(DODONT_BUILD_TOOLS)
+    list(APPEND DODONT_TEST_DIRS tools simbus)
+  endif()
+endif()
+foreach(dir ${DODONT_TEST_DIRS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

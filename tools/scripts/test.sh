@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # test.sh: every test. Installs what is missing, then
 #   1. the main build (gcc, Release): every ctest label, the cross-architecture bit-exact checks too;
-#   2. the runtime tests again under AddressSanitizer + UndefinedBehaviorSanitizer;
-#   3. the model-file loader fuzzed with libFuzzer (clang, ASan + UBSan) for a bounded time.
+#   2. the safety-relevant tests (runtime/, firmware_host/) again under ASan + UBSan (gcc);
+#   3. clang: the same tests under ASan + UBSan, and the model-file loader fuzzed with libFuzzer for a
+#      bounded time.
 # Build trees: build/, build-asan/, build-fuzz/ (override the parent with DODONT_BUILD_ROOT).
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
@@ -15,15 +16,15 @@ cmake -S "$src" -B "$root/build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$root/build" -j "$jobs"
 ctest --test-dir "$root/build" -j "$jobs" --output-on-failure
 
-echo "== 2/3 runtime tests under ASan + UBSan"
+echo "== 2/3 runtime and robot-host tests under ASan + UBSan (gcc)"
 cmake -S "$src" -B "$root/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
-  -DDODONT_SANITIZE=address,undefined -DDODONT_BUILD_TOOLS=OFF >/dev/null
+  -DDODONT_SANITIZE=address,undefined -DDODONT_BUILD_TRAINER=OFF -DDODONT_BUILD_TOOLS=OFF >/dev/null
 cmake --build "$root/build-asan" -j "$jobs"
-ctest --test-dir "$root/build-asan" -j "$jobs" -L runtime --output-on-failure
+ctest --test-dir "$root/build-asan" -j "$jobs" -L "runtime|firmware_host" --output-on-failure
 
-echo "== 3/3 loader fuzzing (libFuzzer, ASan + UBSan)"
+echo "== 3/3 clang: runtime and robot-host tests under ASan + UBSan, loader fuzzing (libFuzzer)"
 cmake -S "$src" -B "$root/build-fuzz" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DDODONT_FUZZ=ON \
-  -DDODONT_SANITIZE=address,undefined -DDODONT_BUILD_TOOLS=OFF >/dev/null
-cmake --build "$root/build-fuzz" -j "$jobs" --target model_file_fuzz
-ctest --test-dir "$root/build-fuzz" -L fuzz --output-on-failure
+  -DDODONT_SANITIZE=address,undefined -DDODONT_BUILD_TRAINER=OFF -DDODONT_BUILD_TOOLS=OFF >/dev/null
+cmake --build "$root/build-fuzz" -j "$jobs"
+ctest --test-dir "$root/build-fuzz" -j "$jobs" -L "fuzz|runtime|firmware_host" --output-on-failure
