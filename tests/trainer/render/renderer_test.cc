@@ -1,0 +1,101 @@
+// Offscreen rendering: a non-trivial 64x64 frame that changes when the body moves; bad cameras.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "envs/env.h"
+#include "render/renderer.h"
+
+namespace dodont::render {
+namespace {
+
+// Distinct colours and the mean absolute difference between two frames.
+size_t distinct_colours(const std::vector<uint8_t>& f) {
+  std::set<uint32_t> c;
+  for (size_t i = 0; i + 2 < f.size(); i += 3) c.insert(f[i] << 16 | f[i + 1] << 8 | f[i + 2]);
+  return c.size();
+}
+double mean_abs_diff(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.size(); ++i) s += std::abs(int(a[i]) - int(b[i]));
+  return s / static_cast<double>(a.size());
+}
+
+class RenderTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RenderTest, FrameIsNonTrivialAndFollowsTheBody) {
+  const std::string name = GetParam();
+  auto model = envs::load_robot(*envs::robot_from_name(name));
+  envs::Env env(model);
+  RenderConfig rc;
+  rc.camera = default_camera(name);
+  Renderer r(env.mj_model(), rc);
+  ASSERT_EQ(r.frame_bytes(), 64u * 64u * 3u);
+  env.reset(3);
+  std::vector<uint8_t> a(r.frame_bytes()), a2(r.frame_bytes()), b(r.frame_bytes());
+  r.render(env.mj_data(), a);
+  r.render(env.mj_data(), a2);
+  EXPECT_EQ(a, a2) << "the same state must give the same frame";
+  EXPECT_GT(distinct_colours(a), 8u) << "a blank or flat frame";
+  // Move the body: the point mass 0.3 m along x (the follow camera sees the floor shift), the
+  // others by their joints' effect through a few random steps.
+  mjData* d = env.mj_data();
+  d->qpos[0] += 0.3;
+  if (name != "point_mass") d->qpos[2] += 0.5;  // cheetah rooty / quadruped root z
+  env.refresh_observation();
+  r.render(d, b);
+  EXPECT_GT(mean_abs_diff(a, b), 0.5) << name << ": moving the body did not change the frame";
+}
+
+INSTANTIATE_TEST_SUITE_P(Robots, RenderTest,
+                         ::testing::Values("point_mass", "cheetah", "quadruped"));
+
+TEST(Render, PointMassMovingRightShiftsTheFloorLeft) {
+  auto model = envs::load_robot(envs::Robot::kPointMass);
+  envs::Env env(model);
+  RenderConfig rc;
+  rc.camera = default_camera("point_mass");
+  Renderer r(env.mj_model(), rc);
+  env.reset(1);
+  mjData* d = env.mj_data();
+  d->qpos[0] = 0.13;
+  d->qpos[1] = 0.07;
+  env.refresh_observation();
+  std::vector<uint8_t> a(r.frame_bytes()), b(r.frame_bytes());
+  r.render(d, a);
+  d->qpos[0] += 0.1;  // 0.1 m at 2 m view width: about 3 pixels
+  env.refresh_observation();
+  r.render(d, b);
+  // The best horizontal alignment of b onto a: floor content moves left (negative shift).
+  int best = 0;
+  double best_err = 1e30;
+  for (int s = -6; s <= 6; ++s) {
+    double err = 0;
+    for (int y = 0; y < 64; ++y) {
+      for (int x = 8; x < 56; ++x) {
+        for (int ch = 0; ch < 3; ++ch) {
+          err += std::abs(int(a[(y * 64 + x) * 3 + ch]) - int(b[(y * 64 + x + s) * 3 + ch]));
+        }
+      }
+    }
+    if (err < best_err) best_err = err, best = s;
+  }
+  EXPECT_LT(best, 0) << "the floor should move left when the ball moves right";
+}
+
+TEST(Render, BadCameraAndSizeAreErrors) {
+  auto model = envs::load_robot(envs::Robot::kPointMass);
+  RenderConfig rc;
+  rc.camera = {"no_such_camera", 0};
+  EXPECT_THROW(Renderer(model->mj(), rc), RenderError);
+  rc.camera = {"follow:no_such_body", 1};
+  EXPECT_THROW(Renderer(model->mj(), rc), RenderError);
+  rc.camera = default_camera("point_mass");
+  rc.width = 100000;
+  EXPECT_THROW(Renderer(model->mj(), rc), RenderError);
+  EXPECT_THROW(default_camera("walker"), RenderError);
+}
+
+}  // namespace
+}  // namespace dodont::render

@@ -1,0 +1,41 @@
+# trainer/instruction/: DoDont's instruction network (training, checkpoint, per-transition pixel
+# scorer), the distilled state scorer, and the dodont-render / dodont-instruction programs.
+# trainer/render and trainer/video land with this issue and are only used from here.
+foreach(dep render video)
+  if(NOT TARGET dodont_${dep})
+    add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../${dep} ${CMAKE_CURRENT_BINARY_DIR}/../${dep})
+  endif()
+endforeach()
+find_package(CLI11 REQUIRED)
+
+add_library(dodont_instruction STATIC
+  distill.cc
+  instruction_net.cc
+  instruction_train.cc
+  metrics.cc
+  pixel_scorer.cc
+  trajectory_csv.cc
+)
+add_library(dodont::instruction ALIAS dodont_instruction)
+target_include_directories(dodont_instruction PUBLIC ${PROJECT_SOURCE_DIR}/trainer)
+target_link_libraries(dodont_instruction PUBLIC dodont::nn dodont::render dodont::video)
+dodont_target_options(dodont_instruction)
+
+# The subcommands `instruction` and `distill` (register_*_command), for dodont-train.
+add_library(dodont_instruction_command STATIC ${PROJECT_SOURCE_DIR}/trainer/apps/instruction_command.cc)
+target_link_libraries(dodont_instruction_command PUBLIC dodont::instruction CLI11::CLI11)
+dodont_target_options(dodont_instruction_command)
+
+# Until trainer/apps builds dodont-train: the same subcommands in a program of their own.
+add_executable(dodont-instruction instruction_main.cc)
+target_link_libraries(dodont-instruction PRIVATE dodont_instruction_command)
+dodont_target_options(dodont-instruction)
+
+add_executable(dodont-render ${PROJECT_SOURCE_DIR}/trainer/apps/render_main.cc)
+target_link_libraries(dodont-render PRIVATE dodont::instruction CLI11::CLI11)
+dodont_target_options(dodont-render)
+
+# Training and scoring throughput at 1 and 2 threads (a benchmark program, not a test).
+add_executable(dodont_instruction_bench bench/instruction_bench.cc)
+target_link_libraries(dodont_instruction_bench PRIVATE dodont::instruction)
+dodont_target_options(dodont_instruction_bench)

@@ -1,0 +1,49 @@
+// Instruction-network throughput: training frame pairs/s (random shift + forward + backward + Adam,
+// batch 256, channels 32-64-128-256) and scoring pairs/s, at 1 and 2 threads. The PyTorch 1.13
+// reference on this machine class (shared/notes): about 950 pairs/s training, 2300 scoring, 1
+// thread.
+#include <chrono>
+#include <cstdio>
+
+#include "instruction/instruction_train.h"
+#include "nn/matmul.h"
+
+int main() {
+  using namespace dodont;
+  using Clock = std::chrono::steady_clock;
+  // Synthetic videos: the cost does not depend on the pixels.
+  video::PairDataset data;
+  nn::Rng pix(7);
+  for (int v = 0; v < 4; ++v) {
+    video::Video vid;
+    vid.path = "synthetic" + std::to_string(v);
+    vid.height = vid.width = 64;
+    vid.rgb.resize(64 * 64 * 3 * 300);
+    for (auto& b : vid.rgb) b = static_cast<uint8_t>(pix.below(256));
+    data.add(std::move(vid), static_cast<float>(v % 2));
+  }
+  for (const int threads : {1, 2}) {
+    instruction::InstructionConfig c;
+    c.batch = 256;
+    c.epochs = 1;
+    c.threads = threads;
+    c.val_fraction = 0;
+    video::VideoSplit split{{0, 1, 2, 3}, {}};
+    // 1196 pairs -> 5 steps of 256: one warm-up epoch, then the measured one.
+    instruction::TrainSummary s;
+    nn::Sequential net = instruction::train_instruction(data, split, c, &s);
+    c.epochs = 2;
+    instruction::train_instruction(data, split, c, &s);
+    const double train_rate = s.epochs.back().pairs_per_second;
+    const std::vector<video::FramePair> pairs = data.pairs({0, 1, 2, 3});
+    instruction::predict_pairs(net, true, data, pairs);
+    const auto t0 = Clock::now();
+    instruction::predict_pairs(net, true, data, pairs);
+    const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    std::printf(
+        "threads %d: training %.0f pairs/s (batch 256, incl. shift), scoring %.0f pairs/s "
+        "(chunks of 256)  [PyTorch ref 1 thread: ~950 / ~2300]\n",
+        threads, train_rate, static_cast<double>(pairs.size()) / secs);
+  }
+  return 0;
+}

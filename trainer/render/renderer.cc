@@ -1,0 +1,163 @@
+// EGL surfaceless context and MuJoCo mjr_* rendering into 64 x 64 RGB frames.
+#include "render/renderer.h"
+
+#include <EGL/egl.h>
+#include <EGL/eglext.h>
+
+#include <cstdio>
+#include <cstring>
+
+#include "envs/robot_model.h"
+
+namespace dodont::render {
+namespace {
+
+std::string egl_error(const char* what) {
+  char buf[96];
+  std::snprintf(buf, sizeof(buf), "%s failed (EGL error 0x%04x)", what, eglGetError());
+  return buf;
+}
+
+}  // namespace
+
+CameraSpec default_camera(const std::string& robot_name) {
+  if (robot_name == "cheetah") return {"side", 0.0};
+  if (robot_name == "quadruped") return {"y", 0.0};
+  if (robot_name == "point_mass") return {"follow:torso", 2.0};
+  throw RenderError("no default camera for robot '" + robot_name + "'");
+}
+
+struct Renderer::Egl {
+  EGLDisplay display = EGL_NO_DISPLAY;
+  EGLContext context = EGL_NO_CONTEXT;
+  EGLSurface surface = EGL_NO_SURFACE;
+};
+
+Renderer::Renderer(const mjModel* m, const RenderConfig& config)
+    : m_(m), config_(config), egl_(std::make_unique<Egl>()) {
+  envs::install_mujoco_handlers();
+  if (config.width < 1 || config.height < 1 || config.width > m->vis.global.offwidth ||
+      config.height > m->vis.global.offheight) {
+    throw RenderError("render size " + std::to_string(config.width) + "x" +
+                      std::to_string(config.height) + " is outside the model's offscreen buffer " +
+                      std::to_string(m->vis.global.offwidth) + "x" +
+                      std::to_string(m->vis.global.offheight));
+  }
+  // Camera first: a bad name fails before any GL work.
+  mjv_defaultCamera(&camera_);
+  const std::string& cam = config.camera.name;
+  if (cam.rfind("follow:", 0) == 0) {
+    follow_body_ = mj_name2id(m, mjOBJ_BODY, cam.substr(7).c_str());
+    if (follow_body_ < 0) throw RenderError("camera '" + cam + "': the model has no such body");
+    camera_.type = mjCAMERA_FREE;
+    camera_.distance = config.camera.distance;
+    camera_.elevation = -90.0;
+    camera_.azimuth = 90.0;
+  } else {
+    const int id = mj_name2id(m, mjOBJ_CAMERA, cam.c_str());
+    if (id < 0) throw RenderError("the model has no camera '" + cam + "'");
+    camera_.type = mjCAMERA_FIXED;
+    camera_.fixedcamid = id;
+  }
+
+  // EGL on Mesa's surfaceless platform: no X, no /dev/dri needed (notes §2).
+  auto get_platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
+      eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  if (get_platform_display == nullptr) {
+    throw RenderError("EGL has no eglGetPlatformDisplayEXT (is Mesa's libEGL installed?)");
+  }
+  egl_->display = get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
+  EGLint major = 0, minor = 0;
+  if (egl_->display == EGL_NO_DISPLAY || !eglInitialize(egl_->display, &major, &minor)) {
+    throw RenderError(egl_error("eglInitialize on the surfaceless platform"));
+  }
+  const EGLint config_attribs[] = {EGL_SURFACE_TYPE,
+                                   EGL_PBUFFER_BIT,
+                                   EGL_RENDERABLE_TYPE,
+                                   EGL_OPENGL_BIT,
+                                   EGL_RED_SIZE,
+                                   8,
+                                   EGL_GREEN_SIZE,
+                                   8,
+                                   EGL_BLUE_SIZE,
+                                   8,
+                                   EGL_ALPHA_SIZE,
+                                   8,
+                                   EGL_DEPTH_SIZE,
+                                   24,
+                                   EGL_STENCIL_SIZE,
+                                   8,
+                                   EGL_NONE};
+  EGLConfig egl_config;
+  EGLint n = 0;
+  if (!eglChooseConfig(egl_->display, config_attribs, &egl_config, 1, &n) || n < 1) {
+    throw RenderError(egl_error("eglChooseConfig (RGBA8, depth 24, pbuffer, desktop GL)"));
+  }
+  // Desktop GL without version attributes gives a compatibility profile, which MuJoCo needs.
+  if (!eglBindAPI(EGL_OPENGL_API)) throw RenderError(egl_error("eglBindAPI(EGL_OPENGL_API)"));
+  egl_->context = eglCreateContext(egl_->display, egl_config, EGL_NO_CONTEXT, nullptr);
+  if (egl_->context == EGL_NO_CONTEXT) throw RenderError(egl_error("eglCreateContext"));
+  const EGLint pbuffer_attribs[] = {EGL_WIDTH, config.width, EGL_HEIGHT, config.height, EGL_NONE};
+  egl_->surface = eglCreatePbufferSurface(egl_->display, egl_config, pbuffer_attribs);
+  if (egl_->surface == EGL_NO_SURFACE) throw RenderError(egl_error("eglCreatePbufferSurface"));
+  make_current();
+
+  mjv_defaultScene(&scene_);
+  mjv_defaultOption(&option_);
+  mjr_defaultContext(&context_);
+  mjv_makeScene(m, &scene_, 2000);
+  mjr_makeContext(m, &context_, mjFONTSCALE_100);
+  mjr_setBuffer(mjFB_OFFSCREEN, &context_);
+  if (context_.currentBuffer != mjFB_OFFSCREEN) {
+    mjr_freeContext(&context_);
+    mjv_freeScene(&scene_);
+    throw RenderError("MuJoCo could not select its offscreen framebuffer");
+  }
+  scene_.flags[mjRND_SHADOW] = 0;
+  scene_.flags[mjRND_REFLECTION] = 0;
+  flipped_ = std::make_unique<uint8_t[]>(frame_bytes());
+}
+
+Renderer::~Renderer() {
+  if (egl_->context != EGL_NO_CONTEXT) {
+    make_current();
+    mjr_freeContext(&context_);
+    mjv_freeScene(&scene_);
+    eglMakeCurrent(egl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    eglDestroyContext(egl_->display, egl_->context);
+  }
+  if (egl_->surface != EGL_NO_SURFACE) eglDestroySurface(egl_->display, egl_->surface);
+  // The display is shared by every Renderer of the process; eglTerminate would pull it from
+  // under the others.
+}
+
+void Renderer::make_current() {
+  if (eglGetCurrentContext() == egl_->context) return;
+  if (!eglMakeCurrent(egl_->display, egl_->surface, egl_->surface, egl_->context)) {
+    throw RenderError(egl_error("eglMakeCurrent"));
+  }
+}
+
+void Renderer::render(const mjData* d, std::span<uint8_t> rgb) {
+  if (rgb.size() != frame_bytes()) {
+    throw RenderError("render: buffer of " + std::to_string(rgb.size()) + " bytes, frame needs " +
+                      std::to_string(frame_bytes()));
+  }
+  make_current();
+  if (follow_body_ >= 0) {
+    for (int i = 0; i < 3; ++i) camera_.lookat[i] = d->xpos[3 * follow_body_ + i];
+  }
+  // mjv_updateScene reads d only; its signature predates const-correctness.
+  mjv_updateScene(m_, const_cast<mjData*>(d), &option_, nullptr, &camera_, mjCAT_ALL, &scene_);
+  const mjrRect viewport = {0, 0, config_.width, config_.height};
+  mjr_render(viewport, &scene_, &context_);
+  mjr_readPixels(flipped_.get(), nullptr, viewport, &context_);
+  // OpenGL rows run bottom-up; frames run top-down.
+  const size_t row = static_cast<size_t>(config_.width) * 3;
+  for (int y = 0; y < config_.height; ++y) {
+    std::memcpy(rgb.data() + static_cast<size_t>(y) * row,
+                flipped_.get() + static_cast<size_t>(config_.height - 1 - y) * row, row);
+  }
+}
+
+}  // namespace dodont::render

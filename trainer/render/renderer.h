@@ -1,0 +1,86 @@
+// MuJoCo offscreen rendering through EGL surfaceless Mesa (llvmpipe): RGB frames of a robot's state
+// at the instruction network's camera and resolution (64 x 64 by default).
+//
+// Why EGL and only EGL: MuJoCo 2.2.2's bundled glad loader takes every GL entry point from the
+// first of eglGetProcAddress / OSMesaGetProcAddress it finds in the process, so anything linking
+// this library must not also link OSMesa's loader first (shared/notes/mujoco-rendering-opencv.md
+// §2).
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <stdexcept>
+#include <string>
+
+namespace dodont::render {
+
+// Every render failure (no EGL display, no context, unknown camera, size above the model's
+// offscreen buffer); what() is one line.
+class RenderError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Where the camera is. A fixed camera of the model is used as is (its own mode, e.g. trackcom);
+// "follow:<body>" is a free camera looking at that body's position from `distance`, straight
+// down (elevation -90, azimuth 90: +x to the right of the image, +y up), re-aimed every frame so
+// a frame depends only on the state (no hidden camera filter).
+struct CameraSpec {
+  std::string name;       // a <camera> of the model, or "follow:<body>"
+  double distance = 2.0;  // follow cameras: metres from the body
+};
+
+// The camera the instruction network sees for a robot model name ("cheetah", "quadruped",
+// "point_mass"): METRA's cheetah "side" and quadruped "y" cameras; for the point mass (whose MJCF
+// has only a 12 m high overview where the 0.1 m ball covers about one pixel at 64 x 64) a follow
+// camera 2 m above the ball, so the ball spans about 8 pixels and the 0.5 m floor checkers show
+// its motion.
+CameraSpec default_camera(const std::string& robot_name);
+
+struct RenderConfig {
+  int width = 64;   // pixels; at most the model's visual/global offwidth
+  int height = 64;  // pixels; at most offheight
+  CameraSpec camera;
+};
+
+// One EGL context, MuJoCo scene and render context for one model. Not thread-safe: one Renderer
+// per thread; the model must outlive it. Shadows, reflections and MSAA are off (5-20x faster on
+// llvmpipe, notes §2); the look is the same for every frame, which is all the network needs.
+class Renderer {
+ public:
+  // Creates the EGL surfaceless context and the MuJoCo render context (0.1-0.6 s). Throws
+  // RenderError. Installs MuJoCo error handlers that print one line and exit (MuJoCo's default
+  // waits for Enter).
+  Renderer(const mjModel* m, const RenderConfig& config);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  int width() const { return config_.width; }
+  int height() const { return config_.height; }
+  // Bytes of one frame: height x width x 3.
+  size_t frame_bytes() const { return static_cast<size_t>(config_.width) * config_.height * 3; }
+
+  // Renders d's current state (its kinematics must be up to date: after mj_step / mj_forward)
+  // into rgb: frame_bytes() bytes, RGB, rows top to bottom (the image as a video shows it).
+  void render(const mjData* d, std::span<uint8_t> rgb);
+
+ private:
+  struct Egl;
+  void make_current();
+
+  const mjModel* m_;
+  RenderConfig config_;
+  std::unique_ptr<Egl> egl_;
+  mjvScene scene_;
+  mjvCamera camera_;
+  mjvOption option_;
+  mjrContext context_;
+  int follow_body_ = -1;
+  std::unique_ptr<uint8_t[]> flipped_;
+};
+
+}  // namespace dodont::render
