@@ -1,6 +1,6 @@
-// dodont-run: the onboard skill runner. Live: the control loop over SocketCAN through the command
-// bridge (enable, limits, watchdogs, e-stop). --replay: a recorded feedback log through the same
-// runner with no bus, writing the command frames (candump -l) bit for bit.
+// dodont-run: the onboard skill runner. Live: the control loop (runner/live.h) over SocketCAN
+// through the command bridge (enable, limits, watchdogs, e-stop). --replay: a recorded feedback log
+// through the same runner with no bus, writing the command frames (candump -l) bit for bit.
 #include <sched.h>
 #include <sys/mman.h>
 #include <time.h>
@@ -18,6 +18,7 @@
 #include "can/socketcan.h"
 #include "profile/profile.h"
 #include "runner/feedback.h"
+#include "runner/live.h"
 #include "runner/loop_stats.h"
 #include "runner/replay.h"
 #include "runner/runner.h"
@@ -74,40 +75,25 @@ bool parse_reals(const std::string& s, std::vector<double>* out) {
   return true;
 }
 
-// Logs every bridge frame (candump -l) and feeds received ones to the runner's decoder.
-class RunSink final : public bridge::FrameSink {
+// Real time for the live loop: absolute clock_nanosleep, signals for e-stop and statistics.
+class RealTimeHost final : public runner::LiveHost {
  public:
-  RunSink(runner::FeedbackDecoder* d, can::CandumpWriter* log, const std::vector<std::string>* n)
-      : decoder_(d), log_(log), names_(n) {}
-  void on_frame(int bus, const can::CanFrame& f, bool transmitted) override {
-    if (!transmitted) decoder_->handle(bus, f);
-    if (log_->is_open()) {
-      log_->write(f, f.wall_ns != 0 ? f.wall_ns : wall_now(),
-                  (*names_)[static_cast<size_t>(bus)].c_str());
+  int64_t now_ns() override { return mono_now(); }
+  int64_t sleep_until(int64_t deadline) override {
+    const timespec ts{static_cast<time_t>(deadline / 1000000000),
+                      static_cast<long>(deadline % 1000000000)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
+    return mono_now();
   }
-
- private:
-  runner::FeedbackDecoder* decoder_;
-  can::CandumpWriter* log_;
-  const std::vector<std::string>* names_;
+  bool estop_requested() override { return g_stop != 0; }
+  bool stats_requested() override {
+    if (g_stats == 0) return false;
+    g_stats = 0;
+    return true;
+  }
+  int64_t wall_ns() override { return wall_now(); }
 };
-
-// The bridge takes joint-space floats: the centre of each raw field's quantisation cell, so the
-// bridge's own quantiser gives the runner's raw field back (its limiter and ramp still apply).
-bridge::JointCommand to_joint_command(const profile::MotorProfile& m, const mit::CommandRaw& c) {
-  const mit::Ranges& r = m.ranges;
-  auto mid = [](uint32_t u, float lo, float hi, int bits) {
-    return lo + (static_cast<float>(u) + 0.5f) * (hi - lo) / static_cast<float>((1u << bits) - 1);
-  };
-  const float p = mid(c.p, -r.p_max, r.p_max, mit::kPositionBits);
-  const float v = mid(c.v, -r.v_max, r.v_max, mit::kVelocityBits);
-  const float t = mid(c.t, -r.t_max, r.t_max, mit::kTorqueBits);
-  const float kp = c.kp == 0 ? 0.0f : mid(c.kp, 0, r.kp_max, mit::kGainBits);
-  const float kd = c.kd == 0 ? 0.0f : mid(c.kd, 0, r.kd_max, mit::kGainBits);
-  const bridge::JointState js = bridge::to_joint(m, p, v, t);
-  return {js.q, js.qd, kp, kd, js.tau};
-}
 
 void print_feedback(const runner::FeedbackCounters& c) {
   std::fprintf(
@@ -227,14 +213,8 @@ int main(int argc, char** argv) {
     transports.push_back(s.get());
     sockets.push_back(std::move(s));
   }
-  bridge::Bridge br;
-  if (!br.configure(prof, transports, &error)) return fail(error);
-  runner::FeedbackDecoder decoder;
-  decoder.configure(prof);
   can::CandumpWriter log;
   if (!log_path.empty() && !log.open(log_path, &error)) return fail(error);
-  RunSink sink(&decoder, &log, &ifaces);
-  br.set_frame_sink(&sink);
 
   struct sigaction sa {};
   sa.sa_handler = on_stop;
@@ -251,74 +231,16 @@ int main(int argc, char** argv) {
       return fail(std::string("SCHED_FIFO: ") + std::strerror(errno));
   }
 
-  std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
-  std::array<bridge::JointCommand, profile::kMaxMotors> sp{};
-  const int64_t period = run->period_ns();
-  int64_t deadline = mono_now();
-  const int64_t stop_at =
-      duration > 0 ? deadline + static_cast<int64_t>(duration * 1e9) : INT64_MAX;
-  bool stopping = false, deactivating = false;
-  br.activate(deadline);
-  char line[256];
-  int rc = 0;
-  for (;;) {
-    deadline += period;
-    const timespec ts{static_cast<time_t>(deadline / 1000000000),
-                      static_cast<long>(deadline % 1000000000)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-    const int64_t wake = mono_now();
-    stats->jitter.add(wake - deadline);
-    if (wake - deadline >= period) {
-      ++stats->missed;
-      const int64_t behind = (wake - deadline) / period;
-      stats->skipped += static_cast<uint64_t>(behind);
-      deadline += behind * period;  // never run stale periods back to back
-    }
-    if (g_stop != 0 && !stopping) {
-      stopping = true;
-      br.estop(wake);
-    }
-    if (wake >= stop_at && !deactivating && !stopping) {
-      deactivating = true;
-      br.deactivate(wake);
-    }
-    br.read(wake);
-    if (br.state() == bridge::State::kActive && decoder.complete()) {
-      run->step(decoder.latest(), cmd.data());
-      for (int i = 0; i < prof.motor_count; ++i)
-        sp[static_cast<size_t>(i)] =
-            to_joint_command(prof.motors[static_cast<size_t>(i)], cmd[static_cast<size_t>(i)]);
-      br.set_setpoints(
-          std::span<const bridge::JointCommand>(sp.data(), static_cast<size_t>(prof.motor_count)),
-          wake);
-      runner::DecisionRecord d;
-      while (run->pop_decision(&d)) runner::print_decision(stderr, *run, d, wall_now());
-    }
-    br.write(wake);
-    stats->compute.add(mono_now() - wake);
-    bridge::Event e;
-    while (br.pop_event(&e)) {
-      br.format_event(e, line, sizeof line);
-      std::fprintf(stderr, "dodont-run: bridge: %s\n", line);
-    }
-    if (g_stats != 0) {
-      g_stats = 0;
-      stats->print(stderr, "dodont-run: loop");
-    }
-    const bridge::State st = br.state();
-    if (st == bridge::State::kEstop) break;
-    if (st == bridge::State::kFault) {
-      rc = 1;
-      break;
-    }
-    if (st == bridge::State::kInactive && (deactivating || run->counters().steps == 0)) {
-      if (!deactivating) rc = 1;  // the enable sequence failed (the event says why)
-      break;
-    }
-  }
+  RealTimeHost host;
+  runner::LiveOptions lo;
+  lo.duration_ns = duration > 0 ? static_cast<int64_t>(duration * 1e9) : 0;
+  lo.log = &log;
+  lo.ifaces = ifaces;
+  runner::LiveResult res;
+  const int rc = runner::run_live(*run, prof, transports, host, lo, stats.get(), &res, &error);
+  if (rc < 0) return fail(error);
   if (!log.close(&error)) std::fprintf(stderr, "dodont-run: %s\n", error.c_str());
-  print_feedback(decoder.counters());
+  print_feedback(res.feedback);
   if (!quiet) stats->print(stderr, "dodont-run: loop");
   return rc;
 }

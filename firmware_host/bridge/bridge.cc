@@ -3,6 +3,8 @@
 #include "bridge/bridge.h"
 
 #include <algorithm>
+#include <bit>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -15,7 +17,58 @@ int severity(State target) {
   return target == State::kEstop ? 2 : target == State::kFault ? 1 : 0;
 }
 
+// Inclusive codes of [lo, hi] (lo <= hi inside [-range_lo.. range_hi]): the smallest code whose
+// value is >= lo and the largest whose value is <= hi (never outside the interval).
+void code_bounds(float lo, float hi, float r_lo, float r_hi, int bits, uint16_t* c_lo,
+                 uint16_t* c_hi) {
+  uint32_t a = mit::float_to_uint(lo, r_lo, r_hi, bits);
+  if (mit::uint_to_float(a, r_lo, r_hi, bits) < lo) ++a;
+  uint32_t b = mit::float_to_uint(hi, r_lo, r_hi, bits);
+  while (b > a && mit::uint_to_float(b, r_lo, r_hi, bits) > hi) --b;
+  *c_lo = static_cast<uint16_t>(a);
+  *c_hi = static_cast<uint16_t>(b < a ? a : b);
+}
+
+uint16_t clamp_code(uint16_t v, uint16_t lo, uint16_t hi, uint32_t bit, uint32_t* bits) {
+  if (v < lo) {
+    *bits |= bit;
+    return lo;
+  }
+  if (v > hi) {
+    *bits |= bit;
+    return hi;
+  }
+  return v;
+}
+
 }  // namespace
+
+RawLimits raw_limits(const profile::MotorProfile& m) {
+  const mit::Ranges& r = m.ranges;
+  const float d = static_cast<float>(m.direction);
+  const float pa = d * (m.position_min_rad - m.offset_rad);
+  const float pb = d * (m.position_max_rad - m.offset_rad);
+  RawLimits l;
+  code_bounds(std::min(pa, pb), std::max(pa, pb), -r.p_max, r.p_max, mit::kPositionBits, &l.p_lo,
+              &l.p_hi);
+  code_bounds(-r.v_max, r.v_max, -r.v_max, r.v_max, mit::kVelocityBits, &l.v_lo, &l.v_hi);
+  uint16_t zero = 0;
+  code_bounds(0, r.kp_max, 0, r.kp_max, mit::kGainBits, &zero, &l.kp_hi);
+  code_bounds(0, r.kd_max, 0, r.kd_max, mit::kGainBits, &zero, &l.kd_hi);
+  code_bounds(-m.torque_limit_nm, m.torque_limit_nm, -r.t_max, r.t_max, mit::kTorqueBits, &l.t_lo,
+              &l.t_hi);
+  return l;
+}
+
+uint32_t enforce_raw(const RawLimits& l, mit::CommandRaw* c) {
+  uint32_t bits = 0;
+  c->p = clamp_code(c->p, l.p_lo, l.p_hi, kLimitQ, &bits);
+  c->v = clamp_code(c->v, l.v_lo, l.v_hi, kLimitQd, &bits);
+  c->kp = clamp_code(c->kp, 0, l.kp_hi, kLimitKp, &bits);
+  c->kd = clamp_code(c->kd, 0, l.kd_hi, kLimitKd, &bits);
+  c->t = clamp_code(c->t, l.t_lo, l.t_hi, kLimitTau, &bits);
+  return bits;
+}
 
 const char* state_name(State s) {
   switch (s) {
@@ -87,6 +140,10 @@ const char* event_name(EventKind k) {
       return "re-arm refused: bus still bus-off";
     case EventKind::kZeroSent:
       return "set-zero sent";
+    case EventKind::kEncoderStuck:
+      return "encoder-stuck: position frozen while moving, fault";
+    case EventKind::kEncoderImplausible:
+      return "encoder-implausible: position jump or velocity mismatch, fault";
   }
   return "?";
 }
@@ -118,6 +175,7 @@ bool Bridge::configure(const profile::RobotProfile& profile,
   for (auto& ids : by_id_) ids.fill(-1);
   for (int i = 0; i < profile_.motor_count; ++i) {
     by_id_[profile_.motors[i].bus][profile_.motors[i].can_id] = static_cast<int8_t>(i);
+    raw_limits_[i] = raw_limits(profile_.motors[i]);
   }
   state_ = State::kInactive;
   return true;
@@ -164,7 +222,10 @@ Status Bridge::activate(int64_t now_ns) {
     push_event(now_ns, EventKind::kEnableRefused, -1, -1, static_cast<int32_t>(state_));
     return Status::kError;
   }
-  for (int i = 0; i < profile_.motor_count; ++i) motors_[i].replied_since_enter = false;
+  for (int i = 0; i < profile_.motor_count; ++i) {
+    motors_[i].replied_since_enter = false;
+    encoder_[i] = {};
+  }
   for (int b = 0; b < profile_.bus_count; ++b) buses_[b].mode = BusMode::kNormal;
   stale_ = false;
   phase_ = EnablePhase::kZeroGain;
@@ -233,11 +294,17 @@ bool Bridge::set_setpoint(int motor, const JointCommand& c, int64_t now_ns) {
     ++counters_.setpoints_rejected;
     return false;
   }
+  if (!accept_setpoint(now_ns)) return false;
+  slots_[motor].setpoint = c;
+  slots_[motor].is_raw = false;
+  return true;
+}
+
+bool Bridge::accept_setpoint(int64_t now_ns) {
   if (state_ != State::kActive) {
     ++counters_.setpoints_ignored;
     return false;
   }
-  slots_[motor].setpoint = c;
   last_setpoint_ns_ = now_ns;
   ++counters_.setpoints_accepted;
   if (stale_) {
@@ -247,6 +314,27 @@ bool Bridge::set_setpoint(int motor, const JointCommand& c, int64_t now_ns) {
     push_event(now_ns, EventKind::kSetpointResumed);
   }
   return true;
+}
+
+bool Bridge::set_setpoint_raw(int motor, const mit::CommandRaw& c, int64_t now_ns) {
+  if (motor < 0 || motor >= profile_.motor_count) {
+    ++counters_.setpoints_rejected;
+    return false;
+  }
+  if (!accept_setpoint(now_ns)) return false;
+  slots_[motor].raw = c;
+  slots_[motor].is_raw = true;
+  return true;
+}
+
+bool Bridge::set_setpoints_raw(std::span<const mit::CommandRaw> c, int64_t now_ns) {
+  if (static_cast<int>(c.size()) != profile_.motor_count) {
+    ++counters_.setpoints_rejected;
+    return false;
+  }
+  bool ok = true;
+  for (int i = 0; i < profile_.motor_count; ++i) ok = set_setpoint_raw(i, c[i], now_ns) && ok;
+  return ok;
 }
 
 bool Bridge::set_setpoints(std::span<const JointCommand> c, int64_t now_ns) {
@@ -360,6 +448,7 @@ void Bridge::handle_frame(int b, const can::CanFrame& f, int64_t now_ns) {
                         mit::uint_to_float(raw.v, -r.v_max, r.v_max, mit::kVelocityBits),
                         mit::uint_to_float(raw.t, -r.t_max, r.t_max, mit::kTorqueBits));
     ms.position_valid = true;
+    check_encoder(i, raw, ms.reply_mono_ns, now_ns);
   }
   if (raw.error_code != 0) {
     ++ms.error_replies;
@@ -367,6 +456,73 @@ void Bridge::handle_frame(int b, const can::CanFrame& f, int64_t now_ns) {
       bs.mode = BusMode::kDamping;
       push_event(now_ns, EventKind::kMotorError, i, -1, raw.error_code);
     }
+  }
+}
+
+void Bridge::encoder_fault(int i, EventKind why, int32_t detail, int64_t now_ns) {
+  ++motors_[i].encoder_faults;
+  ++counters_.encoder_faults;
+  buses_[profile_.motors[i].bus].mode = BusMode::kDamping;
+  push_event(now_ns, why, i, -1, detail);
+  push_event(now_ns, EventKind::kFault, -1, profile_.motors[i].bus);
+  begin_disable(State::kFault, now_ns);
+}
+
+void Bridge::check_encoder(int i, const mit::ReplyRaw& raw, int64_t t_ns, int64_t now_ns) {
+  const profile::EncoderChecks& ec = profile_.encoder;
+  const mit::Ranges& r = profile_.motors[i].ranges;
+  EncoderTrack& e = encoder_[i];
+  const float p = mit::uint_to_float(raw.p, -r.p_max, r.p_max, mit::kPositionBits);
+  const float v = mit::uint_to_float(raw.v, -r.v_max, r.v_max, mit::kVelocityBits);
+  const mit::CommandRaw& sent = last_sent_[i];
+  const float cmd_p = mit::uint_to_float(sent.p, -r.p_max, r.p_max, mit::kPositionBits);
+  const bool active = state_ == State::kActive;
+  if (!e.have) {
+    e = {true, raw.p, p, v, t_ns, 0, cmd_p, std::fabs(v), 0};
+    return;
+  }
+  const int64_t dt_ns = t_ns - e.t_ns;
+  const double dt = static_cast<double>(dt_ns) * 1e-9;
+  const float jump = p - e.p_rad;
+  // Implausible: a jump no motor can make in dt, or dp/dt disagreeing with the reported velocity.
+  bool bad = false;
+  bool impossible = false;
+  if (dt_ns > 0 && std::fabs(jump) > r.v_max * dt + ec.jump_margin_rad) impossible = bad = true;
+  const int64_t period = profile_.timing.period_ns;
+  if (!bad && 2 * dt_ns >= period && dt_ns <= 4 * period) {
+    const double mean_v = 0.5 * (double{v} + e.v);
+    if (std::fabs(jump / dt - mean_v) > ec.velocity_error_rad_s) bad = true;
+  }
+  const uint32_t mask =
+      ec.implausible_window >= 32 ? 0xFFFFFFFFu : (1u << ec.implausible_window) - 1u;
+  e.bad = ((e.bad << 1) | (bad ? 1u : 0u)) & mask;
+  if (bad) ++motors_[i].implausible_replies;
+  // Stuck: same code while the command or the reported velocity says the shaft is moving.
+  if (raw.p != e.p) {
+    e.unchanged = 0;
+    e.cmd_ref = cmd_p;
+    e.min_abs_v = std::fabs(v);
+  } else {
+    ++e.unchanged;
+    e.min_abs_v = std::min(e.min_abs_v, std::fabs(v));
+  }
+  e.p = raw.p;
+  e.p_rad = p;
+  e.v = v;
+  e.t_ns = t_ns;
+  if (!active) return;
+  if (impossible) {
+    encoder_fault(i, EventKind::kEncoderImplausible, static_cast<int32_t>(jump * 1000.0f), now_ns);
+    return;
+  }
+  if (ec.implausible_count > 0 && std::popcount(e.bad) >= ec.implausible_count) {
+    encoder_fault(i, EventKind::kEncoderImplausible, std::popcount(e.bad), now_ns);
+    return;
+  }
+  if (ec.stuck_replies > 0 && e.unchanged >= ec.stuck_replies) {
+    const bool commanded = sent.kp > 0 && std::fabs(cmd_p - e.cmd_ref) > ec.stuck_motion_rad;
+    const bool reported = e.min_abs_v >= ec.stuck_velocity_rad_s;
+    if (commanded || reported) encoder_fault(i, EventKind::kEncoderStuck, e.unchanged, now_ns);
   }
 }
 
@@ -490,15 +646,21 @@ bool Bridge::send(int b, const can::CanFrame& f) {
 }
 
 bool Bridge::send_command(int i, const mit::Command& c) {
+  if (!mit::is_finite(c)) {
+    ++counters_.setpoints_rejected;
+    return false;
+  }
+  // quantize saturates at the protocol range: a second limit behind the limiter.
+  return send_raw(i, mit::quantize(profile_.motors[i].ranges, c));
+}
+
+bool Bridge::send_raw(int i, const mit::CommandRaw& c) {
   const profile::MotorProfile& mp = profile_.motors[i];
   can::CanFrame f;
   f.id = mp.can_id;
   f.len = mit::kCommandLen;
-  // pack_command saturates at the protocol range: a second limit behind the limiter.
-  if (!mit::pack_command(mp.ranges, c, f.data)) {
-    ++counters_.setpoints_rejected;
-    return false;
-  }
+  mit::pack_command(c, f.data);
+  last_sent_[i] = c;
   return send(mp.bus, f);
 }
 
@@ -567,6 +729,22 @@ Status Bridge::write(int64_t now_ns) {
         JointCommand c;
         if (stale_ || buses_[mp.bus].mode == BusMode::kDamping) {
           c = damping(i);
+        } else if (slots_[i].is_raw) {
+          mit::CommandRaw rc = slots_[i].raw;
+          if (enforce_raw(raw_limits_[i], &rc) != 0) {
+            ++motors_[i].clamps;
+            ++counters_.clamps;
+          }
+          // Integer ramp: code * elapsed / ramp (truncating, like the float path's quantiser).
+          const int64_t dt = now_ns - ramp_start_ns_;
+          const int64_t ramp_ns = profile_.timing.gain_ramp_ns;
+          if (ramp_ns > 0 && dt < ramp_ns) {
+            const int64_t num = dt < 0 ? 0 : dt;
+            rc.kp = static_cast<uint16_t>(int64_t{rc.kp} * num / ramp_ns);
+            rc.kd = static_cast<uint16_t>(int64_t{rc.kd} * num / ramp_ns);
+          }
+          send_raw(i, rc);
+          continue;
         } else {
           c = slots_[i].setpoint;
           if (enforce(joint_limits(mp), &c).clamped()) {

@@ -21,6 +21,23 @@
 //                  is usable again.
 //   kEstop         latched: damping, exit motor mode, then silence until the process ends.
 //
+// Two setpoint paths: set_setpoint() takes joint-space floats (dodont-bridge's operator commands);
+// set_setpoint_raw() takes the MIT command fields as integers in motor space (dodont-run), clamped
+// in the integer domain to the codes of the profile's limits (raw_limits()) and ramped with an
+// integer gain factor, so the runner's integer commands reach the wire unchanged when inside.
+//
+// Encoder faults (kActive, from each reply with a valid position, motor space):
+//   stuck        the position code is identical in encoder.stuck_replies replies in a row while
+//                the joint must be moving: the commanded target moved more than stuck_motion_rad
+//                since the code froze (with kp > 0), or every frozen reply reported |v| >=
+//                stuck_velocity_rad_s. Both mean "should have changed by many codes".
+//   implausible  a jump between consecutive replies larger than v_max * dt + jump_margin_rad
+//                (at once), or implausible_count of the last implausible_window replies with
+//                |dp/dt - mean(v)| > velocity_error_rad_s (dt from receive stamps, checked when
+//                period/2 <= dt <= 4 periods). Real encoder noise (a few counts) stays far below.
+//   Either: the motor's bus damps at once, then the whole robot disables into kFault (damping for
+//   damp_before_exit, exit motor mode), counted in MotorStatus and logged as an event.
+//
 // Time: every method takes now_ns on CLOCK_MONOTONIC; watchdogs compare it with receive
 // timestamps (CanFrame::mono_ns), never with loop counts. read() and write() do not allocate.
 #pragma once
@@ -75,6 +92,8 @@ enum class EventKind : uint8_t {
   kRearmed,
   kRearmRefused,
   kZeroSent,
+  kEncoderStuck,        // position code frozen while the joint must move: fault
+  kEncoderImplausible,  // position jump or velocity inconsistent with position: fault
 };
 
 const char* event_name(EventKind k);
@@ -98,6 +117,8 @@ struct MotorStatus {
   uint64_t error_replies = 0;  // replies with a CubeMars error code
   uint64_t clamps = 0;         // setpoints the limiter changed
   uint64_t reply_timeouts = 0;
+  uint64_t implausible_replies = 0;  // replies failing the jump or velocity-consistency check
+  uint64_t encoder_faults = 0;       // stuck or implausible trips
 };
 
 struct BusStatus {
@@ -120,7 +141,18 @@ struct BridgeCounters {
   uint64_t clamps = 0;
   uint64_t stale_trips = 0;
   uint64_t events_lost = 0;  // event ring overflow
+  uint64_t encoder_faults = 0;
 };
+
+// Integer bounds of each MIT command field (inclusive codes, motor space): the codes whose values
+// lie inside the profile's joint limits, |v| <= v_max, gains in range, |t| <= torque_limit_nm.
+struct RawLimits {
+  uint16_t p_lo = 0, p_hi = 0xFFFF, v_lo = 0, v_hi = 0xFFF, kp_hi = 0xFFF, kd_hi = 0xFFF;
+  uint16_t t_lo = 0, t_hi = 0xFFF;
+};
+RawLimits raw_limits(const profile::MotorProfile& m);
+// Clamps every field into l; returns the LimitBit mask of the fields it changed.
+uint32_t enforce_raw(const RawLimits& l, mit::CommandRaw* c);
 
 class Bridge {
  public:
@@ -149,6 +181,10 @@ class Bridge {
   // (counted) when non-finite or the index is out of range.
   bool set_setpoint(int motor, const JointCommand& c, int64_t now_ns);
   bool set_setpoints(std::span<const JointCommand> c, int64_t now_ns);
+  // Raw MIT fields (motor space) for one motor, or all motors in profile order. Same state rules
+  // as set_setpoint(); out-of-range codes are clamped at write() (counted in clamps).
+  bool set_setpoint_raw(int motor, const mit::CommandRaw& c, int64_t now_ns);
+  bool set_setpoints_raw(std::span<const mit::CommandRaw> c, int64_t now_ns);
 
   // Drains every bus: replies update feedback; error frames update bus state; then watchdogs.
   Status read(int64_t now_ns);
@@ -160,6 +196,9 @@ class Bridge {
   const MotorStatus& motor(int i) const { return motors_[i]; }
   const BusStatus& bus(int b) const { return buses_[b]; }
   const BridgeCounters& counters() const { return counters_; }
+  const RawLimits& raw_limit(int i) const { return raw_limits_[i]; }
+  // The last command frame's fields sent to motor i (zero before the first).
+  const mit::CommandRaw& last_command(int i) const { return last_sent_[i]; }
   bool setpoint_stale() const { return stale_; }
   // Gain ramp factor in [0, 1] at now_ns (1 when not ramping).
   float ramp(int64_t now_ns) const;
@@ -174,11 +213,26 @@ class Bridge {
  private:
   struct Slot {
     JointCommand setpoint;
+    mit::CommandRaw raw;  // used when is_raw
+    bool is_raw = false;
     bool pending_zero = false;
+  };
+  struct EncoderTrack {
+    bool have = false;  // a previous valid reply exists
+    uint16_t p = 0;     // its position code
+    float p_rad = 0, v = 0;
+    int64_t t_ns = 0;
+    int unchanged = 0;    // replies in a row with the same code
+    float cmd_ref = 0;    // commanded p (motor rad) when the code froze
+    float min_abs_v = 0;  // smallest |v| since the code froze
+    uint32_t bad = 0;     // last implausible_window replies, 1 = inconsistent
   };
 
   void push_event(int64_t t, EventKind k, int motor = -1, int bus = -1, int32_t detail = 0);
   void handle_frame(int b, const can::CanFrame& f, int64_t now_ns);
+  void check_encoder(int i, const mit::ReplyRaw& raw, int64_t t_ns, int64_t now_ns);
+  void encoder_fault(int i, EventKind why, int32_t detail, int64_t now_ns);
+  bool accept_setpoint(int64_t now_ns);
   void handle_bus_event(int b, uint32_t events, int64_t now_ns);
   void stop_bus(int b, EventKind why, int64_t now_ns, int motor = -1);
   void begin_disable(State target, int64_t now_ns);
@@ -186,6 +240,7 @@ class Bridge {
   void finish_enable_check(int64_t now_ns);
   bool send(int b, const can::CanFrame& f);
   bool send_command(int i, const mit::Command& c);
+  bool send_raw(int i, const mit::CommandRaw& c);
   bool send_special(int i, const uint8_t (&payload)[8]);
   JointCommand damping(int i) const;
 
@@ -195,6 +250,9 @@ class Bridge {
   std::array<std::array<int8_t, 128>, profile::kMaxBuses> by_id_{};  // motor index by can id
   std::array<MotorStatus, profile::kMaxMotors> motors_{};
   std::array<Slot, profile::kMaxMotors> slots_{};
+  std::array<RawLimits, profile::kMaxMotors> raw_limits_{};
+  std::array<mit::CommandRaw, profile::kMaxMotors> last_sent_{};
+  std::array<EncoderTrack, profile::kMaxMotors> encoder_{};
   std::array<bool, profile::kMaxBuses> dropped_this_cycle_{};
   BridgeCounters counters_;
 

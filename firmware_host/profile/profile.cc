@@ -113,6 +113,21 @@ std::string validate_profile(const RobotProfile& p) {
   if (t.enobufs_fault_cycles < 1 || t.enobufs_fault_cycles > 10000) {
     return "enobufs_fault_cycles must be 1..10000";
   }
+  const EncoderChecks& e = p.encoder;
+  if (e.stuck_replies < 0 || e.stuck_replies > 100000) {
+    return "encoder_checks.stuck_replies must be 0..100000";
+  }
+  if (!(e.stuck_motion_rad > 0) || !(e.stuck_velocity_rad_s > 0) || !(e.jump_margin_rad > 0) ||
+      !(e.velocity_error_rad_s > 0)) {
+    return "encoder_checks: stuck_motion_rad, stuck_velocity_rad_s, jump_margin_rad and "
+           "velocity_error_rad_s must be > 0";
+  }
+  if (e.implausible_window < 1 || e.implausible_window > 32) {
+    return "encoder_checks.implausible_window must be 1..32";
+  }
+  if (e.implausible_count < 0 || e.implausible_count > e.implausible_window) {
+    return "encoder_checks.implausible_count must be 0..implausible_window";
+  }
   std::array<int, kMaxBuses> per_bus{};
   for (int i = 0; i < p.motor_count; ++i) {
     const MotorProfile& m = p.motors[i];
@@ -189,7 +204,7 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
     if (!doc.is_object()) fail(source, "top level must be an object");
     reject_unknown_keys(doc,
                         {"name", "model", "comment", "host_id", "buses", "period_us", "watchdog",
-                         "motor_types", "motors"},
+                         "encoder_checks", "motor_types", "motors"},
                         source);
     const json& name = field(doc, "name", source);
     if (!name.is_string()) fail(source, "'name' must be a string");
@@ -218,6 +233,34 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
       t.damp_before_exit_ns = us_or(w, "damp_before_exit_us", t.damp_before_exit_ns, ww);
       if (w.contains("enobufs_fault_cycles")) {
         t.enobufs_fault_cycles = static_cast<int>(integer(w, "enobufs_fault_cycles", ww));
+      }
+    }
+    if (doc.contains("encoder_checks")) {
+      const json& e = doc.at("encoder_checks");
+      const std::string ew = source + ": encoder_checks";
+      if (!e.is_object()) fail(ew, "must be an object");
+      reject_unknown_keys(
+          e,
+          {"stuck_replies", "stuck_motion_rad", "stuck_velocity_rad_s", "jump_margin_rad",
+           "velocity_error_rad_s", "implausible_window", "implausible_count"},
+          ew);
+      EncoderChecks& c = p.encoder;
+      if (e.contains("stuck_replies")) {
+        c.stuck_replies = static_cast<int>(integer(e, "stuck_replies", ew));
+      }
+      c.stuck_motion_rad =
+          static_cast<float>(number_or(e, "stuck_motion_rad", c.stuck_motion_rad, ew));
+      c.stuck_velocity_rad_s =
+          static_cast<float>(number_or(e, "stuck_velocity_rad_s", c.stuck_velocity_rad_s, ew));
+      c.jump_margin_rad =
+          static_cast<float>(number_or(e, "jump_margin_rad", c.jump_margin_rad, ew));
+      c.velocity_error_rad_s =
+          static_cast<float>(number_or(e, "velocity_error_rad_s", c.velocity_error_rad_s, ew));
+      if (e.contains("implausible_window")) {
+        c.implausible_window = static_cast<int>(integer(e, "implausible_window", ew));
+      }
+      if (e.contains("implausible_count")) {
+        c.implausible_count = static_cast<int>(integer(e, "implausible_count", ew));
       }
     }
     std::map<std::string, mit::Ranges> types;

@@ -43,6 +43,17 @@ struct Timing {
   int enobufs_fault_cycles = 10;                // consecutive cycles with drops -> fault
 };
 
+// Encoder plausibility checks of the bridge (bridge.h, "Encoder faults"). Motor space.
+struct EncoderChecks {
+  int stuck_replies = 25;             // identical position codes in a row before "stuck" (0: off)
+  float stuck_motion_rad = 0.1f;      // commanded target moved this far (kp > 0) since the freeze
+  float stuck_velocity_rad_s = 0.5f;  // or every frozen reply reported |v| at least this
+  float jump_margin_rad = 0.02f;      // jump between replies > v_max * dt + margin: implausible
+  float velocity_error_rad_s = 5.0f;  // |dp/dt - mean(v)| above this: an inconsistent reply
+  int implausible_window = 20;        // replies considered (1..32)
+  int implausible_count = 5;          // inconsistent replies in the window -> fault (0: off)
+};
+
 struct RobotProfile {
   std::string name;                 // "cheetah", "quadruped"
   std::string model;                // MJCF file name in models/mjcf/ the joints refer to
@@ -51,6 +62,7 @@ struct RobotProfile {
   int motor_count = 0;
   std::array<MotorProfile, kMaxMotors> motors{};
   Timing timing;
+  EncoderChecks encoder;
 
   // Index of a joint by name, or -1.
   int find_joint(const std::string& joint) const;

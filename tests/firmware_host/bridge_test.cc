@@ -39,6 +39,11 @@ profile::RobotProfile make_profile() {
   }
   p.motors[1].direction = -1;
   p.motors[1].offset_rad = 0.25f;
+  // The fake motors have no dynamics (a commanded move never moves them): the encoder checks
+  // would rightly call them stuck. They are tested against the simbus's physics instead
+  // (tests/simbus/bridge_closed_loop_test.cc).
+  p.encoder.stuck_replies = 0;
+  p.encoder.implausible_count = 0;
   return p;
 }
 
@@ -509,6 +514,118 @@ TEST(Bridge, ZeroOnlyWhileInactiveThenQuiet) {
   EXPECT_EQ(r.br.zero(0, r.t), Status::kError);  // never while enabled
   r.run_ms(100);
   for (int i = 0; i < 4; ++i) EXPECT_EQ(r.fake(i).zeros, 1);
+}
+
+}  // namespace
+}  // namespace dodont::bridge
+
+namespace dodont::bridge {
+namespace {
+
+// The centre of a raw field's quantisation cell: a float the float path quantises back to u.
+float cell_centre(uint32_t u, float lo, float hi, int bits) {
+  return lo + (static_cast<float>(u) + 0.5f) * (hi - lo) / static_cast<float>((1u << bits) - 1);
+}
+
+JointCommand as_joint(const profile::MotorProfile& m, const mit::CommandRaw& c) {
+  const mit::Ranges& r = m.ranges;
+  const JointState js = to_joint(m, cell_centre(c.p, -r.p_max, r.p_max, mit::kPositionBits),
+                                 cell_centre(c.v, -r.v_max, r.v_max, mit::kVelocityBits),
+                                 cell_centre(c.t, -r.t_max, r.t_max, mit::kTorqueBits));
+  return {js.q, js.qd, cell_centre(c.kp, 0, r.kp_max, mit::kGainBits),
+          cell_centre(c.kd, 0, r.kd_max, mit::kGainBits), js.tau};
+}
+
+// Raw command frames (payload bytes) to motor i since wire index `from`.
+std::vector<std::vector<uint8_t>> raw_frames(const Rig& r, int i, size_t from) {
+  std::vector<std::vector<uint8_t>> out;
+  const auto& m = r.prof.motors[i];
+  for (size_t k = from; k < r.wire.size(); ++k) {
+    const auto& w = r.wire[k];
+    if (w.bus != m.bus || w.frame.raw_id() != m.can_id) continue;
+    if (mit::classify_frame(w.frame.data, w.frame.len) != mit::FrameKind::kCommand) continue;
+    out.emplace_back(w.frame.data, w.frame.data + 8);
+  }
+  return out;
+}
+
+TEST(BridgeRaw, RawAndFloatPathsSendIdenticalFrames) {
+  Rig raw_rig, float_rig;
+  ASSERT_TRUE(raw_rig.enable());
+  ASSERT_TRUE(float_rig.enable());
+  const size_t m_raw = raw_rig.wire.size(), m_float = float_rig.wire.size();
+  for (int k = 0; k < 300; ++k) {  // past the 500 ms ramp
+    for (int i = 0; i < 4; ++i) {
+      const RawLimits l = raw_limits(raw_rig.prof.motors[i]);
+      const mit::CommandRaw c{static_cast<uint16_t>(l.p_lo + (l.p_hi - l.p_lo) * (k % 7) / 7),
+                              static_cast<uint16_t>(1900 + k), 82, 1000,
+                              static_cast<uint16_t>(l.t_lo + 10 + k)};
+      EXPECT_TRUE(raw_rig.br.set_setpoint_raw(i, c, raw_rig.t));
+      EXPECT_TRUE(float_rig.br.set_setpoint(i, as_joint(float_rig.prof.motors[i], c), float_rig.t));
+    }
+    raw_rig.cycle();
+    float_rig.cycle();
+  }
+  for (int i = 0; i < 4; ++i) {
+    const auto a = raw_frames(raw_rig, i, m_raw), b = raw_frames(float_rig, i, m_float);
+    ASSERT_EQ(a.size(), 300u);
+    ASSERT_EQ(b.size(), 300u);
+    for (size_t k = 260; k < 300; ++k) EXPECT_EQ(a[k], b[k]) << "motor " << i << " frame " << k;
+  }
+  EXPECT_EQ(raw_rig.br.counters().clamps, 0u);
+  EXPECT_EQ(float_rig.br.counters().clamps, 0u);
+}
+
+TEST(BridgeRaw, OutOfRangeRawCodesAreClampedToTheLimitCodes) {
+  Rig r;
+  ASSERT_TRUE(r.enable());
+  const size_t mark = r.wire.size();
+  for (int k = 0; k < 300; ++k) {
+    r.br.set_setpoint_raw(0, {0xFFFE, 0xFFF, 0xFFF, 0xFFF, 0}, r.t);  // p far past +1 rad, t min
+    for (int i = 1; i < 4; ++i)
+      r.br.set_setpoint_raw(i,
+                            r.br.raw_limit(i).p_lo == 0
+                                ? mit::CommandRaw{}
+                                : mit::CommandRaw{r.br.raw_limit(i).p_lo, 2047, 0, 0, 2047},
+                            r.t);
+    r.cycle();
+  }
+  const RawLimits l = r.br.raw_limit(0);
+  const auto cmds = r.commands_to(0, mark);
+  ASSERT_EQ(cmds.size(), 300u);
+  for (const auto& c : cmds) {
+    EXPECT_LE(c.p, 1.0f);    // the joint limit, not P_MAX
+    EXPECT_GE(c.t, -10.0f);  // torque_limit_nm, not T_MAX
+  }
+  const mit::CommandRaw last = mit::unpack_command(raw_frames(r, 0, mark).back().data());
+  EXPECT_EQ(last.p, l.p_hi);
+  EXPECT_EQ(last.t, l.t_lo);
+  EXPECT_EQ(last.kp, l.kp_hi);
+  EXPECT_NEAR(cmds.back().p, 1.0f, 1e-3f);
+  EXPECT_EQ(r.br.motor(0).clamps, 300u);  // p and t every cycle
+  // Motor 1 (direction -1, offset 0.25): joint [-1, 1] is motor [-0.75, 1.25].
+  const RawLimits l1 = r.br.raw_limit(1);
+  const mit::Ranges& r1 = r.prof.motors[1].ranges;
+  EXPECT_GE(mit::uint_to_float(l1.p_lo, -r1.p_max, r1.p_max, 16), -0.75f);
+  EXPECT_LE(mit::uint_to_float(l1.p_hi, -r1.p_max, r1.p_max, 16), 1.25f);
+  EXPECT_NEAR(mit::uint_to_float(l1.p_hi, -r1.p_max, r1.p_max, 16), 1.25f, 0.001f);
+}
+
+TEST(BridgeRaw, InactiveRawWriteCannotMoveAJoint) {
+  Rig r;
+  const mit::CommandRaw strong{60000, 3000, 4095, 4095, 3000};
+  for (int k = 0; k < 100; ++k) {
+    for (int i = 0; i < 4; ++i) EXPECT_FALSE(r.br.set_setpoint_raw(i, strong, r.t));
+    r.cycle();
+  }
+  EXPECT_EQ(r.br.state(), State::kInactive);
+  EXPECT_EQ(r.br.counters().setpoints_ignored, 400u);
+  EXPECT_FALSE(r.br.set_setpoint_raw(7, strong, r.t));  // bad index: rejected
+  EXPECT_EQ(r.br.counters().setpoints_rejected, 1u);
+  for (int i = 0; i < 4; ++i) {
+    for (const auto& c : r.commands_to(i)) ASSERT_TRUE(zero_gain(c));
+    EXPECT_FALSE(r.fake(i).motor_mode);
+  }
 }
 
 }  // namespace

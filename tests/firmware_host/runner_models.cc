@@ -9,8 +9,8 @@
 
 namespace dodont::testing {
 
-std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t obs,
-                                       uint32_t actions) {
+std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t obs, uint32_t actions,
+                                       uint32_t period_ns) {
   ModelWriter w;
   w.set_string("dodont.kind", "deployable");
   w.set_string("dodont.producer", "tests/firmware_host/runner_models");
@@ -51,7 +51,7 @@ std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t ob
     w.set_u32("runner.safety_window", 4);
     w.set_array_string("runner.safety_fallback", {"stand"});
   }
-  w.set_u32("runner.period_ns", 10000000);
+  w.set_u32("runner.period_ns", period_ns);
   w.set_array_string("runner.skill_names", {"forward", "stand"});
   w.set_array_f32("runner.skills", {0.7f, -0.7f, 0.0f, 0.0f});
   std::vector<uint8_t> out;

@@ -8,8 +8,9 @@
 
 namespace dodont::testing {
 
-// safety: include the safety graph; threshold: runner.safety_threshold (real score units).
+// safety: include the safety graph; threshold: runner.safety_threshold (real score units);
+// period_ns: runner.period_ns.
 std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t obs = 12,
-                                       uint32_t actions = 6);
+                                       uint32_t actions = 6, uint32_t period_ns = 10000000);
 
 }  // namespace dodont::testing

@@ -1,0 +1,120 @@
+// Live loop of dodont-run over CanTransport (see live.h).
+#include "runner/live.h"
+
+#include <algorithm>
+#include <array>
+
+#include "runner/replay.h"
+
+namespace dodont::runner {
+namespace {
+
+// Logs every bridge frame (candump -l), feeds received ones to the runner's decoder and passes
+// them to the test tap.
+class LiveSink final : public bridge::FrameSink {
+ public:
+  LiveSink(FeedbackDecoder* d, const LiveOptions* o, LiveHost* h)
+      : decoder_(d), opt_(o), host_(h) {}
+  void on_frame(int bus, const can::CanFrame& f, bool transmitted) override {
+    if (!transmitted) decoder_->handle(bus, f);
+    if (opt_->log != nullptr && opt_->log->is_open()) {
+      const int64_t wall = f.wall_ns != 0 ? f.wall_ns : host_->wall_ns();
+      opt_->log->write(f, wall, opt_->ifaces[static_cast<size_t>(bus)].c_str());
+    }
+    if (opt_->tap != nullptr) opt_->tap->on_frame(bus, f, transmitted);
+  }
+
+ private:
+  FeedbackDecoder* decoder_;
+  const LiveOptions* opt_;
+  LiveHost* host_;
+};
+
+}  // namespace
+
+int run_live(Runner& runner, const profile::RobotProfile& profile,
+             std::span<can::CanTransport* const> buses, LiveHost& host, const LiveOptions& opt,
+             LoopStats* stats, LiveResult* result, std::string* error) {
+  if (opt.log != nullptr && opt.log->is_open() &&
+      static_cast<int>(opt.ifaces.size()) != profile.bus_count) {
+    *error = "live: the log needs one interface name per bus";
+    return -1;
+  }
+  bridge::Bridge br;
+  if (!br.configure(profile, buses, error)) return -1;
+  FeedbackDecoder decoder;
+  decoder.configure(profile);
+  LiveSink sink(&decoder, &opt, &host);
+  br.set_frame_sink(&sink);
+
+  const int64_t period = profile.timing.period_ns;
+  const int64_t every = std::max<int64_t>(1, (runner.period_ns() + period / 2) / period);
+  *result = {};
+  result->runner_every = static_cast<int>(every);
+  std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
+  const auto n = static_cast<size_t>(profile.motor_count);
+  bool have_cmd = false;
+  int64_t deadline = host.now_ns();
+  const int64_t stop_at = opt.duration_ns > 0 ? deadline + opt.duration_ns : INT64_MAX;
+  bool stopping = false, deactivating = false;
+  br.activate(deadline);
+  char line[256];
+  int rc = 0;
+  uint64_t active_ticks = 0;
+  for (;;) {
+    deadline += period;
+    const int64_t wake = host.sleep_until(deadline);
+    stats->jitter.add(wake - deadline);
+    if (wake - deadline >= period) {
+      ++stats->missed;
+      const int64_t behind = (wake - deadline) / period;
+      stats->skipped += static_cast<uint64_t>(behind);
+      deadline += behind * period;  // never run stale periods back to back
+    }
+    ++result->ticks;
+    if (host.estop_requested() && !stopping) {
+      stopping = true;
+      br.estop(wake);
+    }
+    if (wake >= stop_at && !deactivating && !stopping) {
+      deactivating = true;
+      br.deactivate(wake);
+    }
+    br.read(wake);
+    if (br.state() == bridge::State::kActive && decoder.complete()) {
+      if (!have_cmd || active_ticks % static_cast<uint64_t>(every) == 0) {
+        runner.step(decoder.latest(), cmd.data());
+        have_cmd = true;
+        ++result->steps;
+        DecisionRecord d;
+        while (runner.pop_decision(&d)) print_decision(opt.diag, runner, d, host.wall_ns());
+      }
+      ++active_ticks;
+      br.set_setpoints_raw(std::span<const mit::CommandRaw>(cmd.data(), n), wake);
+    }
+    br.write(wake);
+    stats->compute.add(host.now_ns() - wake);
+    bridge::Event e;
+    while (br.pop_event(&e)) {
+      br.format_event(e, line, sizeof line);
+      std::fprintf(opt.diag, "dodont-run: bridge: %s\n", line);
+    }
+    if (host.stats_requested()) stats->print(opt.diag, "dodont-run: loop");
+    const bridge::State st = br.state();
+    if (st == bridge::State::kEstop) break;
+    if (st == bridge::State::kFault) {
+      rc = 1;
+      break;
+    }
+    if (st == bridge::State::kInactive && (deactivating || result->steps == 0)) {
+      if (!deactivating) rc = 1;  // the enable sequence failed (the event says why)
+      break;
+    }
+  }
+  result->final_state = br.state();
+  result->bridge = br.counters();
+  result->feedback = decoder.counters();
+  return rc;
+}
+
+}  // namespace dodont::runner
