@@ -33,3 +33,4 @@ dodont_vm_test(NAME vm_socketcan_smoke PAYLOAD smoke_payload.sh BINARIES socketc
 dodont_vm_executable(socketcan_backpressure socketcan_backpressure.cc LIBS dodont_vm_netlink)
 dodont_vm_test(NAME vm_socketcan_backpressure PAYLOAD backpressure_payload.sh
                BINARIES socketcan_backpressure)
+add_subdirectory(host)

@@ -1,0 +1,28 @@
+# tests/integration/host: the robot host's binaries on real SocketCAN in the VM (../vm/README.md):
+# the MIT codec against can-utils, dodont-bridge against dodont-simbus over vcan (e-stop, ENOBUFS,
+# bus-off), all in one boot.
+dodont_vm_executable(codec_vm_check codec_vm_check.cc LIBS dodont::host)
+target_include_directories(codec_vm_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+
+# dodont-simbus is dynamic (MuJoCo): run.sh copies its ldd libraries into the guest.
+if(NOT TARGET dodont-simbus)
+  return()  # tools off (DODONT_BUILD_TOOLS): nothing to run the bridge against
+endif()
+# dodont-run's model: a random policy (12-D cheetah q, qd + 2-D skill -> 6 joint targets), exported
+# on the host at build time.
+set(vm_policy ${CMAKE_CURRENT_BINARY_DIR}/vm_policy.ddnt)
+add_custom_command(
+  OUTPUT ${vm_policy}
+  COMMAND dodont-export synth --graph policy --arch mlp:14-64-64-6 --skill-dim 2 --seed 3
+          -o vm_policy.ckpt --calib-out vm_policy.calib
+  COMMAND dodont-export quantize vm_policy.ckpt --calib vm_policy.calib -o ${vm_policy}
+  DEPENDS dodont-export WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} VERBATIM
+  COMMENT "exporting the VM test's synthetic policy")
+add_custom_target(vm_host_policy ALL DEPENDS ${vm_policy})
+
+dodont_vm_test(NAME vm_host_bridge_simbus PAYLOAD host_payload.sh
+               BINARIES codec_vm_check dodont-bridge dodont-simbus dodont-run
+               HOST_PROGRAMS cansend candump
+               FILES ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json
+                     ${PROJECT_SOURCE_DIR}/models/mjcf/cheetah.xml ${vm_policy}
+               TIMEOUT 240)
