@@ -53,19 +53,19 @@ float shaped_reward(const DodontConfig& c, float r, float p) {
 
 metra::MetraStats dodont_update(metra::Metra& m, const DodontConfig& c,
                                 const metra::Minibatch& batch, nn::Matrix* reward, nn::Rng& rng) {
-  metra::MetraStats stats;
-  // 1-2. phi and log lambda as in METRA (p_hat as the constraint's bound for kConstraint).
+  // 1-2. phi and log lambda as in METRA (p_hat as the constraint's bound for kConstraint);
+  // 3. METRA's reward with the updated phi, scaled by the stored p_hat; 4. SAC.
   const nn::Matrix* bound = c.variant == Variant::kConstraint ? &batch.score : nullptr;
-  stats.phi = m.update_phi_and_dual(batch.obs, batch.next_obs, batch.skill, bound);
-  // 3. METRA's reward with the updated phi, then scaled by the stored p_hat.
+  const metra::MetraStats stats = m.update_shaped(
+      batch, bound,
+      [&](nn::View r) {
+        for (nn::Index b = 0; b < r.cols(); ++b)
+          r(0, b) = shaped_reward(c, r(0, b), batch.score(0, b));
+      },
+      rng);
   const nn::Index n = batch.obs.cols();
   if (reward->cols() != n) reward->resize(1, n);
-  m.compute_rewards(batch.obs, batch.next_obs, batch.skill, *reward);
-  for (nn::Index b = 0; b < n; ++b)
-    (*reward)(0, b) = shaped_reward(c, (*reward)(0, b), batch.score(0, b));
-  stats.mean_reward = reward->mean();
-  // 4. SAC.
-  stats.sac = m.update_sac(batch, *reward, rng);
+  *reward = m.last_reward();
   return stats;
 }
 

@@ -99,7 +99,7 @@ void Metra::embed(const nn::ConstRef& obs, nn::MutRef out) {
   out = phi.forward(obs);
 }
 
-sac::SacStats Metra::update_sac(const Minibatch& batch, const nn::ConstRef& reward, nn::Rng& rng) {
+void Metra::begin_sac(const Minibatch& batch, nn::Rng& rng) {
   const Index n = batch.obs.cols();
   // The policy and critics see concat(obs, z); next_options = the same z.
   nn::View so = sac_obs_.resize(obs_dim_ + config_.skill_dim, n);
@@ -108,20 +108,19 @@ sac::SacStats Metra::update_sac(const Minibatch& batch, const nn::ConstRef& rewa
   nn::View sn = sac_next_.resize(obs_dim_ + config_.skill_dim, n);
   sn.topRows(obs_dim_) = batch.next_obs;
   sn.bottomRows(config_.skill_dim) = batch.skill;
-  return sac.update(so, batch.action, reward, sn, batch.done, rng);
+  sac.begin_update(so, batch.action, sn, rng);
+}
+
+sac::SacStats Metra::update_sac(const Minibatch& batch, const nn::ConstRef& reward, nn::Rng& rng) {
+  begin_sac(batch, rng);
+  return sac.finish_update(reward, batch.done, rng);
 }
 
 MetraStats Metra::update(const Minibatch& batch, nn::Rng& rng) {
-  MetraStats stats;
-  // 1-2. phi step (reward inside its loss), then the dual step.
-  stats.phi = update_phi_and_dual(batch.obs, batch.next_obs, batch.skill, nullptr);
-  // 3. rewards recomputed with the updated phi.
-  nn::View r = reward_.resize(1, batch.obs.cols());
-  compute_rewards(batch.obs, batch.next_obs, batch.skill, r);
-  stats.mean_reward = r.mean();
-  // 4. SAC: critics, policy, alpha, Polyak.
-  stats.sac = update_sac(batch, r, rng);
-  return stats;
+  // 1-2. phi step (reward inside its loss), then the dual step; 3. rewards recomputed with the
+  // updated phi; 4. SAC: critics, policy, alpha, Polyak.
+  return update_shaped(
+      batch, nullptr, [](nn::View) {}, rng);
 }
 
 void sample_skill(nn::Rng& rng, float* z, int dim) {

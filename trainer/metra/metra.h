@@ -16,6 +16,7 @@
 #include "metra/metra_config.h"
 #include "metra/replay_buffer.h"
 #include "nn/adam.h"
+#include "nn/matmul.h"
 #include "nn/rng.h"
 #include "nn/sequential.h"
 #include "sac/sac.h"
@@ -54,8 +55,33 @@ class Metra {
   // Plain METRA gradient step: phi, lambda, recompute rewards, SAC (notes §1.3 order).
   MetraStats update(const Minibatch& batch, nn::Rng& rng);
 
+  // The same step with the reward shaped by shape(nn::View reward [1, B]) after the recompute,
+  // and c per transition as in update_phi_and_dual (DoDont's variants). With 2 threads the phi
+  // step, dual step and reward run next to SAC's reward-free part (targets at s', critics at
+  // (s, a)); neither reads what the other writes, so the bytes are those of 1 thread.
+  template <typename Shape>
+  MetraStats update_shaped(const Minibatch& batch, const nn::Matrix* constraint_target,
+                           Shape&& shape, nn::Rng& rng) {
+    MetraStats stats;
+    nn::View r = reward_.resize(1, batch.obs.cols());
+    nn::run_pair(
+        [&] {
+          stats.phi =
+              update_phi_and_dual(batch.obs, batch.next_obs, batch.skill, constraint_target);
+          compute_rewards(batch.obs, batch.next_obs, batch.skill, r);
+          shape(r);
+        },
+        [&] { begin_sac(batch, rng); });
+    stats.mean_reward = r.mean();
+    stats.sac = sac.finish_update(r, batch.done, rng);
+    return stats;
+  }
+
   // phi(s) for the columns of obs into out [D, B] (evaluation, goal skills).
   void embed(const nn::ConstRef& obs, nn::MutRef out);
+
+  // The reward SAC was trained on in the last update (after shaping), [1, B].
+  nn::ConstView last_reward() const { return reward_.cview(); }
 
   float lambda() const;
   int obs_dim() const { return obs_dim_; }
@@ -72,6 +98,8 @@ class Metra {
  private:
   // Runs phi on [obs | next_obs] (one batch of 2B) and leaves delta_ = phi(s') - phi(s).
   void forward_delta(const nn::ConstRef& obs, const nn::ConstRef& next_obs);
+  // concat(obs, z) and concat(next_obs, z), then Sac::begin_update.
+  void begin_sac(const Minibatch& batch, nn::Rng& rng);
 
   MetraConfig config_;
   int obs_dim_, action_dim_;

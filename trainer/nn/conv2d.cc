@@ -112,13 +112,15 @@ ConstView Conv2d::backward(const ConstRef& dy, bool need_input_grad) {
   for (Index b0 = 0; b0 < batch; b0 += chunk) {
     const Index n = std::min(chunk, batch - b0);
     // Patches are recomputed rather than kept: the whole batch's would be ~100 MB for 64 x 64.
-    View cols = cols_.resize(patch_size(), pixels * n);
-    im2col(x_.view(), b0, n, cols);
     const Eigen::Map<const Matrix, 0, Eigen::OuterStride<>> g(
         dy.col(b0).data(), spec_.out_channels, pixels * n,
         Eigen::OuterStride<>(spec_.out_channels));
-    matmul_add(weight_grad, g, cols.transpose());
-    bias_grad.noalias() += g.rowwise().sum();
+    if (requires_grad_) {
+      View cols = cols_.resize(patch_size(), pixels * n);
+      im2col(x_.view(), b0, n, cols);
+      matmul_add(weight_grad, g, cols.transpose());
+      bias_grad.noalias() += g.rowwise().sum();
+    }
     if (need_input_grad) {
       View dcols = dcols_.resize(patch_size(), pixels * n);
       dcols.setZero();

@@ -43,6 +43,14 @@ class Layer {
   virtual void params(std::vector<ParamRef>* /*out*/) {}
   // A deep copy with the same parameters and fresh buffers (target networks).
   virtual std::unique_ptr<Layer> clone() const = 0;
+
+  // PyTorch's requires_grad_: when false, backward() leaves the parameter gradients alone and
+  // skips their products (SAC's policy loss only needs dL/da through the critics).
+  virtual void set_requires_grad(bool on) { requires_grad_ = on; }
+  bool requires_grad() const { return requires_grad_; }
+
+ protected:
+  bool requires_grad_ = true;
 };
 
 // Elementwise activations keep only their output: every derivative here is a function of y.

@@ -29,8 +29,10 @@ ConstView Linear::forward(const ConstRef& x) {
 }
 
 ConstView Linear::backward(const ConstRef& dy, bool need_input_grad) {
-  matmul_add(weight_grad, dy, x_.view().transpose());
-  bias_grad.noalias() += dy.rowwise().sum();
+  if (requires_grad_) {
+    matmul_add(weight_grad, dy, x_.view().transpose());
+    bias_grad.noalias() += dy.rowwise().sum();
+  }
   if (!need_input_grad) return empty_view();
   View dx = dx_.resize(weight.cols(), dy.cols());
   dx.setZero();

@@ -47,6 +47,9 @@ struct Worker {
 Worker g_worker;
 constexpr size_t kWorkerStackBytes = size_t{16} << 20;
 int g_threads = 1;
+// Written by the driving thread only, around a posted job (the post and the wait order it with
+// the worker's reads).
+bool g_in_pair = false;
 
 }  // namespace
 
@@ -96,6 +99,16 @@ void run_split(void (*fn)(void* ctx, int half), void* ctx) {
        done = g_worker.finished.load(std::memory_order_acquire)) {
     g_worker.finished.wait(done, std::memory_order_acquire);
   }
+}
+
+bool in_pair() {
+  return g_in_pair;
+}
+
+void run_pair_split(void (*fn)(void* ctx, int half), void* ctx) {
+  g_in_pair = true;
+  run_split(fn, ctx);
+  g_in_pair = false;
 }
 
 }  // namespace detail

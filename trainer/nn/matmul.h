@@ -30,14 +30,44 @@ void run_split(void (*fn)(void* ctx, int half), void* ctx);
 inline Index split_point(Index n) {
   return std::min(n, ((n / 2 + 15) / 16) * 16);
 }
+// True while run_pair's two tasks run: products inside them stay on their own thread.
+bool in_pair();
+// run_split with in_pair() true for its duration.
+void run_pair_split(void (*fn)(void* ctx, int half), void* ctx);
 }  // namespace detail
+
+// Runs two independent tasks: f0 on the caller and f1 on the worker with 2 threads, f0 then f1
+// with 1 (and when nested). Each task's products run on one thread, so the results are the same
+// bytes on 1 and 2 threads. f0 and f1 must not touch the same data or random stream.
+template <typename F0, typename F1>
+void run_pair(F0&& f0, F1&& f1) {
+  if (num_threads() < 2 || detail::in_pair()) {
+    f0();
+    f1();
+    return;
+  }
+  struct Ctx {
+    F0& f0;
+    F1& f1;
+  } ctx{f0, f1};
+  detail::run_pair_split(
+      [](void* p, int half) {
+        Ctx& c = *static_cast<Ctx*>(p);
+        if (half == 0) {
+          c.f0();
+        } else {
+          c.f1();
+        }
+      },
+      &ctx);
+}
 
 // dst += a * b, where a and b are Eigen expressions of direct-access matrices (plain, Map, block or
 // transpose). dst must not alias a or b.
 template <typename Dst, typename A, typename B>
 void matmul_add(Dst&& dst, const A& a, const B& b) {
   const Index m = dst.rows(), n = dst.cols(), k = a.cols();
-  if (num_threads() < 2 ||
+  if (num_threads() < 2 || detail::in_pair() ||
       static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k) < kParallelMinMacs) {
     dst.noalias() += a * b;
     return;

@@ -64,6 +64,11 @@ std::unique_ptr<Layer> Sequential::clone() const {
   return copy;
 }
 
+void Sequential::set_requires_grad(bool on) {
+  requires_grad_ = on;
+  for (const auto& l : layers_) l->set_requires_grad(on);
+}
+
 void add_activation(Sequential& net, Act act) {
   switch (act) {
     case Act::kNone:

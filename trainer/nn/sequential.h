@@ -37,6 +37,8 @@ class Sequential final : public Layer {
   // counts the layers of that kind (the checkpoint's tensor names, FORMAT.md §5.2).
   void params(std::vector<ParamRef>* out) override;
   std::unique_ptr<Layer> clone() const override;
+  // Applies to every layer.
+  void set_requires_grad(bool on) override;
 
   std::vector<ParamRef> params() {
     std::vector<ParamRef> out;

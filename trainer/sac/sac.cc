@@ -3,10 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <new>
 #include <vector>
 
 #include "nn/init.h"
 #include "nn/linear.h"
+#include "nn/matmul.h"
 
 namespace dodont::sac {
 namespace {
@@ -119,73 +121,93 @@ void Sac::act(const nn::ConstRef& obs, bool deterministic, nn::Rng& rng, nn::Mut
 SacStats Sac::update(const nn::ConstRef& obs, const nn::ConstRef& action,
                      const nn::ConstRef& reward, const nn::ConstRef& next_obs,
                      const nn::ConstRef& done, nn::Rng& rng) {
-  const Index batch = obs.cols(), a_dim = action_dim_, in = input_dim_;
-  const float inv_b = 1.0f / static_cast<float>(batch);
-  const float alpha = std::exp(log_alpha);
-  SacStats stats;
+  begin_update(obs, action, next_obs, rng);
+  return finish_update(reward, done, rng);
+}
 
-  // ---- Critic target: y = r + gamma (1 - done) [min_i Qbar_i(s', a') - alpha log pi(a' | s')]
+void Sac::begin_update(const nn::ConstRef& obs, const nn::ConstRef& action,
+                       const nn::ConstRef& next_obs, nn::Rng& rng) {
+  const Index batch = obs.cols(), a_dim = action_dim_, in = input_dim_;
+  const float alpha = std::exp(log_alpha);
+
+  // ---- Critic target without the reward: v = min_i Qbar_i(s', a') - alpha log pi(a' | s')
   sample(policy.forward(next_obs), rng);
   nn::View tin = target_in_.resize(in + a_dim, batch);
   tin.topRows(in) = next_obs;
   tin.bottomRows(a_dim) = a_.cview();
-  const nn::ConstView t1 = q1_target.forward(tin);
-  const nn::ConstView t2 = q2_target.forward(tin);
-  nn::View y = y_.resize(1, batch);
-  const nn::ConstView logp_next = logp_.cview();
-  for (Index b = 0; b < batch; ++b) {
-    const float v = std::min(t1(0, b), t2(0, b)) - alpha * logp_next(0, b);
-    y(0, b) = config_.reward_scale * reward(0, b) + config_.gamma * (1.0f - done(0, b)) * v;
-  }
-
-  // ---- Critic loss: 0.5 MSE(Q1, y) + 0.5 MSE(Q2, y), one optimiser over both critics
   nn::View cin = critic_in_.resize(in + a_dim, batch);
   cin.topRows(in) = obs;
   cin.bottomRows(a_dim) = action;
+  // Each critic with its target: the two halves share no data.
+  nn::View v = v_next_.resize(2, batch);
+  nn::run_pair(
+      [&] {
+        v.row(0) = q1_target.forward(tin);
+        new (&c1_) nn::ConstView(q1.forward(cin));
+      },
+      [&] {
+        v.row(1) = q2_target.forward(tin);
+        new (&c2_) nn::ConstView(q2.forward(cin));
+      });
+  const nn::ConstView logp_next = logp_.cview();
+  for (Index b = 0; b < batch; ++b) v(0, b) = std::min(v(0, b), v(1, b)) - alpha * logp_next(0, b);
+}
+
+SacStats Sac::finish_update(const nn::ConstRef& reward, const nn::ConstRef& done, nn::Rng& rng) {
+  const Index batch = c1_.cols(), a_dim = action_dim_;
+  const float inv_b = 1.0f / static_cast<float>(batch);
+  const float alpha = std::exp(log_alpha);
+  SacStats stats;
+
+  // ---- y = r + gamma (1 - done) v
+  nn::View y = y_.resize(1, batch);
+  const nn::ConstView v = v_next_.cview();
+  for (Index b = 0; b < batch; ++b) {
+    y(0, b) = config_.reward_scale * reward(0, b) + config_.gamma * (1.0f - done(0, b)) * v(0, b);
+  }
+
+  // ---- Critic loss: 0.5 MSE(Q1, y) + 0.5 MSE(Q2, y), one optimiser over both critics
   q_opt->zero_grad();
-  nn::View dq = dq_.resize(1, batch);
-  {
-    const nn::ConstView c1 = q1.forward(cin);
-    dq = (c1 - y) * inv_b;  // d/dQ1 of 0.5 mean((Q1 - y)^2)
-    stats.q_loss = 0.5f * inv_b * (c1 - y).squaredNorm();
-    stats.q_mean = c1.mean();
-    q1.backward(dq, /*need_input_grad=*/false);
-  }
-  {
-    const nn::ConstView c2 = q2.forward(cin);
-    dq = (c2 - y) * inv_b;
-    stats.q_loss += 0.5f * inv_b * (c2 - y).squaredNorm();
-    q2.backward(dq, /*need_input_grad=*/false);
-  }
+  nn::View dq1 = dq1_.resize(1, batch), dq2 = dq2_.resize(1, batch);
+  dq1 = (c1_ - y) * inv_b;  // d/dQ1 of 0.5 mean((Q1 - y)^2)
+  dq2 = (c2_ - y) * inv_b;
+  stats.q_loss = 0.5f * inv_b * ((c1_ - y).squaredNorm() + (c2_ - y).squaredNorm());
+  stats.q_mean = c1_.mean();
+  nn::run_pair([&] { q1.backward(dq1, /*need_input_grad=*/false); },
+               [&] { q2.backward(dq2, /*need_input_grad=*/false); });
   q_opt->step();
 
   // ---- Policy loss: mean(alpha log pi(a~ | s) - min(Q1, Q2)(s, a~)), a~ reparameterised
-  const nn::ConstView pout = policy.forward(obs);
+  const nn::ConstView pout = policy.forward(critic_in_.cview().topRows(input_dim_));
   sample(pout, rng);
+  nn::View cin = critic_in_.view();
   cin.bottomRows(a_dim) = a_.cview();
-  const nn::ConstView c1 = q1.forward(cin);
-  const nn::ConstView c2 = q2.forward(cin);
-  nn::View dmin = dmin_.resize(2, batch);  // dL/dQ1, dL/dQ2: -1/B on the smaller one
+  // dL/dQ1, dL/dQ2: -1/B on the smaller one (dq1, dq2 reused; each a contiguous row, which binds
+  // to backward()'s ConstRef without a copy, unlike a row of a 2 x B matrix).
+  nn::View dout = dout_.resize(2 * a_dim, batch);
+  // Only dL/da is wanted from the critics: their parameter gradients are not computed.
+  q1.set_requires_grad(false);
+  q2.set_requires_grad(false);
+  nn::ConstView c1 = nn::empty_view(), c2 = nn::empty_view();
+  nn::run_pair([&] { new (&c1) nn::ConstView(q1.forward(cin)); },
+               [&] { new (&c2) nn::ConstView(q2.forward(cin)); });
   const nn::ConstView logp = logp_.cview();
   float policy_loss = 0, logp_sum = 0;
   for (Index b = 0; b < batch; ++b) {
     const bool first = c1(0, b) <= c2(0, b);
-    dmin(0, b) = first ? -inv_b : 0.0f;
-    dmin(1, b) = first ? 0.0f : -inv_b;
+    dq1(0, b) = first ? -inv_b : 0.0f;
+    dq2(0, b) = first ? 0.0f : -inv_b;
     policy_loss += alpha * logp(0, b) - std::min(c1(0, b), c2(0, b));
     logp_sum += logp(0, b);
   }
   stats.policy_loss = policy_loss * inv_b;
   stats.entropy = -logp_sum * inv_b;
-  // dL/da through the critics (their parameter gradients are discarded: zeroed before the next
-  // critic step).
-  nn::View dout = dout_.resize(2 * a_dim, batch);
-  {
-    const nn::ConstView dx1 = q1.backward(dmin.row(0), /*need_input_grad=*/true);
-    dout.topRows(a_dim) = dx1.bottomRows(a_dim);
-    const nn::ConstView dx2 = q2.backward(dmin.row(1), /*need_input_grad=*/true);
-    dout.topRows(a_dim) += dx2.bottomRows(a_dim);
-  }
+  nn::ConstView dx1 = nn::empty_view(), dx2 = nn::empty_view();
+  nn::run_pair([&] { new (&dx1) nn::ConstView(q1.backward(dq1, /*need_input_grad=*/true)); },
+               [&] { new (&dx2) nn::ConstView(q2.backward(dq2, /*need_input_grad=*/true)); });
+  dout.topRows(a_dim) = dx1.bottomRows(a_dim) + dx2.bottomRows(a_dim);
+  q1.set_requires_grad(true);
+  q2.set_requires_grad(true);
   // Chain rule through a = tanh(u), u = mean + sigma eps, and log pi (see sample()):
   //   d logpi / du = 2 a (1 - a^2) / (1 - a^2 + 1e-6),  d logpi / d log sigma (direct) = -1.
   const nn::ConstView a = a_.cview(), eps = eps_.cview();
@@ -215,8 +237,8 @@ SacStats Sac::update(const nn::ConstRef& obs, const nn::ConstRef& action,
   stats.alpha = std::exp(log_alpha);
 
   // ---- Polyak averaging of the critics' targets: theta_bar <- (1 - tau) theta_bar + tau theta
-  nn::polyak_update(q1_params_, q1_target_params_, config_.tau);
-  nn::polyak_update(q2_params_, q2_target_params_, config_.tau);
+  nn::run_pair([&] { nn::polyak_update(q1_params_, q1_target_params_, config_.tau); },
+               [&] { nn::polyak_update(q2_params_, q2_target_params_, config_.tau); });
   return stats;
 }
 

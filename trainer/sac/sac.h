@@ -39,6 +39,14 @@ class Sac {
   SacStats update(const nn::ConstRef& obs, const nn::ConstRef& action, const nn::ConstRef& reward,
                   const nn::ConstRef& next_obs, const nn::ConstRef& done, nn::Rng& rng);
 
+  // update() in two parts, so the reward can be computed while the first part runs (METRA's phi
+  // step on the other thread): begin_update() needs no reward (the target networks' values at s'
+  // and both critics' forward passes at (s, a)); finish_update() does the rest. obs and action
+  // must stay unchanged in between; nothing else may run the networks in between.
+  void begin_update(const nn::ConstRef& obs, const nn::ConstRef& action,
+                    const nn::ConstRef& next_obs, nn::Rng& rng);
+  SacStats finish_update(const nn::ConstRef& reward, const nn::ConstRef& done, nn::Rng& rng);
+
   // Actions in [-1, 1] for the columns of obs into action [action_dim, batch]: tanh(mean) when
   // deterministic, a tanh-Gaussian sample otherwise.
   void act(const nn::ConstRef& obs, bool deterministic, nn::Rng& rng, nn::MutRef action);
@@ -70,7 +78,9 @@ class Sac {
   int input_dim_, action_dim_;
   float target_entropy_;
   // Step buffers (grow-only).
-  nn::Buffer critic_in_, target_in_, y_, dq_, a_, u_, logp_, eps_, dout_, dmin_;
+  nn::Buffer critic_in_, target_in_, y_, dq1_, dq2_, a_, u_, logp_, eps_, dout_, v_next_;
+  // The critics' outputs at (s, a) from begin_update (views into their buffers).
+  nn::ConstView c1_ = nn::empty_view(), c2_ = nn::empty_view();
 };
 
 }  // namespace dodont::sac

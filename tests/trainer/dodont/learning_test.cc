@@ -51,6 +51,7 @@ SkillsConfig config(uint64_t seed, int epochs) {
   c.metra.phi_width = c.metra.sac.hidden_width = 128;  // CPU budget; the paper uses 1024
   c.metra.min_buffer_size = 2000;
   c.metra.buffer_capacity = 200000;
+  c.dodont.variant = Variant::kMetra;  // the DoDont runs switch it on with the scorer
   return c;
 }
 
@@ -82,6 +83,11 @@ TEST(Learning, MetraCoversDodontStaysSafe) {
         " | DoDont coverage %d safe %d hazardous %d (safe cov %d)\n",
         s, rnd.coverage, em.coverage, em.safe_bins, em.hazardous_bins, em.safe_coverage,
         ed.coverage, ed.safe_bins, ed.hazardous_bins, ed.safe_coverage);
+    // Per seed: METRA spreads out far beyond a random policy, and DoDont trades hazardous bins
+    // for safe ones (safe coverage = safe bins - hazardous bins).
+    EXPECT_GT(em.coverage, 4 * rnd.coverage) << "seed " << s;
+    EXPECT_GT(ed.safe_coverage, em.safe_coverage + 20) << "seed " << s;
+    EXPECT_LT(ed.hazardous_bins * em.coverage, em.hazardous_bins * ed.coverage) << "seed " << s;
     cov_random += rnd.coverage / double(kSeeds);
     cov_metra += em.coverage / double(kSeeds);
     safe_metra += em.safe_coverage / double(kSeeds);
@@ -98,10 +104,10 @@ TEST(Learning, MetraCoversDodontStaysSafe) {
       "means: random coverage %.1f, METRA coverage %.1f; safe coverage METRA %.1f, DoDont "
       "%.1f; hazardous fraction METRA %.2f, DoDont %.2f\n",
       cov_random, cov_metra, safe_metra, safe_dodont, haz_frac_metra, haz_frac_dodont);
-  EXPECT_GT(cov_metra, 2.0 * cov_random);
-  EXPECT_GT(safe_dodont, safe_metra);
-  EXPECT_GT(haz_frac_metra, 0.25);   // METRA goes both ways
-  EXPECT_LT(haz_frac_dodont, 0.15);  // DoDont keeps to the safe side
+  EXPECT_GT(cov_metra, 5.0 * cov_random);
+  EXPECT_GT(safe_dodont, safe_metra + 40);
+  EXPECT_GT(haz_frac_metra, 0.35);  // METRA goes both ways (about half its bins on each side)
+  EXPECT_LT(haz_frac_dodont, 0.2);  // DoDont keeps to the safe side
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // SAC + METRA gradient steps per second at cheetah sizes (obs 18, action 6, D 4), batch 256, for
 // the given widths and thread counts. Peer figures (PyTorch, one thread, same machine class):
 // about 68 steps/s at width 256 and 7.5 at 1024 (shared/notes/performance-facts.md).
+#include <time.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -8,11 +10,22 @@
 #include "metra/metra.h"
 #include "nn/matmul.h"
 
+namespace {
+// CPU seconds of the whole process (both threads): on the loaded shared machine the wall clock
+// also counts time other developers' jobs held the cores.
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace dodont;
   const int steps_256 = argc > 1 ? std::atoi(argv[1]) : 60;
   std::printf("SAC+METRA gradient step, obs 18, action 6, skill 4, batch 256\n");
-  std::printf("%6s %8s %8s %12s\n", "width", "threads", "steps", "steps/s");
+  std::printf("%6s %8s %8s %12s %16s %18s\n", "width", "threads", "steps", "steps/s", "CPU ms/step",
+              "steps/CPU-second");
   for (int width : {256, 1024}) {
     for (int threads : {1, 2}) {
       nn::set_num_threads(threads);
@@ -37,13 +50,16 @@ int main(int argc, char** argv) {
         buffer.sample(rng, &batch);
         m.update(batch, rng);
       }
+      const double cpu0 = process_cpu_seconds();
       const auto t0 = std::chrono::steady_clock::now();
       for (int i = 0; i < steps; ++i) {
         buffer.sample(rng, &batch);
         m.update(batch, rng);
       }
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::printf("%6d %8d %8d %12.1f\n", width, threads, steps, steps / s);
+      const double cpu = process_cpu_seconds() - cpu0;
+      std::printf("%6d %8d %8d %12.1f %16.2f %18.1f\n", width, threads, steps, steps / s,
+                  1e3 * cpu / steps, steps / cpu);
     }
   }
   return 0;
