@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # test.sh: every test. Installs what is missing, then
-#   1. the main build (gcc, Release): every ctest label, the cross-architecture bit-exact checks too;
+#   1. the main build (gcc, Release): every ctest label but the opt-in `learning` runs, the
+#      cross-architecture bit-exact checks and the real-SocketCAN VM tests included;
 #   2. the safety-relevant tests (runtime/, firmware_host/) again under ASan + UBSan (gcc);
 #   3. clang: the same tests under ASan + UBSan, and the model-file loader fuzzed with libFuzzer for a
 #      bounded time.
@@ -14,7 +15,8 @@ jobs=$(nproc)
 echo "== 1/3 main build and all tests"
 cmake -S "$src" -B "$root/build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$root/build" -j "$jobs"
-ctest --test-dir "$root/build" -j "$jobs" --output-on-failure
+# learning runs take minutes each: opt-in with `ctest --test-dir build -L learning`
+ctest --test-dir "$root/build" -j "$jobs" -LE learning --output-on-failure
 
 echo "== 2/3 runtime and robot-host tests under ASan + UBSan (gcc)"
 cmake -S "$src" -B "$root/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
