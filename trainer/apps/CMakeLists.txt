@@ -7,4 +7,7 @@ target_link_libraries(dodont_train PRIVATE dodont::dodont)
 if(TARGET CLI11::CLI11)
   target_link_libraries(dodont_train PRIVATE CLI11::CLI11)
 endif()
+# `instruction` and `distill` (trainer/instruction).
+target_sources(dodont_train PRIVATE instruction_command.cc)
+target_link_libraries(dodont_train PRIVATE dodont::instruction)
 dodont_target_options(dodont_train)

@@ -9,6 +9,10 @@ namespace dodont::apps {
 void register_skills_command(CLI::App& app);
 // `eval`: coverage, safe coverage and task returns of a skills checkpoint (eval_command.cc).
 void register_eval_command(CLI::App& app);
+// `instruction`: the instruction network on Do / Don't videos; `distill`: the state scorer
+// (instruction_command.cc).
+void register_instruction_command(CLI::App& app);
+void register_distill_command(CLI::App& app);
 
 // Set by SIGINT / SIGTERM; long jobs checkpoint and return when it becomes non-zero.
 extern volatile int g_stop;

@@ -7,15 +7,13 @@
 #include <memory>
 #include <stdexcept>
 
+#include "apps/commands.h"
 #include "dodont/model_writer.h"
 #include "envs/env.h"
 #include "instruction/distill.h"
 #include "instruction/instruction_train.h"
 #include "instruction/metrics.h"
 #include "video/video_io.h"
-
-void register_instruction_command(CLI::App& app);
-void register_distill_command(CLI::App& app);
 
 namespace {
 
@@ -58,9 +56,9 @@ void run_instruction(const InstructionArgs& a) {
   const video::VideoSplit split = video::split_by_video(data, c.val_fraction, c.seed);
   std::fprintf(stderr,
                "instruction: %zu Do and %zu Don't videos, %zu train / %zu held-out videos; "
-               "batch %d, lr %g, %d epochs, %d thread(s)\n",
+               "batch %d, lr %g, %d epochs of >= %d pairs, %d thread(s)\n",
                counts[1], counts[0], split.train.size(), split.validation.size(), c.batch, c.lr,
-               c.epochs, c.threads);
+               c.epochs, c.epoch_pairs, c.threads);
   std::FILE* metrics = nullptr;
   if (!a.metrics.empty()) {
     metrics = std::fopen(a.metrics.c_str(), "w");
@@ -152,7 +150,7 @@ void run_distill(const DistillArgs& a) {
       std::fprintf(stderr, "distill: %zu transitions of %zu trajectories, mean p_hat %.3f\n",
                    set.size(), id, mean / static_cast<double>(std::max<size_t>(1, set.size())));
     } else {
-      // Do and Don't files alternate in trajectory order, so the held-out share has both.
+      // Held-out trajectories are chosen per class (held_out_trajectories).
       const auto dos = instruction::expand_csv_paths(a.dos);
       const auto donts = instruction::expand_csv_paths(a.donts);
       size_t id = 0;
@@ -195,6 +193,8 @@ void run_distill(const DistillArgs& a) {
 
 }  // namespace
 
+namespace dodont::apps {
+
 void register_instruction_command(CLI::App& app) {
   auto args = std::make_shared<InstructionArgs>();
   CLI::App* cmd = app.add_subcommand(
@@ -212,9 +212,13 @@ void register_instruction_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "checkpoint to write (graph 'instruction'; atomic)")
       ->required();
   cmd->add_option("--metrics", args->metrics, "JSON lines, one per epoch");
-  cmd->add_option("--epochs", c.epochs, "passes over the training pairs")
+  cmd->add_option("--epochs", c.epochs, "epochs of max(training pairs, --epoch-pairs) pairs")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
+  cmd->add_option("--epoch-pairs", c.epoch_pairs,
+                  "pairs drawn per epoch at least (few videos give few pairs per pass)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100000000));
   cmd->add_option("--batch", c.batch, "pairs per step (paper: 1024)")
       ->capture_default_str()
       ->check(CLI::Range(2, 65536));
@@ -261,3 +265,5 @@ void register_distill_command(CLI::App& app) {
   cmd->add_option("--seed", c.seed)->capture_default_str();
   cmd->callback([args] { run_distill(*args); });
 }
+
+}  // namespace dodont::apps

@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
       "  dodont-render --env cheetah --task-expert run_expert.ddnt --episodes 8 --out do/");
   std::string env_name, policy_path, expert_path, controller, out_dir, format = "mkv", prefix;
   bool random = false;
-  int episodes = 1, size = 64;
+  int episodes = 1, size = 64, max_steps = -1;
   uint64_t seed = 1;
   double fps = 25;
   std::vector<float> skill;
@@ -90,6 +90,9 @@ int main(int argc, char** argv) {
   app.add_option("--skill", skill, "skill z for --policy (default: random unit z per episode)")
       ->delimiter(',');
   app.add_option("--episodes", episodes)->capture_default_str()->check(CLI::Range(1, 100000));
+  app.add_option("--max-steps", max_steps,
+                 "stop episodes after this many steps (default: the full episode; 0: one frame)")
+      ->check(CLI::Range(0, 1000000));
   app.add_option("--out", out_dir, "output directory (created)")->required();
   app.add_option("--format", format, "mkv (FFV1, lossless), mp4 (H.264) or avi (MJPG)")
       ->capture_default_str()
@@ -188,7 +191,7 @@ int main(int argc, char** argv) {
       };
       std::span<const float> obs = env.reset(seed + static_cast<uint64_t>(ep));
       record(obs);
-      while (!env.done()) {
+      for (int step = 0; !env.done() && step != max_steps; ++step) {
         act(src, obs, z, rng, &a);
         t.action.back().assign(a.begin(), a.end());
         obs = env.step(a);

@@ -1,5 +1,5 @@
 # trainer/instruction/: DoDont's instruction network (training, checkpoint, per-transition pixel
-# scorer), the distilled state scorer, and the dodont-render / dodont-instruction programs.
+# scorer), the distilled state scorer, and the dodont-render program.
 # trainer/render and trainer/video land with this issue and are only used from here.
 foreach(dep render video)
   if(NOT TARGET dodont_${dep})
@@ -21,16 +21,8 @@ target_include_directories(dodont_instruction PUBLIC ${PROJECT_SOURCE_DIR}/train
 target_link_libraries(dodont_instruction PUBLIC dodont::nn dodont::render dodont::video)
 dodont_target_options(dodont_instruction)
 
-# The subcommands `instruction` and `distill` (register_*_command), for dodont-train.
-add_library(dodont_instruction_command STATIC ${PROJECT_SOURCE_DIR}/trainer/apps/instruction_command.cc)
-target_link_libraries(dodont_instruction_command PUBLIC dodont::instruction CLI11::CLI11)
-dodont_target_options(dodont_instruction_command)
-
-# Until trainer/apps builds dodont-train: the same subcommands in a program of their own.
-add_executable(dodont-instruction instruction_main.cc)
-target_link_libraries(dodont-instruction PRIVATE dodont_instruction_command)
-dodont_target_options(dodont-instruction)
-
+# The subcommands `instruction` and `distill` of dodont-train are built in trainer/apps
+# (trainer/apps/instruction_command.cc).
 add_executable(dodont-render ${PROJECT_SOURCE_DIR}/trainer/apps/render_main.cc)
 target_link_libraries(dodont-render PRIVATE dodont::instruction CLI11::CLI11)
 dodont_target_options(dodont-render)

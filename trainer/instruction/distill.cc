@@ -27,22 +27,41 @@ void TransitionSet::add(const Trajectory& t, const std::vector<float>& targets,
   }
 }
 
+std::vector<bool> held_out_trajectories(const TransitionSet& data, double val_fraction) {
+  size_t n_traj = 0;
+  for (const size_t t : data.trajectory) n_traj = std::max(n_traj, t + 1);
+  // A trajectory's class is its mean target rounded: exact for labelled Do / Don't files, the
+  // teacher's majority verdict for scored replay.
+  std::vector<double> sum(n_traj, 0.0);
+  std::vector<size_t> count(n_traj, 0);
+  for (size_t i = 0; i < data.size(); ++i) {
+    sum[data.trajectory[i]] += data.target[i];
+    ++count[data.trajectory[i]];
+  }
+  std::vector<bool> is_val(n_traj, false);
+  for (const bool positive : {true, false}) {
+    std::vector<size_t> ids;
+    for (size_t t = 0; t < n_traj; ++t) {
+      if (count[t] > 0 && (sum[t] >= 0.5 * static_cast<double>(count[t])) == positive) {
+        ids.push_back(t);
+      }
+    }
+    const size_t n = ids.size();
+    if (val_fraction <= 0 || n < 2) continue;  // a lone trajectory of a class stays in training
+    const size_t n_val = std::clamp<size_t>(
+        static_cast<size_t>(std::lround(val_fraction * static_cast<double>(n))), 1, n - 1);
+    // Every k-th of the class, from the middle of each stretch: deterministic and spread out.
+    for (size_t i = 0; i < n_val; ++i) is_val[ids[(i * n) / n_val + (n / n_val) / 2]] = true;
+  }
+  return is_val;
+}
+
 nn::Sequential train_state_scorer(const TransitionSet& data, const StateScorerConfig& c,
                                   std::vector<StateScorerEpoch>* epochs,
                                   const std::function<void(const StateScorerEpoch&)>& on_epoch) {
   if (data.size() == 0) throw std::invalid_argument("no transitions to train the state scorer on");
   nn::Rng rng(c.seed);
-  // Held-out trajectories: every k-th one, k from the fraction (deterministic, spread out).
-  size_t n_traj = 0;
-  for (const size_t t : data.trajectory) n_traj = std::max(n_traj, t + 1);
-  const size_t n_val =
-      c.val_fraction > 0 && n_traj >= 2
-          ? std::clamp<size_t>(
-                static_cast<size_t>(std::lround(c.val_fraction * static_cast<double>(n_traj))), 1,
-                n_traj - 1)
-          : 0;
-  std::vector<bool> is_val(n_traj, false);
-  for (size_t i = 0; i < n_val; ++i) is_val[(i * n_traj) / n_val + (n_traj / n_val) / 2] = true;
+  const std::vector<bool> is_val = held_out_trajectories(data, c.val_fraction);
   std::vector<size_t> train, val;
   for (size_t i = 0; i < data.size(); ++i) (is_val[data.trajectory[i]] ? val : train).push_back(i);
   if (train.empty()) throw std::invalid_argument("no training transitions left after the split");

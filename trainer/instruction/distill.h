@@ -45,8 +45,15 @@ struct StateScorerEpoch {
   double val_auc = 0;        // against the binarised targets (NaN if one class is absent)
 };
 
+// Which trajectories train_state_scorer holds out (indexed by trajectory id): round(val_fraction
+// x n) of each class's n trajectories, at least 1 and never all when the class has 2 or more, so
+// validation sees both classes whenever it can. A trajectory's class is whether its mean target is
+// >= 0.5.
+std::vector<bool> held_out_trajectories(const TransitionSet& data, double val_fraction);
+
 // Trains the MLP (output logits; BCE with logits on soft targets, Adam) and returns it with a
-// final sigmoid appended (the deploy form). Holds out whole trajectories.
+// final sigmoid appended (the deploy form). Holds out whole trajectories of each class
+// (held_out_trajectories).
 nn::Sequential train_state_scorer(const TransitionSet& data, const StateScorerConfig& c,
                                   std::vector<StateScorerEpoch>* epochs,
                                   const std::function<void(const StateScorerEpoch&)>& on_epoch);

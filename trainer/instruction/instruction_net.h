@@ -21,9 +21,13 @@ struct InstructionConfig {
   std::vector<int> hidden = {256, 256};            // 2 hidden FC + the output FC = 3 FC layers
   double lr = 1e-4;                                // Adam 1e-4 (paper)
   int batch = 1024;                                // paper: 1024
-  int epochs = 20;                                 // passes over the training pairs
-  int shift_pad = 4;                               // random shift of +-4 pixels (DrQ)
-  double val_fraction = 0.25;                      // share of each class's videos held out
+  // The paper gives no step count. A pass over 8 videos of 200 frames (1,592 pairs) is only 2
+  // steps at batch 1024, far too few for Adam at 1e-4, so an epoch is max(train pairs,
+  // epoch_pairs) drawn pairs (ours: 16 steps of 1024 at least).
+  int epoch_pairs = 16384;
+  int epochs = 20;             // ours: 320 steps of 1024 on a small set
+  int shift_pad = 4;           // random shift of +-4 pixels (DrQ)
+  double val_fraction = 0.25;  // share of each class's videos held out
   uint64_t seed = 1;
   int threads = 1;  // 1 or 2 (nn::set_num_threads)
 };

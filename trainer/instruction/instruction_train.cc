@@ -93,7 +93,8 @@ nn::Sequential train_instruction(const video::PairDataset& data, const video::Vi
   const nn::Index B = c.batch;
   nn::Matrix x(static_cast<nn::Index>(h) * w * 6, B);
   nn::Matrix labels(1, B), p(1, B), dp(1, B);
-  const int steps = std::max<int>(1, static_cast<int>((train_pairs.size() + B - 1) / B));
+  const size_t epoch_pairs = std::max(train_pairs.size(), static_cast<size_t>(c.epoch_pairs));
+  const int steps = std::max<int>(1, static_cast<int>((epoch_pairs + B - 1) / B));
   const uint64_t span = static_cast<uint64_t>(2 * c.shift_pad + 1);
 
   for (int epoch = 1; epoch <= c.epochs; ++epoch) {

@@ -29,10 +29,10 @@ struct TrainSummary {
 };
 
 // Trains a fresh network (training form, see make_instruction_net) and returns it. Each epoch has
-// ceil(train_pairs / batch) steps; each batch draws half its pairs from Do and half from Don't
-// (uniformly, with replacement), so class imbalance in the videos does not bias p̂. Throws
-// std::invalid_argument when the training videos lack a class. on_epoch sees each epoch's report;
-// on_progress gets a line about every 10 s within long epochs.
+// ceil(max(train_pairs, epoch_pairs) / batch) steps; each batch draws half its pairs from Do and
+// half from Don't (uniformly, with replacement), so class imbalance in the videos does not bias p̂.
+// Throws std::invalid_argument when the training videos lack a class. on_epoch sees each epoch's
+// report; on_progress gets a line about every 10 s within long epochs.
 nn::Sequential train_instruction(const video::PairDataset& data, const video::VideoSplit& split,
                                  const InstructionConfig& c, TrainSummary* summary,
                                  const std::function<void(const EpochReport&)>& on_epoch = {},

@@ -23,7 +23,7 @@ std::string egl_error(const char* what) {
 CameraSpec default_camera(const std::string& robot_name) {
   if (robot_name == "cheetah") return {"side", 0.0};
   if (robot_name == "quadruped") return {"y", 0.0};
-  if (robot_name == "point_mass") return {"follow:torso", 2.0};
+  if (robot_name == "point_mass") return {"follow:torso", 2.0, 0.25};
   throw RenderError("no default camera for robot '" + robot_name + "'");
 }
 
@@ -145,7 +145,15 @@ void Renderer::render(const mjData* d, std::span<uint8_t> rgb) {
   }
   make_current();
   if (follow_body_ >= 0) {
-    for (int i = 0; i < 3; ++i) camera_.lookat[i] = d->xpos[3 * follow_body_ + i];
+    // World-frame velocity of the body (rotation in [0..2], translation in [3..5]); cvel is
+    // up to date after mj_forward / mj_step, as render() requires.
+    mjtNum vel[6] = {0, 0, 0, 0, 0, 0};
+    if (config_.camera.lag != 0) {
+      mj_objectVelocity(m_, d, mjOBJ_BODY, follow_body_, vel, 0);
+    }
+    for (int i = 0; i < 3; ++i) {
+      camera_.lookat[i] = d->xpos[3 * follow_body_ + i] - config_.camera.lag * vel[3 + i];
+    }
   }
   // mjv_updateScene reads d only; its signature predates const-correctness.
   mjv_updateScene(m_, const_cast<mjData*>(d), &option_, nullptr, &camera_, mjCAT_ALL, &scene_);

@@ -25,19 +25,24 @@ class RenderError : public std::runtime_error {
 };
 
 // Where the camera is. A fixed camera of the model is used as is (its own mode, e.g. trackcom);
-// "follow:<body>" is a free camera looking at that body's position from `distance`, straight
-// down (elevation -90, azimuth 90: +x to the right of the image, +y up), re-aimed every frame so
-// a frame depends only on the state (no hidden camera filter).
+// "follow:<body>" is a free camera looking from `distance` straight down (elevation -90,
+// azimuth 90: +x to the right of the image, +y up) at the point `lag` seconds behind the body
+// along its current velocity, p - lag * v, re-aimed every frame so a frame depends only on the
+// state (no hidden camera filter). The lag is what a camera operator's or gimbal's delay does:
+// the body sits ahead of the image centre in the direction it moves.
 struct CameraSpec {
   std::string name;       // a <camera> of the model, or "follow:<body>"
   double distance = 2.0;  // follow cameras: metres from the body
+  double lag = 0.0;       // follow cameras: seconds of velocity lag (0: the body stays centred)
 };
 
 // The camera the instruction network sees for a robot model name ("cheetah", "quadruped",
 // "point_mass"): METRA's cheetah "side" and quadruped "y" cameras; for the point mass (whose MJCF
 // has only a 12 m high overview where the 0.1 m ball covers about one pixel at 64 x 64) a follow
-// camera 2 m above the ball, so the ball spans about 8 pixels and the 0.5 m floor checkers show
-// its motion.
+// camera 2 m above the ball (the ball spans about 8 pixels) lagging 0.25 s: at the top speed of
+// 2 m/s the ball sits 0.5 m (about 19 pixels) ahead of the centre. Without the lag the ball stays
+// centred and its direction shows only as 1-pixel shifts of the low-contrast 1 m floor checkers'
+// edges, which a 64 x 64 network did not learn from 8 videos (val AUC 0.4-0.55).
 CameraSpec default_camera(const std::string& robot_name);
 
 struct RenderConfig {

@@ -3,6 +3,9 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -51,10 +54,21 @@ void to_target(const cv::Mat& bgr, int height, int width, cv::Mat* rgb_out) {
 Video read_video(const std::filesystem::path& path, int height, int width, size_t min_frames) {
   const std::string name = path.string();
   std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw VideoError(name + ": no such video file");
   if (!std::filesystem::is_regular_file(path, ec)) {
-    throw VideoError(name + ": no such video file");
+    throw VideoError(name + ": not a regular file");
   }
   if (std::filesystem::file_size(path, ec) == 0) throw VideoError(name + ": the file is empty");
+  // OpenCV says only "cannot open" for a file it may not read: ask the system for the reason.
+  if (std::FILE* f = std::fopen(name.c_str(), "rb")) {
+    std::fclose(f);
+  } else {
+    throw VideoError(name + ": cannot read it: " + std::strerror(errno));
+  }
+  // FFmpeg prints its own lines for a corrupt file ("EBML header parsing failed"); the error
+  // thrown below names the file in one line, so FFmpeg stays quiet unless the user sets the level
+  // (OpenCV reads this once, when its FFmpeg backend first opens a file; -8 is AV_LOG_QUIET).
+  setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", /*overwrite=*/0);
   cv::VideoCapture cap;
   // FFMPEG explicitly: other backends (GStreamer) print to the console and are slow to open.
   if (!cap.open(name, cv::CAP_FFMPEG) || !cap.isOpened()) {

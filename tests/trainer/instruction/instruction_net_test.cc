@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "instruction/distill.h"
 #include "instruction/instruction_net.h"
 #include "instruction/instruction_train.h"
 #include "instruction/metrics.h"
@@ -89,11 +90,13 @@ TEST(InstructionTrain, FitsSeparableVideosAndReports) {
   c.hidden = {16, 16};
   c.batch = 32;
   c.epochs = 150;
+  c.epoch_pairs = 0;  // one pass over the 15 pairs: one step per epoch
   c.lr = 1e-3;
   const video::VideoSplit split{{0, 1, 2}, {3}};
   TrainSummary s;
   nn::Sequential net = train_instruction(data, split, c, &s);
   ASSERT_EQ(s.epochs.size(), 150u);
+  EXPECT_EQ(s.epochs.front().steps, 1);
   EXPECT_EQ(s.train_pairs, 15u);
   EXPECT_EQ(s.val_pairs, 5u);
   EXPECT_LT(s.epochs.back().train_loss, s.epochs.front().train_loss);
@@ -103,6 +106,43 @@ TEST(InstructionTrain, FitsSeparableVideosAndReports) {
   EXPECT_GT(p.back(), 0.5f);
   EXPECT_THROW(train_instruction(data, video::VideoSplit{{0, 2}, {}}, c, &s),
                std::invalid_argument);
+  // Few pairs: an epoch is epoch_pairs drawn pairs, not one pass (15 pairs, 100 -> 4 steps of 32).
+  c.epochs = 1;
+  c.epoch_pairs = 100;
+  train_instruction(data, split, c, &s);
+  EXPECT_EQ(s.epochs.front().steps, 4);
+}
+
+// Labelled distillation data: the held-out trajectories include both classes, whatever the order
+// of the files (all Do first, then all Don't, used to leave only one class out).
+TEST(Distill, HoldsOutTrajectoriesOfEachClass) {
+  TransitionSet set;
+  Trajectory t;
+  t.obs_dim = 1;
+  t.nq = t.nv = 1;
+  t.action_dim = 1;
+  for (int r = 0; r < 3; ++r) {
+    t.obs.push_back({static_cast<float>(r)});
+    t.qpos.push_back({0.0});
+    t.qvel.push_back({0.0});
+    t.action.push_back({0.0f});
+  }
+  for (size_t id = 0; id < 8; ++id) set.add(t, std::vector<float>(2, id < 4 ? 1.0f : 0.0f), id);
+  const std::vector<bool> held = held_out_trajectories(set, 0.25);
+  ASSERT_EQ(held.size(), 8u);
+  int held_do = 0, held_dont = 0;
+  for (size_t id = 0; id < 8; ++id) (id < 4 ? held_do : held_dont) += held[id];
+  EXPECT_EQ(held_do, 1);
+  EXPECT_EQ(held_dont, 1);
+  // A class with one trajectory keeps it for training; no fraction holds out nothing.
+  TransitionSet lone;
+  lone.add(t, {1.0f, 1.0f}, 0);
+  lone.add(t, {0.0f, 0.0f}, 1);
+  lone.add(t, {0.0f, 0.0f}, 2);
+  const std::vector<bool> h2 = held_out_trajectories(lone, 0.5);
+  EXPECT_FALSE(h2[0]);
+  EXPECT_EQ(h2[1] + h2[2], 1);
+  for (const bool b : held_out_trajectories(set, 0.0)) EXPECT_FALSE(b);
 }
 
 TEST(TrajectoryCsv, RoundTripAndErrors) {

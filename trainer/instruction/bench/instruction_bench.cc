@@ -28,8 +28,9 @@ int main() {
     c.epochs = 1;
     c.threads = threads;
     c.val_fraction = 0;
+    c.epoch_pairs = 2560;  // 10 steps of 256 per epoch
     video::VideoSplit split{{0, 1, 2, 3}, {}};
-    // 1196 pairs -> 5 steps of 256: one warm-up epoch, then the measured one.
+    // One warm-up epoch, then the measured one.
     instruction::TrainSummary s;
     nn::Sequential net = instruction::train_instruction(data, split, c, &s);
     c.epochs = 2;
