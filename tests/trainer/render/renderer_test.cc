@@ -1,4 +1,5 @@
-// Offscreen rendering: a non-trivial 64x64 frame that changes when the body moves; bad cameras.
+// Offscreen rendering: a non-trivial 64x64 frame that changes when the body moves, the point
+// mass's lagging follow camera, bad cameras.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -82,6 +83,44 @@ TEST(Render, PointMassMovingRightShiftsTheFloorLeft) {
     if (err < best_err) best_err = err, best = s;
   }
   EXPECT_LT(best, 0) << "the floor should move left when the ball moves right";
+}
+
+// The ball's mean image column (its orange pixels: red well above blue; the floor is blue).
+double ball_column(const std::vector<uint8_t>& f) {
+  double sum = 0, n = 0;
+  for (int i = 0; i < 64 * 64; ++i) {
+    if (f[3 * i] > f[3 * i + 2] + 40) sum += i % 64, n += 1;
+  }
+  return n > 0 ? sum / n : -1;
+}
+
+// The lagging camera is what lets a 64 x 64 frame show which way the ball moves.
+TEST(Render, PointMassCameraLagPutsTheBallAheadOfCentre) {
+  auto model = envs::load_robot(envs::Robot::kPointMass);
+  envs::Env env(model);
+  RenderConfig rc;
+  rc.camera = default_camera("point_mass");
+  ASSERT_GT(rc.camera.lag, 0);
+  Renderer r(env.mj_model(), rc);
+  env.reset(1);
+  mjData* d = env.mj_data();
+  std::vector<uint8_t> f(r.frame_bytes());
+  for (const double vx : {0.0, 2.0, -2.0}) {
+    d->qvel[0] = vx;
+    d->qvel[1] = 0;
+    mj_forward(env.mj_model(), d);
+    r.render(d, f);
+    const double col = ball_column(f);
+    ASSERT_GE(col, 0) << "no ball in the frame at vx " << vx;
+    // 0.25 s x 2 m/s = 0.5 m ahead; the 2 m high camera sees about 1.66 m over 64 pixels.
+    if (vx == 0) {
+      EXPECT_NEAR(col, 31.5, 1.5);
+    } else if (vx > 0) {
+      EXPECT_GT(col, 31.5 + 12);
+    } else {
+      EXPECT_LT(col, 31.5 - 12);
+    }
+  }
 }
 
 TEST(Render, BadCameraAndSizeAreErrors) {
