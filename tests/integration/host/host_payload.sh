@@ -161,7 +161,9 @@ sleep 0.3  # let netem deliver what it holds before the qdisc goes
 canlink noqdisc vcan0 || fail "canlink noqdisc vcan0"
 sleep 0.2; kill $cdp; wait $cdp
 cat /tmp/nobufs.txt /tmp/nobufs.err
-check "ENOBUFS, tolerant profile: status exit 0, got $s" [ $s = 0 ]
+# with 60 % of vcan0's frames refused, a motor may get no frame through before its reply timeout;
+# the bridge must run to the end (0, or 2 for "did not reply"), never hang (124) or crash
+check "ENOBUFS, tolerant profile: status ran to the end (exit 0 or 2), got $s" [ $s = 0 -o $s = 2 ]
 busfield() { awk -v b=$1 -v f=$2 '$1 == "bus" && $2 == b { for (i = 3; i < NF; i++) if ($i == f) print $(i + 1) }' /tmp/nobufs.txt; }
 D=$(busfield 0 dropped); E=$(busfield 0 send-errors); D1=$(busfield 1 dropped)
 C=$(sed -n 's/^state [a-z]*, cycles \([0-9]*\),.*/\1/p' /tmp/nobufs.txt)
