@@ -22,6 +22,9 @@ namespace {
 std::atomic<uint64_t> g_allocs{0};
 }  // namespace
 
+// Counting operator new; the sanitizers replace the allocator themselves, so sanitizer builds
+// leave it out (and skip the allocation test).
+#if defined(DODONT_COUNT_ALLOCATIONS)
 void* operator new(size_t n) {
   ++g_allocs;
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
@@ -33,6 +36,7 @@ void operator delete(void* p) noexcept {
 void operator delete(void* p, size_t) noexcept {
   std::free(p);
 }
+#endif
 
 namespace dodont::runner {
 namespace {
@@ -102,6 +106,9 @@ TEST(RunnerReplay, BitexactGoldenLog) {
 }
 
 TEST(Runner, StepAllocatesNothing) {
+#if !defined(DODONT_COUNT_ALLOCATIONS)
+  GTEST_SKIP() << "allocation counting is off in sanitizer builds";
+#endif
   Loaded l;
   load_bytes(testing::runner_test_model(true, 0.0f), &l);
   const profile::RobotProfile prof = load("cheetah.json");

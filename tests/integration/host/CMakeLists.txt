@@ -1,6 +1,11 @@
 # tests/integration/host: the robot host's binaries on real SocketCAN in the VM (../vm/README.md):
 # the MIT codec against can-utils, dodont-bridge against dodont-simbus over vcan (e-stop, ENOBUFS,
 # bus-off), all in one boot.
+# Sanitizer and fuzz builds instrument dodont::host but build this folder without instrumentation
+# (../CMakeLists.txt), and do not run VM tests: nothing to build here then.
+if(DODONT_SANITIZE OR DODONT_FUZZ)
+  return()
+endif()
 dodont_vm_executable(codec_vm_check codec_vm_check.cc LIBS dodont::host)
 target_include_directories(codec_vm_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 
