@@ -7,6 +7,11 @@ target_include_directories(dodont_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(dodont_test_support PUBLIC dodont::model_writer)
 dodont_target_options(dodont_test_support)
 
+# The counting allocator of the allocation tests (an object library, so its malloc always links).
+add_library(dodont_allocation_counter OBJECT support/allocation_counter.cc)
+target_include_directories(dodont_allocation_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+dodont_target_options(dodont_allocation_counter)
+
 add_subdirectory(runtime)
 add_subdirectory(golden)
 add_subdirectory(fuzz)

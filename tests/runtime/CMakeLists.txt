@@ -9,7 +9,8 @@ dodont_test(kernel_equivalence_test SOURCES kernel_equivalence_test.cc LIBS ${RT
 
 # Heap-allocation counting replaces malloc, which the sanitizers also replace.
 if(NOT DODONT_SANITIZE)
-  dodont_test(allocation_test SOURCES allocation_test.cc LIBS ${RT_LIBS} LABELS unit runtime)
+  dodont_test(allocation_test SOURCES allocation_test.cc LIBS ${RT_LIBS} dodont_allocation_counter
+              LABELS unit runtime)
 endif()
 
 # The built runtime library: no heap, no libm, no floating-point instructions.

@@ -10,28 +10,9 @@
 #include "dodont/runtime.h"
 #include "support/model_builders.h"
 
-extern "C" void* __libc_malloc(size_t);
-extern "C" void* __libc_calloc(size_t, size_t);
-extern "C" void* __libc_realloc(void*, size_t);
-extern "C" void __libc_free(void*);
+#include "support/allocation_counter.h"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-extern "C" void* malloc(size_t n) {
-  ++g_allocations;
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(size_t a, size_t b) {
-  ++g_allocations;
-  return __libc_calloc(a, b);
-}
-extern "C" void* realloc(void* p, size_t n) {
-  ++g_allocations;
-  return __libc_realloc(p, n);
-}
-extern "C" void free(void* p) { __libc_free(p); }
+using dodont::testing::heap_allocations;
 
 namespace dodont {
 namespace {
@@ -42,7 +23,7 @@ TEST(Allocation, LoadBindAndRunAllocateNothing) {
   alignas(64) static uint8_t arena[1 << 16];
   ASSERT_LE(file.size(), sizeof storage);
   std::memcpy(storage, file.data(), file.size());
-  const long before = g_allocations;
+  const long before = heap_allocations();
   Model m;
   Error err;
   ASSERT_EQ(model_load(storage, file.size(), &m, &err), Status::kOk);
@@ -53,11 +34,11 @@ TEST(Allocation, LoadBindAndRunAllocateNothing) {
     for (uint32_t g = 0; g < m.graph_count; ++g) graph_run(m, s, g);
   }
   ASSERT_EQ(model_selftest(m, s, &err), Status::kOk);
-  const long after = g_allocations;
+  const long after = heap_allocations();
   EXPECT_EQ(after - before, 0) << "the runtime allocated on the heap";
   // the counter works: an allocation here is seen
-  void* p = std::malloc(16);
-  EXPECT_EQ(g_allocations, after + 1);
+  void* volatile p = std::malloc(16);  // volatile: the call may not be optimised away
+  EXPECT_EQ(heap_allocations(), after + 1);
   std::free(p);
 }
 

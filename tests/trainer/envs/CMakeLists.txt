@@ -6,5 +6,6 @@ dodont_test(envs_env_test SOURCES env_test.cc LIBS ${ENVS_LIBS} LABELS unit trai
 dodont_test(envs_rewards_test SOURCES rewards_test.cc LIBS ${ENVS_LIBS} LABELS unit trainer)
 # Heap-allocation counting replaces malloc, which the sanitizers also replace.
 if(NOT DODONT_SANITIZE)
-  dodont_test(envs_allocation_test SOURCES allocation_test.cc LIBS ${ENVS_LIBS} LABELS unit trainer)
+  dodont_test(envs_allocation_test SOURCES allocation_test.cc LIBS ${ENVS_LIBS} dodont_allocation_counter
+              LABELS unit trainer)
 endif()

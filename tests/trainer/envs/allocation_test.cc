@@ -8,30 +8,9 @@
 
 #include "envs/env.h"
 
-extern "C" void* __libc_malloc(size_t);
-extern "C" void* __libc_calloc(size_t, size_t);
-extern "C" void* __libc_realloc(void*, size_t);
-extern "C" void __libc_free(void*);
+#include "support/allocation_counter.h"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-extern "C" void* malloc(size_t n) {
-  ++g_allocations;
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(size_t a, size_t b) {
-  ++g_allocations;
-  return __libc_calloc(a, b);
-}
-extern "C" void* realloc(void* p, size_t n) {
-  ++g_allocations;
-  return __libc_realloc(p, n);
-}
-extern "C" void free(void* p) {
-  __libc_free(p);
-}
+using dodont::testing::heap_allocations;
 
 namespace dodont::envs {
 namespace {
@@ -42,7 +21,7 @@ TEST(Allocation, ResetAndStepAllocateNothing) {
     Env env(load_robot(robot));
     std::vector<float> a(static_cast<size_t>(env.action_dim()), 0.3f);
     env.reset(1);
-    long before = g_allocations.load();
+    long before = heap_allocations();
     Rng rng(2);
     for (int episode = 0; episode < 2; ++episode) {
       env.reset(rng);
@@ -52,7 +31,7 @@ TEST(Allocation, ResetAndStepAllocateNothing) {
         (void)env.reward(env.spec().tasks[0]);
       }
     }
-    EXPECT_EQ(g_allocations.load(), before);
+    EXPECT_EQ(heap_allocations(), before);
   }
 }
 

@@ -10,30 +10,9 @@
 #include "metra/metra.h"
 #include "nn/matmul.h"
 
-extern "C" void* __libc_malloc(size_t);
-extern "C" void* __libc_calloc(size_t, size_t);
-extern "C" void* __libc_realloc(void*, size_t);
-extern "C" void __libc_free(void*);
+#include "support/allocation_counter.h"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-extern "C" void* malloc(size_t n) {
-  ++g_allocations;
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(size_t a, size_t b) {
-  ++g_allocations;
-  return __libc_calloc(a, b);
-}
-extern "C" void* realloc(void* p, size_t n) {
-  ++g_allocations;
-  return __libc_realloc(p, n);
-}
-extern "C" void free(void* p) {
-  __libc_free(p);
-}
+using dodont::testing::heap_allocations;
 
 namespace dodont::metra {
 namespace {
@@ -75,9 +54,9 @@ TEST(StepAllocation, SacMetraStepAllocatesNothing) {
       Trainer s(width);
       s.step();
       s.step();
-      const long before = g_allocations;
+      const long before = heap_allocations();
       for (int i = 0; i < 3; ++i) s.step();
-      EXPECT_EQ(g_allocations - before, 0) << "width " << width << ", " << threads << " threads";
+      EXPECT_EQ(heap_allocations() - before, 0) << "width " << width << ", " << threads << " threads";
     }
   }
   nn::set_num_threads(1);

@@ -14,30 +14,9 @@
 #include "nn/matmul.h"
 #include "nn/sequential.h"
 
-extern "C" void* __libc_malloc(size_t);
-extern "C" void* __libc_calloc(size_t, size_t);
-extern "C" void* __libc_realloc(void*, size_t);
-extern "C" void __libc_free(void*);
+#include "support/allocation_counter.h"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-extern "C" void* malloc(size_t n) {
-  ++g_allocations;
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(size_t a, size_t b) {
-  ++g_allocations;
-  return __libc_calloc(a, b);
-}
-extern "C" void* realloc(void* p, size_t n) {
-  ++g_allocations;
-  return __libc_realloc(p, n);
-}
-extern "C" void free(void* p) {
-  __libc_free(p);
-}
+using dodont::testing::heap_allocations;
 
 namespace dodont::nn {
 namespace {
@@ -47,9 +26,9 @@ template <typename F>
 long allocations_in_steady_state(F&& step, int steps) {
   step();
   step();
-  const long before = g_allocations;
+  const long before = heap_allocations();
   for (int i = 0; i < steps; ++i) step();
-  return g_allocations - before;
+  return heap_allocations() - before;
 }
 
 // A critic-sized MLP at METRA's width 1024: the largest GEMM blocks the library packs.
@@ -112,16 +91,16 @@ TEST(Allocation, SmallerBatchReusesBuffers) {
   small.setRandom();
   l.forward(big);
   l.backward(big);
-  const long before = g_allocations;
+  const long before = heap_allocations();
   l.forward(small);
   l.backward(small);
-  EXPECT_EQ(g_allocations - before, 0);
+  EXPECT_EQ(heap_allocations() - before, 0);
 }
 
 TEST(Allocation, CounterSeesAllocations) {
-  const long before = g_allocations;
+  const long before = heap_allocations();
   Matrix m(100, 100);
-  EXPECT_GT(g_allocations - before, 0);
+  EXPECT_GT(heap_allocations() - before, 0);
 }
 
 }  // namespace
