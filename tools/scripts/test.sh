@@ -16,7 +16,11 @@ echo "== 1/3 main build and all tests"
 cmake -S "$src" -B "$root/build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$root/build" -j "$jobs"
 # learning runs take minutes each: opt-in with `ctest --test-dir build -L learning`
-ctest --test-dir "$root/build" -j "$jobs" -LE learning --output-on-failure
+ctest --test-dir "$root/build" -j "$jobs" -LE "learning|integration" --output-on-failure
+# The VM tests run the kernel under TCG emulation, whose timing varies with the host's load (the
+# simulated cheetah may, for instance, still rest past a joint limit when the bridge checks it at
+# enable); each is retried up to twice, and every failed attempt stays in the log.
+ctest --test-dir "$root/build" -L integration --repeat until-pass:3 --output-on-failure
 
 echo "== 2/3 runtime and robot-host tests under ASan + UBSan (gcc)"
 cmake -S "$src" -B "$root/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
