@@ -54,11 +54,18 @@ target_include_directories(dodont_model_writer PUBLIC
 target_link_libraries(dodont_model_writer PUBLIC dodont_runtime)
 dodont_target_options(dodont_model_writer)
 
-# Installed as a CMake package: find_package(dodont_runtime) gives dodont::runtime and
-# dodont::model_writer.
+# Typed metadata reads for host-side configuration code (allocates; not in the runtime core).
+add_library(dodont_metadata STATIC metadata/metadata.cc)
+add_library(dodont::metadata ALIAS dodont_metadata)
+target_link_libraries(dodont_metadata PUBLIC dodont_runtime)
+dodont_target_options(dodont_metadata)
+
+# Installed as a CMake package: find_package(dodont_runtime) gives dodont::runtime,
+# dodont::model_writer and dodont::metadata.
 set_target_properties(dodont_runtime PROPERTIES EXPORT_NAME runtime)
 set_target_properties(dodont_model_writer PROPERTIES EXPORT_NAME model_writer)
-install(TARGETS dodont_runtime dodont_model_writer EXPORT dodont_runtime_targets
+set_target_properties(dodont_metadata PROPERTIES EXPORT_NAME metadata)
+install(TARGETS dodont_runtime dodont_model_writer dodont_metadata EXPORT dodont_runtime_targets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/dodont DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT dodont_runtime_targets NAMESPACE dodont::
