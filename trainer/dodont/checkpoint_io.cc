@@ -73,6 +73,23 @@ void read_adam(const Model& m, const std::string& prefix, const std::string& met
   adam.set_steps(meta_i64(m, meta_key));
 }
 
+void add_runner_metadata(ModelWriter& w, const envs::HostLayout& h, int skill_dim) {
+  w.set_array_string("runner.observation", h.observation);
+  w.set_array_string("runner.observation_unit", h.observation_unit);
+  w.set_array_string("runner.action", h.action);
+  w.set_string("runner.action_mode", h.action_mode);
+  const std::string unit = h.action_mode == "torque" ? "_nm" : "_rad";
+  w.set_array_f32("runner.action_offset" + unit, h.action_offset);
+  w.set_array_f32("runner.action_scale" + unit, h.action_scale);
+  w.set_i64("runner.period_ns", h.period_ns);
+  w.set_u32("runner.skill_dim", static_cast<uint32_t>(skill_dim));
+  // The monitor's defaults, written out so the host never has to guess them (DESIGN.md).
+  w.set_f32("runner.safety_threshold", 0.5f);
+  w.set_f32("runner.safety_recover", 0.6f);
+  w.set_u32("runner.safety_window", 10);
+  w.set_string("runner.safety_fallback", "damp");
+}
+
 int64_t meta_i64(const Model& m, const std::string& key) {
   int64_t v = 0;
   if (!model_meta_i64(m, key.c_str(), &v)) {

@@ -8,6 +8,7 @@
 
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
+#include "envs/host_layout.h"
 #include "nn/adam.h"
 
 namespace dodont::dodont {
@@ -32,6 +33,10 @@ void read_adam(const Model& m, const std::string& prefix, const std::string& met
                nn::Adam& adam);
 // Copies tensor `name` (exactly `count` floats) into dst.
 void read_tensor(const Model& m, const std::string& name, float* dst, uint64_t count);
+// The robot host's `runner.*` metadata (firmware_host/DESIGN.md) for a policy trained on layout h
+// with skill dimension skill_dim: observation names and units, what the actions drive and how,
+// the control period, and the safety monitor's defaults. The exporter checks and carries them.
+void add_runner_metadata(ModelWriter& w, const envs::HostLayout& h, int skill_dim);
 int64_t meta_i64(const Model& m, const std::string& key);
 std::string meta_string(const Model& m, const std::string& key);
 

@@ -321,6 +321,7 @@ class Job {
     w.set_u32("dodont.train.action_dim", static_cast<uint32_t>(act_dim_));
     w.set_i64("dodont.train.epoch", epoch);
     w.set_i64("dodont.train.seed", static_cast<int64_t>(c_.seed));
+    add_runner_metadata(w, envs::host_layout(env_.model()), d_);
     std::string error;
     if (!nn::write_sequential(w, "policy", metra_.sac.deterministic_policy(), &error) ||
         !nn::write_sequential(w, "phi", metra_.phi, &error)) {
@@ -343,13 +344,16 @@ class Job {
     write_calibration();
   }
 
-  // Rows spread evenly over the buffer: concat(obs, z) for `policy`, obs for `phi`.
+  // Rows spread evenly over the buffer: concat(obs, z) for `policy`, obs for `phi`, and
+  // concat(s, s') for a state `safety` scorer distilled for this robot (it scores the same
+  // transitions on the host).
   void write_calibration() {
     const int64_t n = std::min<int64_t>(c_.calibration_rows, buffer_.size());
     if (n == 0) return;
-    std::vector<float> pol, phi;
+    std::vector<float> pol, phi, safety;
     pol.reserve(static_cast<size_t>(n * (obs_dim_ + d_)));
     phi.reserve(static_cast<size_t>(n * obs_dim_));
+    safety.reserve(static_cast<size_t>(n * 2 * obs_dim_));
     for (int64_t r = 0; r < n; ++r) {
       const Index i = static_cast<Index>(r * buffer_.size() / n);
       for (int k = 0; k < obs_dim_; ++k) {
@@ -357,6 +361,8 @@ class Job {
         phi.push_back(buffer_.obs(k, i));
       }
       for (int k = 0; k < d_; ++k) pol.push_back(buffer_.skill(k, i));
+      for (int k = 0; k < obs_dim_; ++k) safety.push_back(buffer_.obs(k, i));
+      for (int k = 0; k < obs_dim_; ++k) safety.push_back(buffer_.next_obs(k, i));
     }
     ModelWriter w;
     w.set_string("dodont.kind", "calibration");
@@ -366,6 +372,8 @@ class Job {
                  {rows, static_cast<uint32_t>(obs_dim_ + d_)}, pol.data());
     w.add_tensor("calib/phi/in0", format::DType::kF32, {rows, static_cast<uint32_t>(obs_dim_)},
                  phi.data());
+    w.add_tensor("calib/safety/in0", format::DType::kF32,
+                 {rows, static_cast<uint32_t>(2 * obs_dim_)}, safety.data());
     write_file(o_.out_dir + "/calibration.dodont", w);
   }
 

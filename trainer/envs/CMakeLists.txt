@@ -25,6 +25,7 @@ set(DODONT_MJCF_INSTALL_DIR ${CMAKE_INSTALL_FULL_DATADIR}/dodont/mjcf)
 
 add_library(dodont_envs STATIC
   env.cc
+  host_layout.cc
   joint_table.cc
   observation.cc
   reset_distribution.cc
