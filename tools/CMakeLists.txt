@@ -13,9 +13,10 @@ endif()
 # The exporter: float checkpoints to fixed-point model files (tools/export/).
 find_package(nlohmann_json REQUIRED)
 add_library(dodont_export STATIC export/float_graph.cc export/calibration.cc export/quantize.cc
-            export/export.cc export/synth.cc)
+            export/export.cc export/runner_metadata.cc export/synth.cc)
 target_include_directories(dodont_export PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dodont_export PUBLIC dodont::model_writer PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(dodont_export PUBLIC dodont::model_writer PRIVATE dodont::metadata
+                      nlohmann_json::nlohmann_json)
 dodont_target_options(dodont_export)
 add_executable(dodont-export export/dodont_export.cc)
 target_link_libraries(dodont-export PRIVATE dodont_export CLI11::CLI11)

@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <functional>
 
+#include "dodont/metadata.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
 #include "export/export.h"
@@ -21,7 +23,8 @@ struct Loaded {
     Error err;
     status = model_load(reinterpret_cast<uint8_t*>(words.data()), b.size(), &model, &err);
     arena_words.resize(model.arena_bytes / 8 + 16);
-    arena = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
+    arena = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 *
+                                       64);
   }
   std::vector<uint64_t> words, arena_words;
   uint8_t* arena = nullptr;
@@ -39,8 +42,81 @@ Exported synth_and_export(const SynthSpec& spec, const ExportOptions& options = 
   Exported e;
   std::string error;
   EXPECT_TRUE(synth_checkpoint(spec, &e.checkpoint, &e.calib, &error)) << error;
-  EXPECT_TRUE(export_model(e.checkpoint, e.calib, options, &e.model, &e.report, &error)) << error;
+  EXPECT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &e.model, &e.report, &error))
+      << error;
   return e;
+}
+
+// The checkpoint rebuilt with its graphs, tensors and metadata, plus what add() writes.
+std::vector<uint8_t> with_metadata(const std::vector<uint8_t>& checkpoint,
+                                   const std::function<void(ModelWriter&)>& add) {
+  Loaded ck(checkpoint);
+  EXPECT_EQ(ck.status, Status::kOk);
+  ModelWriter w;
+  for (uint32_t i = 0; i < ck.model.metadata_count; ++i) {
+    const MetaView v = model_meta(ck.model, i);
+    w.set_raw(std::string(reinterpret_cast<const char*>(v.key), v.key_bytes), v.type, v.raw,
+              v.raw_bytes);
+  }
+  std::vector<uint32_t> handle(ck.model.tensor_count);
+  for (uint32_t t = 0; t < ck.model.tensor_count; ++t) {
+    const TensorView tv = model_tensor(ck.model, t);
+    handle[t] = w.add_tensor(tv.name, static_cast<DType>(tv.dtype),
+                             std::vector<uint32_t>(tv.dims, tv.dims + tv.rank), tv.data);
+  }
+  for (uint32_t gi = 0; gi < ck.model.graph_count; ++gi) {
+    const GraphView g = model_graph(ck.model, gi);
+    const uint32_t graph = w.add_graph(g.name, true);
+    for (uint32_t v = 0; v < g.value_count; ++v) {
+      const ValueView vv = model_value(ck.model, g.first_value + v);
+      w.add_value(graph, DType::kF32, {vv.dims[0], vv.dims[1], vv.dims[2]});
+    }
+    for (uint32_t k = 0; k < g.op_count; ++k) {
+      const OpView o = model_op(ck.model, g.first_op + k);
+      OpSpec op{static_cast<OpType>(o.op), {}, o.output - g.first_value};
+      for (uint32_t i = 0; i < o.input_count; ++i) op.inputs.push_back(o.inputs[i] - g.first_value);
+      for (uint32_t t = 0; t < kOpTensorSlots; ++t) {
+        op.tensors[t] = o.tensors[t] == kNone ? kNone : handle[o.tensors[t]];
+      }
+      w.add_op(graph, op);
+    }
+    std::vector<uint32_t> in, out;
+    for (uint32_t i = 0; i < g.input_count; ++i) in.push_back(g.inputs[i] - g.first_value);
+    for (uint32_t i = 0; i < g.output_count; ++i) out.push_back(g.outputs[i] - g.first_value);
+    w.set_graph_io(graph, in, out);
+  }
+  add(w);
+  std::vector<uint8_t> bytes;
+  std::string error;
+  EXPECT_TRUE(w.finish(&bytes, &error)) << error;
+  return bytes;
+}
+
+std::vector<std::string> names(const char* prefix, int n) {
+  std::vector<std::string> v;
+  for (int i = 0; i < n; ++i) v.push_back(std::string(prefix) + std::to_string(i));
+  return v;
+}
+
+// A policy over 27 observation elements and a 3-D skill, 5 actions, with the runner metadata
+// the trainer writes for a torque-controlled robot.
+void add_torque_runner_metadata(ModelWriter& w) {
+  w.set_array_string("runner.observation", names("q:j", 27));
+  w.set_array_string("runner.observation_unit", std::vector<std::string>(27, "rad"));
+  w.set_array_string("runner.action", names("j", 5));
+  w.set_string("runner.action_mode", "torque");
+  w.set_array_f32("runner.action_offset_nm", std::vector<float>(5, 0.0f));
+  w.set_array_f32("runner.action_scale_nm", {120, 90, 60, 90, 60});
+  w.set_i64("runner.period_ns", 20'000'000);
+  w.set_u32("runner.skill_dim", 3);
+}
+
+SynthSpec policy_27_3_5() {
+  SynthSpec spec;
+  spec.arch = "mlp:30-48-5";
+  spec.skill_dim = 3;
+  spec.calib_rows = 50;
+  return spec;
 }
 
 // Float forward of the checkpoint vs the runtime on the deployable, on the calibration rows,
@@ -55,7 +131,8 @@ double max_output_error(const Exported& e, const std::string& graph) {
   const uint32_t g = model_find_graph(dep.model, graph.c_str());
   State s;
   Error err;
-  EXPECT_EQ(state_init(dep.model, dep.arena, dep.model.arena_bytes, KernelChoice::kAuto, &s, &err), Status::kOk);
+  EXPECT_EQ(state_init(dep.model, dep.arena, dep.model.arena_bytes, KernelChoice::kAuto, &s, &err),
+            Status::kOk);
   const GraphView gv = model_graph(dep.model, g);
   // input and output quantisation from the published metadata
   const auto meta_array = [&](const std::string& key, std::vector<double>* out) {
@@ -101,8 +178,9 @@ double max_output_error(const Exported& e, const std::string& graph) {
     const void* y = graph_output(dep.model, s, g, 0);
     const std::vector<double>& ref = fg.value(fg.graph().outputs[0] - fg.graph().first_value);
     for (uint64_t k = 0; k < v.elements; ++k) {
-      const double q = v.dtype == static_cast<uint32_t>(DType::kS16) ? static_cast<const int16_t*>(y)[k]
-                                                                      : static_cast<const int8_t*>(y)[k];
+      const double q = v.dtype == static_cast<uint32_t>(DType::kS16)
+                           ? static_cast<const int16_t*>(y)[k]
+                           : static_cast<const int8_t*>(y)[k];
       worst = std::max(worst, std::fabs((q - zp[k]) * scale[k] - ref[k]));
     }
   }
@@ -116,8 +194,8 @@ TEST(Export, MlpsOfRandomShapesMatchFloat) {
     uint32_t skill;
     double tolerance;  // real units
   } cases[] = {
-      {"policy", "mlp:24-64-64-6", 4, 0.03},     {"policy", "mlp:85-256-256-12", 2, 0.03},
-      {"phi", "mlp:18-128-128-2", 0, 0.1},       {"safety", "mlp:36-64-1", 0, 0.01},
+      {"policy", "mlp:24-64-64-6", 4, 0.03},        {"policy", "mlp:85-256-256-12", 2, 0.03},
+      {"phi", "mlp:18-128-128-2", 0, 0.1},          {"safety", "mlp:36-64-1", 0, 0.01},
       {"controller", "mlp:20-32-32-32-8", 0, 0.03}, {"policy", "mlp:7-9-3", 0, 0.02},
   };
   uint64_t seed = 10;
@@ -168,9 +246,11 @@ TEST(Export, ExportedModelPassesItsSelfTestOnEveryKernelSet) {
   uint32_t n;
   ASSERT_TRUE(model_meta_string(dep.model, "dodont.kind", &kind, &n));
   EXPECT_EQ(std::string(kind, n), "deployable");
-  uint32_t crc;
-  EXPECT_TRUE(model_meta_u32(dep.model, "dodont.source_checkpoint_crc32c", &crc));
-  EXPECT_EQ(crc, load_u32(e.checkpoint.data() + header::kCrc32c));
+  std::vector<std::string> crcs;
+  std::string error;
+  ASSERT_TRUE(metadata::read_strings(dep.model, "dodont.source_checkpoint_crc32c", &crcs, &error));
+  ASSERT_EQ(crcs.size(), 1u);
+  EXPECT_EQ(std::stoul(crcs[0], nullptr, 16), load_u32(e.checkpoint.data() + header::kCrc32c));
 }
 
 TEST(Export, ReExportIsByteIdentical) {
@@ -190,35 +270,20 @@ TEST(Export, CarriesTheCheckpointsMetadata) {
   Exported e;
   std::string error;
   ASSERT_TRUE(synth_checkpoint(spec, &e.checkpoint, &e.calib, &error)) << error;
-  // add a metadata key to the checkpoint by rebuilding it with a writer
-  Loaded ck(e.checkpoint);
-  ASSERT_EQ(ck.status, Status::kOk);
-  ModelWriter w;
-  w.set_array_string("policy.action_names", {"hip", "knee"});
-  w.set_string("dodont.kind", "checkpoint");
-  const GraphView g = model_graph(ck.model, 0);
-  const uint32_t graph = w.add_graph("policy", true);
-  std::vector<uint32_t> handle(ck.model.tensor_count);
-  for (uint32_t t = 0; t < ck.model.tensor_count; ++t) {
-    const TensorView tv = model_tensor(ck.model, t);
-    handle[t] = w.add_tensor(tv.name, static_cast<DType>(tv.dtype), std::vector<uint32_t>(tv.dims, tv.dims + tv.rank), tv.data);
-  }
-  for (uint32_t v = 0; v < g.value_count; ++v) {
-    const ValueView vv = model_value(ck.model, g.first_value + v);
-    w.add_value(graph, DType::kF32, {vv.dims[0], vv.dims[1], vv.dims[2]});
-  }
-  for (uint32_t k = 0; k < g.op_count; ++k) {
-    const OpView o = model_op(ck.model, g.first_op + k);
-    OpSpec op{static_cast<OpType>(o.op), {}, o.output - g.first_value};
-    for (uint32_t i = 0; i < o.input_count; ++i) op.inputs.push_back(o.inputs[i] - g.first_value);
-    for (uint32_t s = 0; s < kOpTensorSlots; ++s) op.tensors[s] = o.tensors[s] == kNone ? kNone : handle[o.tensors[s]];
-    w.add_op(graph, op);
-  }
-  w.set_graph_io(graph, {g.inputs[0] - g.first_value}, {g.outputs[0] - g.first_value});
-  ASSERT_TRUE(w.finish(&e.checkpoint, &error)) << error;
-  ASSERT_TRUE(export_model(e.checkpoint, e.calib, ExportOptions{}, &e.model, &e.report, &error)) << error;
+  e.checkpoint = with_metadata(e.checkpoint, [](ModelWriter& w) {
+    w.set_array_string("policy.action_names", {"hip", "knee"});
+    w.set_string("dodont.train.env", "cheetah");
+    w.set_string("dodont.train.config", "width 1024 ...");  // trainer-only: not carried
+    w.set_i64("dodont.train.adam.policy", 4000);
+  });
+  ASSERT_TRUE(
+      export_model({{"ckpt", e.checkpoint}}, e.calib, ExportOptions{}, &e.model, &e.report, &error))
+      << error;
   Loaded dep(e.model);
   ASSERT_EQ(dep.status, Status::kOk);
+  EXPECT_NE(model_find_meta(dep.model, "dodont.train.env"), kNone);
+  EXPECT_EQ(model_find_meta(dep.model, "dodont.train.config"), kNone);
+  EXPECT_EQ(model_find_meta(dep.model, "dodont.train.adam.policy"), kNone);
   const uint32_t i = model_find_meta(dep.model, "policy.action_names");
   ASSERT_NE(i, kNone);
   EXPECT_EQ(model_meta(dep.model, i).count, 2u);
@@ -236,28 +301,33 @@ TEST(Export, RejectsBadInputsWithOneClearError) {
   std::vector<uint8_t> model;
   Report report;
   // a deployable is not a checkpoint
-  ASSERT_TRUE(export_model(e.checkpoint, e.calib, ExportOptions{}, &model, &report, &error));
-  EXPECT_FALSE(export_model(model, e.calib, ExportOptions{}, &model, &report, &error));
+  ASSERT_TRUE(
+      export_model({{"ckpt", e.checkpoint}}, e.calib, ExportOptions{}, &model, &report, &error));
+  EXPECT_FALSE(export_model({{"ckpt", model}}, e.calib, ExportOptions{}, &model, &report, &error));
   EXPECT_NE(error.find("not \"checkpoint\""), std::string::npos) << error;
   // calibration for another graph
   CalibrationSet other;
   other.graphs["phi"] = e.calib.graphs["policy"];
-  EXPECT_FALSE(export_model(e.checkpoint, other, ExportOptions{}, &model, &report, &error));
+  EXPECT_FALSE(
+      export_model({{"ckpt", e.checkpoint}}, other, ExportOptions{}, &model, &report, &error));
   EXPECT_NE(error.find("no rows for graph 'policy'"), std::string::npos) << error;
   // rows of the wrong width
   CalibrationSet narrow = e.calib;
   narrow.graphs["policy"][0][0].pop_back();
-  EXPECT_FALSE(export_model(e.checkpoint, narrow, ExportOptions{}, &model, &report, &error));
+  EXPECT_FALSE(
+      export_model({{"ckpt", e.checkpoint}}, narrow, ExportOptions{}, &model, &report, &error));
   EXPECT_NE(error.find("elements"), std::string::npos) << error;
   // NaN in the data
   CalibrationSet nan = e.calib;
   nan.graphs["policy"][0][0][0] = std::nan("");
-  EXPECT_FALSE(export_model(e.checkpoint, nan, ExportOptions{}, &model, &report, &error));
+  EXPECT_FALSE(
+      export_model({{"ckpt", e.checkpoint}}, nan, ExportOptions{}, &model, &report, &error));
   EXPECT_NE(error.find("not finite"), std::string::npos) << error;
   // a corrupt checkpoint
   std::vector<uint8_t> corrupt = e.checkpoint;
   corrupt[corrupt.size() - 3] ^= 0x40;
-  EXPECT_FALSE(export_model(corrupt, e.calib, ExportOptions{}, &model, &report, &error));
+  EXPECT_FALSE(
+      export_model({{"ckpt", corrupt}}, e.calib, ExportOptions{}, &model, &report, &error));
   EXPECT_NE(error.find("CRC"), std::string::npos) << error;
   // bad architectures
   spec.arch = "mlp:6";
@@ -277,6 +347,186 @@ TEST(Export, ThresholdsDecidePassOrFail) {
   EXPECT_FALSE(e.report.pass);
   EXPECT_NE(e.report.to_table().find("FAIL"), std::string::npos);
   EXPECT_NE(e.report.to_json().find("\"pass\": false"), std::string::npos);
+}
+
+TEST(Export, RunnerMetadataIsCarriedWhenItFitsTheGraphs) {
+  Exported e;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(policy_27_3_5(), &e.checkpoint, &e.calib, &error)) << error;
+  e.checkpoint = with_metadata(e.checkpoint, add_torque_runner_metadata);
+  ExportOptions options;
+  options.skills = {{"run", "stand"}, {1, 0, 0, 0, 0, 0}, 3};
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &e.model, &e.report, &error))
+      << error;
+  Loaded dep(e.model);
+  ASSERT_EQ(dep.status, Status::kOk);
+  std::vector<std::string> obs, skills;
+  std::vector<double> scale, table;
+  ASSERT_TRUE(metadata::read_strings(dep.model, "runner.observation", &obs, &error));
+  EXPECT_EQ(obs.size(), 27u);
+  ASSERT_TRUE(metadata::read_numbers(dep.model, "runner.action_scale_nm", &scale, &error));
+  EXPECT_EQ(scale, (std::vector<double>{120, 90, 60, 90, 60}));
+  ASSERT_TRUE(metadata::read_strings(dep.model, "runner.skill_names", &skills, &error));
+  EXPECT_EQ(skills, (std::vector<std::string>{"run", "stand"}));
+  ASSERT_TRUE(metadata::read_numbers(dep.model, "runner.skills", &table, &error));
+  EXPECT_EQ(table.size(), 6u);
+}
+
+// Each case damages one key of an otherwise valid layout; the export fails naming that key.
+TEST(Export, RunnerMetadataThatDoesNotFitIsRefused) {
+  struct Case {
+    const char* what;
+    std::function<void(ModelWriter&)> damage;
+    const char* message;
+  } cases[] = {
+      {"short observation",
+       [](ModelWriter& w) {
+         w.set_array_string("runner.observation", names("q:j", 26));
+         w.set_array_string("runner.observation_unit", std::vector<std::string>(26, "rad"));
+       },
+       "runner.observation names 26 elements, policy.input0 has 27"},
+      {"unnamed element",
+       [](ModelWriter& w) {
+         auto v = names("q:j", 27);
+         v[4] = "bthigh";
+         w.set_array_string("runner.observation", v);
+       },
+       "runner.observation[4] 'bthigh': expected KIND:NAME"},
+      {"units", [](ModelWriter& w) { w.set_array_string("runner.observation_unit", {"rad"}); },
+       "runner.observation_unit has 1 entries"},
+      {"actions", [](ModelWriter& w) { w.set_array_string("runner.action", names("j", 4)); },
+       "runner.action names 4 joints, policy.output0 has 5"},
+      {"mode", [](ModelWriter& w) { w.set_string("runner.action_mode", "velocity"); },
+       "runner.action_mode 'velocity'"},
+      {"scale length",
+       [](ModelWriter& w) {
+         w.set_array_f32("runner.action_scale_nm", {1, 2});
+       },
+       "runner.action_scale_nm has 2 entries for 5 actions"},
+      {"zero scale",
+       [](ModelWriter& w) {
+         w.set_array_f32("runner.action_scale_nm", {1, 2, 0, 4, 5});
+       },
+       "runner.action_scale_nm has a zero entry"},
+      {"units of the other mode",
+       [](ModelWriter& w) {
+         w.set_array_f32("runner.action_scale_rad", {1, 1, 1, 1, 1});
+       },
+       "runner.action_scale_rad given, but runner.action_mode is torque"},
+      {"period", [](ModelWriter& w) { w.set_i64("runner.period_ns", 10); },
+       "runner.period_ns 10 outside"},
+      {"skill dim", [](ModelWriter& w) { w.set_u32("runner.skill_dim", 4); },
+       "runner.skill_dim is 4, the policy's skill input has 3 elements"},
+      {"names without values",
+       [](ModelWriter& w) { w.set_array_string("runner.skill_names", {"run"}); },
+       "runner.skill_names and runner.skills come together"},
+      {"skill table",
+       [](ModelWriter& w) {
+         w.set_array_string("runner.skill_names", {"run"});
+         w.set_array_f32("runner.skills", {1, 0});
+       },
+       "runner.skills has 2 values, 1 skills x 3 expected"},
+      {"fallback", [](ModelWriter& w) { w.set_string("runner.safety_fallback", "stand"); },
+       "runner.safety_fallback 'stand' is neither damp nor a named skill"},
+      {"threshold", [](ModelWriter& w) { w.set_f32("runner.safety_threshold", 1.5f); },
+       "runner.safety_threshold 1.5"},
+      {"goal",
+       [](ModelWriter& w) {
+         w.set_array_i32("runner.goal_indices", {0, 27});
+       },
+       "runner.goal_indices: 27"},
+      {"wrong type", [](ModelWriter& w) { w.set_f32("runner.period_ns", 0.02f); },
+       "metadata runner.period_ns: expected an integer"},
+  };
+  Exported e;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(policy_27_3_5(), &e.checkpoint, &e.calib, &error)) << error;
+  for (const Case& c : cases) {
+    const auto ckpt = with_metadata(e.checkpoint, [&](ModelWriter& w) {
+      add_torque_runner_metadata(w);
+      c.damage(w);
+    });
+    std::vector<uint8_t> model;
+    Report report;
+    EXPECT_FALSE(export_model({{"ckpt", ckpt}}, e.calib, ExportOptions{}, &model, &report, &error))
+        << c.what;
+    EXPECT_NE(error.find(c.message), std::string::npos) << c.what << ": " << error;
+    EXPECT_EQ(error.find('\n'), std::string::npos) << c.what;
+  }
+  // named skills of the wrong dimension from the options
+  ExportOptions options;
+  options.skills = {{"run"}, {1, 0}, 2};
+  const auto ckpt = with_metadata(e.checkpoint, add_torque_runner_metadata);
+  std::vector<uint8_t> model;
+  Report report;
+  EXPECT_FALSE(export_model({{"ckpt", ckpt}}, e.calib, options, &model, &report, &error));
+  EXPECT_NE(error.find("runner.skills has 2 values"), std::string::npos) << error;
+}
+
+// A skills checkpoint and a separately trained safety scorer make one deployable.
+TEST(Export, CheckpointsAreMergedIntoOneDeployable) {
+  Exported pol, saf;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(policy_27_3_5(), &pol.checkpoint, &pol.calib, &error)) << error;
+  SynthSpec s;
+  s.graph = "safety";
+  s.arch = "mlp:54-32-1";
+  s.calib_rows = 400;
+  ASSERT_TRUE(synth_checkpoint(s, &saf.checkpoint, &saf.calib, &error)) << error;
+  pol.checkpoint = with_metadata(pol.checkpoint, [](ModelWriter& w) {
+    add_torque_runner_metadata(w);
+    w.set_string("dodont.train.env", "cheetah");
+  });
+  saf.checkpoint = with_metadata(saf.checkpoint, [](ModelWriter& w) {
+    w.set_f32("dodont.safety_threshold", 0.4f);
+    w.set_string("dodont.train.env", "cheetah");
+  });
+  CalibrationSet calib = pol.calib;
+  calib.graphs["safety"] = saf.calib.graphs["safety"];
+  std::vector<uint8_t> model;
+  Report report;
+  ASSERT_TRUE(export_model({{"skills", pol.checkpoint}, {"safety", saf.checkpoint}}, calib,
+                           ExportOptions{}, &model, &report, &error))
+      << error;
+  Loaded dep(model);
+  ASSERT_EQ(dep.status, Status::kOk);
+  EXPECT_NE(model_find_graph(dep.model, "policy"), kNone);
+  EXPECT_NE(model_find_graph(dep.model, "safety"), kNone);
+  double threshold = 0;
+  ASSERT_TRUE(metadata::read_real(dep.model, "runner.safety_threshold", &threshold, &error));
+  EXPECT_NEAR(threshold, 0.4, 1e-6);  // the scorer's own
+  ASSERT_EQ(report.graphs.size(), 2u);
+  EXPECT_NEAR(report.graphs[1].threshold, 0.4, 1e-6);
+  std::vector<std::string> crcs;
+  ASSERT_TRUE(metadata::read_strings(dep.model, "dodont.source_checkpoint_crc32c", &crcs, &error));
+  EXPECT_EQ(crcs.size(), 2u);
+
+  ExportOptions user;
+  user.safety_threshold = 0.7;
+  ASSERT_TRUE(export_model({{"skills", pol.checkpoint}, {"safety", saf.checkpoint}}, calib, user,
+                           &model, &report, &error));
+  EXPECT_NEAR(report.graphs[1].threshold, 0.7, 1e-6);
+
+  // the same graph twice
+  EXPECT_FALSE(export_model({{"a", pol.checkpoint}, {"b", pol.checkpoint}}, calib, ExportOptions{},
+                            &model, &report, &error));
+  EXPECT_NE(error.find("b: graph 'policy' is also in a"), std::string::npos) << error;
+  // trained on different robots
+  const auto other = with_metadata(
+      saf.checkpoint, [](ModelWriter& w) { w.set_string("dodont.train.env", "point"); });
+  EXPECT_FALSE(export_model({{"skills", pol.checkpoint}, {"safety", other}}, calib, ExportOptions{},
+                            &model, &report, &error));
+  EXPECT_NE(error.find("disagree on dodont.train.env"), std::string::npos) << error;
+  // a scorer over another observation
+  EXPECT_FALSE(export_model({{"skills", with_metadata(pol.checkpoint, add_torque_runner_metadata)},
+                             {"safety", with_metadata(saf.checkpoint,
+                                                      [](ModelWriter& w) {
+                                                        w.set_string("dodont.train.env", "cheetah");
+                                                        w.set_array_string("runner.observation",
+                                                                           names("q:k", 27));
+                                                      })}},
+                            calib, ExportOptions{}, &model, &report, &error));
+  EXPECT_NE(error.find("disagree on runner.observation"), std::string::npos) << error;
 }
 
 }  // namespace

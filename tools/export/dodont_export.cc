@@ -1,5 +1,5 @@
-// dodont-export: float checkpoints to fixed-point model files (quantize), and random checkpoints of a
-// given architecture with calibration data (synth).
+// dodont-export: float checkpoints to fixed-point model files (quantize), and random checkpoints of
+// a given architecture with calibration data (synth).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
@@ -25,43 +25,71 @@ int main(int argc, char** argv) {
       "Examples:\n"
       "  dodont-export synth --graph policy --arch mlp:85-1024-1024-12 --skill-dim 2 --seed 1 \\\n"
       "      -o policy.ckpt --calib-out policy.calib\n"
-      "  dodont-export quantize policy.ckpt --calib policy.calib -o policy.ddnt --report report.json\n"
+      "  dodont-export quantize policy.ckpt --calib policy.calib -o policy.ddnt --report "
+      "report.json\n"
+      "  dodont-export quantize run/checkpoint.dodont safety.ckpt --calib run/calibration.dodont "
+      "\\\n"
+      "      --calib safety.calib --skills skills.json -o robot.ddnt\n"
       "  dodont-export synth --graph instruction --arch cnn:64x64x6:32-64-128-256:256-256-1 \\\n"
       "      -o scorer.ckpt --calib-out scorer.calib --calib-rows 64"};
   app.require_subcommand(1);
 
   ExportOptions options;
-  std::string checkpoint, calib_path, out, report_path;
+  std::vector<std::string> checkpoints, calib_paths;
+  std::string out, report_path, skills_path;
   bool force = false;
-  CLI::App* quantize = app.add_subcommand("quantize", "quantise every float graph of CHECKPOINT");
-  quantize->add_option("CHECKPOINT", checkpoint, "f32 checkpoint (dodont.kind = checkpoint)")->required();
-  quantize->add_option("--calib", calib_path, "calibration data (dodont.kind = calibration)")->required();
+  CLI::App* quantize = app.add_subcommand(
+      "quantize", "quantise every float graph of the checkpoints into one model file");
+  quantize
+      ->add_option("CHECKPOINT", checkpoints,
+                   "f32 checkpoints (dodont.kind = checkpoint), e.g. skills and safety scorer")
+      ->required();
+  quantize
+      ->add_option("--calib", calib_paths,
+                   "calibration data (dodont.kind = calibration), one file or one per checkpoint")
+      ->required();
   quantize->add_option("-o,--output", out, "deployable model file to write")->required();
   quantize->add_option("--report", report_path, "also write the accuracy report as JSON");
-  quantize->add_option("--percentile", options.quantize.percentile,
-                       "calibration range: percentile of |x| (100 = min/max)")
+  quantize
+      ->add_option("--percentile", options.quantize.percentile,
+                   "calibration range: percentile of |x| (100 = min/max)")
       ->check(CLI::Range(50.0, 100.0));
-  quantize->add_option("--headroom", options.quantize.headroom,
-                       "16x8: scales cover this multiple of the calibrated range (default 1.5)")
+  quantize
+      ->add_option("--headroom", options.quantize.headroom,
+                   "16x8: scales cover this multiple of the calibrated range (default 1.5)")
       ->check(CLI::Range(1.0, 16.0));
-  quantize->add_option("--max-action-error", options.max_action_error,
-                       "policy/controller: max |action error| as a fraction of the range (default 0.02)")
+  quantize
+      ->add_option(
+          "--max-action-error", options.max_action_error,
+          "policy/controller: max |action error| as a fraction of the range (default 0.02)")
       ->check(CLI::Range(0.0, 1.0));
-  quantize->add_option("--min-agreement", options.min_agreement,
-                       "safety/instruction: minimum fraction of agreeing decisions (default 0.99)")
+  quantize
+      ->add_option("--min-agreement", options.min_agreement,
+                   "safety/instruction: minimum fraction of agreeing decisions (default 0.99)")
+      ->check(CLI::Range(0.0, 1.0));
+  quantize->add_option("--skills", skills_path,
+                       "named skills for the robot host: JSON {\"name\": [z1, ...], ...}");
+  quantize
+      ->add_option("--safety-threshold", options.safety_threshold,
+                   "safety score below which the host's monitor falls back (default: the "
+                   "checkpoint's, else 0.5)")
       ->check(CLI::Range(0.0, 1.0));
   quantize->add_flag("--force", force, "write the model even when the accuracy check fails");
 
   SynthSpec spec;
   std::string calib_out;
-  CLI::App* synth = app.add_subcommand("synth", "write a random f32 checkpoint of a given architecture");
+  CLI::App* synth =
+      app.add_subcommand("synth", "write a random f32 checkpoint of a given architecture");
   synth->add_option("--graph", spec.graph, "policy, phi, instruction, safety or controller");
-  synth->add_option("--arch", spec.arch, "mlp:IN-H1-...-OUT or cnn:HxWxC:C1-...-Ck:F1-...-OUT")->required();
-  synth->add_option("--skill-dim", spec.skill_dim, "mlp: the last D inputs form a second input (the skill)");
+  synth->add_option("--arch", spec.arch, "mlp:IN-H1-...-OUT or cnn:HxWxC:C1-...-Ck:F1-...-OUT")
+      ->required();
+  synth->add_option("--skill-dim", spec.skill_dim,
+                    "mlp: the last D inputs form a second input (the skill)");
   synth->add_option("--seed", spec.seed, "random seed");
   synth->add_option("-o,--output", out, "checkpoint file to write")->required();
   synth->add_option("--calib-out", calib_out, "also write matching random calibration data");
-  synth->add_option("--calib-rows", spec.calib_rows, "calibration rows (default 512)")->check(CLI::Range(1u, 1u << 20));
+  synth->add_option("--calib-rows", spec.calib_rows, "calibration rows (default 512)")
+      ->check(CLI::Range(1u, 1u << 20));
 
   try {
     app.parse(argc, argv);
@@ -75,23 +103,38 @@ int main(int argc, char** argv) {
   if (synth->parsed()) {
     std::vector<uint8_t> bytes;
     CalibrationSet calib;
-    if (!synth_checkpoint(spec, &bytes, calib_out.empty() ? nullptr : &calib, &error)) return fail(error);
+    if (!synth_checkpoint(spec, &bytes, calib_out.empty() ? nullptr : &calib, &error))
+      return fail(error);
     if (!write_file_atomic(out, bytes, &error)) return fail(error);
     if (!calib_out.empty() && !write_calibration(calib_out, calib, &error)) return fail(error);
     std::printf("wrote %s (%zu bytes)%s\n", out.c_str(), bytes.size(),
                 calib_out.empty() ? "" : (" and " + calib_out).c_str());
     return 0;
   }
-  std::vector<uint64_t> storage;
-  size_t size = 0;
-  if (!read_file_aligned(checkpoint, &storage, &size, &error)) return fail(error);
-  const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
-  const std::vector<uint8_t> bytes(p, p + size);
+  std::vector<Checkpoint> inputs;
+  for (const std::string& path : checkpoints) {
+    std::vector<uint64_t> storage;
+    size_t size = 0;
+    if (!read_file_aligned(path, &storage, &size, &error)) return fail(error);
+    const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
+    inputs.push_back({path, std::vector<uint8_t>(p, p + size)});
+  }
   CalibrationSet calib;
-  if (!read_calibration(calib_path, &calib, &error)) return fail(error);
+  for (const std::string& path : calib_paths) {
+    CalibrationSet one;
+    if (!read_calibration(path, &one, &error)) return fail(error);
+    for (auto& [graph, rows] : one.graphs) {
+      if (!calib.graphs.emplace(graph, std::move(rows)).second) {
+        return fail(path + ": graph '" + graph + "' is calibrated by an earlier --calib file too");
+      }
+    }
+  }
+  if (!skills_path.empty() && !read_named_skills(skills_path, &options.skills, &error)) {
+    return fail(error);
+  }
   std::vector<uint8_t> model;
   Report report;
-  if (!export_model(bytes, calib, options, &model, &report, &error)) return fail(checkpoint + ": " + error);
+  if (!export_model(inputs, calib, options, &model, &report, &error)) return fail(error);
   std::fputs(report.to_table().c_str(), stdout);
   if (!report_path.empty()) {
     std::ofstream f(report_path);

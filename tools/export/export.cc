@@ -2,6 +2,8 @@
 // with its metadata and self-tests, then measure it against float on held-out rows.
 #include "export/export.h"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -9,6 +11,8 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
+
+#include "export/runner_metadata.h"
 
 namespace dodont::exporter {
 
@@ -23,7 +27,8 @@ struct AlignedModel {
     words.assign(bytes.size() / 8 + 1, 0);
     std::memcpy(words.data(), bytes.data(), bytes.size());
     Error err;
-    if (model_load(reinterpret_cast<const uint8_t*>(words.data()), bytes.size(), &model, &err) != Status::kOk) {
+    if (model_load(reinterpret_cast<const uint8_t*>(words.data()), bytes.size(), &model, &err) !=
+        Status::kOk) {
       *error = what + ": " + err.message;
       return false;
     }
@@ -37,17 +42,6 @@ bool reserved_key(const std::string& key) {
          key.find(".output") != std::string::npos;
 }
 
-double meta_f32_or(const Model& m, const char* key, double fallback) {
-  const uint32_t i = model_find_meta(m, key);
-  if (i == kNone) return fallback;
-  const MetaView v = model_meta(m, i);
-  if (v.type != static_cast<uint32_t>(MetaType::kF32)) return fallback;
-  const uint32_t bits = load_u32(v.value);
-  float f;
-  std::memcpy(&f, &bits, 4);
-  return f;
-}
-
 void set_io_metadata(ModelWriter& w, const QuantizedGraph& q, const FloatGraph& fg) {
   const GraphView& g = fg.graph();
   const auto put = [&](const std::string& key, uint32_t v) {
@@ -55,49 +49,132 @@ void set_io_metadata(ModelWriter& w, const QuantizedGraph& q, const FloatGraph& 
     w.set_array_f32(key + ".scale", std::vector<float>(vq.scale.begin(), vq.scale.end()));
     w.set_array_i32(key + ".zero_point", vq.zero_point);
   };
-  for (uint32_t i = 0; i < g.input_count; ++i) put(q.name + ".input" + std::to_string(i), g.inputs[i]);
-  for (uint32_t i = 0; i < g.output_count; ++i) put(q.name + ".output" + std::to_string(i), g.outputs[i]);
+  for (uint32_t i = 0; i < g.input_count; ++i)
+    put(q.name + ".input" + std::to_string(i), g.inputs[i]);
+  for (uint32_t i = 0; i < g.output_count; ++i)
+    put(q.name + ".output" + std::to_string(i), g.outputs[i]);
+}
+
+// dodont.train.* keys a deployable keeps (provenance); the rest (configuration text, optimiser
+// step counts, replay file names) only matter to the trainer.
+bool kept_training_key(const std::string& key) {
+  return key == "dodont.train.env" || key == "dodont.train.variant" || key == "dodont.train.seed" ||
+         key == "dodont.train.epoch" || key == "dodont.train.skill_dim";
+}
+
+// Keys two checkpoints must agree on: what the robot host reads, and the robot trained on.
+bool must_agree(const std::string& key) {
+  return key.rfind("runner.", 0) == 0 || key == "dodont.train.env";
+}
+
+struct MetaEntry {
+  uint32_t type;
+  std::vector<uint8_t> raw;
+  std::string source;
+};
+
+std::string hex32(uint32_t v) {
+  char b[9];
+  std::snprintf(b, sizeof b, "%08x", v);
+  return b;
 }
 
 }  // namespace
 
-bool export_model(const std::vector<uint8_t>& checkpoint_bytes, const CalibrationSet& calib,
+bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationSet& calib,
                   const ExportOptions& options, std::vector<uint8_t>* model_bytes, Report* report,
                   std::string* error) {
-  AlignedModel ckpt;
-  if (!ckpt.load(checkpoint_bytes, error, "checkpoint")) return false;
-  const Model& m = ckpt.model;
-  const char* kind = nullptr;
-  uint32_t kind_bytes = 0;
-  if (!model_meta_string(m, "dodont.kind", &kind, &kind_bytes) || std::string(kind, kind_bytes) != "checkpoint") {
-    *error = "checkpoint: dodont.kind is not \"checkpoint\" (already exported, or not a checkpoint)";
+  if (checkpoints.empty()) {
+    *error = "no checkpoint given";
     return false;
   }
-  std::vector<uint32_t> graphs;
-  for (uint32_t g = 0; g < m.graph_count; ++g) {
-    if (model_graph(m, g).flags & kGraphFlagFloat) graphs.push_back(g);
+  std::vector<AlignedModel> ckpts(checkpoints.size());
+  std::vector<std::pair<size_t, uint32_t>> graphs;  // (checkpoint, graph index)
+  std::map<std::string, MetaEntry> meta;
+  std::vector<std::string> crcs;
+  for (size_t c = 0; c < checkpoints.size(); ++c) {
+    const std::string& name = checkpoints[c].name;
+    if (!ckpts[c].load(checkpoints[c].bytes, error, name)) return false;
+    const Model& m = ckpts[c].model;
+    const char* kind = nullptr;
+    uint32_t kind_bytes = 0;
+    if (!model_meta_string(m, "dodont.kind", &kind, &kind_bytes) ||
+        std::string(kind, kind_bytes) != "checkpoint") {
+      *error = name + ": dodont.kind is not \"checkpoint\" (already exported, or not a checkpoint)";
+      return false;
+    }
+    for (uint32_t g = 0; g < m.graph_count; ++g) {
+      if (!(model_graph(m, g).flags & kGraphFlagFloat)) continue;
+      const std::string gname = model_graph(m, g).name;
+      for (const auto& [oc, og] : graphs) {
+        if (gname == model_graph(ckpts[oc].model, og).name) {
+          *error = name + ": graph '" + gname + "' is also in " + checkpoints[oc].name;
+          return false;
+        }
+      }
+      graphs.emplace_back(c, g);
+    }
+    for (uint32_t i = 0; i < m.metadata_count; ++i) {  // carry the checkpoint's own metadata over
+      const MetaView v = model_meta(m, i);
+      const std::string key(reinterpret_cast<const char*>(v.key), v.key_bytes);
+      if (reserved_key(key) || (key.rfind("dodont.train.", 0) == 0 && !kept_training_key(key))) {
+        continue;
+      }
+      MetaEntry e{v.type, std::vector<uint8_t>(v.raw, v.raw + v.raw_bytes), name};
+      const auto [it, fresh] = meta.emplace(key, e);
+      if (!fresh && must_agree(key) && (it->second.type != e.type || it->second.raw != e.raw)) {
+        *error = name + " and " + it->second.source + " disagree on " + key;
+        return false;
+      }
+    }
+    crcs.push_back(hex32(load_u32(m.file + header::kCrc32c)));
   }
   if (graphs.empty()) {
-    *error = "checkpoint: no float graph to export";
+    *error = checkpoints[0].name + ": no float graph to export";
     return false;
   }
 
   ModelWriter w;
-  for (uint32_t i = 0; i < m.metadata_count; ++i) {  // carry the checkpoint's own metadata over
-    const MetaView v = model_meta(m, i);
-    const std::string key(reinterpret_cast<const char*>(v.key), v.key_bytes);
-    if (!reserved_key(key)) w.set_raw(key, v.type, v.raw, v.raw_bytes);
-  }
+  for (const auto& [key, e] : meta) w.set_raw(key, e.type, e.raw.data(), e.raw.size());
   w.set_string("dodont.kind", "deployable");
   w.set_string("dodont.producer", kExporterVersion);
   w.set_string("dodont.exporter", kExporterVersion);
-  w.set_u32("dodont.source_checkpoint_crc32c", load_u32(m.file + header::kCrc32c));
+  w.set_array_string("dodont.source_checkpoint_crc32c", crcs);
+  if (!options.skills.names.empty()) {
+    w.set_array_string("runner.skill_names", options.skills.names);
+    w.set_array_f32("runner.skills", options.skills.values);
+  }
+  // The decision threshold: the user's, else the checkpoints' (runner.safety_threshold, or the
+  // scorer's own dodont.safety_threshold), else the runner's default; written out whenever a
+  // decision graph is exported, so the host and this report use the same number.
+  double threshold = 0.5;
+  bool has_threshold = false;
+  for (const char* key : {"runner.safety_threshold", "dodont.safety_threshold"}) {
+    const auto it = meta.find(key);
+    if (has_threshold || it == meta.end() ||
+        it->second.type != static_cast<uint32_t>(MetaType::kF32)) {
+      continue;
+    }
+    float f;
+    std::memcpy(&f, it->second.raw.data(), 4);
+    threshold = f;
+    has_threshold = true;
+  }
+  if (options.safety_threshold >= 0) threshold = options.safety_threshold;
+  bool has_decision_graph = false;
+  for (const auto& [c, g] : graphs) {
+    const std::string gname = model_graph(ckpts[c].model, g).name;
+    has_decision_graph = has_decision_graph || gname == "safety" || gname == "instruction";
+  }
+  if (has_decision_graph || options.safety_threshold >= 0) {
+    w.set_f32("runner.safety_threshold", static_cast<float>(threshold));
+  }
 
   std::vector<FloatGraph> fgs(graphs.size());
   std::vector<QuantizedGraph> qs(graphs.size());
   std::vector<InputRows> held(graphs.size());
   for (size_t i = 0; i < graphs.size(); ++i) {
-    if (!fgs[i].init(m, graphs[i], error)) return false;
+    if (!fgs[i].init(ckpts[graphs[i].first].model, graphs[i].second, error)) return false;
     const std::string name = fgs[i].graph().name;
     const auto it = calib.graphs.find(name);
     if (it == calib.graphs.end() || it->second.empty()) {
@@ -105,7 +182,8 @@ bool export_model(const std::vector<uint8_t>& checkpoint_bytes, const Calibratio
       return false;
     }
     const InputRows& rows = it->second;
-    size_t n_held = static_cast<size_t>(std::ceil(static_cast<double>(rows.size()) * options.held_out_fraction));
+    size_t n_held = static_cast<size_t>(
+        std::ceil(static_cast<double>(rows.size()) * options.held_out_fraction));
     n_held = std::clamp<size_t>(n_held, 1, rows.size());
     const size_t n_cal = rows.size() > n_held ? rows.size() - n_held : rows.size();
     const InputRows cal(rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(n_cal));
@@ -118,11 +196,17 @@ bool export_model(const std::vector<uint8_t>& checkpoint_bytes, const Calibratio
   // accuracy on held-out rows: every layer, dequantised, against float
   AlignedModel dep;
   if (!dep.load(*model_bytes, error, "exported model")) return false;
+  if (!check_runner_metadata(dep.model, error)) {
+    *error = "runner metadata: " + *error;
+    return false;
+  }
   std::vector<uint64_t> arena_words(dep.model.arena_bytes / 8 + 16);
-  uint8_t* arena = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
+  uint8_t* arena =
+      reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
   State s;
   Error err;
-  if (state_init(dep.model, arena, dep.model.arena_bytes, KernelChoice::kAuto, &s, &err) != Status::kOk) {
+  if (state_init(dep.model, arena, dep.model.arena_bytes, KernelChoice::kAuto, &s, &err) !=
+      Status::kOk) {
     *error = err.message;
     return false;
   }
@@ -144,7 +228,7 @@ bool export_model(const std::vector<uint8_t>& checkpoint_bytes, const Calibratio
     const uint32_t out_v = fgv.outputs[0] - fgv.first_value;
     const bool is_action = q.name == "policy" || q.name == "controller";
     const bool is_decision = q.name == "safety" || q.name == "instruction";
-    gr.threshold = meta_f32_or(m, "dodont.safety_threshold", 0.5);
+    gr.threshold = threshold;
     double out_lo = 1e300, out_hi = -1e300;
     uint64_t agree = 0, decisions = 0;
     for (const auto& row : held[i]) {
@@ -163,7 +247,8 @@ bool export_model(const std::vector<uint8_t>& checkpoint_bytes, const Calibratio
         const void* data = value_data(dep.model, s, iv);
         const std::vector<double>& ref = fg.value(q.compare_to[v]);
         for (size_t e = 0; e < ref.size(); ++e) {
-          const int32_t qv = q.is16 ? static_cast<const int16_t*>(data)[e] : static_cast<const int8_t*>(data)[e];
+          const int32_t qv =
+              q.is16 ? static_cast<const int16_t*>(data)[e] : static_cast<const int8_t*>(data)[e];
           const double real = (qv - vq.zero_point[e]) * vq.scale[e];
           const double d = std::fabs(real - ref[e]);
           acc[v].max_abs_error = std::max(acc[v].max_abs_error, d);
@@ -188,19 +273,24 @@ bool export_model(const std::vector<uint8_t>& checkpoint_bytes, const Calibratio
       acc[v].mean_abs_error = count[v] ? sum_err[v] / count[v] : 0;
       gr.layers.push_back(acc[v]);
     }
-    std::sort(gr.layers.begin(), gr.layers.end(), [](const LayerAccuracy& a, const LayerAccuracy& b) {
-      return std::stoi(a.layer.substr(2)) < std::stoi(b.layer.substr(2));
-    });
+    std::sort(gr.layers.begin(), gr.layers.end(),
+              [](const LayerAccuracy& a, const LayerAccuracy& b) {
+                return std::stoi(a.layer.substr(2)) < std::stoi(b.layer.substr(2));
+              });
     if (is_action) {
       gr.check = "action";
       // a tanh output spans [-1, 1]; otherwise the float outputs' observed span
       const uint32_t producer_op = [&] {
+        const Model& fm = fg.model();
         for (uint32_t k = 0; k < fgv.op_count; ++k) {
-          if (model_op(m, fgv.first_op + k).output == fgv.outputs[0]) return model_op(m, fgv.first_op + k).op;
+          if (model_op(fm, fgv.first_op + k).output == fgv.outputs[0])
+            return model_op(fm, fgv.first_op + k).op;
         }
         return 0u;
       }();
-      gr.action_range = producer_op == static_cast<uint32_t>(OpType::kTanh) ? 2.0 : std::max(out_hi - out_lo, 1e-12);
+      gr.action_range = producer_op == static_cast<uint32_t>(OpType::kTanh)
+                            ? 2.0
+                            : std::max(out_hi - out_lo, 1e-12);
       gr.pass = gr.action_max_error <= options.max_action_error * gr.action_range;
     } else if (is_decision) {
       gr.check = "decision";
@@ -224,11 +314,14 @@ std::string Report::to_json() const {
     jg["held_out_rows"] = g.held_out_rows;
     jg["layers"] = nlohmann::ordered_json::array();
     for (const LayerAccuracy& l : g.layers) {
-      jg["layers"].push_back({{"layer", l.layer}, {"max_abs_error", l.max_abs_error},
-                              {"mean_abs_error", l.mean_abs_error}, {"float_abs_max", l.float_abs_max}});
+      jg["layers"].push_back({{"layer", l.layer},
+                              {"max_abs_error", l.max_abs_error},
+                              {"mean_abs_error", l.mean_abs_error},
+                              {"float_abs_max", l.float_abs_max}});
     }
     if (g.check == "action") {
-      jg["action"] = {{"range", g.action_range}, {"max_abs_error", g.action_max_error},
+      jg["action"] = {{"range", g.action_range},
+                      {"max_abs_error", g.action_max_error},
                       {"max_error_fraction", g.action_max_error / g.action_range}};
     } else if (g.check == "decision") {
       jg["decision"] = {{"threshold", g.threshold}, {"agreement", g.agreement}};
@@ -245,17 +338,20 @@ std::string Report::to_table() const {
   for (const GraphReport& g : graphs) {
     o << "graph '" << g.graph << "' (" << g.mode << ", " << g.held_out_rows << " held-out rows)\n";
     o << "  " << std::left << std::setw(24) << "layer" << std::right << std::setw(12) << "max|err|"
-      << std::setw(12) << "mean|err|" << std::setw(12) << "max|float|" << "\n";
+      << std::setw(12) << "mean|err|" << std::setw(12) << "max|float|"
+      << "\n";
     for (const LayerAccuracy& l : g.layers) {
-      o << "  " << std::left << std::setw(24) << l.layer << std::right << std::setw(12) << l.max_abs_error
-        << std::setw(12) << l.mean_abs_error << std::setw(12) << l.float_abs_max << "\n";
+      o << "  " << std::left << std::setw(24) << l.layer << std::right << std::setw(12)
+        << l.max_abs_error << std::setw(12) << l.mean_abs_error << std::setw(12) << l.float_abs_max
+        << "\n";
     }
     if (g.check == "action") {
       o << "  action error: max " << g.action_max_error << " of range " << g.action_range << " = "
-        << 100.0 * g.action_max_error / g.action_range << " % -> " << (g.pass ? "pass" : "FAIL") << "\n";
+        << 100.0 * g.action_max_error / g.action_range << " % -> " << (g.pass ? "pass" : "FAIL")
+        << "\n";
     } else if (g.check == "decision") {
-      o << "  decisions at threshold " << g.threshold << ": " << 100.0 * g.agreement << " % agree -> "
-        << (g.pass ? "pass" : "FAIL") << "\n";
+      o << "  decisions at threshold " << g.threshold << ": " << 100.0 * g.agreement
+        << " % agree -> " << (g.pass ? "pass" : "FAIL") << "\n";
     }
   }
   o << "accuracy: " << (pass ? "pass" : "FAIL") << "\n";

@@ -1,5 +1,5 @@
-// The exporter: an f32 checkpoint and calibration data in, one deployable fixed-point model file and
-// an accuracy report out.
+// The exporter: an f32 checkpoint and calibration data in, one deployable fixed-point model file
+// and an accuracy report out.
 #pragma once
 
 #include <cstdint>
@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "export/quantize.h"
+#include "export/runner_metadata.h"
 
 namespace dodont::exporter {
 
@@ -17,6 +18,15 @@ struct ExportOptions {
   double max_action_error = 0.02;  // policy/controller: max |Δa| as a fraction of the action range
   double min_agreement = 0.99;     // safety/instruction: decisions that agree at the threshold
   double held_out_fraction = 0.2;  // of the calibration rows, kept for the report and self-tests
+  double safety_threshold = -1;    // >= 0: runner.safety_threshold (and the report's), else taken
+                                   // from the checkpoints (default 0.5)
+  NamedSkills skills;              // non-empty: runner.skill_names / runner.skills
+};
+
+// One input checkpoint; name (its file name) prefixes messages about it.
+struct Checkpoint {
+  std::string name;
+  std::vector<uint8_t> bytes;
 };
 
 // Accuracy of one layer (a value written by an op) against float, on held-out rows, in real units.
@@ -42,9 +52,12 @@ struct Report {
   std::string to_table() const;
 };
 
-// Quantises every float graph of the checkpoint. Returns false with one line when an input is bad;
-// a model that fails the accuracy thresholds is still returned (report.pass says so).
-bool export_model(const std::vector<uint8_t>& checkpoint, const CalibrationSet& calib,
+// Quantises every float graph of the checkpoints (a graph name may appear in one of them only)
+// into one deployable, carrying their metadata (runner.* keys and the robot trained on must
+// agree; dodont.train.* is cut to provenance) and checking the runner.* keys against the graphs.
+// Returns false with one line when an input is bad; a model that fails the accuracy thresholds
+// is still returned (report.pass says so).
+bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationSet& calib,
                   const ExportOptions& options, std::vector<uint8_t>* model, Report* report,
                   std::string* error);
 

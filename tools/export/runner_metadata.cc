@@ -1,0 +1,285 @@
+// Checks of the runner.* keys against the graphs of a deployable (the runner's own rules,
+// firmware_host/runner/runner.cc, applied before the file reaches a robot).
+#include "export/runner_metadata.h"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "dodont/metadata.h"
+
+namespace dodont::exporter {
+namespace {
+
+struct Checker {
+  const Model& m;
+  std::string* error;
+
+  bool fail(const std::string& message) {
+    *error = message;
+    return false;
+  }
+  // Absent: false with *error empty; present with another type: false with *error set.
+  bool strings(const char* key, std::vector<std::string>* out) {
+    return metadata::read_strings(m, key, out, error);
+  }
+  bool numbers(const char* key, std::vector<double>* out) {
+    return metadata::read_numbers(m, key, out, error);
+  }
+  bool integer(const char* key, int64_t* out) { return metadata::read_int(m, key, out, error); }
+  bool real(const char* key, double* out) { return metadata::read_real(m, key, out, error); }
+
+  uint32_t graph(const char* name) { return model_find_graph(m, name); }
+  uint64_t elements(uint32_t g, bool input, uint32_t i) {
+    const GraphView v = model_graph(m, g);
+    return model_value(m, input ? v.inputs[i] : v.outputs[i]).elements;
+  }
+};
+
+std::string num(uint64_t v) {
+  return std::to_string(v);
+}
+
+bool seen_name(const std::vector<std::string>& names, const std::string& n) {
+  for (const auto& x : names) {
+    if (x == n) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool check_runner_metadata(const Model& m, std::string* error) {
+  error->clear();
+  Checker c{m, error};
+  const uint32_t policy = c.graph("policy"), phi = c.graph("phi"), safety = c.graph("safety"),
+                 controller = c.graph("controller");
+
+  std::vector<std::string> obs, units;
+  const bool has_obs = c.strings("runner.observation", &obs);
+  if (!error->empty()) return false;
+  if (has_obs) {
+    if (obs.empty()) return c.fail("runner.observation is empty");
+    for (size_t k = 0; k < obs.size(); ++k) {
+      const size_t colon = obs[k].find(':');
+      if (colon == 0 || colon == std::string::npos || colon + 1 == obs[k].size()) {
+        return c.fail("runner.observation[" + num(k) + "] '" + obs[k] +
+                      "': expected KIND:NAME (q:JOINT, qd:JOINT, tau:JOINT, ...)");
+      }
+    }
+  }
+  if (c.strings("runner.observation_unit", &units)) {
+    if (!has_obs) return c.fail("runner.observation_unit without runner.observation");
+    if (units.size() != obs.size()) {
+      return c.fail("runner.observation_unit has " + num(units.size()) + " entries, " +
+                    "runner.observation " + num(obs.size()));
+    }
+  }
+  if (!error->empty()) return false;
+
+  int64_t skill_dim = -1;
+  if (c.integer("runner.skill_dim", &skill_dim) && (skill_dim < 1 || skill_dim > 64)) {
+    return c.fail("runner.skill_dim " + std::to_string(skill_dim) + " outside 1..64");
+  }
+  if (!error->empty()) return false;
+
+  // policy: (obs, z) as two inputs, or one obs ++ z input
+  uint64_t actions = 0;
+  if (policy != format::kNone) {
+    const GraphView g = model_graph(m, policy);
+    const uint64_t in0 = c.elements(policy, true, 0);
+    const uint64_t z = g.input_count == 2 ? c.elements(policy, true, 1)
+                       : skill_dim > 0    ? static_cast<uint64_t>(skill_dim)
+                                          : 0;
+    if (g.input_count == 2 && skill_dim > 0 && z != static_cast<uint64_t>(skill_dim)) {
+      return c.fail("runner.skill_dim is " + std::to_string(skill_dim) +
+                    ", the policy's skill input has " + num(z) + " elements");
+    }
+    if (has_obs && z > 0) {
+      const uint64_t want = g.input_count == 2 ? obs.size() : obs.size() + z;
+      if (in0 != want) {
+        return c.fail("runner.observation names " + num(obs.size()) +
+                      " elements, policy.input0 has " + num(in0) +
+                      (g.input_count == 2 ? "" : " (observation then " + num(z) + " skill)"));
+      }
+    }
+    actions = c.elements(policy, false, 0);
+    if (skill_dim < 0 && z > 0) skill_dim = static_cast<int64_t>(z);  // for the named skills
+  }
+  if (has_obs && phi != format::kNone && c.elements(phi, true, 0) != obs.size()) {
+    return c.fail("runner.observation names " + num(obs.size()) + " elements, phi.input0 has " +
+                  num(c.elements(phi, true, 0)));
+  }
+  if (has_obs && safety != format::kNone) {
+    const GraphView g = model_graph(m, safety);
+    const bool ok = g.input_count == 1 ? c.elements(safety, true, 0) == 2 * obs.size()
+                                       : c.elements(safety, true, 0) == obs.size() &&
+                                             c.elements(safety, true, 1) == obs.size();
+    if (!ok) {
+      return c.fail("safety graph does not score (s, s') over the " + num(obs.size()) +
+                    " observation elements runner.observation names");
+    }
+  }
+  if (controller != format::kNone && skill_dim > 0 &&
+      c.elements(controller, false, 0) != static_cast<uint64_t>(skill_dim)) {
+    return c.fail("controller.output0 has " + num(c.elements(controller, false, 0)) +
+                  " elements, runner.skill_dim is " + std::to_string(skill_dim));
+  }
+
+  // actions
+  std::vector<std::string> action, mode_v;
+  const bool has_action = c.strings("runner.action", &action);
+  if (!error->empty()) return false;
+  if (has_action && policy != format::kNone && action.size() != actions) {
+    return c.fail("runner.action names " + num(action.size()) + " joints, policy.output0 has " +
+                  num(actions) + " actions");
+  }
+  std::string mode = "position";
+  if (c.strings("runner.action_mode", &mode_v)) mode = mode_v.empty() ? "" : mode_v[0];
+  if (!error->empty()) return false;
+  if (mode != "position" && mode != "torque") {
+    return c.fail("runner.action_mode '" + mode + "': expected position or torque");
+  }
+  const std::string unit = mode == "torque" ? "_nm" : "_rad",
+                    other = mode == "torque" ? "_rad" : "_nm";
+  for (const char* what : {"runner.action_offset", "runner.action_scale"}) {
+    std::vector<double> v;
+    if (c.numbers((what + other).c_str(), &v)) {
+      return c.fail(std::string(what) + other + " given, but runner.action_mode is " + mode);
+    }
+    if (!error->empty()) return false;
+    const bool present = c.numbers((what + unit).c_str(), &v);
+    if (!error->empty()) return false;
+    if (!present) {
+      if (mode == "torque")
+        return c.fail(std::string("runner.action_mode torque needs ") + what + unit);
+      continue;
+    }
+    const uint64_t n = has_action ? action.size() : actions;
+    if (n > 0 && v.size() != n) {
+      return c.fail(std::string(what) + unit + " has " + num(v.size()) + " entries for " + num(n) +
+                    " actions");
+    }
+    for (double x : v) {
+      if (!std::isfinite(x) || (std::string(what) == "runner.action_scale" && x == 0)) {
+        return c.fail(std::string(what) + unit + " has a " +
+                      (std::isfinite(x) ? "zero" : "non-finite") + " entry");
+      }
+    }
+  }
+
+  int64_t period = 0;
+  if (c.integer("runner.period_ns", &period) && (period < 100'000 || period > 1'000'000'000)) {
+    return c.fail("runner.period_ns " + std::to_string(period) + " outside [100 us, 1 s]");
+  }
+  if (!error->empty()) return false;
+
+  // named skills
+  std::vector<std::string> names;
+  std::vector<double> table;
+  const bool has_names = c.strings("runner.skill_names", &names);
+  if (!error->empty()) return false;
+  const bool has_table = c.numbers("runner.skills", &table);
+  if (!error->empty()) return false;
+  if (has_names != has_table) return c.fail("runner.skill_names and runner.skills come together");
+  if (has_names) {
+    std::set<std::string> seen;
+    for (const auto& n : names) {
+      if (n.empty() || !seen.insert(n).second)
+        return c.fail("runner.skill_names: empty or repeated name '" + n + "'");
+    }
+    if (skill_dim < 1) {
+      return c.fail(
+          "runner.skills needs the skill dimension: runner.skill_dim or a policy (obs, z)");
+    }
+    if (table.size() != names.size() * static_cast<size_t>(skill_dim)) {
+      return c.fail("runner.skills has " + num(table.size()) + " values, " + num(names.size()) +
+                    " skills x " + std::to_string(skill_dim) + " expected");
+    }
+    for (double x : table) {
+      if (!std::isfinite(x)) return c.fail("runner.skills has a non-finite value");
+    }
+  }
+
+  // safety monitor
+  double threshold = 0.5, recover = 0.6;
+  const bool has_threshold = c.real("runner.safety_threshold", &threshold);
+  if (!error->empty()) return false;
+  if (has_threshold && !(threshold >= 0 && threshold <= 1)) {
+    return c.fail("runner.safety_threshold " + std::to_string(threshold) + " outside [0, 1]");
+  }
+  if (!c.real("runner.safety_recover", &recover)) {
+    if (!error->empty()) return false;
+    recover = threshold + 0.1;
+  }
+  if (!(recover >= threshold))
+    return c.fail("runner.safety_recover is below runner.safety_threshold");
+  int64_t window = 10;
+  if (c.integer("runner.safety_window", &window) && (window < 1 || window > 256)) {
+    return c.fail("runner.safety_window " + std::to_string(window) + " outside 1..256");
+  }
+  if (!error->empty()) return false;
+  std::vector<std::string> fallback;
+  if (c.strings("runner.safety_fallback", &fallback)) {
+    const std::string f = fallback.empty() ? "" : fallback[0];
+    if (f != "damp" && !seen_name(names, f)) {
+      return c.fail("runner.safety_fallback '" + f + "' is neither damp nor a named skill");
+    }
+  }
+  if (!error->empty()) return false;
+
+  std::vector<double> goal;
+  if (c.numbers("runner.goal_indices", &goal)) {
+    for (double g : goal) {
+      if (g < 0 || (has_obs && g >= static_cast<double>(obs.size())) || g != std::floor(g)) {
+        return c.fail("runner.goal_indices: " + std::to_string(g) + " is not an observation index");
+      }
+    }
+  }
+  if (!error->empty()) return false;
+  int64_t interval = 50;
+  if (c.integer("runner.controller_interval", &interval) && (interval < 1 || interval > 100000)) {
+    return c.fail("runner.controller_interval " + std::to_string(interval) + " outside 1..100000");
+  }
+  return error->empty();
+}
+
+bool read_named_skills(const std::string& path, NamedSkills* out, std::string* error) {
+  std::ifstream f(path);
+  if (!f) {
+    *error = path + ": cannot open";
+    return false;
+  }
+  nlohmann::ordered_json j;
+  try {
+    f >> j;
+  } catch (const nlohmann::ordered_json::exception& e) {
+    *error = path + ": not JSON (" + std::string(e.what()) + ")";
+    return false;
+  }
+  if (!j.is_object() || j.empty()) {
+    *error = path + ": expected an object of named skills, {\"name\": [z1, z2, ...], ...}";
+    return false;
+  }
+  *out = NamedSkills{};
+  for (const auto& [name, z] : j.items()) {
+    if (!z.is_array() || z.empty() || (out->dim && static_cast<int>(z.size()) != out->dim)) {
+      *error = path + ": skill '" + name +
+               "' must be a non-empty array of numbers, as long as the others";
+      return false;
+    }
+    out->dim = static_cast<int>(z.size());
+    for (const auto& x : z) {
+      if (!x.is_number() || !std::isfinite(x.get<double>())) {
+        *error = path + ": skill '" + name + "' has a value that is not a finite number";
+        return false;
+      }
+      out->values.push_back(x.get<float>());
+    }
+    out->names.push_back(name);
+  }
+  return true;
+}
+
+}  // namespace dodont::exporter
