@@ -9,6 +9,10 @@ namespace dodont::apps {
 void register_skills_command(CLI::App& app);
 // `eval`: coverage, safe coverage and task returns of a skills checkpoint (eval_command.cc).
 void register_eval_command(CLI::App& app);
+// `expert`: plain SAC on a task reward (expert_command.cc).
+void register_expert_command(CLI::App& app);
+// `controller`: the hierarchical goal controller over a skills checkpoint (controller_command.cc).
+void register_controller_command(CLI::App& app);
 // `instruction`: the instruction network on Do / Don't videos; `distill`: the state scorer
 // (instruction_command.cc).
 void register_instruction_command(CLI::App& app);

@@ -17,10 +17,14 @@ void on_signal(int) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"dodont-train: train DoDont's networks (skills, eval, instruction, distill)"};
+  CLI::App app{
+      "dodont-train: train DoDont's networks (skills, eval, expert, controller, instruction, "
+      "distill)"};
   app.require_subcommand(1);
   dodont::apps::register_skills_command(app);
   dodont::apps::register_eval_command(app);
+  dodont::apps::register_expert_command(app);
+  dodont::apps::register_controller_command(app);
   dodont::apps::register_instruction_command(app);
   dodont::apps::register_distill_command(app);
   std::signal(SIGINT, on_signal);

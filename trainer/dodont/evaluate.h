@@ -32,10 +32,15 @@ struct EvalResult {
   std::vector<TaskResult> tasks;
   // Positions (x, y) per trajectory, episode_steps + 1 points each.
   std::vector<std::vector<envs::Position>> paths;
+  // The skill of each trajectory (skill policies only) and its reset seed.
+  std::vector<std::vector<float>> skills;
+  std::vector<uint64_t> reset_seeds;
 };
 
 // The bin size used for a robot (see above).
 double coverage_bin_size(envs::Robot robot);
+// The reset seed of evaluation trajectory i.
+uint64_t eval_reset_seed(uint64_t seed, int i);
 // Coverage counts of a set of paths.
 void count_coverage(envs::Robot robot, HazardSide hazard, EvalResult* r);
 
@@ -50,9 +55,8 @@ EvalResult evaluate_random(envs::Robot robot, HazardSide hazard, int trajectorie
 EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int trajectories,
                                uint64_t seed);
 
-// Writes "trajectory,step,x,y" rows; and a PNG plot of the paths (false if it cannot write).
+// Writes "trajectory,step,x,y" rows (PNG plots: dodont/plots.h).
 void write_paths_csv(const std::string& path, const EvalResult& r);
-void write_paths_png(const std::string& path, const EvalResult& r, HazardSide hazard);
 // One JSON object with the figures (no paths).
 std::string to_json(const EvalResult& r);
 

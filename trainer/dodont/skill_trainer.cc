@@ -10,6 +10,8 @@
 #include <stdexcept>
 
 #include "dodont/checkpoint_io.h"
+#include "dodont/config_values.h"
+#include "dodont/evaluate.h"
 #include "envs/env.h"
 #include "nn/checkpoint.h"
 #include "nn/matmul.h"
@@ -22,37 +24,6 @@ using nn::Index;
 
 [[noreturn]] void fail(const std::string& msg) {
   throw std::runtime_error(msg);
-}
-
-int64_t parse_int(const std::string& key, const std::string& v) {
-  size_t used = 0;
-  long long x = 0;
-  try {
-    x = std::stoll(v, &used);
-  } catch (...) {
-    used = 0;
-  }
-  if (used == 0 || used != v.size()) fail(key + ": '" + v + "' is not an integer");
-  return x;
-}
-
-double parse_double(const std::string& key, const std::string& v) {
-  size_t used = 0;
-  double x = 0;
-  try {
-    x = std::stod(v, &used);
-  } catch (...) {
-    used = 0;
-  }
-  if (used == 0 || used != v.size() || !std::isfinite(x))
-    fail(key + ": '" + v + "' is not a number");
-  return x;
-}
-
-int positive_int(const std::string& key, const std::string& v) {
-  const int64_t x = parse_int(key, v);
-  if (x < 1 || x > (1 << 30)) fail(key + ": " + v + " is out of range [1, 2^30]");
-  return static_cast<int>(x);
 }
 
 // Per-(seed, epoch, episode) streams, so a resumed run draws what an uninterrupted one would.
@@ -110,6 +81,8 @@ void apply_config_value(const std::string& key, const std::string& value, Skills
     c->dodont.variant = *v;
   } else if (key == "checkpoint_every")
     c->checkpoint_every = positive_int(key, value);
+  else if (key == "eval_every")
+    c->eval_every = positive_int(key, value);
   else if (key == "calibration_rows")
     c->calibration_rows = positive_int(key, value);
   else if (key == "threads") {
@@ -155,7 +128,8 @@ std::string describe(const SkillsConfig& c) {
     << "\nbuffer_capacity = " << m.buffer_capacity << "\nmin_buffer_size = " << m.min_buffer_size
     << "\ngamma = " << m.sac.gamma << "\ntau = " << m.sac.tau << "\nalpha0 = " << m.sac.alpha0
     << "\ntarget_entropy_per_action_dim = " << m.sac.target_entropy_per_action_dim
-    << "\nthreads = " << c.threads << "\ncheckpoint_every = " << c.checkpoint_every << "\n";
+    << "\nthreads = " << c.threads << "\ncheckpoint_every = " << c.checkpoint_every
+    << "\neval_every = " << c.eval_every << "\n";
   return s.str();
 }
 
@@ -226,8 +200,9 @@ class Job {
               << ",\"alpha\":" << rounded(metra_.sac.alpha())
               << ",\"entropy\":" << rounded(s.sac.entropy)
               << ",\"mean_p_hat\":" << rounded(score_sum / (episodes * env_.spec().episode_steps))
-              << ",\"mean_abs_final_x\":" << rounded(x_abs / episodes)
-              << ",\"seconds\":" << rounded(secs) << "}\n";
+              << ",\"mean_abs_final_x\":" << rounded(x_abs / episodes);
+      if (epoch % c_.eval_every == 0 || epoch == c_.epochs) write_eval(metrics);
+      metrics << ",\"seconds\":" << rounded(secs) << "}\n";
       metrics.flush();
       if (!o_.quiet) {
         std::fprintf(stderr,
@@ -248,6 +223,16 @@ class Job {
   }
 
  private:
+  // The coverage curve: 48 deterministic trajectories with a fixed seed (no training stream is
+  // drawn from, so resumed runs stay bit-identical).
+  void write_eval(std::ofstream& metrics) {
+    nn::Sequential policy = metra_.sac.deterministic_policy();
+    const EvalResult r = evaluate_policy(c_.robot, policy, d_, HazardSide::kNone, 48, c_.seed);
+    metrics << ",\"eval_coverage\":" << r.coverage;
+    for (const TaskResult& t : r.tasks)
+      metrics << ",\"eval_best_" << t.name << "\":" << rounded(t.best_return);
+  }
+
   void collect(int64_t epoch, int e, nn::Rng& rng, double* score_sum, double* x_abs) {
     float z[64];
     metra::sample_skill(rng, z, d_);

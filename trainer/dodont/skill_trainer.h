@@ -6,7 +6,9 @@
 //                       optimiser moment and scalar needed to resume as `train/...` tensors;
 //   replay.dodont       the replay buffer (tensors `train/replay/...`), written with it;
 //   calibration.dodont  `calib/policy/in0` rows concat(obs, z), `calib/phi/in0` rows obs;
-//   metrics.jsonl       one JSON object per epoch.
+//   metrics.jsonl       one JSON object per epoch; every eval_every epochs it also holds
+//                       eval_coverage and eval_best_TASK (best zero-shot return) of 48
+//                       deterministic trajectories (dodont::evaluate_policy).
 #pragma once
 
 #include <cstdint>
@@ -25,6 +27,7 @@ struct SkillsConfig {
   int threads = 1;
   int checkpoint_every = 50;    // epochs between checkpoints (and one at the end)
   int calibration_rows = 2000;  // transitions kept for the exporter's calibration file
+  int eval_every = 50;          // epochs between the 48-trajectory evaluations in the metrics
   std::string instruction;      // scorer checkpoint ("" = none: p_hat = 1)
   metra::MetraConfig metra;
   DodontConfig dodont;

@@ -1,0 +1,215 @@
+// The task expert (plain SAC on a task reward), zero-shot goal reaching, the goal controller and
+// the evaluation plots, on the point mass.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "dodont/checkpoint_io.h"
+#include "dodont/expert.h"
+#include "dodont/goals.h"
+#include "dodont/plots.h"
+#include "dodont/skill_trainer.h"
+#include "nn/checkpoint.h"
+#include "nn/linear.h"
+
+namespace dodont::dodont {
+namespace {
+
+namespace fs = std::filesystem;
+using envs::Robot;
+
+fs::path fresh_dir(const char* name) {
+  const fs::path p = fs::temp_directory_path() / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+// A point-mass "skill policy" that pushes along z: action = z (input [x, y, vx, vy, z1, z2]).
+nn::Sequential push_along_z() {
+  nn::Sequential p;
+  auto& l = p.emplace<nn::Linear>(6, 2);
+  l.weight.setZero();
+  l.bias.setZero();
+  l.weight(0, 4) = l.weight(1, 5) = 1;
+  return p;
+}
+
+// phi(s) = (x, y): the temporal distance of a unit-speed point mass, up to scale.
+nn::Sequential position_phi() {
+  nn::Sequential p;
+  auto& l = p.emplace<nn::Linear>(4, 2);
+  l.weight.setZero();
+  l.bias.setZero();
+  l.weight(0, 0) = l.weight(1, 1) = 1;
+  return p;
+}
+
+TEST(Expert, SacLearnsPointMassMoveRightAndWritesPolicy) {
+  const fs::path dir = fresh_dir("dodont_expert_test");
+  ExpertConfig c;
+  c.robot = Robot::kPointMass;
+  c.task = envs::Task::kPointMassMoveRight;
+  c.sac.steps = 1500;
+  c.sac.warmup = 500;
+  c.sac.eval_every = 500;
+  c.sac.sac.hidden_width = 64;
+  c.sac.seed = 3;
+  const double ret = run_expert(c, {.out_dir = dir.string(), .quiet = true});
+  // Full speed to the right earns at most 2 per env step over 200 steps; random actions ~10.
+  EXPECT_GT(ret, 200.0);
+  LoadedFile f;
+  load_file((dir / "checkpoint.dodont").string(), &f);
+  EXPECT_EQ(meta_string(f.model, "dodont.train.task"), "move_right");
+  EXPECT_EQ(meta_i64(f.model, "dodont.train.steps"), 1500);
+  nn::Sequential policy;
+  std::string error;
+  ASSERT_TRUE(nn::read_sequential(f.model, "policy", &policy, &error)) << error;
+  EXPECT_EQ(policy.in_features(), 4);  // a task expert takes the observation only
+  EXPECT_EQ(policy.out_features(), 2);
+  EXPECT_TRUE(fs::exists(dir / "metrics.jsonl"));
+  // A task of another robot is refused.
+  c.task = envs::Task::kCheetahRun;
+  EXPECT_THROW(run_expert(c, {.out_dir = dir.string(), .quiet = true}), std::runtime_error);
+}
+
+TEST(Goals, TasksAsInMetraGoalTasks) {
+  EXPECT_EQ(goal_task(Robot::kCheetah).dims, 1);
+  EXPECT_EQ(goal_task(Robot::kCheetah).range, 10.0);
+  EXPECT_EQ(goal_task(Robot::kQuadruped).range, 7.5);
+  EXPECT_EQ(goal_task(Robot::kQuadruped).radius, 3.0);
+  nn::Rng rng(1);
+  for (int i = 0; i < 100; ++i) {
+    const auto g = sample_goal(goal_task(Robot::kCheetah), rng);
+    EXPECT_LE(std::abs(g[0]), 10.0);
+    EXPECT_EQ(g[1], 0.0);
+  }
+}
+
+TEST(Goals, ZeroShotReachesGoalsWithATemporalDistancePhi) {
+  nn::Sequential policy = push_along_z(), phi = position_phi();
+  const GoalResult r = evaluate_zero_shot_goals(Robot::kPointMass, policy, phi, 16, 5);
+  EXPECT_EQ(r.goals, 16);
+  // z = normalise(phi(g) - phi(s)) steers straight at the goal.
+  EXPECT_GE(r.success_rate, 0.9);
+  EXPECT_LT(r.mean_min_distance, 0.5);
+  // The opposite phi drives away: the rule's sign matters.
+  static_cast<nn::Linear&>(phi.layer(0)).weight *= -1.0f;
+  const GoalResult away = evaluate_zero_shot_goals(Robot::kPointMass, policy, phi, 16, 5);
+  EXPECT_LE(away.success_rate, 0.2);
+  EXPECT_GT(away.mean_final_distance, r.mean_final_distance + 2.0);
+}
+
+TEST(Goals, ControllerProblemRewardsReachingAndEnds) {
+  nn::Sequential policy = push_along_z();
+  GoalControllerProblem p(Robot::kPointMass, policy, 2, 50);
+  EXPECT_EQ(p.obs_dim(), 6);  // observation + (x, y) goal
+  EXPECT_EQ(p.action_dim(), 2);
+  int reached = 0;
+  for (uint64_t seed = 0; seed < 8; ++seed) {
+    std::span<const float> obs = p.reset(seed);
+    double total = 0;
+    int choices = 0;
+    for (bool last = false; !last; ++choices) {
+      // An oracle controller: the unit direction to the goal.
+      const double dx = obs[4] - obs[0], dy = obs[5] - obs[1], n = std::hypot(dx, dy);
+      const float z[2] = {static_cast<float>(dx / n), static_cast<float>(dy / n)};
+      double r = 0;
+      bool terminal = false;
+      obs = p.step(z, &r, &terminal, &last);
+      total += r;
+      if (terminal) {
+        EXPECT_EQ(r, 10.0);
+      }
+    }
+    EXPECT_LE(choices, 4);  // 200 env steps, K = 50
+    reached += total > 0 ? 1 : 0;
+    EXPECT_EQ(p.episode_figures()[0].second, total > 0 ? 1.0 : 0.0);
+  }
+  EXPECT_GE(reached, 6);
+}
+
+TEST(Goals, ControllerJobWritesControllerGraph) {
+  const fs::path dir = fresh_dir("dodont_controller_test");
+  SkillsConfig s;
+  s.robot = Robot::kPointMass;
+  s.dodont.variant = Variant::kMetra;
+  s.epochs = 2;
+  s.metra.skill_dim = 2;
+  s.metra.phi_width = s.metra.sac.hidden_width = 16;
+  s.metra.episodes_per_epoch = 1;
+  s.metra.grad_steps_per_epoch = 2;
+  s.metra.batch_size = 32;
+  s.metra.min_buffer_size = 200;
+  s.metra.buffer_capacity = 1000;
+  run_skills(s, {.out_dir = (dir / "skills").string(), .quiet = true});
+  ControllerConfig c;
+  c.skills = (dir / "skills" / "checkpoint.dodont").string();
+  c.sac.steps = 120;
+  c.sac.warmup = 64;
+  c.sac.batch_size = 32;
+  c.sac.eval_every = 60;
+  c.sac.sac.hidden_width = 16;
+  SacTaskRun run;
+  run.out_dir = (dir / "controller").string();
+  run.quiet = true;
+  run_controller(c, run);
+  LoadedFile f;
+  load_file((dir / "controller" / "checkpoint.dodont").string(), &f);
+  nn::Sequential policy, phi, controller;
+  std::string error;
+  ASSERT_TRUE(nn::read_sequential(f.model, "policy", &policy, &error)) << error;
+  ASSERT_TRUE(nn::read_sequential(f.model, "phi", &phi, &error)) << error;
+  ASSERT_TRUE(nn::read_sequential(f.model, "controller", &controller, &error)) << error;
+  EXPECT_EQ(controller.in_features(), 4 + 2);  // observation, goal (x, y)
+  EXPECT_EQ(controller.out_features(), 2);     // z
+  uint32_t k = 0;
+  ASSERT_TRUE(model_meta_u32(f.model, "runner.controller_interval", &k));
+  EXPECT_EQ(k, 50u);
+  const GoalResult r = evaluate_controller(Robot::kPointMass, policy, controller, 50, 4, 0);
+  EXPECT_EQ(r.goals, 4);
+  EXPECT_GE(r.mean_min_distance, 0.0);
+  // A checkpoint without phi is not a skills checkpoint.
+  c.skills = (dir / "controller" / "missing.dodont").string();
+  EXPECT_THROW(run_controller(c, run), std::runtime_error);
+}
+
+TEST(Plots, PathsAndCurveAreReadablePngs) {
+  const fs::path dir = fresh_dir("dodont_plots_test");
+  nn::Sequential policy = push_along_z();
+  const EvalResult r = evaluate_policy(Robot::kPointMass, policy, 2, HazardSide::kLeft, 8, 0);
+  ASSERT_EQ(r.skills.size(), 8u);
+  write_paths_png((dir / "paths.png").string(), r, HazardSide::kLeft);
+  const cv::Mat img = cv::imread((dir / "paths.png").string());
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, 640);
+  // Not a blank page: many pixels are neither white nor the shading.
+  int coloured = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(y, x);
+      coloured += (p[0] < 200 || p[1] < 200) ? 1 : 0;
+    }
+  EXPECT_GT(coloured, 1000);
+  {
+    std::ofstream m(dir / "metrics.jsonl");
+    m << "{\"epoch\":1,\"env_steps\":1600,\"reward\":0}\n"
+      << "{\"epoch\":2,\"env_steps\":3200,\"eval_coverage\":12,\"seconds\":1}\n"
+      << "{\"epoch\":3,\"env_steps\":4800,\"eval_coverage\":30,\"seconds\":1}\n";
+  }
+  const auto curve = read_coverage_curve((dir / "metrics.jsonl").string());
+  ASSERT_EQ(curve.size(), 2u);
+  EXPECT_EQ(curve[1].first, 4800.0);
+  EXPECT_EQ(curve[1].second, 30.0);
+  write_curve_png((dir / "coverage.png").string(), curve, "t", "x", "y");
+  EXPECT_FALSE(cv::imread((dir / "coverage.png").string()).empty());
+  EXPECT_THROW(write_curve_png((dir / "none.png").string(), {}, "t", "x", "y"), std::runtime_error);
+  EXPECT_THROW(write_paths_png((dir / "no_such_dir" / "p.png").string(), r, HazardSide::kNone),
+               std::runtime_error);
+}
+
+}  // namespace
+}  // namespace dodont::dodont

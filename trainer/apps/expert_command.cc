@@ -1,0 +1,73 @@
+// `dodont-train expert`: plain SAC on a task reward, a policy to record Do videos with.
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "apps/commands.h"
+#include "dodont/expert.h"
+
+namespace dodont::apps {
+
+void register_expert_command(CLI::App& app) {
+  struct Args {
+    std::string env, task, out;
+    int64_t steps = 0;
+    uint64_t seed = 0;
+    int width = 0, threads = 0;
+    std::vector<std::string> sets;
+    bool quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand(
+      "expert",
+      "Train a task expert with plain SAC on a task reward (graph 'policy': observation -> "
+      "action),\nfor Do videos with dodont-render --task-expert. Examples:\n"
+      "  dodont-train expert --env cheetah --task run --out runs/expert-run\n"
+      "  dodont-train expert --env quadruped --task walk --steps 300000 --out runs/expert-walk\n"
+      "  dodont-render --env cheetah --task-expert runs/expert-run/checkpoint.dodont --out do/");
+  cmd->add_option("--env", args->env, "cheetah | quadruped | point")->required();
+  cmd->add_option("--task", args->task,
+                  "cheetah: run, run_backward, flip; quadruped: walk, run, upright; point: reach, "
+                  "move_right")
+      ->required();
+  cmd->add_option("--steps", args->steps, "env steps (200000)");
+  cmd->add_option("--seed", args->seed, "random seed (0)");
+  cmd->add_option("--width", args->width, "hidden width of the networks (256)");
+  cmd->add_option("--threads", args->threads, "1 or 2 threads for the products (1)");
+  cmd->add_option("--set", args->sets,
+                  "one 'key=value' setting (repeatable): warmup, updates_per_step, batch_size, "
+                  "buffer_capacity, eval_every, eval_episodes, checkpoint_every, lr, gamma, tau, "
+                  "alpha0, target_entropy_per_action_dim");
+  cmd->add_option("--out", args->out, "output directory")->required();
+  cmd->add_flag("--quiet", args->quiet, "no progress lines");
+  cmd->callback([args] {
+    dodont::ExpertConfig c;
+    if (args->env == "point") args->env = "point_mass";
+    const auto robot = envs::robot_from_name(args->env);
+    if (!robot)
+      throw std::runtime_error("--env: '" + args->env + "' is not cheetah, quadruped or point");
+    const auto task = envs::task_from_name(*robot, args->task);
+    if (!task)
+      throw std::runtime_error("--task: the " + args->env + " has no task '" + args->task + "'");
+    c.robot = *robot;
+    c.task = *task;
+    for (const std::string& s : args->sets) {
+      const size_t eq = s.find('=');
+      if (eq == std::string::npos) throw std::runtime_error("--set: '" + s + "' is not key=value");
+      dodont::apply_sac_task_value(s.substr(0, eq), s.substr(eq + 1), &c.sac);
+    }
+    if (args->steps < 0) throw std::runtime_error("--steps: must be >= 1");
+    if (args->steps > 0) dodont::apply_sac_task_value("steps", std::to_string(args->steps), &c.sac);
+    if (args->width) dodont::apply_sac_task_value("width", std::to_string(args->width), &c.sac);
+    if (args->threads < 0 || args->threads > 2)
+      throw std::runtime_error("--threads: 1 or 2 (the NN library runs 1 or 2)");
+    if (args->threads) c.sac.threads = args->threads;
+    c.sac.seed = args->seed;
+    if (c.sac.warmup > c.sac.steps)
+      c.sac.warmup = std::max<int64_t>(c.sac.batch_size, c.sac.steps / 10);
+    dodont::run_expert(c, {.out_dir = args->out, .quiet = args->quiet, .stop_flag = &g_stop});
+  });
+}
+
+}  // namespace dodont::apps

@@ -1,0 +1,76 @@
+// Plain SAC on an extrinsic reward, for the two jobs that are not skill discovery: the task
+// expert (`dodont-train expert`: env actions, a task reward; makes Do videos) and the hierarchical
+// goal controller (`dodont-train controller`: a skill z every K env steps, the goal reward).
+// One loop serves both; a SacProblem says what an action and a reward are.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "sac/sac.h"
+#include "sac/sac_config.h"
+
+namespace dodont::dodont {
+
+// Episodes of observations, actions in [-1, 1]^A and rewards.
+class SacProblem {
+ public:
+  virtual ~SacProblem() = default;
+  virtual int obs_dim() const = 0;
+  virtual int action_dim() const = 0;
+  // Starts an episode; the observation stays valid until the next call.
+  virtual std::span<const float> reset(uint64_t seed) = 0;
+  // Applies one action. *terminal: the episode ended in a state with no future (no bootstrap);
+  // *last: the episode is over (time limit or terminal).
+  virtual std::span<const float> step(std::span<const float> action, double* reward, bool* terminal,
+                                      bool* last) = 0;
+  // Names and values of per-episode figures beyond the return (e.g. success, final distance),
+  // valid after the last step of an episode.
+  virtual std::vector<std::pair<std::string, double>> episode_figures() const { return {}; }
+};
+
+struct SacTaskConfig {
+  int64_t steps = 200000;  // agent steps (env steps for the expert, skill choices for a controller)
+  int64_t warmup = 5000;   // uniformly random actions before the first update
+  int updates_per_step = 1;
+  int batch_size = 256;
+  int64_t buffer_capacity = 1000000;
+  int64_t eval_every = 10000;  // agent steps between deterministic evaluations
+  int eval_episodes = 4;
+  int64_t checkpoint_every = 50000;
+  int threads = 1;
+  uint64_t seed = 0;
+  sac::SacConfig sac;
+};
+
+// Applies `key=value` (the --set flag): steps, warmup, updates_per_step, batch_size,
+// buffer_capacity, eval_every, eval_episodes, checkpoint_every, width, lr, gamma, tau, alpha0,
+// target_entropy_per_action_dim. Throws std::runtime_error "key: ..." for a bad key or value.
+void apply_sac_task_value(const std::string& key, const std::string& value, SacTaskConfig* c);
+std::string describe(const SacTaskConfig& c);
+
+struct SacTaskRun {
+  std::string out_dir;  // metrics.jsonl goes here
+  bool quiet = false;
+  const volatile int* stop_flag = nullptr;  // polled after each episode: save and return
+  std::string label = "sac";                // progress-line prefix
+  // Writes the checkpoint (called every checkpoint_every steps, at the end and on stop).
+  std::function<void(const sac::Sac& sac, int64_t steps)> save;
+};
+
+// Trains SAC on `train` (evaluating on `eval`, a separate instance so evaluation does not disturb
+// the training episode) and returns the mean return of the last evaluation.
+double run_sac_task(SacProblem& train, SacProblem& eval, const SacTaskConfig& c,
+                    const SacTaskRun& run);
+
+// Mean return (and mean figures) of deterministic episodes with the current policy.
+struct SacEvaluation {
+  double mean_return = 0;
+  std::vector<std::pair<std::string, double>> figures;
+};
+SacEvaluation evaluate_sac(sac::Sac& sac, SacProblem& problem, int episodes, uint64_t seed);
+
+}  // namespace dodont::dodont
