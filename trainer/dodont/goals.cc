@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "dodont/checkpoint_io.h"
+#include "envs/host_layout.h"
 #include "nn/checkpoint.h"
 
 namespace dodont::dodont {
@@ -261,6 +262,7 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
     w.set_array_i32("dodont.train.goal_indices", idx);
     w.set_i64("dodont.train.steps", steps);
     w.set_i64("dodont.train.seed", static_cast<int64_t>(c.sac.seed));
+    add_runner_metadata(w, envs::host_layout(*envs::load_robot(*robot)), d);
     w.set_u32("runner.controller_interval", static_cast<uint32_t>(c.interval));
     std::string err;
     if (!nn::write_sequential(w, "policy", policy, &err) ||
