@@ -6,3 +6,5 @@ dodont_test(simbus_bridge_closed_loop_test SOURCES bridge_closed_loop_test.cc
             LIBS dodont::simbus LABELS integration simbus)
 dodont_test(simbus_runner_live_loop_test SOURCES runner_live_loop_test.cc
             LIBS dodont::simbus dodont::runner dodont_runner_models LABELS integration simbus)
+dodont_test(simbus_return_gap_test SOURCES return_gap_test.cc LIBS dodont_simbus_compare
+            LABELS integration simbus)

@@ -10,3 +10,14 @@ add_executable(dodont-simbus dodont_simbus.cc)
 target_link_libraries(dodont-simbus PRIVATE dodont::simbus CLI11::CLI11)
 dodont_target_options(dodont-simbus)
 install(TARGETS dodont-simbus RUNTIME DESTINATION bin)
+
+# The bus-vs-trainer return comparison: the runner's live loop and the exporter on one side, the
+# trainer's env on the other.
+add_library(dodont_simbus_compare STATIC return_gap.cc)
+target_include_directories(dodont_simbus_compare PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dodont_simbus_compare PUBLIC dodont::simbus dodont::runner dodont_export)
+dodont_target_options(dodont_simbus_compare)
+add_executable(dodont-simbus-compare dodont_simbus_compare.cc)
+target_link_libraries(dodont-simbus-compare PRIVATE dodont_simbus_compare CLI11::CLI11)
+dodont_target_options(dodont-simbus-compare)
+install(TARGETS dodont-simbus-compare RUNTIME DESTINATION bin)

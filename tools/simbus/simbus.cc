@@ -74,7 +74,7 @@ bool SimBus::configure(const std::string& robot_or_path, const profile::RobotPro
 }
 
 void SimBus::start(int64_t now_ns) {
-  t0_ns_ = now_ns;
+  t0_ns_ = physics_t0_ns_ = last_service_ns_ = now_ns;
   physics_steps_since_start_ = 0;
 }
 
@@ -181,7 +181,7 @@ void SimBus::handle_frame(int b, const can::CanFrame& f, int64_t now_ns) {
     }
   }
   // Lockstep: a second frame for the same motor starts the next command cycle.
-  if (options_.lockstep) {
+  if (options_.lockstep && !held_) {
     if (frames_since_step_[i] > 0) {
       for (int s = 0; s < substeps_per_cycle_; ++s) physics_step(now_ns);
       ++counters_.cycles;
@@ -259,6 +259,7 @@ void SimBus::physics_step(int64_t fw_now_ns) {
 }
 
 void SimBus::service(int64_t now_ns) {
+  last_service_ns_ = now_ns;
   update_faults(now_ns);
   for (int b = 0; b < profile_.bus_count; ++b) {
     for (int n = 0; n < kMaxFramesPerService; ++n) {
@@ -279,24 +280,24 @@ void SimBus::service(int64_t now_ns) {
     }
   }
   delayed_.resize(kept);
-  if (options_.lockstep) return;
+  if (options_.lockstep || held_) return;
   const int64_t dt_ns = static_cast<int64_t>(std::llround(model_->opt.timestep * 1e9));
-  const int64_t target = (now_ns - t0_ns_) / dt_ns;
+  const int64_t target = (now_ns - physics_t0_ns_) / dt_ns;
   if (target - physics_steps_since_start_ > kMaxLagNs / dt_ns) {
     counters_.late_steps += static_cast<uint64_t>(target - physics_steps_since_start_ - 1);
     physics_steps_since_start_ = target - 1;
   }
   while (physics_steps_since_start_ < target) {
     ++physics_steps_since_start_;
-    physics_step(t0_ns_ + physics_steps_since_start_ * dt_ns);
+    physics_step(physics_t0_ns_ + physics_steps_since_start_ * dt_ns);
   }
 }
 
 int64_t SimBus::next_deadline_ns() const {
   int64_t next = INT64_MAX;
-  if (!options_.lockstep) {
+  if (!options_.lockstep && !held_) {
     const int64_t dt_ns = static_cast<int64_t>(std::llround(model_->opt.timestep * 1e9));
-    next = t0_ns_ + (physics_steps_since_start_ + 1) * dt_ns;
+    next = physics_t0_ns_ + (physics_steps_since_start_ + 1) * dt_ns;
   }
   for (const Delayed& d : delayed_) next = std::min(next, d.due_ns);
   for (size_t k = 0; k < faults_.size(); ++k) {
@@ -308,6 +309,33 @@ int64_t SimBus::next_deadline_ns() const {
     }
   }
   return next;
+}
+
+bool SimBus::set_state(std::span<const double> qpos, std::span<const double> qvel,
+                       std::string* error) {
+  const mjModel* m = model_.get();
+  if (static_cast<int>(qpos.size()) != m->nq || static_cast<int>(qvel.size()) != m->nv) {
+    *error = "state has " + std::to_string(qpos.size()) + " positions and " +
+             std::to_string(qvel.size()) + " velocities, the model " + std::to_string(m->nq) +
+             " and " + std::to_string(m->nv);
+    return false;
+  }
+  mj_resetData(m, data_);
+  std::copy(qpos.begin(), qpos.end(), data_->qpos);
+  std::copy(qvel.begin(), qvel.end(), data_->qvel);
+  mj_forward(m, data_);
+  return true;
+}
+
+void SimBus::hold_physics(bool hold) {
+  if (held_ && !hold) {
+    // Real time restarts from the last service: the held interval is never caught up. Lockstep:
+    // the frames of the last cycle count, so the next frame steps with the commands now stored.
+    const int64_t dt_ns = static_cast<int64_t>(std::llround(model_->opt.timestep * 1e9));
+    physics_t0_ns_ = last_service_ns_ - physics_steps_since_start_ * dt_ns;
+    frames_since_step_.fill(1);
+  }
+  held_ = hold;
 }
 
 double SimBus::joint_q(int i) const {

@@ -93,6 +93,16 @@ class SimBus {
   // When service() next has work without new frames: a physics step or a delayed reply.
   int64_t next_deadline_ns() const;
 
+  // Replaces the robot's state (nq positions, nv velocities; the rest of mjData is recomputed)
+  // and sets the simulated time to 0, e.g. to start from a trainer env's reset. False with one
+  // line when the sizes differ from the model's.
+  bool set_state(std::span<const double> qpos, std::span<const double> qvel, std::string* error);
+  // While held, neither command cycles (lockstep) nor the clock (real time) advance physics: the
+  // robot keeps its state while the host enables the motors, and the physics clock restarts at
+  // release. Frames are answered as usual.
+  void hold_physics(bool hold);
+  bool physics_held() const { return held_; }
+
   // Joint-space state of a motor's joint (rad, rad/s) and the torque applied to it (Nm).
   double joint_q(int motor) const;
   double joint_qd(int motor) const;
@@ -145,9 +155,12 @@ class SimBus {
   std::vector<FaultLogEntry> fault_log_;  // reserved: two entries per fault
   std::vector<Delayed> delayed_;          // reserved: kDelayCapacity
   std::mt19937_64 rng_;
-  int64_t t0_ns_ = 0;
+  int64_t t0_ns_ = 0;          // fault schedule origin
+  int64_t physics_t0_ns_ = 0;  // real time: physics step k ends at physics_t0_ns_ + k dt
   int64_t physics_steps_since_start_ = 0;
   int substeps_per_cycle_ = 1;
+  bool held_ = false;
+  int64_t last_service_ns_ = 0;
   SimCounters counters_;
 };
 

@@ -1,0 +1,89 @@
+// The bus reaches the trainer's return: one synthetic policy in the trainer's cheetah env (float)
+// and through dodont-run's live loop on the lockstep simbus (16x8 integers, MIT fields), from the
+// same reset, summed over the same 200-step episode (tools/simbus/return_gap.h).
+//
+// Tolerance: |bus - env| <= 5% of the env return + 0.01. What differs on the bus is small per
+// step: the exported policy's actions (held-out max |da| < 0.02 of [-1, 1], asserted), encoder
+// codes (16-bit p: 0.4 mrad, 12-bit v: 0.024 rad/s), quantised gains (12-bit kp, kd: <= 0.3%),
+// and the 2 ms between a reply and the command computed from it. Over 4 s these perturbations
+// move the small returns of random policies (which mostly settle into a posture) by 1-4%
+// (measured on 9 policy/skill pairs: 0.7-3.7%, one 13% of a 0.03 return, i.e. 0.004 absolute,
+// which is what the absolute term is for). A different skill changes the return by far more than
+// the tolerance, so the check tells policies apart.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "return_gap.h"
+
+namespace dodont::simbus {
+namespace {
+
+std::string profile_path() {
+  const char* dir = std::getenv("DODONT_SOURCE_DIR");
+  return std::string(dir != nullptr ? dir : ".") + "/models/profiles/cheetah.json";
+}
+
+double tolerance(double env_return) {
+  return 0.05 * std::fabs(env_return) + 0.01;
+}
+
+ReturnGapResult run(uint64_t policy_seed, std::vector<double> skill) {
+  ReturnGapOptions o;
+  o.profile_path = profile_path();
+  o.policy_seed = policy_seed;
+  o.skill = std::move(skill);
+  ReturnGapResult r;
+  std::string error;
+  EXPECT_TRUE(compare_returns(o, &r, &error)) << error;
+  std::printf(
+      "policy %llu z (%.1f, %.1f): env %.4f (2 ms late %.4f, native 10 ms %.4f), bus "
+      "%.4f, gap %+.4f, tolerance %.4f\n",
+      static_cast<unsigned long long>(policy_seed), o.skill[0], o.skill[1], r.env_return,
+      r.env_delayed_return, r.env_native_return, r.bus_return, r.gap(), tolerance(r.env_return));
+  return r;
+}
+
+void expect_same_return(const ReturnGapResult& r) {
+  EXPECT_EQ(r.episode_steps, 200);
+  EXPECT_EQ(r.rewards, 400);  // 200 env steps x action repeat 2
+  EXPECT_GE(r.runner_steps, 200u);
+  EXPECT_EQ(r.violations, 0u);
+  EXPECT_EQ(r.fallback_steps, 0u);
+  EXPECT_LT(r.export_action_error, 0.02);
+  EXPECT_GT(r.max_abs_action, 0.3);  // the policy drives the joints, not just holds them
+  EXPECT_GT(r.env_return, 0.0);
+  EXPECT_LE(std::fabs(r.gap()), tolerance(r.env_return));
+}
+
+TEST(ReturnGap, BusReturnMatchesTheTrainerEnvWithinTolerance) {
+  const ReturnGapResult a = run(1, {0.6, -0.8});
+  expect_same_return(a);
+  const ReturnGapResult b = run(5, {0.6, -0.8});
+  expect_same_return(b);
+}
+
+TEST(ReturnGap, AnotherSkillGivesAReturnOutsideTheTolerance) {
+  const ReturnGapResult a = run(1, {0.6, -0.8});
+  const ReturnGapResult c = run(1, {-0.6, 0.8});
+  expect_same_return(c);
+  EXPECT_GT(std::fabs(a.env_return - c.env_return), 10 * tolerance(a.env_return));
+  EXPECT_GT(std::fabs(a.bus_return - c.env_return), tolerance(c.env_return));
+}
+
+TEST(ReturnGap, PhysicsStepThatDoesNotDivideTheControlStepIsOneClearError) {
+  ReturnGapOptions o;
+  o.profile_path = profile_path();
+  o.physics_dt_s = 0.0003;  // does not divide the 10 ms control step
+  ReturnGapResult r;
+  std::string error;
+  EXPECT_FALSE(compare_returns(o, &r, &error));
+  EXPECT_NE(error.find("physics step"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dodont::simbus

@@ -1,0 +1,448 @@
+// The bus-vs-trainer return comparison (see return_gap.h).
+#include "return_gap.h"
+
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <span>
+
+#include "bridge/safety/limiter.h"
+#include "can/inproc_bus.h"
+#include "dodont/model_writer.h"
+#include "dodont/runtime.h"
+#include "envs/reset_distribution.h"
+#include "envs/rewards.h"
+#include "envs/rng.h"
+#include "envs/robot_model.h"
+#include "export/export.h"
+#include "export/float_graph.h"
+#include "profile/profile.h"
+#include "protocol/mit/codec.h"
+#include "runner/live.h"
+#include "runner/runner.h"
+#include "simbus.h"
+
+namespace dodont::simbus {
+namespace {
+
+using format::DType;
+using format::OpType;
+
+constexpr envs::Task kTask = envs::Task::kCheetahRun;
+constexpr int kHidden = 32;
+// qd is about ten times q in magnitude (rad/s vs rad): its weight columns are scaled down so both
+// halves of the observation move the random policy.
+constexpr double kVelocityColumnScale = 0.1;
+
+struct DataDeleter {
+  void operator()(mjData* d) const { mj_deleteData(d); }
+};
+using DataPtr = std::unique_ptr<mjData, DataDeleter>;
+
+// A model file's bytes in 8-byte aligned storage, loaded.
+struct LoadedModel {
+  std::vector<uint64_t> storage;
+  Model model{};
+  bool load(const std::vector<uint8_t>& bytes, const char* what, std::string* error) {
+    storage.assign(bytes.size() / 8 + 1, 0);
+    std::memcpy(storage.data(), bytes.data(), bytes.size());
+    Error err{};
+    if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), bytes.size(), &model, &err) !=
+        Status::kOk) {
+      *error = std::string(what) + ": " + err.message;
+      return false;
+    }
+    return true;
+  }
+};
+
+// The float checkpoint: graph "policy" (obs, z) -> concat -> fc tanh -> fc tanh -> fc tanh, with
+// the runner metadata the deployable needs (period, the named skill).
+bool policy_checkpoint(int n_obs, int n_z, int n_act, const ReturnGapOptions& o, int64_t period_ns,
+                       std::vector<uint8_t>* out, std::string* error) {
+  envs::Rng rng(o.policy_seed);
+  ModelWriter w;
+  w.set_string("dodont.kind", "checkpoint");
+  w.set_string("dodont.producer", "tools/simbus/return_gap");
+  w.set_u32("runner.period_ns", static_cast<uint32_t>(period_ns));
+  w.set_array_string("runner.skill_names", {"probe"});
+  w.set_array_f32("runner.skills", std::vector<float>(o.skill.begin(), o.skill.end()));
+  const uint32_t g = w.add_graph("policy", true);
+  const auto u = [](int v) { return static_cast<uint32_t>(v); };
+  const uint32_t obs = w.add_value(g, DType::kF32, {1, 1, u(n_obs)});
+  const uint32_t z = w.add_value(g, DType::kF32, {1, 1, u(n_z)});
+  uint32_t x = w.add_value(g, DType::kF32, {1, 1, u(n_obs + n_z)});
+  w.add_op(g, OpSpec{OpType::kConcat, {obs, z}, x});
+  const int sizes[] = {n_obs + n_z, kHidden, kHidden, n_act};
+  for (int l = 1; l < 4; ++l) {
+    const int k = sizes[l - 1], n = sizes[l];
+    std::vector<float> wt(static_cast<size_t>(n) * static_cast<size_t>(k)),
+        b(static_cast<size_t>(n));
+    const double sd = o.policy_gain / std::sqrt(static_cast<double>(k));
+    for (int r = 0; r < n; ++r) {
+      for (int c = 0; c < k; ++c) {
+        const bool velocity = l == 1 && c >= n_obs / 2 && c < n_obs;
+        wt[static_cast<size_t>(r * k + c)] =
+            static_cast<float>(sd * rng.normal() * (velocity ? kVelocityColumnScale : 1.0));
+      }
+      b[static_cast<size_t>(r)] = static_cast<float>(0.2 * rng.normal());
+    }
+    const uint32_t y = w.add_value(g, DType::kF32, {1, 1, u(n)});
+    OpSpec fc{OpType::kFullyConnected, {x}, y};
+    const std::string name = "policy/fc" + std::to_string(l - 1);
+    fc.tensors[format::kSlotWeights] =
+        w.add_tensor(name + ".weight", DType::kF32, {u(n), u(k)}, wt.data());
+    fc.tensors[format::kSlotBias] = w.add_tensor(name + ".bias", DType::kF32, {u(n)}, b.data());
+    w.add_op(g, fc);
+    x = w.add_value(g, DType::kF32, {1, 1, u(n)});
+    w.add_op(g, OpSpec{OpType::kTanh, {y}, x});
+  }
+  w.set_graph_io(g, {obs, z}, {x});
+  return w.finish(out, error);
+}
+
+// One motor's joint as the env side drives it.
+struct EnvJoint {
+  int qpos = -1, dof = -1, actuator = -1;
+  double q_off = 0, q_scale = 0;  // q_des = q_off + q_scale * a
+  double kp = 0, kd = 0, t_max = 0;
+  double gear = 1, ctrl_lo = -1, ctrl_hi = 1;
+};
+
+bool bind_env_joints(const mjModel* m, const profile::RobotProfile& p, std::vector<EnvJoint>* out,
+                     std::string* error) {
+  out->clear();
+  for (int i = 0; i < p.motor_count; ++i) {
+    const profile::MotorProfile& mp = p.motors[i];
+    const int j = mj_name2id(m, mjOBJ_JOINT, mp.joint);
+    int act = -1;
+    for (int a = 0; a < m->nu; ++a) {
+      if (m->actuator_trntype[a] == mjTRN_JOINT && m->actuator_trnid[2 * a] == j) act = a;
+    }
+    if (j < 0 || act < 0) {
+      *error = std::string("trainer model: no torque actuator on joint '") + mp.joint + "'";
+      return false;
+    }
+    const bridge::JointLimits lim = bridge::joint_limits(mp);
+    EnvJoint e;
+    e.qpos = m->jnt_qposadr[j];
+    e.dof = m->jnt_dofadr[j];
+    e.actuator = act;
+    e.q_off = 0.5 * (double{lim.q_min} + lim.q_max);  // the runner's default action map
+    e.q_scale = 0.5 * (double{lim.q_max} - lim.q_min);
+    e.kp = mp.default_kp;
+    e.kd = mp.default_kd;
+    e.t_max = mp.ranges.t_max;  // the firmware's clamp
+    e.gear = m->actuator_gear[6 * act];
+    e.ctrl_lo = m->actuator_ctrlrange[2 * act];
+    e.ctrl_hi = m->actuator_ctrlrange[2 * act + 1];
+    out->push_back(e);
+  }
+  return true;
+}
+
+// The trainer's reset for a seed, at the env's own timestep.
+DataPtr trainer_reset(const envs::RobotModel& rm, uint64_t seed) {
+  DataPtr d(mj_makeData(rm.mj()));
+  envs::Rng rng(seed);
+  envs::sample_initial_state(rm, d.get(), rng);
+  return d;
+}
+
+struct EnvEpisode {
+  double ret = 0;
+  int rewards = 0;
+  double max_abs_action = 0;
+  double distance = 0;
+};
+
+// One episode in the trainer's model `m` (the env's, or a copy with another timestep) from the
+// reset of `seed`: float policy once per env step, PD law per physics step through ctrl, legacy
+// stepping, the task reward after every control step. Appends the policy inputs to *rows.
+// obs_delay > 0: from the second step on, the policy sees the state that many physics steps
+// before the step boundary (the bus's reply-to-command delay), the first step the reset state.
+EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::FloatGraph& policy,
+                       const std::vector<EnvJoint>& joints, const std::vector<double>& z,
+                       uint64_t seed, int steps, exporter::InputRows* rows, int obs_delay = 0) {
+  const envs::RobotSpec& spec = rm.spec();
+  const DataPtr reset = trainer_reset(rm, seed);
+  DataPtr d(mj_makeData(m));
+  mju_copy(d->qpos, reset->qpos, m->nq);
+  mju_copy(d->qvel, reset->qvel, m->nv);
+  mj_forward(m, d.get());
+  const double control_s = spec.physics_timestep * spec.control_substeps;
+  const int substeps = std::max(1, static_cast<int>(std::lround(control_s / m->opt.timestep)));
+  const size_t n = joints.size();
+  const uint32_t out_v = policy.graph().outputs[0] - policy.graph().first_value;
+  std::vector<std::vector<double>> in(2);
+  std::vector<double> q_des(n);
+  EnvEpisode ep;
+  const double x0 = d->qpos[0];
+  const int per_step = spec.action_repeat * substeps;
+  const auto observe = [&] {
+    in[0].clear();
+    for (const EnvJoint& j : joints) in[0].push_back(d->qpos[j.qpos]);
+    for (const EnvJoint& j : joints) in[0].push_back(d->qvel[j.dof]);
+  };
+  observe();
+  for (int t = 0; t < steps; ++t) {
+    in[1] = z;
+    if (rows != nullptr) rows->push_back(in);
+    policy.run(in);
+    const std::vector<double>& a = policy.value(out_v);
+    for (size_t i = 0; i < n; ++i) {
+      const double ai = std::clamp(a[i], -1.0, 1.0);
+      ep.max_abs_action = std::max(ep.max_abs_action, std::fabs(ai));
+      q_des[i] = joints[i].q_off + joints[i].q_scale * ai;
+    }
+    for (int r = 0; r < spec.action_repeat; ++r) {
+      for (int k = 0; k < substeps; ++k) {
+        for (size_t i = 0; i < n; ++i) {
+          const EnvJoint& j = joints[i];
+          const double tau = std::clamp(j.kp * (q_des[i] - d->qpos[j.qpos]) - j.kd * d->qvel[j.dof],
+                                        -j.t_max, j.t_max);
+          d->ctrl[j.actuator] = std::clamp(tau / j.gear, j.ctrl_lo, j.ctrl_hi);
+        }
+        mj_step2(m, d.get());
+        mj_step1(m, d.get());
+        if (r * substeps + k + 1 == per_step - std::min(obs_delay, per_step - 1)) observe();
+      }
+      ep.ret += envs::task_reward(kTask, rm, d.get());
+      ++ep.rewards;
+    }
+  }
+  ep.distance = d->qpos[0] - x0;
+  return ep;
+}
+
+// dodont-run's clock for the bus episode: each sleep lets the simbus answer the last tick's frames
+// (lockstep: one profile period of physics), then advances bus time to the deadline. The physics
+// is held until the first policy command has been stored, so the runner's first observation is
+// the trainer's reset state; from then on the task reward is taken after every control step.
+class GapHost final : public runner::LiveHost, public bridge::FrameSink {
+ public:
+  GapHost(SimBus* sim, std::vector<std::unique_ptr<can::InprocBus>>* buses,
+          const envs::RobotModel* rm, int steps_per_control, int rewards_wanted, int64_t now)
+      : sim_(sim),
+        buses_(buses),
+        rm_(rm),
+        steps_per_control_(steps_per_control),
+        wanted_(rewards_wanted),
+        now_(now),
+        scratch_(mj_makeData(sim->model())) {}
+
+  int64_t now_ns() override { return now_; }
+  int64_t sleep_until(int64_t deadline) override {
+    sim_->service(now_);
+    if (release_ && sim_->physics_held()) {
+      sim_->hold_physics(false);
+      start_steps_ = sim_->counters().physics_steps;
+      x0_ = sim_->data()->qpos[0];
+    } else if (!sim_->physics_held()) {
+      collect_rewards();
+    }
+    now_ = deadline;
+    for (auto& b : *buses_) b->set_time_ns(deadline);
+    return deadline;
+  }
+  bool estop_requested() override { return rewards_ >= wanted_ || !error_.empty(); }
+
+  // The first transmitted command with gains is the first policy command (the bridge's enable
+  // sequence sends zero-gain commands only).
+  void on_frame(int, const can::CanFrame& f, bool transmitted) override {
+    if (!transmitted || release_) return;
+    if (mit::classify_frame(f.data, f.len) != mit::FrameKind::kCommand) return;
+    if (mit::unpack_command(f.data).kp > 0) release_ = true;
+  }
+
+  double ret() const { return ret_; }
+  int rewards() const { return rewards_; }
+  double distance() const { return x_end_ - x0_; }
+  const std::string& error() const { return error_; }
+
+ private:
+  void collect_rewards() {
+    const uint64_t steps = sim_->counters().physics_steps - start_steps_;
+    while (rewards_ < wanted_ && steps >= static_cast<uint64_t>(rewards_ + 1) *
+                                              static_cast<uint64_t>(steps_per_control_)) {
+      if (steps !=
+          static_cast<uint64_t>(rewards_ + 1) * static_cast<uint64_t>(steps_per_control_)) {
+        error_ = "bus episode: physics advanced past a control-step boundary in one cycle";
+        return;
+      }
+      // Velocity-stage sensors for the current state, without touching the simulated robot.
+      mj_copyData(scratch_.get(), sim_->model(), sim_->data());
+      mj_forward(sim_->model(), scratch_.get());
+      ret_ += envs::task_reward(kTask, *rm_, scratch_.get());
+      ++rewards_;
+      x_end_ = scratch_->qpos[0];
+    }
+  }
+
+  SimBus* sim_;
+  std::vector<std::unique_ptr<can::InprocBus>>* buses_;
+  const envs::RobotModel* rm_;
+  int steps_per_control_;
+  int wanted_;
+  int64_t now_;
+  DataPtr scratch_;
+  bool release_ = false;
+  uint64_t start_steps_ = 0;
+  double ret_ = 0, x0_ = 0, x_end_ = 0;
+  int rewards_ = 0;
+  std::string error_;
+};
+
+}  // namespace
+
+bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::string* error) {
+  *result = {};
+  profile::RobotProfile prof;
+  if (!profile::load_profile(o.profile_path, &prof, error)) return false;
+  prof.timing.gain_ramp_ns = o.gain_ramp_ns;
+  std::shared_ptr<const envs::RobotModel> rm;
+  try {
+    rm = envs::load_robot(envs::Robot::kCheetah);
+  } catch (const std::exception& e) {
+    *error = e.what();
+    return false;
+  }
+  const envs::RobotSpec& spec = rm->spec();
+  const int steps = o.episode_steps > 0 ? o.episode_steps : spec.episode_steps;
+  const double control_s = spec.physics_timestep * spec.control_substeps;
+  const int64_t period_ns = std::llround(control_s * spec.action_repeat * 1e9);
+  const int steps_per_control = static_cast<int>(std::lround(control_s / o.physics_dt_s));
+  if (steps_per_control < 1 || std::fabs(steps_per_control * o.physics_dt_s - control_s) > 1e-12 ||
+      prof.timing.period_ns % std::llround(o.physics_dt_s * 1e9) != 0) {
+    *error = "physics step must divide the control step (10 ms) and the profile period";
+    return false;
+  }
+
+  const int steps_per_period =
+      static_cast<int>(prof.timing.period_ns / std::llround(o.physics_dt_s * 1e9));
+  // The trainer's model at the simbus's physics step.
+  ModelPtr fine(mj_copyModel(nullptr, rm->mj()));
+  fine->opt.timestep = o.physics_dt_s;
+  std::vector<EnvJoint> joints;
+  if (!bind_env_joints(fine.get(), prof, &joints, error)) return false;
+
+  // Float policy; calibration rows from env episodes on other reset seeds.
+  const int n = prof.motor_count;
+  std::vector<uint8_t> ckpt;
+  if (!policy_checkpoint(2 * n, static_cast<int>(o.skill.size()), n, o, period_ns, &ckpt, error)) {
+    *error = "policy checkpoint: " + *error;
+    return false;
+  }
+  LoadedModel float_model;
+  if (!float_model.load(ckpt, "policy checkpoint", error)) return false;
+  exporter::FloatGraph policy;
+  if (!policy.init(float_model.model, model_find_graph(float_model.model, "policy"), error)) {
+    return false;
+  }
+  exporter::CalibrationSet calib;
+  exporter::InputRows& rows = calib.graphs["policy"];
+  for (int k = 0; k < o.calibration_episodes; ++k) {
+    env_episode(*rm, fine.get(), policy, joints, o.skill, o.reset_seed + 1000 + k, steps, &rows);
+  }
+
+  // The trainer's view.
+  const EnvEpisode env =
+      env_episode(*rm, fine.get(), policy, joints, o.skill, o.reset_seed, steps, nullptr);
+  std::vector<EnvJoint> native_joints;
+  if (!bind_env_joints(rm->mj(), prof, &native_joints, error)) return false;
+  const EnvEpisode delayed = env_episode(*rm, fine.get(), policy, joints, o.skill, o.reset_seed,
+                                         steps, nullptr, steps_per_period);
+  const EnvEpisode native =
+      env_episode(*rm, rm->mj(), policy, native_joints, o.skill, o.reset_seed, steps, nullptr);
+  result->env_return = env.ret;
+  result->env_native_return = native.ret;
+  result->env_delayed_return = delayed.ret;
+  result->max_abs_action = env.max_abs_action;
+  result->distance_env = env.distance;
+  result->episode_steps = steps;
+  result->rewards = env.rewards;
+
+  // Deployable: the exporter's 16x8 quantisation.
+  exporter::ExportOptions eo;
+  std::vector<uint8_t> deployable;
+  exporter::Report report;
+  if (!exporter::export_model(ckpt, calib, eo, &deployable, &report, error)) {
+    *error = "export: " + *error;
+    return false;
+  }
+  for (const exporter::GraphReport& g : report.graphs) {
+    if (g.graph == "policy") result->export_action_error = g.action_max_error;
+  }
+  LoadedModel dep;
+  if (!dep.load(deployable, "deployable", error)) return false;
+
+  // The bus: simbus in lockstep on in-process buses, started from the same reset state.
+  std::vector<std::unique_ptr<can::InprocBus>> buses;
+  std::vector<can::CanTransport*> host, motors;
+  for (int b = 0; b < prof.bus_count; ++b) {
+    buses.push_back(std::make_unique<can::InprocBus>("inproc" + std::to_string(b)));
+    host.push_back(buses.back()->add_port("host", 1024));
+    motors.push_back(buses.back()->add_port("simbus", 1024));
+  }
+  SimOptions so;
+  so.lockstep = true;
+  so.physics_dt_s = o.physics_dt_s;
+  SimBus sim;
+  if (!sim.configure(spec.name, prof, motors, so, {}, error)) return false;
+  const DataPtr reset = trainer_reset(*rm, o.reset_seed);
+  for (int i = 0; i < n; ++i) {
+    const profile::MotorProfile& mp = prof.motors[i];
+    const double q = reset->qpos[joints[static_cast<size_t>(i)].qpos];
+    if (q < mp.position_min_rad || q > mp.position_max_rad) {
+      *error = "reset seed " + std::to_string(o.reset_seed) + " leaves '" + mp.joint + "' at " +
+               std::to_string(q) + " rad, outside the profile's limits (the bridge would refuse " +
+               "to enable): choose another seed";
+      return false;
+    }
+  }
+  if (!sim.set_state(std::span<const double>(reset->qpos, static_cast<size_t>(rm->mj()->nq)),
+                     std::span<const double>(reset->qvel, static_cast<size_t>(rm->mj()->nv)),
+                     error)) {
+    return false;
+  }
+  sim.hold_physics(true);
+  int64_t now = 1000000000;  // bus time starts at 1 s (0 reads as "no timestamp")
+  for (auto& b : buses) b->set_time_ns(now);
+  sim.start(now);
+
+  runner::Runner run;
+  runner::RunnerOptions ro;
+  ro.skill_name = "probe";
+  if (!run.configure(dep.model, prof, ro, error)) return false;
+  GapHost gh(&sim, &buses, rm.get(), steps_per_control, env.rewards, now);
+  runner::LiveOptions lo;
+  lo.tap = &gh;
+  FILE* devnull = o.diag != nullptr ? nullptr : std::fopen("/dev/null", "w");
+  lo.diag = o.diag != nullptr ? o.diag : devnull;
+  runner::LoopStats stats;
+  runner::LiveResult res;
+  const int rc = runner::run_live(run, prof, host, gh, lo, &stats, &res, error);
+  if (devnull != nullptr) std::fclose(devnull);
+  if (rc < 0) return false;
+  if (!gh.error().empty()) {
+    *error = gh.error();
+    return false;
+  }
+  if (rc != 0 || res.final_state != bridge::State::kEstop || gh.rewards() != env.rewards) {
+    *error = "bus episode ended early: live loop rc " + std::to_string(rc) + ", " +
+             std::to_string(gh.rewards()) + " of " + std::to_string(env.rewards) +
+             " control steps (run with diagnostics to see the bridge events)";
+    return false;
+  }
+  result->bus_return = gh.ret();
+  result->distance_bus = gh.distance();
+  result->runner_steps = res.steps;
+  result->violations = sim.violations();
+  result->fallback_steps = run.counters().fallback_steps;
+  return true;
+}
+
+}  // namespace dodont::simbus

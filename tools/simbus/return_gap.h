@@ -1,0 +1,65 @@
+// The return gap between the bus and the trainer: one synthetic policy, evaluated (a) in the
+// trainer's cheetah environment as the trainer would run it (float policy, exact PD law on the
+// env's torque actuators) and (b) as deployed: exported to integers, run by dodont-run's live loop
+// (runner::run_live through the command bridge) against the simbus in lockstep over the
+// in-process bus. Both episodes start from the same trainer reset and sum the same task reward
+// over the same number of env steps.
+//
+// Semantics shared by both sides (position action mode, the runner's default layout):
+//   observation  q of every profile motor's joint, then qd (rad, rad/s), plus a fixed skill z;
+//   action       a in [-1, 1] per motor; q_des = limit centre + half range * a (runner defaults);
+//   torque       tau = kp (q_des - q) - kd qd with the profile's default gains, clamped to the
+//                motor's +-t_max, at every physics step; the env applies it as ctrl = tau / gear
+//                (clipped to the ctrlrange), the simbus as the firmware does (qfrc_applied);
+//   period       one env step (physics dt x substeps x action repeat = 20 ms for the cheetah);
+//   reward       the task reward after every control step (10 ms), summed over the episode.
+// The env runs the trainer's own model (its actuators, legacy mj_step2/mj_step1 stepping, reset
+// distribution and reward code) with the timestep set to the simbus's physics step, so that the
+// PD law runs at the same rate on both sides; the return at the env's native 10 ms step is
+// reported as well (a discretisation difference, not a bus effect).
+//
+// What only the bus side has: MIT field quantisation (16-bit p, 12-bit v, kp, kd), the integer
+// policy (16x8), one profile period (2 ms) between a reply and the command computed from it,
+// and the firmware's torque clamp on quantised gains.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace dodont::simbus {
+
+struct ReturnGapOptions {
+  std::string profile_path;  // the cheetah robot profile
+  uint64_t policy_seed = 1;  // weights of the synthetic policy
+  double policy_gain = 1.5;  // weights ~ N(0, (gain / sqrt(fan_in))^2); larger: livelier
+  uint64_t reset_seed = 1;   // the trainer env reset both episodes start from
+  std::vector<double> skill = {0.6, -0.8};  // the fixed skill z
+  double physics_dt_s = 0.0005;             // simbus physics step, also used by the env side
+  int64_t gain_ramp_ns = 0;                 // bridge gain ramp after enable (the trainer has none)
+  int calibration_episodes = 4;  // env episodes (other reset seeds) calibrating the export
+  int episode_steps = 0;         // 0: the env's episode length (200)
+  FILE* diag = nullptr;          // run_live's event lines; nullptr: quiet
+};
+
+struct ReturnGapResult {
+  double env_return = 0;          // trainer env at the simbus physics step, float policy
+  double env_native_return = 0;   // trainer env at its own physics step (10 ms)
+  double env_delayed_return = 0;  // as env_return, observing one profile period (2 ms) late
+  double bus_return = 0;          // dodont-run live loop over the simbus, integer policy
+  int episode_steps = 0;
+  int rewards = 0;  // control-step rewards summed per side
+  uint64_t runner_steps = 0;
+  uint64_t violations = 0;  // commands the simbus saw outside the profile's limits
+  uint64_t fallback_steps = 0;
+  double max_abs_action = 0;                  // over the env episode: how hard the policy drives
+  double export_action_error = 0;             // exporter's held-out max |a_int - a_float|
+  double distance_env = 0, distance_bus = 0;  // torso x travelled, m
+  double gap() const { return bus_return - env_return; }
+};
+
+// Runs both episodes. False with one line in *error (profile, model, export, enable failure or
+// a bus episode that ended early).
+bool compare_returns(const ReturnGapOptions& options, ReturnGapResult* result, std::string* error);
+
+}  // namespace dodont::simbus
