@@ -8,3 +8,7 @@ dodont_test(simbus_runner_live_loop_test SOURCES runner_live_loop_test.cc
             LIBS dodont::simbus dodont::runner dodont_runner_models LABELS integration simbus)
 dodont_test(simbus_return_gap_test SOURCES return_gap_test.cc LIBS dodont_simbus_compare
             LABELS integration simbus)
+if(TARGET dodont_simbus_video)
+  dodont_test(simbus_video_test SOURCES video_test.cc LIBS dodont::simbus dodont_simbus_video
+              LABELS unit simbus)
+endif()

@@ -8,6 +8,17 @@ dodont_target_options(dodont_simbus)
 
 add_executable(dodont-simbus dodont_simbus.cc)
 target_link_libraries(dodont-simbus PRIVATE dodont::simbus CLI11::CLI11)
+# --video needs the trainer's renderer and video writer; without them the flag says so.
+if(TARGET dodont_render AND TARGET dodont_video)
+  add_library(dodont_simbus_video STATIC video_recorder.cc)
+  target_include_directories(dodont_simbus_video PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(dodont_simbus_video PUBLIC dodont::render dodont::video)
+  dodont_target_options(dodont_simbus_video)
+  target_link_libraries(dodont-simbus PRIVATE dodont_simbus_video)
+  target_compile_definitions(dodont-simbus PRIVATE DODONT_SIMBUS_VIDEO=1)
+else()
+  target_compile_definitions(dodont-simbus PRIVATE DODONT_SIMBUS_VIDEO=0)
+endif()
 dodont_target_options(dodont-simbus)
 install(TARGETS dodont-simbus RUNTIME DESTINATION bin)
 

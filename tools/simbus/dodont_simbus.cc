@@ -17,6 +17,9 @@
 #include "faults.h"
 #include "profile/profile.h"
 #include "simbus.h"
+#if DODONT_SIMBUS_VIDEO
+#include "video_recorder.h"
+#endif
 
 namespace {
 
@@ -76,6 +79,10 @@ Examples:
   dodont-simbus --robot quadruped --profile models/profiles/quadruped.json \
       --can vcan0,vcan1,vcan2,vcan3 --lockstep --duration 10 --scenario faults.txt
 
+Video (--video OUT.mp4|.mkv|.avi): the robot rendered every 1/fps simulated seconds with the
+trainer's EGL renderer on its own thread, written when the run ends; only in builds with the
+trainer's renderer (trainer/render, trainer/video).
+
 Exit codes: 0 ok, 1 bad arguments / profile / model / scenario / interface, 2 socket failure,
 4 a received command was outside the profile's limits (the report names it).)";
 
@@ -110,6 +117,24 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "seed of drop and noise faults (default 1)");
   app.add_option("--report", report_path, "also write the exit report to this file");
   app.add_flag("--quiet", quiet, "do not print fault start/end lines");
+  std::string video_path, video_camera;
+  double video_fps = 25, video_max_s = 600;
+  int video_size = 256;
+#if DODONT_SIMBUS_VIDEO
+  app.add_option("--video", video_path, "render the run to OUT.mp4 (H.264), .mkv (FFV1) or .avi");
+  app.add_option("--video-fps", video_fps, "frames per simulated second (default 25)")
+      ->check(CLI::Range(1.0, 1000.0));
+  app.add_option("--video-size", video_size, "frame width and height (default 256)")
+      ->check(CLI::Range(16, 256));
+  app.add_option("--video-camera", video_camera,
+                 "model camera or follow:BODY (default: the trainer's camera of the robot)");
+  app.add_option("--video-max-s", video_max_s,
+                 "simulated seconds recorded at most; frames stay in memory (default 600)")
+      ->check(CLI::Range(0.0, 86400.0));
+#else
+  app.add_option("--video", video_path,
+                 "not available: this dodont-simbus was built without the trainer's renderer");
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -164,6 +189,26 @@ int main(int argc, char** argv) {
     die(kExitUsage, error);
   }
 
+#if DODONT_SIMBUS_VIDEO
+  std::unique_ptr<simbus::VideoRecorder> recorder;
+  if (!video_path.empty()) {
+    simbus::VideoOptions vo;
+    vo.path = video_path;
+    vo.camera = video_camera;
+    vo.robot = robot;
+    vo.fps = video_fps;
+    vo.size = video_size;
+    vo.max_seconds = video_max_s;
+    recorder = std::make_unique<simbus::VideoRecorder>();
+    // Lockstep waits for the renderer (a complete video); real time drops frames instead.
+    if (!recorder->open(sim.model(), vo, lockstep, &error)) die(kExitUsage, error);
+  }
+#else
+  if (!video_path.empty()) {
+    die(kExitUsage, "--video: this dodont-simbus was built without the trainer's renderer");
+  }
+#endif
+
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
@@ -182,6 +227,9 @@ int main(int argc, char** argv) {
     const int64_t now = mono_ns();
     if (now >= end) break;
     sim.service(now);
+#if DODONT_SIMBUS_VIDEO
+    if (recorder) recorder->offer(sim.data());
+#endif
     // Sleep in poll() until a frame arrives or the next physics step / delayed reply is due.
     const int64_t wake = std::min(sim.next_deadline_ns(), std::min(end, now + 10000000));
     const int64_t wait_ns = wake - mono_ns();
@@ -208,6 +256,19 @@ int main(int argc, char** argv) {
     sim.report(f);
     std::fclose(f);
   }
+#if DODONT_SIMBUS_VIDEO
+  if (recorder) {
+    if (recorder->finish(&error)) {
+      std::printf("video: %llu frames (%llu dropped) of %dx%d at %.3g fps -> %s\n",
+                  static_cast<unsigned long long>(recorder->frames()),
+                  static_cast<unsigned long long>(recorder->dropped()), recorder->size(),
+                  recorder->size(), video_fps, video_path.c_str());
+    } else {
+      std::fprintf(stderr, "dodont-simbus: %s\n", error.c_str());
+      if (exit_code == kExitOk) exit_code = kExitRuntime;
+    }
+  }
+#endif
   if (exit_code == kExitOk && sim.violations() > 0) exit_code = kExitViolation;
   return exit_code;
 }
