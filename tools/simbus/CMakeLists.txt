@@ -32,3 +32,9 @@ add_executable(dodont-simbus-compare dodont_simbus_compare.cc)
 target_link_libraries(dodont-simbus-compare PRIVATE dodont_simbus_compare CLI11::CLI11)
 dodont_target_options(dodont-simbus-compare)
 install(TARGETS dodont-simbus-compare RUNTIME DESTINATION bin)
+
+# Real-time figures outside lockstep against raw mj_step (a benchmark program, not a test).
+find_package(Threads REQUIRED)
+add_executable(dodont_simbus_bench bench/realtime_bench.cc)
+target_link_libraries(dodont_simbus_bench PRIVATE dodont::simbus Threads::Threads)
+dodont_target_options(dodont_simbus_bench)

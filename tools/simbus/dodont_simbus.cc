@@ -1,6 +1,7 @@
 // dodont-simbus: a robot's MuJoCo model behind emulated MIT motor controllers on SocketCAN, with
 // fault injection and a limit check of every received command; reports what it saw on exit.
 #include <poll.h>
+#include <sys/prctl.h>
 #include <time.h>
 
 #include <CLI/CLI.hpp>
@@ -215,6 +216,8 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
+  // The default 50 us timer slack would delay every physics-step wakeup by that much.
+  prctl(PR_SET_TIMERSLACK, 1000UL, 0, 0, 0);
   const int64_t t0 = mono_ns();
   const int64_t end = duration_s > 0 ? t0 + static_cast<int64_t>(duration_s * 1e9) : INT64_MAX;
   sim.start(t0);

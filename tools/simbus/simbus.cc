@@ -7,6 +7,7 @@
 #include <linux/can/error.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -246,6 +247,7 @@ void SimBus::handle_frame(int b, const can::CanFrame& f, int64_t now_ns) {
 }
 
 void SimBus::physics_step(int64_t fw_now_ns) {
+  const auto started = std::chrono::steady_clock::now();
   const mjModel* m = model_.get();
   for (int i = 0; i < profile_.motor_count; ++i) {
     float p = 0, v = 0;
@@ -256,6 +258,11 @@ void SimBus::physics_step(int64_t fw_now_ns) {
   }
   mj_step(m, data_);
   ++counters_.physics_steps;
+  const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                         std::chrono::steady_clock::now() - started)
+                         .count();
+  counters_.physics_ns += ns;
+  counters_.physics_max_ns = std::max(counters_.physics_max_ns, ns);
 }
 
 void SimBus::service(int64_t now_ns) {
@@ -397,6 +404,12 @@ void SimBus::report(FILE* out) const {
                static_cast<unsigned long long>(counters_.send_failures),
                static_cast<unsigned long long>(counters_.late_steps),
                static_cast<unsigned long long>(violations()));
+  if (counters_.physics_steps > 0) {
+    std::fprintf(out, "physics step %.1f us mean, %.1f us max (%.1f us of simulated time)\n",
+                 1e-3 * static_cast<double>(counters_.physics_ns) /
+                     static_cast<double>(counters_.physics_steps),
+                 1e-3 * static_cast<double>(counters_.physics_max_ns), model_->opt.timestep * 1e6);
+  }
 }
 
 }  // namespace dodont::simbus

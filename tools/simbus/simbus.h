@@ -60,6 +60,8 @@ struct SimCounters {
   uint64_t cycles = 0;           // lockstep command cycles
   uint64_t delayed_dropped = 0;  // delay queue full
   uint64_t late_steps = 0;       // real time: physics more than 50 ms behind the clock, skipped
+  int64_t physics_ns = 0;        // wall time spent in physics steps (firmware torques + mj_step)
+  int64_t physics_max_ns = 0;    // the longest one
 };
 
 // One fault-schedule transition.
