@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "command_check.h"
 #include "faults.h"
@@ -316,6 +318,46 @@ TEST(SimBus, FaultsAreLoggedWithTheirTimes) {
   EXPECT_EQ(log[1].t_ns, 30 * kMs);
   EXPECT_FALSE(log[1].started);
   EXPECT_EQ(log[2].t_ns, 40 * kMs);
+}
+
+TEST(SimBus, HeldPhysicsKeepsTheSetStateInRealTimeAndLockstepThenResumes) {
+  for (const bool lockstep : {false, true}) {
+    test::Rig rig;
+    SimOptions o;
+    o.lockstep = lockstep;
+    ASSERT_EQ(rig.setup("cheetah", "cheetah", o), "");
+    const mjModel* m = rig.sim.model();
+    std::vector<double> qpos(m->qpos0, m->qpos0 + m->nq), qvel(static_cast<size_t>(m->nv), 0.0);
+    const int bthigh = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "bthigh")];
+    qpos[static_cast<size_t>(bthigh)] = 0.3;
+    qvel[0] = 0.5;
+    std::string error;
+    ASSERT_TRUE(rig.sim.set_state(qpos, qvel, &error)) << error;
+    EXPECT_FALSE(rig.sim.set_state(std::vector<double>(3, 0.0), qvel, &error));
+    EXPECT_NE(error.find("positions"), std::string::npos) << error;
+    EXPECT_EQ(rig.sim.sim_time_s(), 0.0);
+    rig.sim.hold_physics(true);
+    uint8_t zero[8];
+    mit::pack_command(mit::CommandRaw{}, zero);
+    for (int k = 0; k < 50; ++k) {  // 100 ms of frames and clock: nothing moves
+      rig.send(0, zero, 8);
+      rig.set_time(rig.now + 2 * kMs);
+      rig.sim.service(rig.now);
+    }
+    EXPECT_EQ(rig.replies(0).size(), 50u);  // still answered
+    EXPECT_EQ(rig.sim.counters().physics_steps, 0u);
+    EXPECT_EQ(rig.sim.joint_q(0), 0.3);
+    EXPECT_EQ(rig.sim.data()->qvel[0], 0.5);
+    // Released: the next cycle (lockstep) or 2 ms of clock (real time) is 4 physics steps, not
+    // a catch-up of the held 100 ms.
+    rig.sim.hold_physics(false);
+    rig.send(0, zero, 8);
+    rig.set_time(rig.now + 2 * kMs);
+    rig.sim.service(rig.now);
+    EXPECT_EQ(rig.sim.counters().physics_steps, 4u) << (lockstep ? "lockstep" : "real time");
+    EXPECT_NEAR(rig.sim.sim_time_s(), 0.002, 1e-12);
+    EXPECT_NE(rig.sim.joint_q(0), 0.3);
+  }
 }
 
 }  // namespace

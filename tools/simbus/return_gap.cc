@@ -20,7 +20,6 @@
 #include "export/export.h"
 #include "export/float_graph.h"
 #include "profile/profile.h"
-#include "protocol/mit/codec.h"
 #include "runner/live.h"
 #include "runner/runner.h"
 #include "simbus.h"
@@ -220,14 +219,16 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
 
 // dodont-run's clock for the bus episode: each sleep lets the simbus answer the last tick's frames
 // (lockstep: one profile period of physics), then advances bus time to the deadline. The physics
-// is held until the first policy command has been stored, so the runner's first observation is
+// is held until the runner's first command has been stored, so the runner's first observation is
 // the trainer's reset state; from then on the task reward is taken after every control step.
-class GapHost final : public runner::LiveHost, public bridge::FrameSink {
+class GapHost final : public runner::LiveHost {
  public:
   GapHost(SimBus* sim, std::vector<std::unique_ptr<can::InprocBus>>* buses,
-          const envs::RobotModel* rm, int steps_per_control, int rewards_wanted, int64_t now)
+          const runner::Runner* run, const envs::RobotModel* rm, int steps_per_control,
+          int rewards_wanted, int64_t now)
       : sim_(sim),
         buses_(buses),
+        run_(run),
         rm_(rm),
         steps_per_control_(steps_per_control),
         wanted_(rewards_wanted),
@@ -237,11 +238,15 @@ class GapHost final : public runner::LiveHost, public bridge::FrameSink {
   int64_t now_ns() override { return now_; }
   int64_t sleep_until(int64_t deadline) override {
     sim_->service(now_);
-    if (release_ && sim_->physics_held()) {
-      sim_->hold_physics(false);
-      start_steps_ = sim_->counters().physics_steps;
-      x0_ = sim_->data()->qpos[0];
-    } else if (!sim_->physics_held()) {
+    if (sim_->physics_held()) {
+      // The runner's first command went out on the last tick and the simbus has just stored it:
+      // from here on it acts, starting from the state the runner observed.
+      if (run_->counters().steps > 0) {
+        sim_->hold_physics(false);
+        start_steps_ = sim_->counters().physics_steps;
+        x0_ = sim_->data()->qpos[0];
+      }
+    } else {
       collect_rewards();
     }
     now_ = deadline;
@@ -249,14 +254,6 @@ class GapHost final : public runner::LiveHost, public bridge::FrameSink {
     return deadline;
   }
   bool estop_requested() override { return rewards_ >= wanted_ || !error_.empty(); }
-
-  // The first transmitted command with gains is the first policy command (the bridge's enable
-  // sequence sends zero-gain commands only).
-  void on_frame(int, const can::CanFrame& f, bool transmitted) override {
-    if (!transmitted || release_) return;
-    if (mit::classify_frame(f.data, f.len) != mit::FrameKind::kCommand) return;
-    if (mit::unpack_command(f.data).kp > 0) release_ = true;
-  }
 
   double ret() const { return ret_; }
   int rewards() const { return rewards_; }
@@ -284,12 +281,12 @@ class GapHost final : public runner::LiveHost, public bridge::FrameSink {
 
   SimBus* sim_;
   std::vector<std::unique_ptr<can::InprocBus>>* buses_;
+  const runner::Runner* run_;
   const envs::RobotModel* rm_;
   int steps_per_control_;
   int wanted_;
   int64_t now_;
   DataPtr scratch_;
-  bool release_ = false;
   uint64_t start_steps_ = 0;
   double ret_ = 0, x0_ = 0, x_end_ = 0;
   int rewards_ = 0;
@@ -417,9 +414,8 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   runner::RunnerOptions ro;
   ro.skill_name = "probe";
   if (!run.configure(dep.model, prof, ro, error)) return false;
-  GapHost gh(&sim, &buses, rm.get(), steps_per_control, env.rewards, now);
+  GapHost gh(&sim, &buses, &run, rm.get(), steps_per_control, env.rewards, now);
   runner::LiveOptions lo;
-  lo.tap = &gh;
   FILE* devnull = o.diag != nullptr ? nullptr : std::fopen("/dev/null", "w");
   lo.diag = o.diag != nullptr ? o.diag : devnull;
   runner::LoopStats stats;
