@@ -9,6 +9,8 @@ dodont_test(simbus_runner_live_loop_test SOURCES runner_live_loop_test.cc
 dodont_test(simbus_return_gap_test SOURCES return_gap_test.cc LIBS dodont_simbus_compare
             LABELS integration simbus)
 if(TARGET dodont_simbus_video)
-  dodont_test(simbus_video_test SOURCES video_test.cc LIBS dodont::simbus dodont_simbus_video
+  # Through the plugin, as dodont-simbus --video runs it; OpenCV only to read the file back.
+  dodont_test(simbus_video_test SOURCES video_test.cc LIBS dodont::simbus dodont::video
               LABELS unit simbus)
+  add_dependencies(simbus_video_test dodont_simbus_video)
 endif()

@@ -1,21 +1,28 @@
-// dodont-simbus --video: a short lockstep run of the simulated cheetah rendered through the
-// trainer's EGL renderer on the recorder's thread and written as a video that OpenCV reads back
-// with the expected frame count and size.
+// dodont-simbus --video: a short lockstep run of the simulated cheetah rendered through the video
+// plugin (the trainer's EGL renderer on the recorder's thread, the trainer's OpenCV writer) as
+// dodont-simbus loads it, written as a video that OpenCV reads back with the expected frame count
+// and size.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <opencv2/videoio.hpp>
 #include <string>
 
 #include "protocol/mit/codec.h"
 #include "rig.h"
-#include "video_recorder.h"
+#include "video_plugin.h"
 
 namespace dodont::simbus {
 namespace {
+
+std::string plugin_path() {
+  const char* dir = std::getenv("DODONT_BINARY_DIR");
+  return std::string(dir != nullptr ? dir : ".") + "/lib/dodont/libdodont_simbus_video.so";
+}
 
 std::filesystem::path temp_file(const std::string& name) {
   return std::filesystem::temp_directory_path() /
@@ -63,9 +70,9 @@ TEST(SimbusVideo, LockstepRunWritesEveryFrameAtTheRequestedSize) {
   vo.robot = "cheetah";
   vo.fps = 25;
   vo.size = 96;
-  VideoRecorder rec;
+  VideoPlugin rec;
   std::string error;
-  ASSERT_TRUE(rec.open(rig.sim.model(), vo, true, &error)) << error;
+  ASSERT_TRUE(rec.open(plugin_path(), rig.sim.model(), vo, true, &error)) << error;
   uint8_t zero[8];
   mit::pack_command(mit::CommandRaw{}, zero);
   const int64_t period = rig.profile.timing.period_ns;
@@ -100,21 +107,24 @@ TEST(SimbusVideo, BadOptionsAreOneClearErrorBeforeTheRun) {
   VideoOptions vo;
   vo.robot = "cheetah";
   vo.path = temp_file("run.gif").string();
-  VideoRecorder a;
-  EXPECT_FALSE(a.open(rig.sim.model(), vo, true, &error));
+  VideoPlugin a;
+  EXPECT_FALSE(a.open(plugin_path(), rig.sim.model(), vo, true, &error));
   EXPECT_NE(error.find(".mp4, .mkv or .avi"), std::string::npos) << error;
   vo.path = temp_file("run.mp4").string();
   vo.camera = "no_such_camera";
-  VideoRecorder b;
-  EXPECT_FALSE(b.open(rig.sim.model(), vo, true, &error));
+  VideoPlugin b;
+  EXPECT_FALSE(b.open(plugin_path(), rig.sim.model(), vo, true, &error));
   EXPECT_NE(error.find("no_such_camera"), std::string::npos) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos);
   vo.camera = "";
   vo.size = 512;  // above the model's 256 x 256 offscreen buffer
-  VideoRecorder c;
-  EXPECT_FALSE(c.open(rig.sim.model(), vo, true, &error));
+  VideoPlugin c;
+  EXPECT_FALSE(c.open(plugin_path(), rig.sim.model(), vo, true, &error));
   EXPECT_NE(error.find("offscreen buffer"), std::string::npos) << error;
   EXPECT_FALSE(std::filesystem::exists(vo.path));
+  VideoPlugin d;
+  EXPECT_FALSE(d.open("/nonexistent/libdodont_simbus_video.so", rig.sim.model(), vo, true, &error));
+  EXPECT_NE(error.find("cannot load the video plugin"), std::string::npos) << error;
 }
 
 }  // namespace

@@ -1,20 +1,29 @@
 # tools/simbus/: the simulated motor bus (MuJoCo model + emulated MIT motor firmware) and
 # dodont-simbus. Links MuJoCo through dodont::envs: never part of the robot-host binaries.
-add_library(dodont_simbus STATIC firmware.cc faults.cc command_check.cc sim_model.cc simbus.cc)
+add_library(dodont_simbus STATIC firmware.cc faults.cc command_check.cc sim_model.cc simbus.cc
+            video_plugin_loader.cc)
 add_library(dodont::simbus ALIAS dodont_simbus)
 target_include_directories(dodont_simbus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dodont_simbus PUBLIC dodont::host dodont::envs)
+target_link_libraries(dodont_simbus PUBLIC dodont::host dodont::envs ${CMAKE_DL_LIBS})
 dodont_target_options(dodont_simbus)
 
 add_executable(dodont-simbus dodont_simbus.cc)
 target_link_libraries(dodont-simbus PRIVATE dodont::simbus CLI11::CLI11)
-# --video needs the trainer's renderer and video writer; without them the flag says so.
+# --video needs the trainer's renderer and video writer. They live in a plugin that dodont-simbus
+# opens only for --video (lib/dodont/ next to bin/), so the binary itself links neither EGL nor
+# OpenCV (the SocketCAN test VM copies its shared libraries). Without them the flag says so.
 if(TARGET dodont_render AND TARGET dodont_video)
-  add_library(dodont_simbus_video STATIC video_recorder.cc)
-  target_include_directories(dodont_simbus_video PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(dodont_simbus_video PUBLIC dodont::render dodont::video)
+  add_library(dodont_simbus_video_core STATIC video_recorder.cc)
+  target_include_directories(dodont_simbus_video_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(dodont_simbus_video_core PUBLIC dodont::render dodont::video)
+  dodont_target_options(dodont_simbus_video_core)
+  add_library(dodont_simbus_video MODULE video_plugin.cc)
+  target_link_libraries(dodont_simbus_video PRIVATE dodont_simbus_video_core)
+  set_target_properties(dodont_simbus_video PROPERTIES LIBRARY_OUTPUT_DIRECTORY
+                                                       ${PROJECT_BINARY_DIR}/lib/dodont)
   dodont_target_options(dodont_simbus_video)
-  target_link_libraries(dodont-simbus PRIVATE dodont_simbus_video)
+  install(TARGETS dodont_simbus_video LIBRARY DESTINATION lib/dodont)
+  add_dependencies(dodont-simbus dodont_simbus_video)
   target_compile_definitions(dodont-simbus PRIVATE DODONT_SIMBUS_VIDEO=1)
 else()
   target_compile_definitions(dodont-simbus PRIVATE DODONT_SIMBUS_VIDEO=0)

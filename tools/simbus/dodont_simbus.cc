@@ -19,7 +19,7 @@
 #include "profile/profile.h"
 #include "simbus.h"
 #if DODONT_SIMBUS_VIDEO
-#include "video_recorder.h"
+#include "video_plugin.h"
 #endif
 
 namespace {
@@ -191,7 +191,7 @@ int main(int argc, char** argv) {
   }
 
 #if DODONT_SIMBUS_VIDEO
-  std::unique_ptr<simbus::VideoRecorder> recorder;
+  std::unique_ptr<simbus::VideoPlugin> recorder;
   if (!video_path.empty()) {
     simbus::VideoOptions vo;
     vo.path = video_path;
@@ -200,9 +200,11 @@ int main(int argc, char** argv) {
     vo.fps = video_fps;
     vo.size = video_size;
     vo.max_seconds = video_max_s;
-    recorder = std::make_unique<simbus::VideoRecorder>();
+    recorder = std::make_unique<simbus::VideoPlugin>();
     // Lockstep waits for the renderer (a complete video); real time drops frames instead.
-    if (!recorder->open(sim.model(), vo, lockstep, &error)) die(kExitUsage, error);
+    if (!recorder->open(simbus::default_video_plugin_path(), sim.model(), vo, lockstep, &error)) {
+      die(kExitUsage, error);
+    }
   }
 #else
   if (!video_path.empty()) {
@@ -264,8 +266,8 @@ int main(int argc, char** argv) {
     if (recorder->finish(&error)) {
       std::printf("video: %llu frames (%llu dropped) of %dx%d at %.3g fps -> %s\n",
                   static_cast<unsigned long long>(recorder->frames()),
-                  static_cast<unsigned long long>(recorder->dropped()), recorder->size(),
-                  recorder->size(), video_fps, video_path.c_str());
+                  static_cast<unsigned long long>(recorder->dropped()), video_size, video_size,
+                  video_fps, video_path.c_str());
     } else {
       std::fprintf(stderr, "dodont-simbus: %s\n", error.c_str());
       if (exit_code == kExitOk) exit_code = kExitRuntime;

@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 5000.0));
   app.add_option("--steps", o.episode_steps, "env steps per episode (default 200)")
       ->check(CLI::Range(1, 100000));
+  app.add_flag("--torque", o.torque,
+               "torque action mode: t = gear * a, kp = kd = 0, clamped to torque_limit_nm");
   app.add_flag("--verbose", verbose, "print the live loop's bridge events");
   CLI11_PARSE(app, argc, argv);
   o.physics_dt_s = physics_dt_us * 1e-6;
@@ -50,10 +52,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf(
-      "episode: %d env steps, %d control-step rewards (cheetah run), policy seed %llu, "
-      "reset seed %llu, physics %.0f us\n",
-      r.episode_steps, r.rewards, static_cast<unsigned long long>(o.policy_seed),
-      static_cast<unsigned long long>(o.reset_seed), physics_dt_us);
+      "episode: %d env steps, %d control-step rewards (cheetah run), %s actions, policy seed "
+      "%llu, reset seed %llu, physics %.0f us\n",
+      r.episode_steps, r.rewards, o.torque ? "torque" : "position",
+      static_cast<unsigned long long>(o.policy_seed), static_cast<unsigned long long>(o.reset_seed),
+      physics_dt_us);
   std::printf("trainer env (float policy, %.0f us physics): return %.4f, torso x %+.3f m\n",
               physics_dt_us, r.env_return, r.distance_env);
   std::printf(

@@ -61,7 +61,8 @@ struct LoadedModel {
 // The float checkpoint: graph "policy" (obs, z) -> concat -> fc tanh -> fc tanh -> fc tanh, with
 // the runner metadata the deployable needs (period, the named skill).
 bool policy_checkpoint(int n_obs, int n_z, int n_act, const ReturnGapOptions& o, int64_t period_ns,
-                       std::vector<uint8_t>* out, std::string* error) {
+                       const std::vector<float>& gears, std::vector<uint8_t>* out,
+                       std::string* error) {
   envs::Rng rng(o.policy_seed);
   ModelWriter w;
   w.set_string("dodont.kind", "checkpoint");
@@ -69,6 +70,11 @@ bool policy_checkpoint(int n_obs, int n_z, int n_act, const ReturnGapOptions& o,
   w.set_u32("runner.period_ns", static_cast<uint32_t>(period_ns));
   w.set_array_string("runner.skill_names", {"probe"});
   w.set_array_f32("runner.skills", std::vector<float>(o.skill.begin(), o.skill.end()));
+  if (o.torque) {
+    // The trainer's native actuation: t = gear * a (the lead's convention for the cheetah).
+    w.set_string("runner.action_mode", "torque");
+    w.set_array_f32("runner.action_scale_nm", gears);
+  }
   const uint32_t g = w.add_graph("policy", true);
   const auto u = [](int v) { return static_cast<uint32_t>(v); };
   const uint32_t obs = w.add_value(g, DType::kF32, {1, 1, u(n_obs)});
@@ -108,6 +114,7 @@ struct EnvJoint {
   int qpos = -1, dof = -1, actuator = -1;
   double q_off = 0, q_scale = 0;  // q_des = q_off + q_scale * a
   double kp = 0, kd = 0, t_max = 0;
+  double torque_limit = 0;  // torque mode: the bridge's clamp of t_ff
   double gear = 1, ctrl_lo = -1, ctrl_hi = 1;
 };
 
@@ -135,6 +142,7 @@ bool bind_env_joints(const mjModel* m, const profile::RobotProfile& p, std::vect
     e.kp = mp.default_kp;
     e.kd = mp.default_kd;
     e.t_max = mp.ranges.t_max;  // the firmware's clamp
+    e.torque_limit = mp.torque_limit_nm;
     e.gear = m->actuator_gear[6 * act];
     e.ctrl_lo = m->actuator_ctrlrange[2 * act];
     e.ctrl_hi = m->actuator_ctrlrange[2 * act + 1];
@@ -164,8 +172,9 @@ struct EnvEpisode {
 // obs_delay > 0: from the second step on, the policy sees the state that many physics steps
 // before the step boundary (the bus's reply-to-command delay), the first step the reset state.
 EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::FloatGraph& policy,
-                       const std::vector<EnvJoint>& joints, const std::vector<double>& z,
-                       uint64_t seed, int steps, exporter::InputRows* rows, int obs_delay = 0) {
+                       const std::vector<EnvJoint>& joints, bool torque,
+                       const std::vector<double>& z, uint64_t seed, int steps,
+                       exporter::InputRows* rows, int obs_delay = 0) {
   const envs::RobotSpec& spec = rm.spec();
   const DataPtr reset = trainer_reset(rm, seed);
   DataPtr d(mj_makeData(m));
@@ -177,7 +186,7 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
   const size_t n = joints.size();
   const uint32_t out_v = policy.graph().outputs[0] - policy.graph().first_value;
   std::vector<std::vector<double>> in(2);
-  std::vector<double> q_des(n);
+  std::vector<double> q_des(n), a_step(n);
   EnvEpisode ep;
   const double x0 = d->qpos[0];
   const int per_step = spec.action_repeat * substeps;
@@ -196,13 +205,16 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
       const double ai = std::clamp(a[i], -1.0, 1.0);
       ep.max_abs_action = std::max(ep.max_abs_action, std::fabs(ai));
       q_des[i] = joints[i].q_off + joints[i].q_scale * ai;
+      a_step[i] = ai;
     }
     for (int r = 0; r < spec.action_repeat; ++r) {
       for (int k = 0; k < substeps; ++k) {
         for (size_t i = 0; i < n; ++i) {
           const EnvJoint& j = joints[i];
-          const double tau = std::clamp(j.kp * (q_des[i] - d->qpos[j.qpos]) - j.kd * d->qvel[j.dof],
-                                        -j.t_max, j.t_max);
+          const double tau =
+              torque ? std::clamp(j.gear * a_step[i], -j.torque_limit, j.torque_limit)
+                     : std::clamp(j.kp * (q_des[i] - d->qpos[j.qpos]) - j.kd * d->qvel[j.dof],
+                                  -j.t_max, j.t_max);
           d->ctrl[j.actuator] = std::clamp(tau / j.gear, j.ctrl_lo, j.ctrl_hi);
         }
         mj_step2(m, d.get());
@@ -329,7 +341,10 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   // Float policy; calibration rows from env episodes on other reset seeds.
   const int n = prof.motor_count;
   std::vector<uint8_t> ckpt;
-  if (!policy_checkpoint(2 * n, static_cast<int>(o.skill.size()), n, o, period_ns, &ckpt, error)) {
+  std::vector<float> gears;
+  for (const EnvJoint& j : joints) gears.push_back(static_cast<float>(j.gear));
+  if (!policy_checkpoint(2 * n, static_cast<int>(o.skill.size()), n, o, period_ns, gears, &ckpt,
+                         error)) {
     *error = "policy checkpoint: " + *error;
     return false;
   }
@@ -342,18 +357,19 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   exporter::CalibrationSet calib;
   exporter::InputRows& rows = calib.graphs["policy"];
   for (int k = 0; k < o.calibration_episodes; ++k) {
-    env_episode(*rm, fine.get(), policy, joints, o.skill, o.reset_seed + 1000 + k, steps, &rows);
+    env_episode(*rm, fine.get(), policy, joints, o.torque, o.skill, o.reset_seed + 1000 + k, steps,
+                &rows);
   }
 
   // The trainer's view.
   const EnvEpisode env =
-      env_episode(*rm, fine.get(), policy, joints, o.skill, o.reset_seed, steps, nullptr);
+      env_episode(*rm, fine.get(), policy, joints, o.torque, o.skill, o.reset_seed, steps, nullptr);
   std::vector<EnvJoint> native_joints;
   if (!bind_env_joints(rm->mj(), prof, &native_joints, error)) return false;
-  const EnvEpisode delayed = env_episode(*rm, fine.get(), policy, joints, o.skill, o.reset_seed,
-                                         steps, nullptr, steps_per_period);
-  const EnvEpisode native =
-      env_episode(*rm, rm->mj(), policy, native_joints, o.skill, o.reset_seed, steps, nullptr);
+  const EnvEpisode delayed = env_episode(*rm, fine.get(), policy, joints, o.torque, o.skill,
+                                         o.reset_seed, steps, nullptr, steps_per_period);
+  const EnvEpisode native = env_episode(*rm, rm->mj(), policy, native_joints, o.torque, o.skill,
+                                        o.reset_seed, steps, nullptr);
   result->env_return = env.ret;
   result->env_native_return = native.ret;
   result->env_delayed_return = delayed.ret;

@@ -33,7 +33,10 @@ struct ReturnGapOptions {
   std::string profile_path;  // the cheetah robot profile
   uint64_t policy_seed = 1;  // weights of the synthetic policy
   double policy_gain = 1.5;  // weights ~ N(0, (gain / sqrt(fan_in))^2); larger: livelier
-  uint64_t reset_seed = 1;   // the trainer env reset both episodes start from
+  // Torque action mode (runner.action_mode torque): t = gear * a, kp = kd = 0, clamped to the
+  // profile's torque_limit_nm on both sides; needs a runner that honours the mode.
+  bool torque = false;
+  uint64_t reset_seed = 1;                  // the trainer env reset both episodes start from
   std::vector<double> skill = {0.6, -0.8};  // the fixed skill z
   double physics_dt_s = 0.0005;             // simbus physics step, also used by the env side
   int64_t gain_ramp_ns = 0;                 // bridge gain ramp after enable (the trainer has none)
