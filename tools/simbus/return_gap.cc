@@ -20,6 +20,7 @@
 #include "export/export.h"
 #include "export/float_graph.h"
 #include "profile/profile.h"
+#include "protocol/mit/codec.h"
 #include "runner/live.h"
 #include "runner/runner.h"
 #include "simbus.h"
@@ -73,6 +74,7 @@ bool policy_checkpoint(int n_obs, int n_z, int n_act, const ReturnGapOptions& o,
   if (o.torque) {
     // The trainer's native actuation: t = gear * a (the lead's convention for the cheetah).
     w.set_string("runner.action_mode", "torque");
+    w.set_array_f32("runner.action_offset_nm", std::vector<float>(gears.size(), 0.0f));
     w.set_array_f32("runner.action_scale_nm", gears);
   }
   const uint32_t g = w.add_graph("policy", true);
@@ -271,6 +273,8 @@ class GapHost final : public runner::LiveHost {
   int rewards() const { return rewards_; }
   double distance() const { return x_end_ - x0_; }
   const std::string& error() const { return error_; }
+  uint64_t mode_mismatches() const { return mode_mismatches_; }
+  void set_torque(bool torque) { torque_ = torque; }
 
  private:
   void collect_rewards() {
@@ -286,6 +290,11 @@ class GapHost final : public runner::LiveHost {
       mj_copyData(scratch_.get(), sim_->model(), sim_->data());
       mj_forward(sim_->model(), scratch_.get());
       ret_ += envs::task_reward(kTask, *rm_, scratch_.get());
+      // The commands acting now are the policy's, in the mode asked for (torque: no gains).
+      for (int i = 0; i < sim_->profile().motor_count; ++i) {
+        const mit::Command& c = sim_->firmware(i).command();
+        if (torque_ != (c.kp == 0.0f && c.kd == 0.0f)) ++mode_mismatches_;
+      }
       ++rewards_;
       x_end_ = scratch_->qpos[0];
     }
@@ -302,6 +311,8 @@ class GapHost final : public runner::LiveHost {
   uint64_t start_steps_ = 0;
   double ret_ = 0, x0_ = 0, x_end_ = 0;
   int rewards_ = 0;
+  bool torque_ = false;
+  uint64_t mode_mismatches_ = 0;
   std::string error_;
 };
 
@@ -382,7 +393,8 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   exporter::ExportOptions eo;
   std::vector<uint8_t> deployable;
   exporter::Report report;
-  if (!exporter::export_model(ckpt, calib, eo, &deployable, &report, error)) {
+  if (!exporter::export_model({{"return-gap policy", ckpt}}, calib, eo, &deployable, &report,
+                              error)) {
     *error = "export: " + *error;
     return false;
   }
@@ -431,6 +443,7 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   ro.skill_name = "probe";
   if (!run.configure(dep.model, prof, ro, error)) return false;
   GapHost gh(&sim, &buses, &run, rm.get(), steps_per_control, env.rewards, now);
+  gh.set_torque(o.torque);
   runner::LiveOptions lo;
   FILE* devnull = o.diag != nullptr ? nullptr : std::fopen("/dev/null", "w");
   lo.diag = o.diag != nullptr ? o.diag : devnull;
@@ -447,6 +460,14 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
     *error = "bus episode ended early: live loop rc " + std::to_string(rc) + ", " +
              std::to_string(gh.rewards()) + " of " + std::to_string(env.rewards) +
              " control steps (run with diagnostics to see the bridge events)";
+    return false;
+  }
+  if (gh.mode_mismatches() > 0) {
+    *error = std::string("bus episode: ") + std::to_string(gh.mode_mismatches()) +
+             " motor commands were not " +
+             (o.torque ? "torque commands (kp = kd = 0): the runner does not honour "
+                         "runner.action_mode torque"
+                       : "position commands (kp > 0)");
     return false;
   }
   result->bus_return = gh.ret();
