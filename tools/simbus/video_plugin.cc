@@ -16,20 +16,12 @@ void put_error(const std::string& message, char* err, int err_len) {
 
 extern "C" {
 
-void* dodont_simbus_video_open(const mjModel* m, const char* path, const char* camera,
-                               const char* robot, double fps, int size, double max_seconds,
+void* dodont_simbus_video_open(const mjModel* m, const dodont::simbus::VideoOptions* options,
                                int wait_for_slots, char* err, int err_len) {
   try {
-    dodont::simbus::VideoOptions o;
-    o.path = path;
-    o.camera = camera;
-    o.robot = robot;
-    o.fps = fps;
-    o.size = size;
-    o.max_seconds = max_seconds;
     auto* r = new dodont::simbus::VideoRecorder();
     std::string error;
-    if (!r->open(m, o, wait_for_slots != 0, &error)) {
+    if (!r->open(m, *options, wait_for_slots != 0, &error)) {
       delete r;
       put_error(error, err, err_len);
       return nullptr;

@@ -13,8 +13,8 @@
 
 // The plugin's C interface (video_plugin.cc). Errors: one line into err (err_len bytes).
 extern "C" {
-void* dodont_simbus_video_open(const mjModel* m, const char* path, const char* camera,
-                               const char* robot, double fps, int size, double max_seconds,
+// The options cross as the C++ struct: plugin and binary come from the same build.
+void* dodont_simbus_video_open(const mjModel* m, const dodont::simbus::VideoOptions* options,
                                int wait_for_slots, char* err, int err_len);
 void dodont_simbus_video_offer(void* recorder, const mjData* d);
 // Renders what is queued, writes the file and frees the recorder; 1 on success.

@@ -46,8 +46,7 @@ bool VideoPlugin::open(const std::string& plugin_path, const mjModel* m, const V
     return false;
   }
   char err[512] = "";
-  recorder_ = open_fn(m, o.path.c_str(), o.camera.c_str(), o.robot.c_str(), o.fps, o.size,
-                      o.max_seconds, wait_for_slots ? 1 : 0, err, sizeof err);
+  recorder_ = open_fn(m, &o, wait_for_slots ? 1 : 0, err, sizeof err);
   if (recorder_ == nullptr) {
     *error = err;
     return false;
