@@ -13,6 +13,9 @@ packages=(
   libeigen3-dev libmujoco-dev libopencv-dev libegl-dev libosmesa6-dev
   # benchmark peers
   libxnnpack-dev libpthreadpool-dev
+  # the PyTorch peer of the SAC+METRA step (tools/bench/metra_torch_peer.py); OpenBLAS, as the
+  # reference BLAS makes it ten times slower
+  python3-torch libopenblas0-pthread
   # real SocketCAN inside a QEMU VM (tests/integration/vm) and can-utils as protocol peers
   qemu-system-x86 xz-utils binutils libc6-dev can-utils
 )

@@ -1,11 +1,13 @@
 // SAC + METRA gradient steps per second at cheetah sizes (obs 18, action 6, D 4), batch 256, for
-// the given widths and thread counts. Peer figures (PyTorch, one thread, same machine class):
-// about 68 steps/s at width 256 and 7.5 at 1024 (shared/notes/performance-facts.md).
+// widths 256 and 1024 on 1 and 2 threads. The same-run PyTorch peer is
+// tools/bench/metra_torch_peer.py; tools/bench/metra_vs_torch.py runs both and prints ratios.
+//   dodont_metra_bench [STEPS_AT_256 [WIDTH [THREADS]]]   (STEPS at 1024: STEPS / 6 + 1)
 #include <time.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <vector>
 
 #include "metra/metra.h"
 #include "nn/matmul.h"
@@ -23,11 +25,20 @@ double process_cpu_seconds() {
 int main(int argc, char** argv) {
   using namespace dodont;
   const int steps_256 = argc > 1 ? std::atoi(argv[1]) : 60;
+  const int only_width = argc > 2 ? std::atoi(argv[2]) : 0;
+  const int only_threads = argc > 3 ? std::atoi(argv[3]) : 0;
+  if (steps_256 < 1 || only_width < 0 || only_threads < 0 || only_threads > 2) {
+    std::fprintf(stderr, "usage: dodont_metra_bench [STEPS_AT_256 [WIDTH [THREADS (1|2)]]]\n");
+    return 2;
+  }
   std::printf("SAC+METRA gradient step, obs 18, action 6, skill 4, batch 256\n");
   std::printf("%6s %8s %8s %12s %16s %18s\n", "width", "threads", "steps", "steps/s", "CPU ms/step",
               "steps/CPU-second");
-  for (int width : {256, 1024}) {
+  const std::vector<int> widths =
+      only_width ? std::vector<int>{only_width} : std::vector<int>{256, 1024};
+  for (int width : widths) {
     for (int threads : {1, 2}) {
+      if (only_threads && threads != only_threads) continue;
       nn::set_num_threads(threads);
       metra::MetraConfig config;
       config.phi_width = width;
