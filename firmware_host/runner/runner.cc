@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "bridge/bridge.h"
 #include "bridge/joint_map.h"
 #include "bridge/safety/limiter.h"
 
@@ -312,18 +313,37 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   if (layout.empty() || layout.size() > kMaxObs)
     return fail("runner.observation: 1 to 256 entries");
   obs_n_ = static_cast<int>(layout.size());
+  std::vector<std::string> units;
+  if (!meta_strings(model, "runner.observation_unit", &units, error)) {
+    if (!error->empty()) return false;
+  } else if (units.size() != layout.size()) {
+    return fail("runner.observation_unit has " + std::to_string(units.size()) +
+                " entries, runner.observation " + std::to_string(layout.size()));
+  }
   for (int k = 0; k < obs_n_; ++k) {
     const std::string& e = layout[static_cast<size_t>(k)];
+    const std::string where = "runner.observation[" + std::to_string(k) + "] '" + e + "'";
     const size_t colon = e.find(':');
-    const std::string f = colon == std::string::npos ? "" : e.substr(0, colon);
-    const int j = colon == std::string::npos ? -1 : profile.find_joint(e.substr(colon + 1));
-    if ((f != "q" && f != "qd" && f != "tau") || j < 0) {
-      return fail("runner.observation[" + std::to_string(k) + "] '" + e +
-                  "': expected q:JOINT, qd:JOINT or tau:JOINT with a joint of profile '" +
-                  profile.name + "'");
+    if (colon == std::string::npos || colon == 0 || colon + 1 == e.size())
+      return fail(where + ": expected KIND:NAME (q:JOINT, qd:JOINT or tau:JOINT)");
+    const std::string f = e.substr(0, colon), joint = e.substr(colon + 1);
+    if (f != "q" && f != "qd" && f != "tau") {
+      return fail(where + ": '" + f +
+                  "' cannot be sourced from motor feedback (the runner reads q, qd and tau of the "
+                  "profile's motors only)");
+    }
+    const int j = profile.find_joint(joint);
+    if (j < 0) {
+      return fail(where + ": joint '" + joint + "' is not a motor of profile '" + profile.name +
+                  "', so its state cannot be sourced from motor feedback");
     }
     obs_field_[k] = f == "q" ? Field::kQ : (f == "qd" ? Field::kQd : Field::kTau);
     obs_motor_[k] = static_cast<int8_t>(j);
+    const char* want = f == "q" ? "rad" : (f == "qd" ? "rad/s" : "N m");
+    if (!units.empty() && units[static_cast<size_t>(k)] != want) {
+      return fail(where + ": runner.observation_unit says '" + units[static_cast<size_t>(k)] +
+                  "', motor feedback gives '" + want + "'");
+    }
   }
 
   // ---- policy ----
@@ -444,15 +464,52 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   }
   Quant aq;
   if (!get_quant(model, "policy", "output", 0, av.elements, &aq, error)) return false;
+  std::vector<std::string> mode_meta;
+  action_mode_ = ActionMode::kPosition;
+  if (meta_strings(model, "runner.action_mode", &mode_meta, error)) {
+    if (mode_meta.size() != 1 || (mode_meta[0] != "position" && mode_meta[0] != "torque")) {
+      return fail("runner.action_mode '" + (mode_meta.empty() ? std::string() : mode_meta[0]) +
+                  "': expected 'position' or 'torque'");
+    }
+    if (mode_meta[0] == "torque") action_mode_ = ActionMode::kTorque;
+  } else if (!error->empty()) {
+    return false;
+  }
+  const bool torque = action_mode_ == ActionMode::kTorque;
+  // The other mode's keys mean the writer and the mode disagree: refuse rather than guess.
+  const char* unit = torque ? "nm" : "rad";
+  for (const char* key : {"runner.action_offset_rad", "runner.action_scale_rad",
+                          "runner.action_offset_nm", "runner.action_scale_nm"}) {
+    const bool own = std::string(key).ends_with(unit);
+    if (!own && model_find_meta(model, key) != format::kNone) {
+      return fail(std::string(key) + " belongs to action mode '" + (torque ? "position" : "torque") +
+                  "', the model's runner.action_mode is '" + (torque ? "torque" : "position") +
+                  "'");
+    }
+  }
+  const std::string off_key = std::string("runner.action_offset_") + unit;
+  const std::string scale_key = std::string("runner.action_scale_") + unit;
   std::vector<double> act_off, act_scale;
-  const bool has_off = meta_array(model, "runner.action_offset_rad", &act_off, error);
+  const bool has_off = meta_array(model, off_key, &act_off, error);
   if (!error->empty()) return false;
-  const bool has_scale = meta_array(model, "runner.action_scale_rad", &act_scale, error);
+  const bool has_scale = meta_array(model, scale_key, &act_scale, error);
   if (!error->empty()) return false;
+  if (torque && !has_scale) {
+    return fail("runner.action_mode 'torque' needs runner.action_scale_nm (N m per unit action, " +
+                std::to_string(action_n_) + " entries)");
+  }
   if ((has_off && act_off.size() != static_cast<size_t>(action_n_)) ||
       (has_scale && act_scale.size() != static_cast<size_t>(action_n_))) {
-    return fail("runner.action_offset_rad / runner.action_scale_rad need one entry per action (" +
-                std::to_string(action_n_) + ")");
+    return fail(off_key + " / " + scale_key + " have " +
+                std::to_string(has_off ? act_off.size() : 0) + " / " +
+                std::to_string(has_scale ? act_scale.size() : 0) +
+                " entries, need one per action (" + std::to_string(action_n_) + ")");
+  }
+  for (double v : act_off) {
+    if (!std::isfinite(v)) return fail(off_key + " has a non-finite entry");
+  }
+  for (double v : act_scale) {
+    if (!std::isfinite(v)) return fail(scale_key + " has a non-finite entry");
   }
   std::array<bool, profile::kMaxMotors> used{};
   for (int k = 0; k < action_n_; ++k) {
@@ -481,23 +538,38 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
       --rhi;
     p_lo_[static_cast<size_t>(i)] = static_cast<uint16_t>(rlo);
     p_hi_[static_cast<size_t>(i)] = static_cast<uint16_t>(rhi);
-    const mit::CommandRaw held = mit::quantize(r, bridge::to_motor(mp, lo_c));
-    hold_[static_cast<size_t>(i)] = held;
     bridge::JointCommand dc{0.5f * (lim.q_min + lim.q_max), 0, 0, mp.damping_kd, 0};
     bridge::enforce(lim, &dc);
     damp_[static_cast<size_t>(i)] = mit::quantize(r, bridge::to_motor(mp, dc));
 
+    const double s = aq.scale[static_cast<size_t>(k)], zp = aq.zero_point[static_cast<size_t>(k)];
+    const double d = mp.direction;
+    const double off = has_off ? act_off[static_cast<size_t>(k)] : 0.0;
+    if (torque) {
+      // t_ff = off + scale * a (joint, N m) -> t = d t_ff (motor) -> raw, clamped to the
+      // bridge limiter's torque codes (|t| <= torque_limit_nm); kp = kd = 0, v = 0.
+      hold_[static_cast<size_t>(i)] = damp_[static_cast<size_t>(i)];
+      hold_[static_cast<size_t>(i)].kd = 0;
+      const bridge::RawLimits rl = bridge::raw_limits(mp);
+      const double sc = act_scale[static_cast<size_t>(k)];
+      const double per_nm = (std::ldexp(1.0, mit::kTorqueBits) - 1) / (2.0 * r.t_max);
+      const double a = d * sc * s * per_nm;
+      const double b = (d * (off - sc * s * zp) + r.t_max) * per_nm;
+      if (!make_affine(a, b, rl.t_lo, rl.t_hi, &action_map_[k])) {
+        return fail("action " + std::to_string(k) + ": no integer map for its torque scale");
+      }
+      continue;
+    }
+    hold_[static_cast<size_t>(i)] = mit::quantize(r, bridge::to_motor(mp, lo_c));
     // action a (real) -> q_des = off + scale * a (joint) -> p = d (q_des - offset) -> raw
-    const double off =
-        has_off ? act_off[static_cast<size_t>(k)] : 0.5 * (double{lim.q_min} + lim.q_max);
+    const double off_q = has_off ? off : 0.5 * (double{lim.q_min} + lim.q_max);
     const double sc =
         has_scale ? act_scale[static_cast<size_t>(k)] : 0.5 * (double{lim.q_max} - lim.q_min);
-    const double s = aq.scale[static_cast<size_t>(k)], zp = aq.zero_point[static_cast<size_t>(k)];
     const double per_rad = (std::ldexp(1.0, mit::kPositionBits) - 1) / (2.0 * r.p_max);
-    const double d = mp.direction;
     const double a = d * sc * s * per_rad;
-    const double b = (d * (off - sc * s * zp - mp.offset_rad) + r.p_max) * per_rad;
-    if (!make_affine(a, b, static_cast<int32_t>(rlo), static_cast<int32_t>(rhi), &p_map_[k])) {
+    const double b = (d * (off_q - sc * s * zp - mp.offset_rad) + r.p_max) * per_rad;
+    if (!make_affine(a, b, static_cast<int32_t>(rlo), static_cast<int32_t>(rhi),
+                     &action_map_[k])) {
       return fail("action " + std::to_string(k) + ": no integer map for its scale");
     }
   }
@@ -785,13 +857,20 @@ void Runner::step(const mit::ReplyRaw* feedback, mit::CommandRaw* out) {
 
   // 4. policy, 5. actions -> limited command fields
   run_policy(fallback ? z_fallback_.data() : z_.data());
+  const bool torque = action_mode_ == ActionMode::kTorque;
   for (int k = 0; k < action_n_; ++k) {
     const int i = action_motor_[k];
-    const AffineMap& m = p_map_[k];
+    const AffineMap& m = action_map_[k];
     const int64_t raw = (int64_t{action_[k]} * m.mul + m.add) >> m.shift;
     if (raw < m.lo || raw > m.hi) ++counters_.clamped;
     mit::CommandRaw c = hold_[static_cast<size_t>(i)];
-    c.p = static_cast<uint16_t>(m.apply(action_[k]));
+    if (torque) {
+      // kp = 0: p only has to be a code inside the limits; the measured one says "no target".
+      c.p = std::clamp(feedback[i].p, p_lo_[static_cast<size_t>(i)], p_hi_[static_cast<size_t>(i)]);
+      c.t = static_cast<uint16_t>(m.apply(action_[k]));
+    } else {
+      c.p = static_cast<uint16_t>(m.apply(action_[k]));
+    }
     out[i] = c;
   }
   ++counters_.steps;
@@ -802,8 +881,9 @@ std::string Runner::describe() const {
   const char* mode =
       mode_ == SkillMode::kFixed ? "fixed" : (mode_ == SkillMode::kGoal ? "goal" : "controller");
   std::snprintf(buf, sizeof buf,
-                "period %lld us, observation %d, skill %d (%s), actions %d, safety %s",
+                "period %lld us, observation %d, skill %d (%s), actions %d (%s), safety %s",
                 static_cast<long long>(period_ns_ / 1000), obs_n_, skill_n_, mode, action_n_,
+                action_mode_ == ActionMode::kTorque ? "torque" : "position",
                 safety_g_ == format::kNone ? "none" : "");
   std::string s = buf;
   if (safety_g_ != format::kNone) {

@@ -55,6 +55,10 @@ struct StepCounters {
 // Observation source of one element.
 enum class Field : uint8_t { kQ, kQd, kTau };
 
+// What a policy action commands (runner.action_mode): a position target with the profile's
+// gains, or a feed-forward torque with kp = kd = 0.
+enum class ActionMode : uint8_t { kPosition, kTorque };
+
 class Runner {
  public:
   // Loads nothing itself: `model` must stay valid (and its file bytes) while the runner is used.
@@ -73,6 +77,7 @@ class Runner {
   int64_t period_ns() const { return period_ns_; }
   int obs_size() const { return obs_n_; }
   int skill_dim() const { return skill_n_; }
+  ActionMode action_mode() const { return action_mode_; }
   bool has_safety() const { return safety_g_ != format::kNone; }
   MonitorMode mode() const { return monitor_.mode(); }
   const SafetyMonitor& monitor() const { return monitor_; }
@@ -135,10 +140,13 @@ class Runner {
   int controller_interval_ = 50;
 
   // commands
+  ActionMode action_mode_ = ActionMode::kPosition;
   int action_n_ = 0;
-  std::array<int8_t, profile::kMaxMotors> action_motor_{};   // action element -> motor
-  std::array<AffineMap, profile::kMaxMotors> p_map_{};       // action -> p field, clamped
-  std::array<mit::CommandRaw, profile::kMaxMotors> hold_{};  // v, kp, kd, t fields (limited)
+  std::array<int8_t, profile::kMaxMotors> action_motor_{};  // action element -> motor
+  // action -> the commanded field (position: p, torque: t), clamped to the limiter's codes
+  std::array<AffineMap, profile::kMaxMotors> action_map_{};
+  // the other fields (position: v, kp, kd, t; torque: v, kp = kd = 0), limited
+  std::array<mit::CommandRaw, profile::kMaxMotors> hold_{};
   std::array<mit::CommandRaw, profile::kMaxMotors> damp_{};
   std::array<uint16_t, profile::kMaxMotors> p_lo_{}, p_hi_{};  // limiter bounds, raw
   int32_t action_zp_ = 0;

@@ -23,6 +23,7 @@ dodont_target_options(runner_golden_gen)
 dodont_test(runner_test SOURCES runner_test.cc LIBS dodont::runner dodont_runner_models
             LABELS unit firmware_host bitexact)
 add_dependencies(runner_test dodont-run)
-if(NOT DODONT_SANITIZE)
+if(NOT DODONT_SANITIZE)  # the sanitizers replace malloc themselves
   target_compile_definitions(runner_test PRIVATE DODONT_COUNT_ALLOCATIONS)
+  target_link_libraries(runner_test PRIVATE dodont_allocation_counter)
 endif()

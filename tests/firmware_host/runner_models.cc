@@ -5,12 +5,52 @@
 #include <cstdlib>
 #include <string>
 
+#include "dodont/quantization.h"
 #include "support/model_builders.h"
 
 namespace dodont::testing {
 
+std::vector<float> runner_obs_scale(uint32_t obs) {
+  std::vector<float> s(obs);
+  for (uint32_t k = 0; k < obs; ++k) s[k] = k < obs / 2 ? 1.0f / 8192 : 1.0f / 512;
+  return s;
+}
+
+void add_linear_graph(ModelWriter& w, const char* name, const std::vector<int8_t>& weights,
+                      const std::vector<float>& obs_scale, const std::vector<float>& out_scale) {
+  using format::DType;
+  const auto k = static_cast<uint32_t>(obs_scale.size());
+  const auto n = static_cast<uint32_t>(out_scale.size());
+  if (weights.size() != uint64_t{n} * k) std::abort();
+  const uint32_t g = w.add_graph(name, false);
+  const uint32_t in = w.add_value(g, DType::kS16, {1, 1, k});
+  const uint32_t out = w.add_value(g, DType::kS16, {1, 1, n});
+  OpSpec op{format::OpType::kFullyConnected, {in}, out};
+  const std::string prefix = std::string(name) + "/fc";
+  op.tensors[format::kSlotWeights] =
+      w.add_tensor(prefix + ".weight", DType::kS8, {n, k}, weights.data());
+  const std::vector<int64_t> bias(n, 0);
+  op.tensors[format::kSlotBias] = w.add_tensor(prefix + ".bias", DType::kS64, {n}, bias.data());
+  std::vector<int32_t> mult(n), shift(n);
+  for (uint32_t c = 0; c < n; ++c) {
+    if (!quantize_multiplier(1.0 / 16, &mult[c], &shift[c])) std::abort();
+  }
+  op.tensors[format::kSlotMultiplier] =
+      w.add_tensor(prefix + ".multiplier", DType::kS32, {n}, mult.data());
+  op.tensors[format::kSlotShift] = w.add_tensor(prefix + ".shift", DType::kS32, {n}, shift.data());
+  op.act_min = -32768;
+  op.act_max = 32767;
+  w.add_op(g, op);
+  w.set_graph_io(g, {in}, {out});
+  w.set_array_f32(std::string(name) + ".input0.scale", obs_scale);
+  w.set_array_i32(std::string(name) + ".input0.zero_point", std::vector<int32_t>(k, 0));
+  w.set_array_f32(std::string(name) + ".output0.scale", out_scale);
+  w.set_array_i32(std::string(name) + ".output0.zero_point", std::vector<int32_t>(n, 0));
+}
+
 std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t obs, uint32_t actions,
-                                       uint32_t period_ns) {
+                                       uint32_t period_ns,
+                                       const std::function<void(ModelWriter&)>& extra) {
   ModelWriter w;
   w.set_string("dodont.kind", "deployable");
   w.set_string("dodont.producer", "tests/firmware_host/runner_models");
@@ -23,8 +63,7 @@ std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t ob
   p.selftest_vectors = 2;
   add_mlp_policy(w, p, 11);
   // q in rad at 2^-13 (|q| < 4), qd in rad/s at 2^-9 (|qd| < 64)
-  std::vector<float> obs_scale(obs);
-  for (uint32_t k = 0; k < obs; ++k) obs_scale[k] = k < obs / 2 ? 1.0f / 8192 : 1.0f / 512;
+  const std::vector<float> obs_scale = runner_obs_scale(obs);
   w.set_array_f32("policy.input0.scale", obs_scale);
   w.set_array_i32("policy.input0.zero_point", std::vector<int32_t>(obs, 0));
   w.set_array_f32("policy.input1.scale", {1.0f / 16384, 1.0f / 16384});
@@ -54,6 +93,7 @@ std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t ob
   w.set_u32("runner.period_ns", period_ns);
   w.set_array_string("runner.skill_names", {"forward", "stand"});
   w.set_array_f32("runner.skills", {0.7f, -0.7f, 0.0f, 0.0f});
+  if (extra) extra(w);
   std::vector<uint8_t> out;
   std::string error;
   if (!w.finish(&out, &error)) {

@@ -2,40 +2,24 @@
 // bridge limiter's bounds, one clear error for a profile that does not fit, monitor hysteresis.
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
-#include <new>
+#include <functional>
 #include <sstream>
 #include <string>
 
+#include "bridge/bridge.h"
 #include "bridge/joint_map.h"
 #include "profile/profile.h"
 #include "runner/runner.h"
 #include "runner/safety_monitor.h"
 #include "runner_models.h"
 
-namespace {
-std::atomic<uint64_t> g_allocs{0};
-}  // namespace
-
-// Counting operator new; the sanitizers replace the allocator themselves, so sanitizer builds
-// leave it out (and skip the allocation test).
 #if defined(DODONT_COUNT_ALLOCATIONS)
-void* operator new(size_t n) {
-  ++g_allocs;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, size_t) noexcept {
-  std::free(p);
-}
+#include "support/allocation_counter.h"
 #endif
 
 namespace dodont::runner {
@@ -108,7 +92,7 @@ TEST(RunnerReplay, BitexactGoldenLog) {
 TEST(Runner, StepAllocatesNothing) {
 #if !defined(DODONT_COUNT_ALLOCATIONS)
   GTEST_SKIP() << "allocation counting is off in sanitizer builds";
-#endif
+#else
   Loaded l;
   load_bytes(testing::runner_test_model(true, 0.0f), &l);
   const profile::RobotProfile prof = load("cheetah.json");
@@ -119,14 +103,15 @@ TEST(Runner, StepAllocatesNothing) {
   ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
   std::array<mit::ReplyRaw, 6> fb{};
   std::array<mit::CommandRaw, 6> cmd{};
-  const uint64_t before = g_allocs.load();
+  const long before = dodont::testing::heap_allocations();
   for (int s = 0; s < 5000; ++s) {
     feedback(s, 6, fb.data());
     r.step(fb.data(), cmd.data());
   }
-  EXPECT_EQ(g_allocs.load() - before, 0u);
+  EXPECT_EQ(dodont::testing::heap_allocations() - before, 0);
   EXPECT_EQ(r.counters().steps, 5000u);
   EXPECT_GT(r.counters().fallback_steps, 0u);  // the scorer trips on this feedback
+#endif
 }
 
 TEST(Runner, CommandsStayInsideTheLimiterBounds) {
@@ -184,6 +169,320 @@ TEST(Runner, ProfileThatDoesNotFitIsOneClearError) {
   bad.goal = {1, 2};
   EXPECT_FALSE(r.configure(l.model, cheetah, bad, &error));
   EXPECT_NE(error.find("needs a 'phi' graph"), std::string::npos) << error;
+}
+
+// Feedback inside the joint limits (q within 80% of the range, |qd| < 3 rad/s, torque moving).
+void feedback_in_limits(int step, const profile::RobotProfile& prof, mit::ReplyRaw* fb) {
+  for (int i = 0; i < prof.motor_count; ++i) {
+    const profile::MotorProfile& m = prof.motors[static_cast<size_t>(i)];
+    const double mid = 0.5 * (m.position_min_rad + m.position_max_rad);
+    const double half = 0.5 * (m.position_max_rad - m.position_min_rad);
+    const double q = mid + 0.8 * half * std::sin(0.37 * step + 1.3 * i);
+    const double qd = 3.0 * std::cos(0.23 * step + 0.7 * i);
+    const mit::Ranges& r = m.ranges;
+    fb[i].motor_id = static_cast<uint8_t>(i + 1);
+    fb[i].p = static_cast<uint16_t>(mit::float_to_uint(
+        static_cast<float>(m.direction * (q - m.offset_rad)), -r.p_max, r.p_max, 16));
+    fb[i].v = static_cast<uint16_t>(
+        mit::float_to_uint(static_cast<float>(m.direction * qd), -r.v_max, r.v_max, 12));
+    fb[i].t = static_cast<uint16_t>((step * 71 + i * 13) % 4096);
+  }
+}
+
+// The real observation the runner sees (joint space, before quantisation): q of every motor,
+// then qd (the default layout).
+std::vector<double> real_obs(const profile::RobotProfile& prof, const mit::ReplyRaw* fb) {
+  std::vector<double> x;
+  for (int f = 0; f < 2; ++f) {
+    for (int i = 0; i < prof.motor_count; ++i) {
+      const profile::MotorProfile& m = prof.motors[static_cast<size_t>(i)];
+      const double range = f == 0 ? m.ranges.p_max : m.ranges.v_max;
+      const int bits = f == 0 ? 16 : 12;
+      const double u = f == 0 ? fb[i].p : fb[i].v;
+      const double motor = u * 2 * range / (std::ldexp(1.0, bits) - 1) - range;
+      x.push_back(m.direction * motor + (f == 0 ? m.offset_rad : 0.0));
+    }
+  }
+  return x;
+}
+
+// y = W x in real units for add_linear_graph's map.
+std::vector<double> linear_real(const std::vector<int8_t>& w, const std::vector<float>& in_scale,
+                                const std::vector<float>& out_scale, const std::vector<double>& x) {
+  std::vector<double> y(out_scale.size(), 0.0);
+  for (size_t k = 0; k < y.size(); ++k) {
+    for (size_t j = 0; j < x.size(); ++j)
+      y[k] += w[k * x.size() + j] / 16.0 * out_scale[k] / in_scale[j] * x[j];
+  }
+  return y;
+}
+
+const std::vector<int8_t> kPhiW = {20, -10, 0, 5, 0, 0, 1, 0, 0, 0, 0, 0,   // phi_0
+                                   0,  15,  10, 0, -5, 0, 0, 1, 0, 0, 0, 0};  // phi_1
+const std::vector<float> kPhiOutScale = {1.0f / 1024, 1.0f / 2048};
+const std::vector<int8_t> kCtrlW = {12, 0, -3, 0, 6, 0, 0, 2, 0, 0, 0, 0,  // z stays inside +-2
+                                    0, -10, 0, 8, 0, 10, 0, 0, 0, 3, 0, 0};
+const std::vector<float> kCtrlOutScale = {1.0f / 16384, 1.0f / 16384};
+constexpr double kZScale = 1.0 / 16384;  // runner_test_model's policy.input1 scale
+
+std::vector<uint8_t> goal_controller_model(uint32_t controller_interval) {
+  return testing::runner_test_model(
+      false, 0.0f, 12, 6, 10000000, [&](ModelWriter& w) {
+        testing::add_linear_graph(w, "phi", kPhiW, testing::runner_obs_scale(12), kPhiOutScale);
+        testing::add_linear_graph(w, "controller", kCtrlW, testing::runner_obs_scale(12),
+                                  kCtrlOutScale);
+        w.set_u32("runner.controller_interval", controller_interval);
+      });
+}
+
+TEST(RunnerGoal, SkillIsNormalisedPhiDifferenceEveryStep) {
+  Loaded l;
+  load_bytes(goal_controller_model(5), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  RunnerOptions o;
+  o.mode = SkillMode::kGoal;
+  o.goal = {0.6, -0.4};  // observation elements 0, 1 (runner.goal_indices default)
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  const std::vector<float> in_scale = testing::runner_obs_scale(12);
+  std::array<mit::ReplyRaw, 6> fb{};
+  std::array<mit::CommandRaw, 6> cmd{};
+  int changes = 0;
+  std::array<int16_t, 2> prev{};
+  for (int s = 0; s < 200; ++s) {
+    feedback_in_limits(s, prof, fb.data());
+    r.step(fb.data(), cmd.data());
+    const std::vector<double> x = real_obs(prof, fb.data());
+    std::vector<double> g = x;
+    g[0] = o.goal[0];
+    g[1] = o.goal[1];
+    const std::vector<double> ps = linear_real(kPhiW, in_scale, kPhiOutScale, x);
+    const std::vector<double> pg = linear_real(kPhiW, in_scale, kPhiOutScale, g);
+    const double e0 = pg[0] - ps[0], e1 = pg[1] - ps[1];
+    const double norm = std::hypot(e0, e1);
+    ASSERT_GT(norm, 0.05) << "step " << s;  // the goal is never reached on this feedback
+    EXPECT_NEAR(r.skill()[0] * kZScale, e0 / norm, 0.01) << "step " << s;
+    EXPECT_NEAR(r.skill()[1] * kZScale, e1 / norm, 0.01) << "step " << s;
+    if (s > 0 && (r.skill()[0] != prev[0] || r.skill()[1] != prev[1])) ++changes;
+    prev = {r.skill()[0], r.skill()[1]};
+  }
+  EXPECT_GT(changes, 150);  // re-chosen every step, so it follows the moving state
+  EXPECT_EQ(r.counters().goal_reached, 0u);
+
+  RunnerOptions bad = o;
+  bad.goal = {1.0};
+  EXPECT_FALSE(r.configure(l.model, prof, bad, &error));
+  EXPECT_NE(error.find("--goal has 1 values"), std::string::npos) << error;
+}
+
+TEST(RunnerController, ChoosesTheSkillEveryKSteps) {
+  constexpr int kK = 5;
+  Loaded l;
+  load_bytes(goal_controller_model(kK), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  RunnerOptions o;
+  o.mode = SkillMode::kController;
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  const std::vector<float> in_scale = testing::runner_obs_scale(12);
+  std::array<mit::ReplyRaw, 6> fb{};
+  std::array<mit::CommandRaw, 6> cmd{};
+  std::array<int16_t, 2> held{};
+  int chosen_changes = 0;
+  for (int s = 0; s < 100; ++s) {
+    feedback_in_limits(s, prof, fb.data());
+    r.step(fb.data(), cmd.data());
+    if (s % kK == 0) {
+      const std::vector<double> z =
+          linear_real(kCtrlW, in_scale, kCtrlOutScale, real_obs(prof, fb.data()));
+      EXPECT_NEAR(r.skill()[0] * kZScale, z[0], 0.002) << "step " << s;
+      EXPECT_NEAR(r.skill()[1] * kZScale, z[1], 0.002) << "step " << s;
+      if (s > 0 && (r.skill()[0] != held[0] || r.skill()[1] != held[1])) ++chosen_changes;
+      held = {r.skill()[0], r.skill()[1]};
+    } else {
+      EXPECT_EQ(r.skill()[0], held[0]) << "step " << s << ": z changed between controller steps";
+      EXPECT_EQ(r.skill()[1], held[1]) << "step " << s;
+    }
+  }
+  EXPECT_GT(chosen_changes, 15);
+}
+
+// dodont-run's --goal and --controller flags reach these paths (replay of the golden feedback).
+TEST(RunnerGoal, DodontRunGoalAndControllerReplay) {
+  const std::vector<uint8_t> bytes = goal_controller_model(5);
+  const std::string model = ::testing::TempDir() + "runner_goal_model.ddnt";
+  {
+    std::ofstream out(model, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  }
+  const std::string dir = source_dir() + "/tests/firmware_host/testdata/";
+  for (const std::string mode : {"--goal 0.6,-0.4", "--controller"}) {
+    const std::string out = ::testing::TempDir() + "runner_goal_out.log";
+    const std::string err = ::testing::TempDir() + "runner_goal_err.txt";
+    const std::string cmd = binary_dir() + "/bin/dodont-run --model " + model + " --profile " +
+                            source_dir() + "/models/profiles/cheetah.json --replay " + dir +
+                            "runner_feedback.log --can can0,can1 " + mode + " -q -o " + out +
+                            " 2>" + err;
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd << "\n" << slurp(err);
+    EXPECT_NE(slurp(err).find(mode == "--controller" ? "(controller)" : "(goal)"),
+              std::string::npos)
+        << slurp(err);
+    EXPECT_GT(slurp(out).size(), 1000u) << mode;
+  }
+  const std::string bad = binary_dir() + "/bin/dodont-run --model " + model + " --profile " +
+                          source_dir() + "/models/profiles/cheetah.json --replay " + dir +
+                          "runner_feedback.log --goal 0.6,x 2>/dev/null";
+  EXPECT_NE(std::system(bad.c_str()), 0);
+}
+
+std::vector<uint8_t> torque_model(const std::function<void(ModelWriter&)>& meta) {
+  return testing::runner_test_model(false, 0.0f, 12, 6, 10000000, meta);
+}
+
+TEST(RunnerTorque, FeedForwardTorqueClampedToTheProfileLimits) {
+  const std::vector<float> off = {0.5f, -1.0f, 0.0f, 2.0f, 0.0f, -0.25f};
+  const std::vector<float> scale = {30.0f, 40.0f, 12.0f, 80.0f, 5.0f, 20.0f};  // some exceed
+  Loaded l;
+  load_bytes(torque_model([&](ModelWriter& w) {
+               w.set_string("runner.action_mode", "torque");
+               w.set_array_f32("runner.action_offset_nm", off);
+               w.set_array_f32("runner.action_scale_nm", scale);
+             }),
+             &l);
+  profile::RobotProfile prof = load("cheetah.json");
+  prof.motors[1].direction = -1;  // a mirrored motor: motor torque = -joint torque
+  prof.motors[1].offset_rad = 0.1f;
+  ASSERT_EQ(profile::validate_profile(prof), "");
+  Runner r;
+  RunnerOptions o;
+  o.skill = {1.0, -1.0};
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  EXPECT_EQ(r.action_mode(), ActionMode::kTorque);
+  EXPECT_NE(r.describe().find("(torque)"), std::string::npos) << r.describe();
+  std::array<mit::ReplyRaw, 6> fb{};
+  std::array<mit::CommandRaw, 6> cmd{};
+  int limited = 0;
+  for (int s = 0; s < 500; ++s) {
+    feedback(s, 6, fb.data());
+    r.step(fb.data(), cmd.data());
+    for (int i = 0; i < 6; ++i) {
+      const profile::MotorProfile& m = prof.motors[static_cast<size_t>(i)];
+      const mit::CommandRaw& c = cmd[static_cast<size_t>(i)];
+      const bridge::RawLimits rl = bridge::raw_limits(m);
+      ASSERT_EQ(c.kp, 0) << "motor " << i;
+      ASSERT_EQ(c.kd, 0) << "motor " << i;
+      ASSERT_EQ(c.v, 2047) << "motor " << i;  // v = 0
+      ASSERT_GE(c.p, rl.p_lo);
+      ASSERT_LE(c.p, rl.p_hi);
+      ASSERT_GE(c.t, rl.t_lo) << "motor " << i << " step " << s;
+      ASSERT_LE(c.t, rl.t_hi) << "motor " << i << " step " << s;
+      // expected: t_ff = off + scale * a (joint), limited to +-torque_limit, into motor space
+      const double a = r.action()[i] / 32768.0;  // policy.output0 scale 2^-15, zero point 0
+      const double t_ff = off[static_cast<size_t>(i)] + scale[static_cast<size_t>(i)] * a;
+      const double t_max = m.ranges.t_max;
+      const double want = std::clamp(
+          std::floor((m.direction * t_ff + t_max) * 4095.0 / (2 * t_max) + 0.5), static_cast<double>(rl.t_lo),
+          static_cast<double>(rl.t_hi));
+      ASSERT_NEAR(c.t, want, 1.0) << "motor " << i << " step " << s << " t_ff " << t_ff;
+      if (std::fabs(t_ff) > m.torque_limit_nm) ++limited;
+      const float t = mit::dequantize(m.ranges, c).t;
+      ASSERT_LE(std::fabs(t), m.torque_limit_nm + 1e-3f);
+    }
+  }
+  EXPECT_GT(limited, 100);  // scales of 30..80 N m drive several joints into their limits
+  EXPECT_GT(r.counters().clamped, 100u);
+}
+
+TEST(RunnerTorque, RefusalsAreOneClearLine) {
+  const profile::RobotProfile prof = load("cheetah.json");
+  struct Case {
+    std::function<void(ModelWriter&)> meta;
+    std::string want;
+  };
+  const std::vector<float> six(6, 10.0f);
+  const std::vector<Case> cases = {
+      {[](ModelWriter& w) { w.set_string("runner.action_mode", "velocity"); },
+       "runner.action_mode 'velocity': expected 'position' or 'torque'"},
+      {[](ModelWriter& w) { w.set_string("runner.action_mode", "torque"); },
+       "runner.action_mode 'torque' needs runner.action_scale_nm"},
+      {[](ModelWriter& w) {
+         w.set_string("runner.action_mode", "torque");
+         w.set_array_f32("runner.action_scale_nm", {1, 2, 3, 4, 5});
+       },
+       "runner.action_offset_nm / runner.action_scale_nm have 0 / 5 entries, need one per "
+       "action (6)"},
+      {[&](ModelWriter& w) {
+         w.set_string("runner.action_mode", "torque");
+         w.set_array_f32("runner.action_scale_nm", six);
+         w.set_array_f32("runner.action_offset_nm", {0, 0, 0, 0, 0, 0, 0});
+       },
+       "have 7 / 6 entries"},
+      {[&](ModelWriter& w) {
+         w.set_string("runner.action_mode", "torque");
+         w.set_array_f32("runner.action_scale_nm", six);
+         w.set_array_f32("runner.action_scale_rad", six);
+       },
+       "runner.action_scale_rad belongs to action mode 'position'"},
+      {[&](ModelWriter& w) { w.set_array_f32("runner.action_scale_nm", six); },
+       "runner.action_scale_nm belongs to action mode 'torque'"},
+      {[](ModelWriter& w) {
+         w.set_array_f32("runner.action_scale_rad", {1, 1, 1});
+       },
+       "runner.action_offset_rad / runner.action_scale_rad have 0 / 3 entries"},
+      {[](ModelWriter& w) {
+         w.set_array_string("runner.observation",
+                            {"q:rootx", "q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin",
+                             "qd:bthigh", "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin",
+                             "qd:ffoot"});
+       },
+       "runner.observation[0] 'q:rootx': joint 'rootx' is not a motor of profile 'cheetah', so "
+       "its state cannot be sourced from motor feedback"},
+      {[](ModelWriter& w) {
+         w.set_array_string("runner.observation",
+                            {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot",
+                             "qd:bthigh", "qd:bshin", "xpos:torso:0", "qd:fthigh", "qd:fshin",
+                             "qd:ffoot"});
+       },
+       "runner.observation[8] 'xpos:torso:0': 'xpos' cannot be sourced from motor feedback"},
+      {[](ModelWriter& w) {
+         w.set_array_string("runner.observation",
+                            {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot",
+                             "qd:bthigh", "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin",
+                             "tau:ffoot"});
+         w.set_array_string("runner.observation_unit", {"rad", "rad", "rad", "deg", "rad", "rad",
+                                                        "rad/s", "rad/s", "rad/s", "rad/s",
+                                                        "rad/s", "N m"});
+       },
+       "runner.observation[3] 'q:fthigh': runner.observation_unit says 'deg', motor feedback "
+       "gives 'rad'"},
+      {[](ModelWriter& w) { w.set_array_string("runner.observation_unit", {"rad"}); },
+       "runner.observation_unit has 1 entries, runner.observation 12"},
+  };
+  for (const Case& c : cases) {
+    Loaded l;
+    load_bytes(torque_model(c.meta), &l);
+    Runner r;
+    std::string error;
+    EXPECT_FALSE(r.configure(l.model, prof, RunnerOptions{}, &error)) << c.want;
+    EXPECT_NE(error.find(c.want), std::string::npos) << error;
+    EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  }
+  // The explicit default and a complete, unit-annotated layout configure.
+  Loaded ok;
+  load_bytes(torque_model([](ModelWriter& w) {
+               w.set_string("runner.action_mode", "position");
+               w.set_array_string("runner.observation_unit",
+                                  {"rad", "rad", "rad", "rad", "rad", "rad", "rad/s", "rad/s",
+                                   "rad/s", "rad/s", "rad/s", "rad/s"});
+             }),
+             &ok);
+  Runner r;
+  std::string error;
+  EXPECT_TRUE(r.configure(ok.model, prof, RunnerOptions{}, &error)) << error;
+  EXPECT_EQ(r.action_mode(), ActionMode::kPosition);
 }
 
 TEST(SafetyMonitor, WindowAndHysteresis) {
