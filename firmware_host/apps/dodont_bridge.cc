@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "bridge/bridge.h"
+#include "bridge/exit_status.h"
 #include "bridge/setpoint_line.h"
 #include "can/candump_log.h"
 #include "can/socketcan.h"
@@ -25,11 +26,11 @@ namespace {
 
 using namespace dodont;
 
-// Exit codes (also in --help).
-constexpr int kExitOk = 0;
-constexpr int kExitUsage = 1;    // bad arguments, profile, interface or input line
-constexpr int kExitFault = 2;    // bus fault, enable failed, motors not answering
-constexpr int kExitStopped = 3;  // e-stop by SIGINT / SIGTERM
+// Exit codes: bridge/exit_status.h (shared with dodont-run, printed in --help).
+using bridge::kExitFault;
+using bridge::kExitOk;
+using bridge::kExitStopped;
+using bridge::kExitUsage;
 
 volatile std::sig_atomic_t g_signal = 0;
 extern "C" void on_signal(int sig) {
@@ -194,14 +195,13 @@ Examples:
 Safety: every setpoint is clamped to the profile limits; stale setpoints give damping; missing
 replies damp the bus, then stop it; bus-off or persistent ENOBUFS stop the bus and need 'rearm';
 SIGINT/SIGTERM latch an e-stop (damp, exit motor mode, exit code 3).
-Exit codes: 0 ok, 1 bad arguments or input, 2 bus fault / enable failed / motor silent, 3 e-stop.
 Log (--log FILE): candump -l format, '(sec.usec) iface ID#DATA', replay with canplayer -I FILE.)";
 
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"dodont-bridge: MIT-protocol motor bridge with a safety layer over SocketCAN"};
-  app.footer(kFooter);
+  app.footer(std::string(kFooter) + "\n" + bridge::kExitHelp);
   std::string can_list, profile_path, log_path, command, arg;
   int count = 10;
   double timeout_s = -1;

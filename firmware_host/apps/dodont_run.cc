@@ -14,12 +14,14 @@
 #include <vector>
 
 #include "bridge/bridge.h"
+#include "bridge/exit_status.h"
 #include "can/candump_log.h"
 #include "can/socketcan.h"
 #include "profile/profile.h"
 #include "runner/feedback.h"
 #include "runner/live.h"
 #include "runner/loop_stats.h"
+#include "runner/realtime_host.h"
 #include "runner/replay.h"
 #include "runner/runner.h"
 
@@ -38,19 +40,15 @@ extern "C" void on_usr1(int) {
 
 int fail(const std::string& msg) {
   std::fprintf(stderr, "dodont-run: %s\n", msg.c_str());
-  return 1;
+  return bridge::kExitUsage;
 }
 
-int64_t mono_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
-int64_t wall_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
+const char* kFooter =
+    R"(Live: enables the motors through the command bridge (limits, watchdogs), runs the policy at
+the model's period and stops at --duration (disable) or on SIGINT/SIGTERM: a latched e-stop
+(damp, exit motor mode). SIGUSR1 prints the loop statistics.
+Replay (--replay LOG): the same runner over a recorded candump -l feedback log, no bus; the
+command frames go to -o.)";
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
@@ -75,26 +73,6 @@ bool parse_reals(const std::string& s, std::vector<double>* out) {
   return true;
 }
 
-// Real time for the live loop: absolute clock_nanosleep, signals for e-stop and statistics.
-class RealTimeHost final : public runner::LiveHost {
- public:
-  int64_t now_ns() override { return mono_now(); }
-  int64_t sleep_until(int64_t deadline) override {
-    const timespec ts{static_cast<time_t>(deadline / 1000000000),
-                      static_cast<long>(deadline % 1000000000)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-    return mono_now();
-  }
-  bool estop_requested() override { return g_stop != 0; }
-  bool stats_requested() override {
-    if (g_stats == 0) return false;
-    g_stats = 0;
-    return true;
-  }
-  int64_t wall_ns() override { return wall_now(); }
-};
-
 void print_feedback(const runner::FeedbackCounters& c) {
   std::fprintf(
       stderr,
@@ -111,6 +89,7 @@ void print_feedback(const runner::FeedbackCounters& c) {
 
 int main(int argc, char** argv) {
   CLI::App app{"dodont-run: run learned skills on the robot (or replay a feedback log)"};
+  app.footer(std::string(kFooter) + "\n" + bridge::kExitHelp);
   std::string model_path, profile_path, can_list, replay_path, out_path = "-", log_path, skill,
                                                                goal;
   std::string kernels = "auto";
@@ -138,8 +117,10 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "do not print the statistics line on exit");
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    return fail(std::string(e.what()) + " (see --help)");
   }
   const int modes = (skill.empty() ? 0 : 1) + (goal.empty() ? 0 : 1) + (controller ? 1 : 0);
   if (modes > 1) return fail("choose one of --skill, --goal and --controller");
@@ -149,6 +130,12 @@ int main(int argc, char** argv) {
   std::string error;
   profile::RobotProfile prof;
   if (!profile::load_profile(profile_path, &prof, &error)) return fail(error);
+  const std::vector<std::string> ifaces =
+      can_list.empty() ? std::vector<std::string>{} : split(can_list);
+  if (replay_path.empty() && static_cast<int>(ifaces.size()) != prof.bus_count) {
+    return fail("--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
+                prof.name + "' has " + std::to_string(prof.bus_count) + " buses");
+  }
   std::vector<uint64_t> storage;
   Model model{};
   if (!runner::load_model_file(model_path, &storage, &model, &error)) return fail(error);
@@ -167,9 +154,7 @@ int main(int argc, char** argv) {
   }
   auto run = std::make_unique<runner::Runner>();
   if (!run->configure(model, prof, opt, &error)) return fail(model_path + ": " + error);
-  std::fprintf(stderr, "dodont-run: %s\n", run->describe().c_str());
   auto stats = std::make_unique<runner::LoopStats>();
-  std::vector<std::string> ifaces = can_list.empty() ? std::vector<std::string>{} : split(can_list);
 
   // ---- replay ----
   if (!replay_path.empty()) {
@@ -177,6 +162,7 @@ int main(int argc, char** argv) {
     if (!runner::read_replay_log(replay_path, &log, stderr, &error)) return fail(error);
     can::CandumpWriter out;
     if (!out.open(out_path == "-" ? "/dev/stdout" : out_path, &error)) return fail(error);
+    std::fprintf(stderr, "dodont-run: %s\n", run->describe().c_str());
     runner::ReplayResult res;
     if (!runner::run_replay(*run, prof, log, ifaces, &out, stderr, stats.get(), &res, &error))
       return fail(error);
@@ -194,14 +180,10 @@ int main(int argc, char** argv) {
                  static_cast<unsigned long long>(run->counters().clamped));
     print_feedback(res.feedback);
     if (!quiet) stats->print(stderr, "dodont-run: replay compute");
-    return 0;
+    return bridge::kExitOk;
   }
 
   // ---- live ----
-  if (static_cast<int>(ifaces.size()) != prof.bus_count) {
-    return fail("--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
-                prof.name + "' has " + std::to_string(prof.bus_count) + " buses");
-  }
   std::vector<std::unique_ptr<can::SocketCan>> sockets;
   std::vector<can::CanTransport*> transports;
   for (const auto& name : ifaces) {
@@ -231,7 +213,8 @@ int main(int argc, char** argv) {
       return fail(std::string("SCHED_FIFO: ") + std::strerror(errno));
   }
 
-  RealTimeHost host;
+  std::fprintf(stderr, "dodont-run: %s\n", run->describe().c_str());
+  runner::RealTimeHost host(&g_stop, &g_stats);
   runner::LiveOptions lo;
   lo.duration_ns = duration > 0 ? static_cast<int64_t>(duration * 1e9) : 0;
   lo.log = &log;
@@ -242,5 +225,5 @@ int main(int argc, char** argv) {
   if (!log.close(&error)) std::fprintf(stderr, "dodont-run: %s\n", error.c_str());
   print_feedback(res.feedback);
   if (!quiet) stats->print(stderr, "dodont-run: loop");
-  return rc;
+  return runner::live_exit_status(rc, res);
 }

@@ -539,8 +539,11 @@ void Bridge::finish_enable_check(int64_t now_ns) {
       begin_disable(State::kInactive, now_ns);
       return;
     }
-    if (!ms.position_valid || ms.joint.q < mp.position_min_rad ||
-        ms.joint.q > mp.position_max_rad) {
+    // A joint resting at its hard stop may read slightly past the limit: accept it within the
+    // profile's tolerance (the held pose below is clamped inside the limits at write()).
+    const float tol = profile_.enable_tolerance_rad;
+    if (!ms.position_valid || ms.joint.q < mp.position_min_rad - tol ||
+        ms.joint.q > mp.position_max_rad + tol) {
       push_event(now_ns, EventKind::kEnableFailedOutOfLimits, i, -1,
                  static_cast<int32_t>(ms.joint.q * 1000.0f));
       begin_disable(State::kInactive, now_ns);

@@ -7,8 +7,9 @@
 //                  to poll feedback, or set-zero when requested. Setpoints are ignored (counted):
 //                  no write() in this state can make a motor produce torque.
 //   kEnabling      zero-gain command, then enter motor mode, then zero-gain commands until every
-//                  motor has replied after enter with a sane reply (inside its joint limits, no
-//                  error code); else it disables again. Never sends set-zero.
+//                  motor has replied after enter with a sane reply (inside its joint limits
+//                  widened by the profile's enable_tolerance_rad, no error code); else it
+//                  disables again. Never sends set-zero.
 //   kActive        one limited setpoint per motor per write(), gains ramped from 0 over
 //                  gain_ramp. No fresh setpoint for setpoint_timeout -> damping (kp 0, kd
 //                  damping_kd); for setpoint_exit more -> disable. A motor whose last reply is

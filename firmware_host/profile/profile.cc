@@ -128,6 +128,9 @@ std::string validate_profile(const RobotProfile& p) {
   if (e.implausible_count < 0 || e.implausible_count > e.implausible_window) {
     return "encoder_checks.implausible_count must be 0..implausible_window";
   }
+  if (!(p.enable_tolerance_rad >= 0 && p.enable_tolerance_rad <= 0.2f)) {
+    return "enable_tolerance_rad " + fmt(p.enable_tolerance_rad) + " outside [0, 0.2]";
+  }
   std::array<int, kMaxBuses> per_bus{};
   for (int i = 0; i < p.motor_count; ++i) {
     const MotorProfile& m = p.motors[i];
@@ -169,6 +172,11 @@ std::string validate_profile(const RobotProfile& p) {
              "] rad with offset " + fmt(m.offset_rad) + " leave the protocol range +-" +
              fmt(r.p_max);
     }
+    if (std::fabs(a) + p.enable_tolerance_rad >= r.p_max ||
+        std::fabs(b) + p.enable_tolerance_rad >= r.p_max) {
+      return w + ": position limits widened by enable_tolerance_rad " +
+             fmt(p.enable_tolerance_rad) + " leave the protocol range +-" + fmt(r.p_max);
+    }
     if (!(m.torque_limit_nm > 0 && m.torque_limit_nm <= r.t_max)) {
       return w + ": torque_limit_nm " + fmt(m.torque_limit_nm) + " outside (0, t_max " +
              fmt(r.t_max) + "]";
@@ -204,7 +212,7 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
     if (!doc.is_object()) fail(source, "top level must be an object");
     reject_unknown_keys(doc,
                         {"name", "model", "comment", "host_id", "buses", "period_us", "watchdog",
-                         "encoder_checks", "motor_types", "motors"},
+                         "encoder_checks", "enable_tolerance_rad", "motor_types", "motors"},
                         source);
     const json& name = field(doc, "name", source);
     if (!name.is_string()) fail(source, "'name' must be a string");
@@ -213,6 +221,8 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
     if (doc.contains("host_id")) p.host_id = static_cast<uint32_t>(integer(doc, "host_id", source));
     p.bus_count = static_cast<int>(integer(doc, "buses", source));
     p.timing.period_ns = us_or(doc, "period_us", p.timing.period_ns, source);
+    p.enable_tolerance_rad =
+        static_cast<float>(number_or(doc, "enable_tolerance_rad", p.enable_tolerance_rad, source));
     if (doc.contains("watchdog")) {
       const json& w = doc.at("watchdog");
       const std::string ww = source + ": watchdog";

@@ -63,6 +63,9 @@ struct RobotProfile {
   std::array<MotorProfile, kMaxMotors> motors{};
   Timing timing;
   EncoderChecks encoder;
+  // Enable accepts a joint measured up to this far outside its position limits (a joint resting
+  // at a hard stop just past the software limit); commands are still clamped inside the limits.
+  float enable_tolerance_rad = 0.03f;
 
   // Index of a joint by name, or -1.
   int find_joint(const std::string& joint) const;

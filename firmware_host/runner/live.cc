@@ -83,7 +83,9 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
     br.read(wake);
     if (br.state() == bridge::State::kActive && decoder.complete()) {
       if (!have_cmd || active_ticks % static_cast<uint64_t>(every) == 0) {
+        const int64_t t_step = host.now_ns();
         runner.step(decoder.latest(), cmd.data());
+        stats->step.add(host.now_ns() - t_step);
         have_cmd = true;
         ++result->steps;
         DecisionRecord d;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bridge/bridge.h"
+#include "bridge/exit_status.h"
 #include "can/candump_log.h"
 #include "can/transport.h"
 #include "profile/profile.h"
@@ -56,5 +57,13 @@ struct LiveResult {
 int run_live(Runner& runner, const profile::RobotProfile& profile,
              std::span<can::CanTransport* const> buses, LiveHost& host, const LiveOptions& opt,
              LoopStats* stats, LiveResult* result, std::string* error);
+
+// dodont-run's exit status for run_live's return and result (bridge/exit_status.h, the same
+// convention as dodont-bridge): e-stop 3, fault or failed enable 2, configuration 1, else 0.
+inline int live_exit_status(int rc, const LiveResult& r) {
+  if (rc < 0) return bridge::kExitUsage;
+  if (r.final_state == bridge::State::kEstop) return bridge::kExitStopped;
+  return rc != 0 ? bridge::kExitFault : bridge::kExitOk;
+}
 
 }  // namespace dodont::runner

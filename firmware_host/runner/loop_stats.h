@@ -47,7 +47,8 @@ class DurationHistogram {
 
 struct LoopStats {
   DurationHistogram jitter;   // wake-up time minus the absolute deadline
-  DurationHistogram compute;  // feedback read to commands written
+  DurationHistogram compute;  // feedback read to commands written (one loop tick)
+  DurationHistogram step;     // Runner::step alone (live ticks that stepped the runner)
   uint64_t missed = 0;        // steps that started a full period or more after their deadline
   uint64_t skipped = 0;       // periods dropped to catch up after a miss
 
@@ -55,13 +56,20 @@ struct LoopStats {
     std::fprintf(
         out,
         "%s: steps %llu | compute us mean %.1f p99 %lld max %.1f | jitter us mean %.1f "
-        "p99 %lld max %.1f | missed %llu skipped %llu\n",
+        "p99 %lld max %.1f | missed %llu skipped %llu",
         what, static_cast<unsigned long long>(compute.count()),
         static_cast<double>(compute.mean_ns()) / 1e3,
         static_cast<long long>(compute.quantile_us(990)),
         static_cast<double>(compute.max_ns()) / 1e3, static_cast<double>(jitter.mean_ns()) / 1e3,
         static_cast<long long>(jitter.quantile_us(990)), static_cast<double>(jitter.max_ns()) / 1e3,
         static_cast<unsigned long long>(missed), static_cast<unsigned long long>(skipped));
+    if (step.count() > 0) {
+      std::fprintf(out, " | runner step us mean %.1f p99 %lld max %.1f",
+                   static_cast<double>(step.mean_ns()) / 1e3,
+                   static_cast<long long>(step.quantile_us(990)),
+                   static_cast<double>(step.max_ns()) / 1e3);
+    }
+    std::fprintf(out, "\n");
   }
 };
 

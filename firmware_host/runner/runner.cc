@@ -482,9 +482,9 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
                           "runner.action_offset_nm", "runner.action_scale_nm"}) {
     const bool own = std::string(key).ends_with(unit);
     if (!own && model_find_meta(model, key) != format::kNone) {
-      return fail(std::string(key) + " belongs to action mode '" + (torque ? "position" : "torque") +
-                  "', the model's runner.action_mode is '" + (torque ? "torque" : "position") +
-                  "'");
+      return fail(std::string(key) + " belongs to action mode '" +
+                  (torque ? "position" : "torque") + "', the model's runner.action_mode is '" +
+                  (torque ? "torque" : "position") + "'");
     }
   }
   const std::string off_key = std::string("runner.action_offset_") + unit;
@@ -568,8 +568,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     const double per_rad = (std::ldexp(1.0, mit::kPositionBits) - 1) / (2.0 * r.p_max);
     const double a = d * sc * s * per_rad;
     const double b = (d * (off_q - sc * s * zp - mp.offset_rad) + r.p_max) * per_rad;
-    if (!make_affine(a, b, static_cast<int32_t>(rlo), static_cast<int32_t>(rhi),
-                     &action_map_[k])) {
+    if (!make_affine(a, b, static_cast<int32_t>(rlo), static_cast<int32_t>(rhi), &action_map_[k])) {
       return fail("action " + std::to_string(k) + ": no integer map for its scale");
     }
   }

@@ -10,7 +10,7 @@ dodont_test(setpoint_line_test SOURCES setpoint_line_test.cc LIBS dodont::host
             LABELS unit firmware_host)
 dodont_test(dodont_bridge_cli_test SOURCES dodont_bridge_cli_test.cc LIBS dodont::host
             LABELS unit firmware_host)
-add_dependencies(dodont_bridge_cli_test dodont-bridge)
+add_dependencies(dodont_bridge_cli_test dodont-bridge dodont-run)
 
 # Onboard skill runner (firmware_host/runner/).
 add_library(dodont_runner_models STATIC runner_models.cc)

@@ -9,7 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "fake_motors.h"
+#include "bench/fake_motors.h"
+#include "can/inproc_bus.h"
 
 namespace dodont::bridge {
 namespace {
@@ -62,7 +63,8 @@ struct Rig {
   int64_t t = 1000 * kMs;
   std::vector<WireFrame> wire;  // every frame the bridge put on a bus
 
-  Rig() {
+  explicit Rig(float enable_tolerance_rad = 0.03f) {
+    prof.enable_tolerance_rad = enable_tolerance_rad;
     for (int b = 0; b < 2; ++b) {
       host[b] = bus[b].add_port("host");
       motor_port[b] = bus[b].add_port("motors");
@@ -235,6 +237,45 @@ TEST(Bridge, EnableRefusedWhenAJointIsOutsideItsLimits) {
   for (int i = 0; i < 4; ++i) {
     for (const auto& c : r.commands_to(i)) EXPECT_EQ(c.kp, 0.0f);
   }
+}
+
+// A joint resting at its hard stop just past the software limit (within the profile's
+// enable_tolerance_rad, 0.03 rad by default) enables; its held pose is clamped inside the limits.
+TEST(Bridge, EnableAcceptsAJointAtItsHardStopWithinTheTolerance) {
+  Rig r;
+  ASSERT_FLOAT_EQ(r.prof.enable_tolerance_rad, 0.03f);
+  r.fake(2).p = 1.02f;  // b_hip: limit 1.0 rad
+  r.fake(1).p = 1.27f;  // a_knee: direction -1, offset 0.25 -> joint -1.02, limit -1.0
+  ASSERT_TRUE(r.enable());
+  const size_t mark = r.wire.size();
+  for (int k = 0; k < 50; ++k) {  // hold the measured pose, as dodont-bridge does
+    for (int i = 0; i < 4; ++i) {
+      r.br.set_setpoint(i, {r.br.motor(i).joint.q, 0, 20.0f, 0.5f, 0}, r.t);
+    }
+    r.cycle();
+  }
+  const auto hip = r.commands_to(2, mark);
+  const auto knee = r.commands_to(1, mark);
+  ASSERT_FALSE(hip.empty());
+  ASSERT_FALSE(knee.empty());
+  for (const auto& c : hip) EXPECT_LE(c.p, 1.0f + 1e-3f);    // joint = motor
+  for (const auto& c : knee) EXPECT_LE(c.p, 1.25f + 1e-3f);  // joint -1.0 <-> motor 1.25
+  EXPECT_GE(hip.back().p, 1.0f - 1e-3f);  // clamped to the limit, not moved elsewhere
+  EXPECT_GT(r.br.motor(2).clamps, 0u);
+  EXPECT_GT(hip.back().kp, 0.0f);
+
+  Rig beyond;  // past the tolerance: refused as before
+  beyond.fake(2).p = 1.04f;
+  beyond.br.activate(beyond.t);
+  beyond.run_ms(300);
+  EXPECT_EQ(beyond.br.state(), State::kInactive);
+  EXPECT_TRUE(beyond.has_event(EventKind::kEnableFailedOutOfLimits));
+
+  Rig strict(0.0f);  // tolerance 0: exactly the limits
+  strict.fake(2).p = 1.005f;
+  strict.br.activate(strict.t);
+  strict.run_ms(300);
+  EXPECT_TRUE(strict.has_event(EventKind::kEnableFailedOutOfLimits));
 }
 
 TEST(Bridge, EnableRefusedOnMotorErrorCode) {

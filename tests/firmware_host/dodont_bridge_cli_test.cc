@@ -1,5 +1,5 @@
-// dodont-bridge command line: bad input gives one line on stderr and a non-zero exit; a missing
-// CAN device is reported with its name.
+// dodont-bridge and dodont-run command lines: bad input gives one line on stderr and exit 1; a
+// missing CAN device is reported with its name; both document one exit-code convention.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <string>
 
+#include "bridge/exit_status.h"
+
 namespace {
 
 struct Run {
@@ -15,11 +17,11 @@ struct Run {
   std::string err;
 };
 
-Run run(const std::string& args) {
+Run run(const std::string& args, const std::string& program = "dodont-bridge") {
   const char* bin = std::getenv("DODONT_BINARY_DIR");
   const char* src = std::getenv("DODONT_SOURCE_DIR");
   const std::string cmd = "cd " + std::string(src ? src : ".") + " && " +
-                          std::string(bin ? bin : ".") + "/bin/dodont-bridge " + args +
+                          std::string(bin ? bin : ".") + "/bin/" + program + " " + args +
                           " 2>&1 >/dev/null </dev/null";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
@@ -29,11 +31,23 @@ Run run(const std::string& args) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
-void expect_one_line(const Run& r, int code, const std::string& text) {
+void expect_one_line(const Run& r, int code, const std::string& text,
+                     const std::string& program = "dodont-bridge") {
   EXPECT_EQ(r.code, code) << r.err;
   EXPECT_NE(r.err.find(text), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "more than one line: " << r.err;
-  EXPECT_EQ(r.err.rfind("dodont-bridge: ", 0), 0u) << r.err;
+  EXPECT_EQ(r.err.rfind(program + ": ", 0), 0u) << r.err;
+}
+
+std::string help(const std::string& program) {
+  const char* bin = std::getenv("DODONT_BINARY_DIR");
+  const std::string cmd = std::string(bin ? bin : ".") + "/bin/" + program + " --help";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 512> buf;
+  while (fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
+  EXPECT_EQ(pclose(p), 0) << program;
+  return out;
 }
 
 const std::string kCheetah = "--profile models/profiles/cheetah.json";
@@ -61,16 +75,32 @@ TEST(DodontBridgeCli, MissingDeviceNamesTheInterface) {
 }
 
 TEST(DodontBridgeCli, HelpDocumentsTheLineFormat) {
-  const char* bin = std::getenv("DODONT_BINARY_DIR");
-  const std::string cmd = std::string(bin ? bin : ".") + "/bin/dodont-bridge --help";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 512> buf;
-  while (fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
-  EXPECT_EQ(pclose(p), 0);
+  const std::string out = help("dodont-bridge");
   EXPECT_NE(out.find("JOINT=q[,qd[,kp[,kd[,tau]]]]"), std::string::npos);
   EXPECT_NE(out.find("Examples:"), std::string::npos);
   EXPECT_NE(out.find("candump -l"), std::string::npos);
+}
+
+// One convention for both programs (bridge/exit_status.h): an operator script can tell an e-stop
+// (3) from a fault (2), bad input (1) and a finished run (0). The e-stop codes themselves are
+// checked in-process (runner_test RunnerLive) and over vcan (vm_host_bridge_simbus).
+TEST(DodontRunCli, ExitCodesAreTheBridgeConvention) {
+  const std::string want = dodont::bridge::kExitHelp;
+  EXPECT_NE(help("dodont-bridge").find(want), std::string::npos);
+  EXPECT_NE(help("dodont-run").find(want), std::string::npos);
+  EXPECT_NE(want.find("3 e-stop"), std::string::npos);
+
+  const std::string model = "--model tests/firmware_host/testdata/runner_golden.ddnt ";
+  expect_one_line(run(model + kCheetah, "dodont-run"), 1, "give --can IFACE", "dodont-run");
+  expect_one_line(run(kCheetah + " --can a,b", "dodont-run"), 1, "--model is required",
+                  "dodont-run");
+  expect_one_line(run(model + kCheetah + " --can can0,can1 --skill 1,2 --controller", "dodont-run"),
+                  1, "choose one of --skill, --goal and --controller", "dodont-run");
+  expect_one_line(
+      run(model + kCheetah + " --can dodontnope0,dodontnope1 --skill forward", "dodont-run"), 1,
+      "socketcan dodontnope0: ", "dodont-run");
+  expect_one_line(run(model + kCheetah + " --can can0 --skill forward", "dodont-run"), 1,
+                  "--can lists 1 interfaces", "dodont-run");
 }
 
 }  // namespace

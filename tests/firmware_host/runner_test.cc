@@ -11,9 +11,12 @@
 #include <sstream>
 #include <string>
 
+#include "bench/fake_motors.h"
 #include "bridge/bridge.h"
 #include "bridge/joint_map.h"
+#include "can/inproc_bus.h"
 #include "profile/profile.h"
+#include "runner/live.h"
 #include "runner/runner.h"
 #include "runner/safety_monitor.h"
 #include "runner_models.h"
@@ -217,22 +220,21 @@ std::vector<double> linear_real(const std::vector<int8_t>& w, const std::vector<
   return y;
 }
 
-const std::vector<int8_t> kPhiW = {20, -10, 0, 5, 0, 0, 1, 0, 0, 0, 0, 0,   // phi_0
+const std::vector<int8_t> kPhiW = {20, -10, 0,  5, 0,  0, 1, 0, 0, 0, 0, 0,   // phi_0
                                    0,  15,  10, 0, -5, 0, 0, 1, 0, 0, 0, 0};  // phi_1
 const std::vector<float> kPhiOutScale = {1.0f / 1024, 1.0f / 2048};
-const std::vector<int8_t> kCtrlW = {12, 0, -3, 0, 6, 0, 0, 2, 0, 0, 0, 0,  // z stays inside +-2
-                                    0, -10, 0, 8, 0, 10, 0, 0, 0, 3, 0, 0};
+const std::vector<int8_t> kCtrlW = {12, 0,   -3, 0, 6, 0,  0, 2, 0, 0, 0, 0,  // z stays inside +-2
+                                    0,  -10, 0,  8, 0, 10, 0, 0, 0, 3, 0, 0};
 const std::vector<float> kCtrlOutScale = {1.0f / 16384, 1.0f / 16384};
 constexpr double kZScale = 1.0 / 16384;  // runner_test_model's policy.input1 scale
 
 std::vector<uint8_t> goal_controller_model(uint32_t controller_interval) {
-  return testing::runner_test_model(
-      false, 0.0f, 12, 6, 10000000, [&](ModelWriter& w) {
-        testing::add_linear_graph(w, "phi", kPhiW, testing::runner_obs_scale(12), kPhiOutScale);
-        testing::add_linear_graph(w, "controller", kCtrlW, testing::runner_obs_scale(12),
-                                  kCtrlOutScale);
-        w.set_u32("runner.controller_interval", controller_interval);
-      });
+  return testing::runner_test_model(false, 0.0f, 12, 6, 10000000, [&](ModelWriter& w) {
+    testing::add_linear_graph(w, "phi", kPhiW, testing::runner_obs_scale(12), kPhiOutScale);
+    testing::add_linear_graph(w, "controller", kCtrlW, testing::runner_obs_scale(12),
+                              kCtrlOutScale);
+    w.set_u32("runner.controller_interval", controller_interval);
+  });
 }
 
 TEST(RunnerGoal, SkillIsNormalisedPhiDifferenceEveryStep) {
@@ -315,7 +317,8 @@ TEST(RunnerGoal, DodontRunGoalAndControllerReplay) {
   const std::string model = ::testing::TempDir() + "runner_goal_model.ddnt";
   {
     std::ofstream out(model, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
   }
   const std::string dir = source_dir() + "/tests/firmware_host/testdata/";
   for (const std::string mode : {"--goal 0.6,-0.4", "--controller"}) {
@@ -383,9 +386,9 @@ TEST(RunnerTorque, FeedForwardTorqueClampedToTheProfileLimits) {
       const double a = r.action()[i] / 32768.0;  // policy.output0 scale 2^-15, zero point 0
       const double t_ff = off[static_cast<size_t>(i)] + scale[static_cast<size_t>(i)] * a;
       const double t_max = m.ranges.t_max;
-      const double want = std::clamp(
-          std::floor((m.direction * t_ff + t_max) * 4095.0 / (2 * t_max) + 0.5), static_cast<double>(rl.t_lo),
-          static_cast<double>(rl.t_hi));
+      const double want =
+          std::clamp(std::floor((m.direction * t_ff + t_max) * 4095.0 / (2 * t_max) + 0.5),
+                     static_cast<double>(rl.t_lo), static_cast<double>(rl.t_hi));
       ASSERT_NEAR(c.t, want, 1.0) << "motor " << i << " step " << s << " t_ff " << t_ff;
       if (std::fabs(t_ff) > m.torque_limit_nm) ++limited;
       const float t = mit::dequantize(m.ranges, c).t;
@@ -433,28 +436,28 @@ TEST(RunnerTorque, RefusalsAreOneClearLine) {
        },
        "runner.action_offset_rad / runner.action_scale_rad have 0 / 3 entries"},
       {[](ModelWriter& w) {
-         w.set_array_string("runner.observation",
-                            {"q:rootx", "q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin",
-                             "qd:bthigh", "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin",
-                             "qd:ffoot"});
+         w.set_array_string(
+             "runner.observation",
+             {"q:rootx", "q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "qd:bthigh",
+              "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin", "qd:ffoot"});
        },
        "runner.observation[0] 'q:rootx': joint 'rootx' is not a motor of profile 'cheetah', so "
        "its state cannot be sourced from motor feedback"},
       {[](ModelWriter& w) {
-         w.set_array_string("runner.observation",
-                            {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot",
-                             "qd:bthigh", "qd:bshin", "xpos:torso:0", "qd:fthigh", "qd:fshin",
-                             "qd:ffoot"});
+         w.set_array_string(
+             "runner.observation",
+             {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot", "qd:bthigh",
+              "qd:bshin", "xpos:torso:0", "qd:fthigh", "qd:fshin", "qd:ffoot"});
        },
        "runner.observation[8] 'xpos:torso:0': 'xpos' cannot be sourced from motor feedback"},
       {[](ModelWriter& w) {
-         w.set_array_string("runner.observation",
-                            {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot",
-                             "qd:bthigh", "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin",
-                             "tau:ffoot"});
-         w.set_array_string("runner.observation_unit", {"rad", "rad", "rad", "deg", "rad", "rad",
-                                                        "rad/s", "rad/s", "rad/s", "rad/s",
-                                                        "rad/s", "N m"});
+         w.set_array_string(
+             "runner.observation",
+             {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot", "qd:bthigh",
+              "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin", "tau:ffoot"});
+         w.set_array_string("runner.observation_unit",
+                            {"rad", "rad", "rad", "deg", "rad", "rad", "rad/s", "rad/s", "rad/s",
+                             "rad/s", "rad/s", "N m"});
        },
        "runner.observation[3] 'q:fthigh': runner.observation_unit says 'deg', motor feedback "
        "gives 'rad'"},
@@ -483,6 +486,84 @@ TEST(RunnerTorque, RefusalsAreOneClearLine) {
   std::string error;
   EXPECT_TRUE(r.configure(ok.model, prof, RunnerOptions{}, &error)) << error;
   EXPECT_EQ(r.action_mode(), ActionMode::kPosition);
+}
+
+// run_live over the in-process bus with servo fake motors and a simulated clock.
+struct LiveRig final : LiveHost {
+  profile::RobotProfile prof;
+  std::vector<std::unique_ptr<can::InprocBus>> bus;
+  std::vector<can::CanTransport*> host_ports, motor_ports;
+  std::vector<std::unique_ptr<testing::FakeMotors>> motors;
+  int64_t t = 1000000000;
+  int64_t estop_at = INT64_MAX;
+
+  explicit LiveRig(const profile::RobotProfile& p) : prof(p) {
+    for (int b = 0; b < prof.bus_count; ++b) {
+      bus.push_back(std::make_unique<can::InprocBus>("inproc" + std::to_string(b)));
+      host_ports.push_back(bus.back()->add_port("host"));
+      motor_ports.push_back(bus.back()->add_port("motors"));
+    }
+    motors = testing::fake_robot(prof, motor_ports, 0.004f);
+    set_time();
+  }
+  void set_time() {
+    for (auto& b : bus) b->set_time_ns(t);
+  }
+  int64_t now_ns() override { return t; }
+  int64_t sleep_until(int64_t deadline) override {
+    for (auto& m : motors) m->service();  // replies to this tick's commands
+    t = std::max(t, deadline);
+    set_time();
+    return t;
+  }
+  bool estop_requested() override { return t >= estop_at; }
+};
+
+int live_status(LiveRig& rig, int64_t duration_ns, LiveResult* res) {
+  Loaded l;
+  load_bytes(testing::runner_test_model(false, 0.0f), &l);
+  Runner r;
+  RunnerOptions o;
+  o.skill_name = "forward";
+  std::string error;
+  EXPECT_TRUE(r.configure(l.model, rig.prof, o, &error)) << error;
+  LiveOptions lo;
+  lo.duration_ns = duration_ns;
+  lo.diag = std::fopen("/dev/null", "w");
+  LoopStats stats;
+  const int rc = run_live(r, rig.prof, rig.host_ports, rig, lo, &stats, res, &error);
+  std::fclose(lo.diag);
+  EXPECT_GE(rc, 0) << error;
+  return live_exit_status(rc, *res);
+}
+
+// dodont-run's exit status: the convention of bridge/exit_status.h, shared with dodont-bridge.
+TEST(RunnerLive, ExitStatusIsTheBridgeConvention) {
+  const profile::RobotProfile prof = load("cheetah.json");
+  {
+    LiveRig rig(prof);
+    rig.estop_at = rig.t + 2000000000;  // SIGINT after 2 s
+    LiveResult res;
+    EXPECT_EQ(live_status(rig, 0, &res), bridge::kExitStopped);
+    EXPECT_EQ(res.final_state, bridge::State::kEstop);
+    EXPECT_GT(res.steps, 150u);  // it ran (10 ms runner period) before the stop
+  }
+  {
+    LiveRig rig(prof);
+    LiveResult res;
+    EXPECT_EQ(live_status(rig, 1000000000, &res), bridge::kExitOk);  // --duration 1
+    EXPECT_EQ(res.final_state, bridge::State::kInactive);
+    EXPECT_GT(res.steps, 50u);
+  }
+  {
+    LiveRig rig(prof);
+    rig.motors[1]->motor(0).silent = true;  // one motor never answers: enable fails
+    LiveResult res;
+    EXPECT_EQ(live_status(rig, 1000000000, &res), bridge::kExitFault);
+    EXPECT_EQ(res.steps, 0u);
+  }
+  LiveResult none;
+  EXPECT_EQ(live_exit_status(-1, none), bridge::kExitUsage);
 }
 
 TEST(SafetyMonitor, WindowAndHysteresis) {

@@ -222,7 +222,7 @@ wait_for /tmp/run.err 150 '] enabled$' || fail "dodont-run: bridge enabled"
 sleep 3
 kill -TERM $rn 2>/dev/null; reap $rn 10
 cat /tmp/run.err
-check "dodont-run + SIGTERM: exit 0, got $s" [ $s = 0 ]
+check "dodont-run + SIGTERM: exit 3 (e-stop, as dodont-bridge), got $s" [ $s = 3 ]
 check "dodont-run: e-stop latched, no fault" \
   sh -c "grep -q 'e-stop latched' /tmp/run.err && ! grep -q 'fault' /tmp/run.err"
 for ifc in vcan0 vcan1; do
