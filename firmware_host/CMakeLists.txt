@@ -36,3 +36,9 @@ add_executable(dodont-run apps/dodont_run.cc)
 target_link_libraries(dodont-run PRIVATE dodont::runner CLI11::CLI11)
 dodont_target_options(dodont-run)
 install(TARGETS dodont-run RUNTIME DESTINATION bin)
+
+# Loop benchmark: run_live against fake motors next to a bare clock_nanosleep loop (a program
+# that prints figures; tests/integration/host runs it on vcan in the VM).
+add_executable(dodont-bench-loop bench/dodont_bench_loop.cc)
+target_link_libraries(dodont-bench-loop PRIVATE dodont::runner CLI11::CLI11)
+dodont_target_options(dodont-bench-loop)

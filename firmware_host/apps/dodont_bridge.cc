@@ -263,15 +263,9 @@ int main(int argc, char** argv) {
   // Open every bus; only replies (host id) and error frames pass the kernel filter.
   std::vector<std::unique_ptr<can::SocketCan>> sockets;
   std::vector<can::CanTransport*> transports;
-  for (const auto& name : ifaces) {
-    can::SocketCanOptions o;
-    o.interface = name;
-    o.filters = {can::exact_sff_filter(prof.host_id)};
-    auto s = can::SocketCan::open(o, &error);
-    if (!s) die(kExitUsage, error);
-    transports.push_back(s.get());
-    sockets.push_back(std::move(s));
-  }
+  can::SocketCanOptions so;
+  so.filters = {can::exact_sff_filter(prof.host_id)};
+  if (!can::open_buses(ifaces, so, &sockets, &transports, &error)) die(kExitUsage, error);
   bridge::Bridge br;
   if (!br.configure(prof, transports, &error)) die(kExitUsage, error);
   can::CandumpWriter log;

@@ -186,15 +186,9 @@ int main(int argc, char** argv) {
   // ---- live ----
   std::vector<std::unique_ptr<can::SocketCan>> sockets;
   std::vector<can::CanTransport*> transports;
-  for (const auto& name : ifaces) {
-    can::SocketCanOptions so;
-    so.interface = name;
-    so.filters.push_back(can::exact_sff_filter(prof.host_id));
-    auto s = can::SocketCan::open(so, &error);
-    if (!s) return fail(error);
-    transports.push_back(s.get());
-    sockets.push_back(std::move(s));
-  }
+  can::SocketCanOptions so;  // replies (host id) and error frames only
+  so.filters = {can::exact_sff_filter(prof.host_id)};
+  if (!can::open_buses(ifaces, so, &sockets, &transports, &error)) return fail(error);
   can::CandumpWriter log;
   if (!log_path.empty() && !log.open(log_path, &error)) return fail(error);
 

@@ -65,7 +65,13 @@ class FakeMotors {
           case mit::FrameKind::kCommand:
             m.last = mit::unpack_command(f.data);
             ++m.commands;
-            if (m.servo_step_rad > 0 && m.motor_mode && m.last.kp != 0) servo(m);
+            if (m.servo_step_rad > 0) {
+              if (m.motor_mode && m.last.kp != 0) {
+                servo(m);
+              } else {
+                m.v = 0;  // damping or zero gain: the ideal joint stands still
+              }
+            }
             if (!m.motor_mode && (m.last.kp != 0 || m.last.kd != 0 || m.last.t != 2047)) {
               ++m.commands_with_gain_in_menu;
             }

@@ -240,4 +240,24 @@ ReceiveResult SocketCan::receive(CanFrame* out, ErrorFrameInfo* info, int64_t ti
   return ReceiveResult::kFrame;
 }
 
+bool open_buses(const std::vector<std::string>& interfaces, const SocketCanOptions& options,
+                std::vector<std::unique_ptr<SocketCan>>* sockets,
+                std::vector<CanTransport*>* transports, std::string* error) {
+  sockets->clear();
+  transports->clear();
+  for (const std::string& name : interfaces) {
+    SocketCanOptions o = options;
+    o.interface = name;
+    auto s = SocketCan::open(o, error);
+    if (!s) {
+      sockets->clear();
+      transports->clear();
+      return false;
+    }
+    transports->push_back(s.get());
+    sockets->push_back(std::move(s));
+  }
+  return true;
+}
+
 }  // namespace dodont::can

@@ -69,4 +69,11 @@ class SocketCan final : public CanTransport {
   TransportCounters counters_;
 };
 
+// The buses of a program: one socket per interface name (bus k = interfaces[k]), all with
+// `options` (its interface field ignored). On failure returns false with *error naming the
+// interface (SocketCan::open's line) and leaves both vectors empty.
+bool open_buses(const std::vector<std::string>& interfaces, const SocketCanOptions& options,
+                std::vector<std::unique_ptr<SocketCan>>* sockets,
+                std::vector<CanTransport*>* transports, std::string* error);
+
 }  // namespace dodont::can

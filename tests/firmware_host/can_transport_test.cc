@@ -2,7 +2,9 @@
 // in-process bus, and SocketCAN's one-line error when the device or the CAN stack is missing.
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "can/can_frame.h"
 #include "can/inproc_bus.h"
@@ -93,6 +95,22 @@ TEST(SocketCan, MissingDeviceGivesOneClearError) {
   const bool no_dev = error.find("No such device") != std::string::npos;
   EXPECT_TRUE(no_can || no_dev) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+// The shared opener of dodont-bridge, dodont-run and dodont-simbus: the first bad interface is
+// named, and nothing stays open.
+TEST(SocketCan, OpenBusesNamesTheFailingInterface) {
+  std::vector<std::unique_ptr<SocketCan>> sockets;
+  std::vector<CanTransport*> transports;
+  std::string error;
+  SocketCanOptions o;
+  o.interface = "ignored";
+  EXPECT_FALSE(open_buses({"dodontnope0", "dodontnope1"}, o, &sockets, &transports, &error));
+  EXPECT_EQ(error.rfind("socketcan dodontnope0: ", 0), 0u) << error;
+  EXPECT_TRUE(sockets.empty());
+  EXPECT_TRUE(transports.empty());
+  EXPECT_FALSE(open_buses({"", "dodontnope1"}, o, &sockets, &transports, &error));
+  EXPECT_NE(error.find("interface name"), std::string::npos) << error;
 }
 
 TEST(SocketCan, RejectsBadInterfaceNames) {

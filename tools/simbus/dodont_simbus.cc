@@ -166,17 +166,11 @@ int main(int argc, char** argv) {
 
   std::vector<std::unique_ptr<can::SocketCan>> sockets;
   std::vector<can::CanTransport*> transports;
+  can::SocketCanOptions so;
+  so.error_mask = 0;  // the motors do not react to bus errors; the faults inject them
+  if (!can::open_buses(ifaces, so, &sockets, &transports, &error)) die(kExitUsage, error);
   std::vector<pollfd> fds;
-  for (const std::string& name : ifaces) {
-    can::SocketCanOptions o;
-    o.interface = name;
-    o.error_mask = 0;  // the motors do not react to bus errors; the faults inject them
-    auto s = can::SocketCan::open(o, &error);
-    if (!s) die(kExitUsage, error);
-    transports.push_back(s.get());
-    fds.push_back({s->fd(), POLLIN, 0});
-    sockets.push_back(std::move(s));
-  }
+  for (const auto& s : sockets) fds.push_back({s->fd(), POLLIN, 0});
 
   simbus::SimOptions opt;
   opt.physics_dt_s = physics_dt_us * 1e-6;

@@ -1,6 +1,6 @@
 # tests/integration/host: the robot host's binaries on real SocketCAN in the VM (../vm/README.md):
 # the MIT codec against can-utils, dodont-bridge against dodont-simbus over vcan (e-stop, ENOBUFS,
-# bus-off), all in one boot.
+# bus-off), all in one boot; and the loop benchmark (vm_loop_bench, figures only).
 # Sanitizer and fuzz builds instrument dodont::host but build this folder without instrumentation
 # (../CMakeLists.txt), and do not run VM tests: nothing to build here then.
 if(DODONT_SANITIZE OR DODONT_FUZZ)
@@ -8,6 +8,12 @@ if(DODONT_SANITIZE OR DODONT_FUZZ)
 endif()
 dodont_vm_executable(codec_vm_check codec_vm_check.cc LIBS dodont::host)
 target_include_directories(codec_vm_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+
+# The loop benchmark on vcan and in-process inside the VM: prints figures, checks only that it ran.
+dodont_vm_test(NAME vm_loop_bench PAYLOAD bench_payload.sh BINARIES dodont-bench-loop
+               FILES ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json
+                     ${PROJECT_SOURCE_DIR}/tests/firmware_host/testdata/runner_golden.ddnt
+               TIMEOUT 150)
 
 # dodont-simbus is dynamic (MuJoCo): run.sh copies its ldd libraries into the guest.
 if(NOT TARGET dodont-simbus)
