@@ -79,10 +79,14 @@ void run_peer(int64_t period_ns, int64_t duration_ns, runner::LoopStats* stats) 
   }
 }
 
+// Quantiles come from 1 us bins up to 20 ms; the last bin holds everything longer.
 void print_line(const char* what, const runner::DurationHistogram& h) {
-  std::printf(" | %s us p50 %lld p99 %lld max %.1f", what,
-              static_cast<long long>(h.quantile_us(500)),
-              static_cast<long long>(h.quantile_us(990)), static_cast<double>(h.max_ns()) / 1e3);
+  auto q = [&](int per_mille) {
+    const int64_t us = h.quantile_us(per_mille);
+    return us >= runner::DurationHistogram::kBins ? std::string(">=20000") : std::to_string(us);
+  };
+  std::printf(" | %s us p50 %s p99 %s max %.1f", what, q(500).c_str(), q(990).c_str(),
+              static_cast<double>(h.max_ns()) / 1e3);
 }
 
 void print_stats(const char* what, const runner::LoopStats& s, double seconds) {
