@@ -745,6 +745,11 @@ Status Bridge::write(int64_t now_ns) {
             const int64_t num = dt < 0 ? 0 : dt;
             rc.kp = static_cast<uint16_t>(int64_t{rc.kp} * num / ramp_ns);
             rc.kd = static_cast<uint16_t>(int64_t{rc.kd} * num / ramp_ns);
+            // feed-forward torque too (a torque-mode policy has kp = kd = 0): from the zero
+            // code, truncating toward it
+            const int64_t t0 =
+                mit::float_to_uint(0.0f, -mp.ranges.t_max, mp.ranges.t_max, mit::kTorqueBits);
+            rc.t = static_cast<uint16_t>(t0 + (int64_t{rc.t} - t0) * num / ramp_ns);
           }
           send_raw(i, rc);
           continue;
@@ -756,6 +761,7 @@ Status Bridge::write(int64_t now_ns) {
           }
           c.kp *= s;
           c.kd *= s;
+          c.tau *= s;
         }
         send_command(i, to_motor(mp, c));
       }

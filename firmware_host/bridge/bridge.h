@@ -10,10 +10,10 @@
 //                  motor has replied after enter with a sane reply (inside its joint limits
 //                  widened by the profile's enable_tolerance_rad, no error code); else it
 //                  disables again. Never sends set-zero.
-//   kActive        one limited setpoint per motor per write(), gains ramped from 0 over
-//                  gain_ramp. No fresh setpoint for setpoint_timeout -> damping (kp 0, kd
-//                  damping_kd); for setpoint_exit more -> disable. A motor whose last reply is
-//                  older than reply_timeout puts its bus in damping until the next enable.
+//   kActive        one limited setpoint per motor per write(), gains and feed-forward torque
+//                  ramped from 0 over gain_ramp. No fresh setpoint for setpoint_timeout -> damping
+//                  (kp 0, kd damping_kd); for setpoint_exit more -> disable. A motor whose last
+//                  reply is older than reply_timeout puts its bus in damping until the next enable.
 //   kDisabling     damping for damp_before_exit, then exit motor mode (3 frames), then the
 //                  target state (kInactive, kFault or kEstop).
 //   kFault         a bus went bus-off, lost its motors for bus_lost or dropped frames for

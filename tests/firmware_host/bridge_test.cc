@@ -617,6 +617,36 @@ TEST(BridgeRaw, RawAndFloatPathsSendIdenticalFrames) {
   EXPECT_EQ(float_rig.br.counters().clamps, 0u);
 }
 
+// Feed-forward torque ramps with the gains (a torque-mode policy sends kp = kd = 0), on both paths.
+TEST(BridgeRaw, TorqueRampsFromZeroAfterEnabling) {
+  Rig raw_rig, float_rig;
+  ASSERT_TRUE(raw_rig.enable());
+  ASSERT_TRUE(float_rig.enable());
+  const size_t m_raw = raw_rig.wire.size(), m_float = float_rig.wire.size();
+  const RawLimits l = raw_limits(raw_rig.prof.motors[0]);
+  const mit::CommandRaw c{32768, 2047, 0, 0, l.t_hi};  // +torque_limit_nm (10 N m), no gains
+  for (int k = 0; k < 300; ++k) {
+    raw_rig.br.set_setpoint_raw(0, c, raw_rig.t);
+    float_rig.br.set_setpoint(0, {0, 0, 0, 0, 8.0f}, float_rig.t);
+    raw_rig.cycle();
+    float_rig.cycle();
+  }
+  const auto raw = raw_rig.commands_to(0, m_raw), flt = float_rig.commands_to(0, m_float);
+  ASSERT_EQ(raw.size(), 300u);
+  ASSERT_EQ(flt.size(), 300u);
+  const float t_hi = mit::dequantize(raw_rig.prof.motors[0].ranges, c).t;
+  EXPECT_LT(std::fabs(raw.front().t), 0.2f);   // first active command: ~0
+  EXPECT_NEAR(raw[125].t, 0.5f * t_hi, 0.2f);  // 250 ms of 500: half
+  EXPECT_NEAR(raw.back().t, t_hi, 0.05f);      // ramp done
+  EXPECT_LT(std::fabs(flt.front().t), 0.2f);
+  EXPECT_NEAR(flt[125].t, 4.0f, 0.2f);
+  EXPECT_NEAR(flt.back().t, 8.0f, 0.05f);
+  for (size_t k = 1; k < raw.size(); ++k) {
+    EXPECT_GE(raw[k].t, raw[k - 1].t);
+    EXPECT_GE(flt[k].t, flt[k - 1].t);
+  }
+}
+
 TEST(BridgeRaw, OutOfRangeRawCodesAreClampedToTheLimitCodes) {
   Rig r;
   ASSERT_TRUE(r.enable());
