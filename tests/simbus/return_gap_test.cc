@@ -31,19 +31,21 @@ double tolerance(double env_return) {
   return 0.05 * std::fabs(env_return) + 0.01;
 }
 
-ReturnGapResult run(uint64_t policy_seed, std::vector<double> skill) {
+ReturnGapResult run(uint64_t policy_seed, std::vector<double> skill, bool torque = false) {
   ReturnGapOptions o;
   o.profile_path = profile_path();
   o.policy_seed = policy_seed;
+  o.torque = torque;
   o.skill = std::move(skill);
   ReturnGapResult r;
   std::string error;
   EXPECT_TRUE(compare_returns(o, &r, &error)) << error;
   std::printf(
-      "policy %llu z (%.1f, %.1f): env %.4f (2 ms late %.4f, native 10 ms %.4f), bus "
+      "%s policy %llu z (%.1f, %.1f): env %.4f (2 ms late %.4f, native 10 ms %.4f), bus "
       "%.4f, gap %+.4f, tolerance %.4f\n",
-      static_cast<unsigned long long>(policy_seed), o.skill[0], o.skill[1], r.env_return,
-      r.env_delayed_return, r.env_native_return, r.bus_return, r.gap(), tolerance(r.env_return));
+      torque ? "torque" : "position", static_cast<unsigned long long>(policy_seed), o.skill[0],
+      o.skill[1], r.env_return, r.env_delayed_return, r.env_native_return, r.bus_return, r.gap(),
+      tolerance(r.env_return));
   return r;
 }
 
@@ -64,6 +66,14 @@ TEST(ReturnGap, BusReturnMatchesTheTrainerEnvWithinTolerance) {
   expect_same_return(a);
   const ReturnGapResult b = run(5, {0.6, -0.8});
   expect_same_return(b);
+}
+
+// The trainer's native cheetah actuation: t = gear * a (clamped to the profile's torque limits on
+// both sides), kp = kd = 0 on the wire. Action errors weigh more here (0.01 of a unit action is
+// 1.2 N m on a 120 gear), which is where the 3-4% gaps come from; still within the tolerance.
+TEST(ReturnGap, TorqueModeBusReturnMatchesTheTrainerEnvWithinTolerance) {
+  expect_same_return(run(1, {0.6, -0.8}, true));
+  expect_same_return(run(5, {0.6, -0.8}, true));
 }
 
 TEST(ReturnGap, AnotherSkillGivesAReturnOutsideTheTolerance) {
