@@ -29,7 +29,7 @@ install(TARGETS dodont-bridge RUNTIME DESTINATION bin)
 add_library(dodont_runner STATIC runner/runner.cc runner/replay.cc runner/live.cc)
 add_library(dodont::runner ALIAS dodont_runner)
 target_include_directories(dodont_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dodont_runner PUBLIC dodont::host dodont::runtime)
+target_link_libraries(dodont_runner PUBLIC dodont::host dodont::runtime PRIVATE dodont::metadata)
 dodont_target_options(dodont_runner)
 
 add_executable(dodont-run apps/dodont_run.cc)

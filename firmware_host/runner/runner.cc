@@ -2,7 +2,6 @@
 #include "runner/runner.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -11,113 +10,12 @@
 #include "bridge/bridge.h"
 #include "bridge/joint_map.h"
 #include "bridge/safety/limiter.h"
+#include "dodont/metadata.h"
 
 namespace dodont::runner {
 namespace {
 
 using format::DType;
-using format::MetaType;
-
-uint32_t load_u32(const uint8_t* p) {
-  return uint32_t{p[0]} | uint32_t{p[1]} << 8 | uint32_t{p[2]} << 16 | uint32_t{p[3]} << 24;
-}
-
-bool find_meta(const Model& m, const std::string& key, MetaView* out) {
-  const uint32_t i = model_find_meta(m, key.c_str());
-  if (i == format::kNone) return false;
-  *out = model_meta(m, i);
-  return true;
-}
-
-// Scalar integer metadata of any integer type.
-bool meta_int(const Model& m, const std::string& key, int64_t* out) {
-  MetaView v;
-  if (!find_meta(m, key, &v)) return false;
-  switch (static_cast<MetaType>(v.type)) {
-    case MetaType::kU32:
-      *out = load_u32(v.value);
-      return true;
-    case MetaType::kI32:
-      *out = static_cast<int32_t>(load_u32(v.value));
-      return true;
-    case MetaType::kU64:
-    case MetaType::kI64:
-      *out =
-          static_cast<int64_t>(uint64_t{load_u32(v.value)} | uint64_t{load_u32(v.value + 4)} << 32);
-      return true;
-    default:
-      return false;
-  }
-}
-
-bool meta_real(const Model& m, const std::string& key, double* out) {
-  MetaView v;
-  if (!find_meta(m, key, &v)) return false;
-  if (v.type == static_cast<uint32_t>(MetaType::kF32)) {
-    *out = std::bit_cast<float>(load_u32(v.value));
-    return true;
-  }
-  if (v.type == static_cast<uint32_t>(MetaType::kF64)) {
-    *out =
-        std::bit_cast<double>(uint64_t{load_u32(v.value)} | uint64_t{load_u32(v.value + 4)} << 32);
-    return true;
-  }
-  int64_t i = 0;
-  if (meta_int(m, key, &i)) {
-    *out = static_cast<double>(i);
-    return true;
-  }
-  return false;
-}
-
-// Numeric array (f32, i32, u32) as doubles. Absent: false; wrong type: false with *error.
-bool meta_array(const Model& m, const std::string& key, std::vector<double>* out,
-                std::string* error) {
-  MetaView v;
-  if (!find_meta(m, key, &v)) return false;
-  out->clear();
-  if (v.type != static_cast<uint32_t>(MetaType::kArray) ||
-      (v.array_type != static_cast<uint32_t>(MetaType::kF32) &&
-       v.array_type != static_cast<uint32_t>(MetaType::kI32) &&
-       v.array_type != static_cast<uint32_t>(MetaType::kU32))) {
-    *error = "metadata " + key + ": expected an array of f32, i32 or u32";
-    return false;
-  }
-  for (uint32_t k = 0; k < v.count; ++k) {
-    const uint32_t u = load_u32(v.value + 4 * uint64_t{k});
-    if (v.array_type == static_cast<uint32_t>(MetaType::kF32)) {
-      out->push_back(std::bit_cast<float>(u));
-    } else if (v.array_type == static_cast<uint32_t>(MetaType::kI32)) {
-      out->push_back(static_cast<int32_t>(u));
-    } else {
-      out->push_back(u);
-    }
-  }
-  return true;
-}
-
-bool meta_strings(const Model& m, const std::string& key, std::vector<std::string>* out,
-                  std::string* error) {
-  MetaView v;
-  if (!find_meta(m, key, &v)) return false;
-  out->clear();
-  if (v.type == static_cast<uint32_t>(MetaType::kString)) {
-    out->emplace_back(reinterpret_cast<const char*>(v.value), v.count);
-    return true;
-  }
-  if (v.type != static_cast<uint32_t>(MetaType::kArray) ||
-      v.array_type != static_cast<uint32_t>(MetaType::kString)) {
-    *error = "metadata " + key + ": expected an array of strings";
-    return false;
-  }
-  const uint8_t* p = v.value;  // the loader checked every length against the entry
-  for (uint32_t k = 0; k < v.count; ++k) {
-    const uint32_t n = load_u32(p);
-    out->emplace_back(reinterpret_cast<const char*>(p + 4), n);
-    p += 4 + uint64_t{n};
-  }
-  return true;
-}
 
 struct Quant {
   std::vector<double> scale, zero_point;
@@ -127,8 +25,8 @@ struct Quant {
 bool get_quant(const Model& m, const char* graph, const char* io, uint32_t i, uint64_t elements,
                Quant* q, std::string* error) {
   const std::string key = std::string(graph) + "." + io + std::to_string(i);
-  if (!meta_array(m, key + ".scale", &q->scale, error) ||
-      !meta_array(m, key + ".zero_point", &q->zero_point, error)) {
+  if (!metadata::read_numbers(m, key + ".scale", &q->scale, error) ||
+      !metadata::read_numbers(m, key + ".zero_point", &q->zero_point, error)) {
     if (error->empty()) {
       *error = "model has no " + key +
                ".scale / .zero_point (a deployable from dodont-export "
@@ -297,7 +195,8 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   }
 
   int64_t period = profile.timing.period_ns;
-  meta_int(model, "runner.period_ns", &period);
+  metadata::read_int(model, "runner.period_ns", &period, error);
+  if (!error->empty()) return false;
   if (period < 100000 || period > 1000000000) {
     return fail("runner.period_ns " + std::to_string(period) + " outside [100 us, 1 s]");
   }
@@ -305,7 +204,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
 
   // ---- observation layout ----
   std::vector<std::string> layout;
-  if (!meta_strings(model, "runner.observation", &layout, error)) {
+  if (!metadata::read_strings(model, "runner.observation", &layout, error)) {
     if (!error->empty()) return false;
     for (int i = 0; i < motors; ++i) layout.push_back(std::string("q:") + profile.motors[i].joint);
     for (int i = 0; i < motors; ++i) layout.push_back(std::string("qd:") + profile.motors[i].joint);
@@ -314,7 +213,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     return fail("runner.observation: 1 to 256 entries");
   obs_n_ = static_cast<int>(layout.size());
   std::vector<std::string> units;
-  if (!meta_strings(model, "runner.observation_unit", &units, error)) {
+  if (!metadata::read_strings(model, "runner.observation_unit", &units, error)) {
     if (!error->empty()) return false;
   } else if (units.size() != layout.size()) {
     return fail("runner.observation_unit has " + std::to_string(units.size()) +
@@ -381,10 +280,11 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
                 " inputs; expected (obs, z) or one obs+z input");
   }
   int64_t meta_d = 0;
-  if (meta_int(model, "runner.skill_dim", &meta_d) && meta_d != skill_n_) {
+  if (metadata::read_int(model, "runner.skill_dim", &meta_d, error) && meta_d != skill_n_) {
     return fail("runner.skill_dim is " + std::to_string(meta_d) +
                 " but the policy's skill input has " + std::to_string(skill_n_) + " elements");
   }
+  if (!error->empty()) return false;
   if (skill_n_ < 1 || skill_n_ > kMaxSkill) return fail("skill dimension must be 1..64");
   for (int k = 0; k < skill_n_; ++k) {
     z_recip_[k] = std::llround(256.0 / zq.scale[static_cast<size_t>(k)]);
@@ -404,9 +304,10 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   // named skills: runner.skill_names (n strings) and runner.skills (n x D reals, row-major)
   std::vector<std::string> names;
   std::vector<double> table;
-  if (!meta_strings(model, "runner.skill_names", &names, error) && !error->empty()) return false;
+  if (!metadata::read_strings(model, "runner.skill_names", &names, error) && !error->empty())
+    return false;
   if (!names.empty()) {
-    if (!meta_array(model, "runner.skills", &table, error) ||
+    if (!metadata::read_numbers(model, "runner.skills", &table, error) ||
         table.size() != names.size() * static_cast<size_t>(skill_n_)) {
       if (error->empty())
         *error = "runner.skills must hold " + std::to_string(names.size()) + " x " +
@@ -451,7 +352,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   const ValueView av = model_value(model, pg.outputs[0]);
   action_n_ = static_cast<int>(av.elements);
   std::vector<std::string> action_joints;
-  if (!meta_strings(model, "runner.action", &action_joints, error)) {
+  if (!metadata::read_strings(model, "runner.action", &action_joints, error)) {
     if (!error->empty()) return false;
     for (int i = 0; i < motors; ++i) action_joints.push_back(profile.motors[i].joint);
   }
@@ -466,7 +367,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   if (!get_quant(model, "policy", "output", 0, av.elements, &aq, error)) return false;
   std::vector<std::string> mode_meta;
   action_mode_ = ActionMode::kPosition;
-  if (meta_strings(model, "runner.action_mode", &mode_meta, error)) {
+  if (metadata::read_strings(model, "runner.action_mode", &mode_meta, error)) {
     if (mode_meta.size() != 1 || (mode_meta[0] != "position" && mode_meta[0] != "torque")) {
       return fail("runner.action_mode '" + (mode_meta.empty() ? std::string() : mode_meta[0]) +
                   "': expected 'position' or 'torque'");
@@ -490,9 +391,9 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   const std::string off_key = std::string("runner.action_offset_") + unit;
   const std::string scale_key = std::string("runner.action_scale_") + unit;
   std::vector<double> act_off, act_scale;
-  const bool has_off = meta_array(model, off_key, &act_off, error);
+  const bool has_off = metadata::read_numbers(model, off_key, &act_off, error);
   if (!error->empty()) return false;
-  const bool has_scale = meta_array(model, scale_key, &act_scale, error);
+  const bool has_scale = metadata::read_numbers(model, scale_key, &act_scale, error);
   if (!error->empty()) return false;
   if (torque && !has_scale) {
     return fail("runner.action_mode 'torque' needs runner.action_scale_nm (N m per unit action, " +
@@ -612,11 +513,12 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     score_scale_ = sq.scale[0];
     score_zp_ = sq.zero_point[0];
     trip_real_ = 0.5;
-    meta_real(model, "runner.safety_threshold", &trip_real_);
+    metadata::read_real(model, "runner.safety_threshold", &trip_real_, error);
     recover_real_ = trip_real_ + 0.1;
-    meta_real(model, "runner.safety_recover", &recover_real_);
+    metadata::read_real(model, "runner.safety_recover", &recover_real_, error);
     int64_t window = 10;
-    meta_int(model, "runner.safety_window", &window);
+    metadata::read_int(model, "runner.safety_window", &window, error);
+    if (!error->empty()) return false;
     if (window < 1 || window > SafetyMonitor::kMaxWindow)
       return fail("runner.safety_window must be 1..256");
     if (!(recover_real_ >= trip_real_))
@@ -630,7 +532,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     monitor_.configure(mc);
     std::vector<std::string> fb;
     fallback_damp_ = true;
-    if (meta_strings(model, "runner.safety_fallback", &fb, error) && !fb.empty() &&
+    if (metadata::read_strings(model, "runner.safety_fallback", &fb, error) && !fb.empty() &&
         fb[0] != "damp") {
       std::vector<double> zf;
       if (!named(fb[0], &zf))
@@ -667,7 +569,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
       phi_weight_[k] =
           static_cast<int32_t>(std::lround(out_q.scale[static_cast<size_t>(k)] / smax * 1024.0));
     std::vector<double> idx = {0, 1};
-    meta_array(model, "runner.goal_indices", &idx, error);
+    metadata::read_numbers(model, "runner.goal_indices", &idx, error);
     if (!error->empty()) return false;
     if (options.goal.size() != idx.size()) {
       return fail("--goal has " + std::to_string(options.goal.size()) +
@@ -710,7 +612,8 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
         return fail("controller output scale gives no integer map");
     }
     int64_t k_int = 50;
-    meta_int(model, "runner.controller_interval", &k_int);
+    metadata::read_int(model, "runner.controller_interval", &k_int, error);
+    if (!error->empty()) return false;
     if (k_int < 1 || k_int > 100000) return fail("runner.controller_interval must be 1..100000");
     controller_interval_ = static_cast<int>(k_int);
   }

@@ -174,6 +174,30 @@ TEST(Runner, ProfileThatDoesNotFitIsOneClearError) {
   EXPECT_NE(error.find("needs a 'phi' graph"), std::string::npos) << error;
 }
 
+// A runner key of the wrong type is refused, not silently replaced by its default.
+TEST(Runner, MetadataOfTheWrongTypeIsOneClearError) {
+  const profile::RobotProfile cheetah = load("cheetah.json");
+  const struct {
+    const char* key;
+    std::function<void(ModelWriter&)> set;
+  } cases[] = {
+      {"runner.period_ns", [](ModelWriter& w) { w.set_f32("runner.period_ns", 0.01f); }},
+      {"runner.skill_dim", [](ModelWriter& w) { w.set_string("runner.skill_dim", "2"); }},
+      {"runner.safety_threshold",
+       [](ModelWriter& w) { w.set_string("runner.safety_threshold", "0.5"); }},
+      {"runner.safety_window", [](ModelWriter& w) { w.set_f32("runner.safety_window", 10); }},
+  };
+  for (const auto& c : cases) {
+    Loaded l;
+    load_bytes(testing::runner_test_model(true, 0.3f, 12, 6, 10000000, c.set), &l);
+    Runner r;
+    std::string error;
+    EXPECT_FALSE(r.configure(l.model, cheetah, RunnerOptions{}, &error)) << c.key;
+    EXPECT_NE(error.find(std::string("metadata ") + c.key + ": expected"), std::string::npos)
+        << error;
+  }
+}
+
 // Feedback inside the joint limits (q within 80% of the range, |qd| < 3 rad/s, torque moving).
 void feedback_in_limits(int step, const profile::RobotProfile& prof, mit::ReplyRaw* fb) {
   for (int i = 0; i < prof.motor_count; ++i) {
