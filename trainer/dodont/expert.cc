@@ -45,7 +45,7 @@ double run_expert(const ExpertConfig& c, const ExpertRun& run) {
   r.quiet = run.quiet;
   r.stop_flag = run.stop_flag;
   r.label = std::string("expert ") + spec.name + " " + envs::task_name(c.task);
-  r.save = [&](const sac::Sac& sac, int64_t steps) {
+  r.save = [&](const sac::Sac& sac, const metra::ReplayBuffer&, int64_t steps) {
     ModelWriter w;
     w.set_string("dodont.kind", "checkpoint");
     w.set_string("dodont.producer", "dodont-train expert");

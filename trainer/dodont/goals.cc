@@ -245,7 +245,7 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
   const GoalTask task = goal_task(*robot);
   SacTaskRun r = run;
   r.label = "controller " + env_name;
-  r.save = [&](const sac::Sac& sac, int64_t steps) {
+  r.save = [&](const sac::Sac& sac, const metra::ReplayBuffer& buffer, int64_t steps) {
     ModelWriter w;
     w.set_string("dodont.kind", "checkpoint");
     w.set_string("dodont.producer", "dodont-train controller");
@@ -270,6 +270,23 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
         !nn::write_sequential(w, "controller", sac.deterministic_policy(), &err))
       throw std::runtime_error(err);
     write_file(run.out_dir + "/checkpoint.dodont", w);
+    // Calibration rows concat(obs, goal) for the exporter (the skills' own rows are in the skills
+    // run's calibration.dodont: pass both with --calib).
+    const int64_t n = std::min<int64_t>(2000, buffer.size());
+    if (n == 0) return;
+    const auto cols = static_cast<uint32_t>(buffer.obs_dim());
+    std::vector<float> rows;
+    rows.reserve(static_cast<size_t>(n) * cols);
+    for (int64_t i = 0; i < n; ++i) {
+      const auto col = static_cast<nn::Index>(i * buffer.size() / n);
+      for (uint32_t k = 0; k < cols; ++k) rows.push_back(buffer.obs(k, col));
+    }
+    ModelWriter cal;
+    cal.set_string("dodont.kind", "calibration");
+    cal.set_string("dodont.producer", "dodont-train controller");
+    cal.add_tensor("calib/controller/in0", format::DType::kF32, {static_cast<uint32_t>(n), cols},
+                   rows.data());
+    write_file(run.out_dir + "/calibration.dodont", cal);
   };
   return run_sac_task(train, eval, c.sac, r);
 }

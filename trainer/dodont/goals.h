@@ -78,7 +78,8 @@ class GoalControllerProblem : public SacProblem {
 
 // The job behind `dodont-train controller`: trains on a skills checkpoint and writes
 // DIR/checkpoint.dodont with graphs `policy` and `phi` (copied) and `controller`, metadata
-// dodont.train.{env, skill_dim, obs_dim, goal_indices, ...} and runner.controller_interval.
+// dodont.train.{env, skill_dim, obs_dim, goal_indices, ...} and runner.controller_interval,
+// and DIR/calibration.dodont with rows calib/controller/in0 = concat(obs, goal).
 struct ControllerConfig {
   std::string skills;  // skills checkpoint
   int interval = 50;   // K

@@ -165,7 +165,7 @@ double run_sac_task(SacProblem& train, SacProblem& eval, const SacTaskConfig& c,
         }
       }
       if (step % c.checkpoint_every == 0 && run.save) {
-        run.save(sac, step);
+        run.save(sac, buffer, step);
         last_saved = step;
       }
     }
@@ -180,7 +180,7 @@ double run_sac_task(SacProblem& train, SacProblem& eval, const SacTaskConfig& c,
     metrics.flush();
     if (run.stop_flag && *run.stop_flag) break;
   }
-  if (run.save && last_saved != step) run.save(sac, step);
+  if (run.save && last_saved != step) run.save(sac, buffer, step);
   return last_eval;
 }
 

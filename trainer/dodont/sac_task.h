@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "metra/replay_buffer.h"
 #include "sac/sac.h"
 #include "sac/sac_config.h"
 
@@ -57,8 +58,9 @@ struct SacTaskRun {
   bool quiet = false;
   const volatile int* stop_flag = nullptr;  // polled after each episode: save and return
   std::string label = "sac";                // progress-line prefix
-  // Writes the checkpoint (called every checkpoint_every steps, at the end and on stop).
-  std::function<void(const sac::Sac& sac, int64_t steps)> save;
+  // Writes the checkpoint (called every checkpoint_every steps, at the end and on stop); the
+  // buffer holds the observations seen so far (calibration rows for the exporter).
+  std::function<void(const sac::Sac& sac, const metra::ReplayBuffer& buffer, int64_t steps)> save;
 };
 
 // Trains SAC on `train` (evaluating on `eval`, a separate instance so evaluation does not disturb

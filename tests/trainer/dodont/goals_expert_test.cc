@@ -169,6 +169,12 @@ TEST(Goals, ControllerJobWritesControllerGraph) {
   uint32_t k = 0;
   ASSERT_TRUE(model_meta_u32(f.model, "runner.controller_interval", &k));
   EXPECT_EQ(k, 50u);
+  // Calibration rows for the exporter: concat(obs, goal).
+  LoadedFile cal;
+  load_file((dir / "controller" / "calibration.dodont").string(), &cal);
+  const uint32_t t = model_find_tensor(cal.model, "calib/controller/in0");
+  ASSERT_NE(t, format::kNone);
+  EXPECT_EQ(model_tensor(cal.model, t).dims[1], 6u);
   const GoalResult r = evaluate_controller(Robot::kPointMass, policy, controller, 50, 4, 0);
   EXPECT_EQ(r.goals, 4);
   EXPECT_GE(r.mean_min_distance, 0.0);
