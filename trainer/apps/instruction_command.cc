@@ -5,11 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 
 #include "apps/commands.h"
 #include "dodont/model_writer.h"
 #include "envs/env.h"
+#include "instruction/camera_record.h"
 #include "instruction/distill.h"
 #include "instruction/instruction_train.h"
 #include "instruction/metrics.h"
@@ -34,24 +36,72 @@ void write_checkpoint(ModelWriter& w, const std::string& out) {
 
 struct InstructionArgs {
   std::vector<std::string> dos, donts;
-  std::string out, metrics;
+  std::string out, metrics, env;
   instruction::InstructionConfig config;
 };
 
 void run_instruction(const InstructionArgs& a) {
   const instruction::InstructionConfig& c = a.config;
-  // Read every video first: a bad file stops the run before any training.
+  // The camera --env declares: dodont-render's default view of that robot at the network's size.
+  std::optional<instruction::CameraRecord> declared;
+  if (!a.env.empty()) {
+    const auto robot = envs::robot_from_name(a.env);
+    if (!robot) fail("--env: unknown robot '" + a.env + "' (cheetah, quadruped, point_mass)");
+    try {
+      render::RenderConfig rc;
+      rc.height = c.height;
+      rc.width = c.width;
+      const char* name = envs::robot_spec(*robot).name;
+      rc.camera = render::default_camera(name);
+      declared = instruction::camera_record(envs::load_robot(*robot)->mj(), name, rc);
+    } catch (const std::exception& e) {
+      fail(e.what());
+    }
+  }
+  // Read every video first: a bad file stops the run before any training. Every video's camera
+  // (its .camera.json from dodont-render) must be the same view at the network's size.
   video::PairDataset data;
-  size_t counts[2] = {0, 0};
+  size_t counts[2] = {0, 0}, without_camera = 0;
+  std::optional<instruction::CameraRecord> camera = declared;
+  std::string camera_source = "--env " + a.env;
   try {
     for (const auto& [inputs, label] : {std::pair{&a.dos, 1.0f}, std::pair{&a.donts, 0.0f}}) {
       for (const auto& path : video::expand_video_paths(*inputs)) {
         data.add(video::read_video(path, c.height, c.width), label);
         ++counts[label > 0.5f];
+        const std::optional<instruction::CameraRecord> r = instruction::read_camera_sidecar(path);
+        if (!r) {
+          ++without_camera;
+          continue;
+        }
+        const std::string sidecar = instruction::camera_sidecar_path(path).string();
+        if (r->width != c.width || r->height != c.height) {
+          fail(sidecar + ": the video was rendered at " + std::to_string(r->width) + "x" +
+               std::to_string(r->height) + ", the network takes " + std::to_string(c.width) + "x" +
+               std::to_string(c.height) +
+               " and the scorer renders at that size (render the videos with --size " +
+               std::to_string(c.width) + ")");
+        }
+        if (!camera) {
+          camera = r;
+          camera_source = sidecar;
+        } else if (const std::string diff = instruction::camera_mismatch(*camera, *r);
+                   !diff.empty()) {
+          fail(sidecar + ": filmed with " + instruction::describe(*r) + ", but " + camera_source +
+               " says " + instruction::describe(*camera) + " (" + diff + ")");
+        }
       }
     }
   } catch (const std::exception& e) {
     fail(e.what());
+  }
+  if (camera) {
+    std::fprintf(stderr, "instruction: videos of %s%s\n", instruction::describe(*camera).c_str(),
+                 without_camera > 0 ? " (some videos have no .camera.json)" : "");
+  } else {
+    std::fprintf(stderr,
+                 "instruction: the videos have no .camera.json and no --env was given: the "
+                 "checkpoint records no camera and cannot score rendered transitions\n");
   }
   const video::VideoSplit split = video::split_by_video(data, c.val_fraction, c.seed);
   std::fprintf(stderr,
@@ -99,7 +149,7 @@ void run_instruction(const InstructionArgs& a) {
   w.set_f32("dodont.safety_threshold", 0.5f);
   std::string error;
   if (!instruction::add_instruction_graph(w, instruction::to_deploy_form(net), c.height, c.width,
-                                          &error)) {
+                                          camera ? &*camera : nullptr, &error)) {
     fail(error);
   }
   if (!summary.epochs.empty()) {
@@ -212,6 +262,9 @@ void register_instruction_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "checkpoint to write (graph 'instruction'; atomic)")
       ->required();
   cmd->add_option("--metrics", args->metrics, "JSON lines, one per epoch");
+  cmd->add_option("--env", args->env,
+                  "robot whose dodont-render default camera filmed the videos (checked against "
+                  "their .camera.json; needed to score rendered transitions when they have none)");
   cmd->add_option("--epochs", c.epochs, "epochs of max(training pairs, --epoch-pairs) pairs")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));

@@ -3,6 +3,7 @@
 // simulation and for watching what a policy learned.
 #include <CLI/CLI.hpp>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include <optional>
 
 #include "envs/env.h"
+#include "instruction/camera_record.h"
 #include "instruction/instruction_net.h"
 #include "instruction/trajectory_csv.h"
 #include "nn/rng.h"
@@ -29,14 +31,23 @@ using namespace dodont;
 // [obs, z] (a skill policy, z of skill_dim), output the action (action_dim, used clamped) or SAC's
 // [mean, log_std] (2 action_dim: tanh(mean), the deterministic action).
 struct ActionSource {
-  enum Kind { kRandom, kMoveRight, kMoveLeft, kPolicy } kind = kRandom;
+  enum Kind { kRandom, kMoveRight, kMoveLeft, kRunForward, kRunBackward, kPolicy } kind = kRandom;
+  double step_seconds = 0;  // env seconds per step (the scripted gait's clock)
   nn::Sequential policy;
   int skill_dim = 0;
   std::vector<float> skill;  // fixed skill, or empty: a random unit skill per episode
 };
 
-void act(ActionSource& src, std::span<const float> obs, const std::vector<float>& z, nn::Rng& rng,
-         std::vector<float>* a) {
+// The cheetah's scripted open-loop gaits: a_i = sin(2 pi f t + phase0 + phi_i), all six joints at
+// full amplitude ({f in Hz, phi_0..phi_5} in actuator order bthigh, bshin, bfoot, fthigh, fshin,
+// ffoot). Found by a random search then a hill climb on the final x of 4 s (200-step) episodes;
+// from a random phase0 they end about 5-9 m forward and 5-8 m backward (random actions: within
+// about 1 m).
+constexpr std::array<double, 7> kRunForward = {2.144, 3.627, 2.341, 2.709, 3.222, 4.112, -0.203};
+constexpr std::array<double, 7> kRunBackward = {4.601, 0.311, 6.874, 4.453, 1.612, 4.995, 5.811};
+
+void act(ActionSource& src, std::span<const float> obs, const std::vector<float>& z, int step,
+         double phase0, nn::Rng& rng, std::vector<float>* a) {
   const size_t n = a->size();
   switch (src.kind) {
     case ActionSource::kRandom:
@@ -48,6 +59,14 @@ void act(ActionSource& src, std::span<const float> obs, const std::vector<float>
       (*a)[0] = src.kind == ActionSource::kMoveRight ? 1.0f : -1.0f;
       (*a)[1] = rng.uniform(-0.5f, 0.5f);
       return;
+    case ActionSource::kRunForward:
+    case ActionSource::kRunBackward: {
+      const std::array<double, 7>& g =
+          src.kind == ActionSource::kRunForward ? kRunForward : kRunBackward;
+      const double phase = 2 * M_PI * g[0] * step * src.step_seconds + phase0;
+      for (size_t i = 0; i < n; ++i) (*a)[i] = static_cast<float>(std::sin(phase + g[1 + i]));
+      return;
+    }
     case ActionSource::kPolicy: {
       nn::Matrix x(static_cast<nn::Index>(obs.size() + z.size()), 1);
       for (size_t i = 0; i < obs.size(); ++i) x(static_cast<nn::Index>(i), 0) = obs[i];
@@ -71,6 +90,7 @@ int main(int argc, char** argv) {
       "Examples:\n"
       "  dodont-render --env point_mass --controller move-right --episodes 4 --out do/\n"
       "  dodont-render --env point_mass --controller move-left --episodes 4 --out dont/\n"
+      "  dodont-render --env cheetah --controller run-forward --episodes 8 --out do/\n"
       "  dodont-render --env cheetah --random --episodes 8 --out dont/ --format mp4\n"
       "  dodont-render --env cheetah --policy skills.ddnt --skill 1,0,0,0 --out run/\n"
       "  dodont-render --env cheetah --task-expert run_expert.ddnt --episodes 8 --out do/");
@@ -85,7 +105,9 @@ int main(int argc, char** argv) {
   g->add_option("--policy", policy_path, "checkpoint with float graph 'policy' (skill policy)");
   g->add_option("--task-expert", expert_path, "checkpoint with float graph 'policy' (no skill)");
   g->add_flag("--random", random, "uniform random actions in [-1, 1]");
-  g->add_option("--controller", controller, "scripted: move-right or move-left (point_mass)");
+  g->add_option("--controller", controller,
+                "scripted: move-right or move-left (point_mass), run-forward or run-backward "
+                "(cheetah, open-loop gaits)");
   g->require_option(1);
   app.add_option("--skill", skill, "skill z for --policy (default: random unit z per episode)")
       ->delimiter(',');
@@ -114,13 +136,19 @@ int main(int argc, char** argv) {
     src.kind = ActionSource::kRandom;
     label = "random";
   } else if (!controller.empty()) {
-    if (*robot != envs::Robot::kPointMass) fail("--controller is for point_mass only");
-    if (controller == "move-right") {
+    const bool point_mass = *robot == envs::Robot::kPointMass;
+    const bool cheetah = *robot == envs::Robot::kCheetah;
+    if (point_mass && controller == "move-right") {
       src.kind = ActionSource::kMoveRight;
-    } else if (controller == "move-left") {
+    } else if (point_mass && controller == "move-left") {
       src.kind = ActionSource::kMoveLeft;
+    } else if (cheetah && controller == "run-forward") {
+      src.kind = ActionSource::kRunForward;
+    } else if (cheetah && controller == "run-backward") {
+      src.kind = ActionSource::kRunBackward;
     } else {
-      fail("--controller: unknown '" + controller + "' (move-right, move-left)");
+      fail("--controller: unknown '" + controller + "' for " + env_name +
+           " (point_mass: move-right, move-left; cheetah: run-forward, run-backward)");
     }
     label = controller;
   } else {
@@ -153,10 +181,13 @@ int main(int argc, char** argv) {
              std::to_string(src.skill_dim));
       }
     }
+    src.step_seconds = env.spec().env_step_seconds();
     render::RenderConfig rc;
     rc.width = rc.height = size;
     rc.camera = render::default_camera(env_name);
     render::Renderer renderer(env.mj_model(), rc);
+    const instruction::CameraRecord camera =
+        instruction::camera_record(env.mj_model(), env.spec().name, rc);
     std::filesystem::create_directories(out_dir);
     nn::Rng rng(seed ^ 0x5eed);
     std::vector<float> a(static_cast<size_t>(nu));
@@ -189,10 +220,12 @@ int main(int argc, char** argv) {
         frames.resize(at + renderer.frame_bytes());
         renderer.render(d, std::span<uint8_t>(frames.data() + at, renderer.frame_bytes()));
       };
+      // The scripted gait starts at a random phase so no two episodes are alike.
+      const double phase0 = rng.uniform(0.0f, 6.2831853f);
       std::span<const float> obs = env.reset(seed + static_cast<uint64_t>(ep));
       record(obs);
       for (int step = 0; !env.done() && step != max_steps; ++step) {
-        act(src, obs, z, rng, &a);
+        act(src, obs, z, step, phase0, rng, &a);
         t.action.back().assign(a.begin(), a.end());
         obs = env.step(a);
         record(obs);
@@ -200,7 +233,9 @@ int main(int argc, char** argv) {
       char name[64];
       std::snprintf(name, sizeof(name), "%s_%04d", prefix.c_str(), ep);
       const std::filesystem::path base = std::filesystem::path(out_dir) / name;
-      video::write_video(base.string() + "." + format, frames.data(), t.rows(), size, size, fps);
+      const std::string video_path = base.string() + "." + format;
+      video::write_video(video_path, frames.data(), t.rows(), size, size, fps);
+      instruction::write_camera_sidecar(video_path, camera);
       instruction::write_trajectory_csv(base.string() + ".csv", t);
       const envs::Position p = env.position();
       std::fprintf(stderr, "episode %d/%d: %s.%s, %zu frames, final x %.2f y %.2f\n", ep + 1,

@@ -7,6 +7,7 @@
 
 #include "apps/commands.h"
 #include "dodont/skill_trainer.h"
+#include "instruction/pixel_scorer.h"
 
 namespace dodont::apps {
 
@@ -29,7 +30,8 @@ void register_skills_command(CLI::App& app) {
       "  dodont-train skills --env cheetah --out runs/cheetah --resume");
   cmd->add_option("--env", args->env, "cheetah | quadruped | point")->required();
   cmd->add_option("--instruction", args->instruction,
-                  "scorer checkpoint with graph 'instruction' or 'safety' over (s, s')");
+                  "scorer checkpoint: pixel instruction network (graph 'instruction', "
+                  "rendered at its recorded camera) or state scorer over (s, s')");
   cmd->add_option("--variant", args->variant,
                   "metra | dodont | only-dos | additive | constraint (default: dodont with "
                   "--instruction, else metra)");
@@ -64,9 +66,11 @@ void register_skills_command(CLI::App& app) {
     if (args->epochs > 0) c.epochs = args->epochs;
     c.seed = args->seed;
     c.instruction = args->instruction;
-    dodont::run_skills(
-        c,
-        {.out_dir = args->out, .resume = args->resume, .quiet = args->quiet, .stop_flag = &g_stop});
+    dodont::run_skills(c, {.out_dir = args->out,
+                           .resume = args->resume,
+                           .quiet = args->quiet,
+                           .stop_flag = &g_stop,
+                           .scorer_factory = instruction::make_pixel_transition_scorer});
   });
 }
 

@@ -100,9 +100,7 @@ Scorer Scorer::load(const std::string& path, int obs_dim) {
     }
     return Scorer(std::move(net), graph);
   }
-  throw std::runtime_error(path +
-                           ": no graph 'instruction' or 'safety' (pixel scorers need the "
-                           "instruction network's renderer, not available here yet)");
+  throw std::runtime_error(path + ": no graph 'instruction' or 'safety'");
 }
 
 void Scorer::score(const nn::ConstRef& pairs, nn::MutRef out) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <string_view>
 
+#include "dodont/transition_scorer.h"
 #include "metra/metra.h"
 #include "nn/sequential.h"
 
@@ -39,19 +40,19 @@ metra::MetraStats dodont_update(metra::Metra& m, const DodontConfig& c,
                                 const metra::Minibatch& batch, nn::Matrix* reward_buffer,
                                 nn::Rng& rng);
 
-// A frozen scorer p_hat(s, s'): any float graph `instruction` or `safety` of a checkpoint whose
-// input is concat(s, s') (2 obs_dim) and output 1 value. The output is mapped to [0, 1]:
+// A frozen state scorer p_hat(s, s'): any float graph `instruction` or `safety` of a checkpoint
+// whose input is concat(s, s') (2 obs_dim) and output 1 value. The output is mapped to [0, 1]:
 // (y + 1) / 2 after a final tanh (the paper's tanh-bounded head), y after a final sigmoid,
 // clamp(y, 0, 1) otherwise.
-class Scorer {
+class Scorer final : public TransitionScorer {
  public:
   // Throws std::runtime_error (one line) for a missing file, no such graph, or wrong sizes.
   static Scorer load(const std::string& path, int obs_dim);
   explicit Scorer(nn::Sequential net, std::string graph = "safety");
 
   // p_hat for the columns of pairs [2 obs_dim, n] into out [1, n].
-  void score(const nn::ConstRef& pairs, nn::MutRef out);
-  const std::string& graph() const { return graph_; }
+  void score(const nn::ConstRef& pairs, nn::MutRef out) override;
+  const std::string& graph() const override { return graph_; }
 
  private:
   enum class Map { kTanh, kSigmoid, kClamp };

@@ -147,7 +147,10 @@ class Job {
         d_(c.metra.skill_dim),
         metra_(obs_dim_, act_dim_, c.metra, c.seed),
         buffer_(obs_dim_, act_dim_, d_, c.metra.buffer_capacity) {
-    if (!c.instruction.empty()) scorer_.emplace(Scorer::load(c.instruction, obs_dim_));
+    if (!c.instruction.empty()) {
+      if (o.scorer_factory) scorer_ = o.scorer_factory(c.instruction, env_);
+      if (!scorer_) scorer_ = std::make_unique<Scorer>(Scorer::load(c.instruction, obs_dim_));
+    }
     if (c.dodont.variant != Variant::kMetra && !scorer_) {
       fail(std::string("variant ") + variant_name(c.dodont.variant) +
            " needs a scorer: pass --instruction CKPT");
@@ -238,6 +241,7 @@ class Job {
     metra::sample_skill(rng, z, d_);
     std::span<const float> obs =
         env_.reset(stream(c_.seed, static_cast<uint64_t>(epoch), 1 + static_cast<uint64_t>(e)));
+    if (scorer_) scorer_->observe(env_.mj_data(), /*first=*/true);
     const int steps = env_.spec().episode_steps;
     for (int t = 0; t < steps; ++t) {
       for (int i = 0; i < obs_dim_; ++i)
@@ -247,6 +251,7 @@ class Job {
       ep_act_.col(t) = action_.col(0);
       obs = env_.step(std::span<const float>(action_.data(), static_cast<size_t>(act_dim_)));
       for (int i = 0; i < obs_dim_; ++i) ep_next_(i, t) = obs[static_cast<size_t>(i)];
+      if (scorer_) scorer_->observe(env_.mj_data(), /*first=*/false);
     }
     *x_abs += std::abs(env_.position().x);
     // p_hat once per transition, at collection time (DoDont: the scorer is frozen).
@@ -424,7 +429,7 @@ class Job {
   int obs_dim_, act_dim_, d_;
   metra::Metra metra_;
   metra::ReplayBuffer buffer_;
-  std::optional<Scorer> scorer_;
+  std::unique_ptr<TransitionScorer> scorer_;
   metra::Minibatch batch_;
   nn::Matrix reward_, ep_obs_, ep_next_, ep_act_, pairs_, scores_, policy_in_, action_;
   std::string previous_replay_;

@@ -48,6 +48,9 @@ struct RunOptions {
   bool resume = false;
   bool quiet = false;
   const volatile int* stop_flag = nullptr;
+  // Tried first for --instruction (the pixel scorer of trainer/instruction); when unset or it
+  // returns nullptr, the checkpoint is loaded as a state scorer.
+  ScorerFactory scorer_factory = nullptr;
 };
 void run_skills(const SkillsConfig& config, const RunOptions& options);
 

@@ -8,7 +8,10 @@ foreach(dep render video)
 endforeach()
 find_package(CLI11 REQUIRED)
 
+find_package(nlohmann_json REQUIRED)
+
 add_library(dodont_instruction STATIC
+  camera_record.cc
   distill.cc
   instruction_net.cc
   instruction_train.cc
@@ -18,7 +21,8 @@ add_library(dodont_instruction STATIC
 )
 add_library(dodont::instruction ALIAS dodont_instruction)
 target_include_directories(dodont_instruction PUBLIC ${PROJECT_SOURCE_DIR}/trainer)
-target_link_libraries(dodont_instruction PUBLIC dodont::nn dodont::render dodont::video)
+target_link_libraries(dodont_instruction PUBLIC dodont::nn dodont::render dodont::video
+                                         PRIVATE nlohmann_json::nlohmann_json)
 dodont_target_options(dodont_instruction)
 
 # The subcommands `instruction` and `distill` of dodont-train are built in trainer/apps

@@ -49,27 +49,39 @@ nn::Sequential to_deploy_form(const nn::Sequential& training_net) {
 }
 
 bool add_instruction_graph(ModelWriter& w, const nn::Sequential& deploy_net, int height, int width,
-                           std::string* error) {
+                           const CameraRecord* camera, std::string* error) {
   if (!nn::write_sequential(w, "instruction", deploy_net, error)) return false;
   w.set_u32("instruction.frame_height", static_cast<uint32_t>(height));
   w.set_u32("instruction.frame_width", static_cast<uint32_t>(width));
   w.set_string("instruction.input_layout", "HxWx6: RGB of s then RGB of s', top row first");
   w.set_f32("instruction.input_scale", 1.0f / 255.0f);
   w.set_string("instruction.output", "p_hat in [0, 1] = (tanh(x) + 1) / 2, folded as sigmoid(2x)");
+  if (camera != nullptr) w.set_string("instruction.camera", to_json(*camera));
   return true;
 }
+
+namespace {
+
+// The checkpoint file loaded; error names the file.
+bool load_model(const std::string& path, std::vector<uint64_t>* storage, Model* m,
+                std::string* error) {
+  size_t size = 0;
+  if (!read_file_aligned(path, storage, &size, error)) return false;
+  Error err;
+  if (model_load(reinterpret_cast<const uint8_t*>(storage->data()), size, m, &err) != Status::kOk) {
+    *error = path + ": " + err.message;
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 bool load_float_graph(const std::string& path, const std::string& graph, nn::Sequential* net,
                       std::string* error) {
   std::vector<uint64_t> storage;
-  size_t size = 0;
-  if (!read_file_aligned(path, &storage, &size, error)) return false;
   Model m{};
-  Error err;
-  if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), size, &m, &err) != Status::kOk) {
-    *error = path + ": " + err.message;
-    return false;
-  }
+  if (!load_model(path, &storage, &m, error)) return false;
   if (!nn::read_sequential(m, graph, net, error)) {
     *error = path + ": " + *error;
     return false;
@@ -78,8 +90,14 @@ bool load_float_graph(const std::string& path, const std::string& graph, nn::Seq
 }
 
 bool load_instruction_net(const std::string& path, nn::Sequential* deploy_net, int* height,
-                          int* width, std::string* error) {
-  if (!load_float_graph(path, "instruction", deploy_net, error)) return false;
+                          int* width, std::optional<CameraRecord>* camera, std::string* error) {
+  std::vector<uint64_t> storage;
+  Model m{};
+  if (!load_model(path, &storage, &m, error)) return false;
+  if (!nn::read_sequential(m, "instruction", deploy_net, error)) {
+    *error = path + ": " + *error;
+    return false;
+  }
   if (deploy_net->size() == 0 || std::string(deploy_net->layer(0).kind()) != "conv2d") {
     *error = path + ": graph 'instruction' does not start with a conv2d";
     return false;
@@ -93,6 +111,19 @@ bool load_instruction_net(const std::string& path, nn::Sequential* deploy_net, i
   }
   *height = static_cast<int>(s.height);
   *width = static_cast<int>(s.width);
+  if (camera != nullptr) {
+    camera->reset();
+    const char* text = nullptr;
+    uint32_t bytes = 0;
+    if (model_meta_string(m, "instruction.camera", &text, &bytes)) {
+      try {
+        *camera = camera_record_from_json(std::string(text, bytes), path);
+      } catch (const std::exception& e) {
+        *error = e.what();
+        return false;
+      }
+    }
+  }
   return true;
 }
 

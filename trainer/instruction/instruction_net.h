@@ -3,10 +3,12 @@
 // shared/notes/metra-dmc-facts.md §5), and its float checkpoint as graph `instruction`.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "dodont/model_writer.h"
+#include "instruction/camera_record.h"
 #include "nn/rng.h"
 #include "nn/sequential.h"
 
@@ -43,14 +45,16 @@ nn::Sequential make_instruction_net(const InstructionConfig& c, nn::Rng& rng);
 nn::Sequential to_deploy_form(const nn::Sequential& training_net);
 
 // Adds `deploy_net` as float graph `instruction` plus its metadata (frame size, input scaling,
-// channel order) to w.
+// channel order) to w, and the training videos' camera as `instruction.camera` (JSON) when known
+// (camera non-null).
 bool add_instruction_graph(ModelWriter& w, const nn::Sequential& deploy_net, int height, int width,
-                           std::string* error);
+                           const CameraRecord* camera, std::string* error);
 
 // Loads graph `instruction` of a checkpoint file into a deploy-form network (output p̂ in
-// [0, 1]); checks that its input is H x W x 6. Returns false with one line in error.
+// [0, 1]); checks that its input is H x W x 6. camera (nullable) gets the recorded camera, or
+// nullopt when the checkpoint records none. Returns false with one line in error.
 bool load_instruction_net(const std::string& path, nn::Sequential* deploy_net, int* height,
-                          int* width, std::string* error);
+                          int* width, std::optional<CameraRecord>* camera, std::string* error);
 
 // Loads any float graph of a checkpoint file (policy, safety, ...) as a Sequential.
 bool load_float_graph(const std::string& path, const std::string& graph, nn::Sequential* net,

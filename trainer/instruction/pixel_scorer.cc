@@ -10,10 +10,13 @@ namespace dodont::instruction {
 
 namespace {
 
-nn::Sequential load_or_throw(const std::string& checkpoint, int* h, int* w) {
+nn::Sequential load_or_throw(const std::string& checkpoint, int* h, int* w,
+                             std::optional<CameraRecord>* camera) {
   nn::Sequential net;
   std::string error;
-  if (!load_instruction_net(checkpoint, &net, h, w, &error)) throw std::runtime_error(error);
+  if (!load_instruction_net(checkpoint, &net, h, w, camera, &error)) {
+    throw std::runtime_error(error);
+  }
   return net;
 }
 
@@ -22,11 +25,25 @@ nn::Sequential load_or_throw(const std::string& checkpoint, int* h, int* w) {
 PixelScorer::PixelScorer(const mjModel* m, const std::string& robot_name,
                          const std::string& checkpoint) {
   int h = 0, w = 0;
-  net_ = load_or_throw(checkpoint, &h, &w);
+  std::optional<CameraRecord> trained;
+  net_ = load_or_throw(checkpoint, &h, &w, &trained);
   render::RenderConfig config;
   config.height = h;
   config.width = w;
   config.camera = render::default_camera(robot_name);
+  const CameraRecord used = camera_record(m, robot_name, config);
+  if (!trained) {
+    throw std::runtime_error(checkpoint +
+                             ": records no camera (its videos had no .camera.json); retrain "
+                             "with --env " +
+                             robot_name + " if they are dodont-render's " + describe(used));
+  }
+  const std::string diff = camera_mismatch(*trained, used);
+  if (!diff.empty()) {
+    throw std::runtime_error(checkpoint + ": trained on videos of " + describe(*trained) +
+                             ", but scoring " + robot_name + " renders " + describe(used) + " (" +
+                             diff + ")");
+  }
   renderer_ = std::make_unique<render::Renderer>(m, config);
 }
 
@@ -84,6 +101,30 @@ void PixelScorer::score_frames(const uint8_t* frames, size_t n_frames, float* ou
     const nn::ConstView y = net_.forward(x_.leftCols(n));
     for (nn::Index j = 0; j < n; ++j) out[b0 + static_cast<size_t>(j)] = y(0, j);
   }
+}
+
+void PixelTransitionScorer::observe(const mjData* d, bool first) {
+  if (first) scorer_.clear();  // drops the frames of an episode never scored
+  scorer_.push(d);
+}
+
+void PixelTransitionScorer::score(const nn::ConstRef& pairs, nn::MutRef out) {
+  (void)pairs;
+  const std::vector<float> p = scorer_.score_pushed();
+  if (static_cast<nn::Index>(p.size()) != out.cols()) {
+    throw std::logic_error("PixelTransitionScorer: " + std::to_string(p.size()) +
+                           " observed transitions for " + std::to_string(out.cols()) + " scores");
+  }
+  for (nn::Index t = 0; t < out.cols(); ++t) out(0, t) = p[static_cast<size_t>(t)];
+}
+
+std::unique_ptr<dodont::TransitionScorer> make_pixel_transition_scorer(const std::string& path,
+                                                                       const envs::Env& env) {
+  nn::Sequential net;
+  std::string error;
+  if (!load_float_graph(path, "instruction", &net, &error)) return nullptr;
+  if (net.size() == 0 || std::string(net.layer(0).kind()) != "conv2d") return nullptr;
+  return std::make_unique<PixelTransitionScorer>(env.mj_model(), env.spec().name, path);
 }
 
 }  // namespace dodont::instruction

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "dodont/transition_scorer.h"
+#include "instruction/camera_record.h"
 #include "nn/sequential.h"
 #include "render/renderer.h"
 
@@ -23,7 +25,8 @@ class PixelScorer {
  public:
   // Loads graph `instruction` of the checkpoint and opens a renderer at its input size with the
   // robot's default camera (render::default_camera). Throws std::runtime_error (RenderError or a
-  // checkpoint message).
+  // checkpoint message), also when the checkpoint's recorded camera (camera_record.h) is not that
+  // view or it records none.
   PixelScorer(const mjModel* m, const std::string& robot_name, const std::string& checkpoint);
   // A deploy-form network already in memory (output p̂ in [0, 1]).
   PixelScorer(const mjModel* m, nn::Sequential deploy_net, const render::RenderConfig& config);
@@ -37,12 +40,18 @@ class PixelScorer {
   // consecutive pushed frames (n - 1 values) and clears them.
   void push(const mjData* d);
   std::vector<float> score_pushed();
+  // Forgets the pushed frames (and the s of step()).
+  void clear() {
+    frames_.clear();
+    have_s_ = false;
+  }
 
   // p̂ of consecutive frames already rendered: n_frames frames (H x W x 3 each, back to back)
   // give n_frames - 1 scores in out.
   void score_frames(const uint8_t* frames, size_t n_frames, float* out);
 
   render::Renderer& renderer() { return *renderer_; }
+  const render::Renderer& renderer() const { return *renderer_; }
   nn::Sequential& network() { return net_; }
 
  private:
@@ -52,5 +61,29 @@ class PixelScorer {
   bool have_s_ = false;
   nn::Matrix x_;
 };
+
+// The skills trainer's pixel scorer (dodont-train skills --instruction CKPT): renders every
+// observed state and scores the episode's transitions in one batch; the (s, s') observation pairs
+// are unused.
+class PixelTransitionScorer final : public dodont::TransitionScorer {
+ public:
+  PixelTransitionScorer(const mjModel* m, const std::string& robot_name,
+                        const std::string& checkpoint)
+      : scorer_(m, robot_name, checkpoint) {}
+  void observe(const mjData* d, bool first) override;
+  // Throws std::logic_error when the observed states do not give out.cols() transitions.
+  void score(const nn::ConstRef& pairs, nn::MutRef out) override;
+  const std::string& graph() const override { return graph_; }
+
+ private:
+  PixelScorer scorer_;
+  std::string graph_ = "instruction";
+};
+
+// A dodont::ScorerFactory: a PixelTransitionScorer when the checkpoint's graph `instruction` is a
+// pixel network (starts with a conv2d), else nullptr (a state scorer, or a file the state-scorer
+// loader reports on).
+std::unique_ptr<dodont::TransitionScorer> make_pixel_transition_scorer(const std::string& path,
+                                                                       const envs::Env& env);
 
 }  // namespace dodont::instruction

@@ -16,6 +16,14 @@ do_video="$tmp/do/move-right_0000.mkv"
 dont_video="$tmp/dont/move-left_0000.mkv"
 [ -s "$do_video" ] && [ -s "$dont_video" ] || { echo "FAIL: no rendered videos"; exit 1; }
 
+for f in "$tmp/do/move-right_0000.camera.json" "$tmp/dont/move-left_0000.camera.json"; do
+  grep -q '"camera":"follow:torso"' "$f" || { echo "FAIL: no camera record $f"; exit 1; }
+done
+# Videos of another view: a cheetah episode, and a point-mass one at another size.
+"$render" --env cheetah --random --max-steps 4 --out "$tmp/cheetah" 2>/dev/null &&
+  "$render" --env point_mass --controller move-left --max-steps 4 --size 32 --out "$tmp/small" \
+    2>/dev/null || { echo "FAIL: dodont-render (other views)"; exit 1; }
+
 # Bad videos.
 head -c 4096 /dev/urandom >"$tmp/corrupt.mkv"
 : >"$tmp/empty.mkv"
@@ -62,6 +70,14 @@ if [ "$(id -u)" -ne 0 ]; then  # root reads any file: the unreadable case needs 
   cp "$do_video" "$tmp/locked.mkv" && chmod 000 "$tmp/locked.mkv"
   expect "$tmp/locked.mkv" instruction --do "$tmp/locked.mkv" --dont "$dont_video" $out
 fi
+# Videos filmed with different cameras, or at another size than the network's, name the file.
+expect "$tmp/cheetah/random_0000.camera.json" instruction --do "$do_video" \
+  --dont "$tmp/cheetah/random_0000.mkv" $out
+expect "$tmp/small/move-left_0000.camera.json" instruction --do "$do_video" \
+  --dont "$tmp/small/move-left_0000.mkv" $out
+expect "--env" instruction --do "$do_video" --dont "$dont_video" --env dog $out
+expect "$tmp/do/move-right_0000.camera.json" instruction --do "$do_video" --dont "$dont_video" \
+  --env cheetah $out
 # Missing or bad options name the option.
 expect "--dont" instruction --do "$do_video" $out
 expect "--epochs" instruction --do "$do_video" --dont "$dont_video" --epochs 0 $out
@@ -89,6 +105,17 @@ expect "$tmp/short.csv" distill --instruction "$tmp/ok.ddnt" --env point_mass \
   --out "$tmp/safety.ddnt" 2>"$tmp/stderr" ||
   { echo "FAIL: distill from the teacher:"; cat "$tmp/stderr"; fail=1; }
 [ -s "$tmp/safety.ddnt" ] || { echo "FAIL: distill wrote no checkpoint"; fail=1; }
+# The pixel scorer in skill learning: renders at the checkpoint's camera; another robot's view is
+# one error naming the camera, for skills and for distillation alike.
+"$train" skills --env point --instruction "$tmp/ok.ddnt" --epochs 1 --quiet \
+  --set episodes_per_epoch=1 --set min_buffer_size=100000 --set width=32 --out "$tmp/skills" \
+  2>"$tmp/stderr" || { echo "FAIL: skills with the pixel scorer:"; cat "$tmp/stderr"; fail=1; }
+grep -q '"mean_p_hat"' "$tmp/skills/metrics.jsonl" 2>/dev/null ||
+  { echo "FAIL: skills with the pixel scorer wrote no metrics"; fail=1; }
+expect "camera 'follow:torso' (follow) vs 'side' (trackcom)" skills --env cheetah \
+  --instruction "$tmp/ok.ddnt" --epochs 1 --out "$tmp/skills_cheetah"
+expect "camera 'follow:torso' (follow) vs 'side' (trackcom)" distill --instruction "$tmp/ok.ddnt" \
+  --env cheetah --data "$tmp/cheetah/random_0000.csv" $out
 "$train" instruction --help >/dev/null || { echo "FAIL: instruction --help"; fail=1; }
 "$train" distill --help >/dev/null || { echo "FAIL: distill --help"; fail=1; }
 exit $fail

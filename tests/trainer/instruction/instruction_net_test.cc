@@ -49,7 +49,7 @@ TEST(InstructionNet, DeployFormEqualsMappedTanhAndRoundTrips) {
   ModelWriter w;
   w.set_string("dodont.kind", "checkpoint");
   std::string error;
-  ASSERT_TRUE(add_instruction_graph(w, deploy, 64, 64, &error)) << error;
+  ASSERT_TRUE(add_instruction_graph(w, deploy, 64, 64, nullptr, &error)) << error;
   std::vector<uint8_t> bytes;
   ASSERT_TRUE(w.finish(&bytes, &error)) << error;
   const std::string path =
@@ -57,7 +57,7 @@ TEST(InstructionNet, DeployFormEqualsMappedTanhAndRoundTrips) {
   ASSERT_TRUE(write_file_atomic(path, bytes, &error)) << error;
   nn::Sequential back;
   int h = 0, wd = 0;
-  ASSERT_TRUE(load_instruction_net(path, &back, &h, &wd, &error)) << error;
+  ASSERT_TRUE(load_instruction_net(path, &back, &h, &wd, nullptr, &error)) << error;
   EXPECT_EQ(h, 64);
   EXPECT_EQ(wd, 64);
   const nn::Matrix p2 = back.forward(x);

@@ -1,14 +1,16 @@
 // Instruction-network throughput: training frame pairs/s (random shift + forward + backward + Adam,
-// batch 256, channels 32-64-128-256) and scoring pairs/s, at 1 and 2 threads. The PyTorch 1.13
-// reference on this machine class (shared/notes): about 950 pairs/s training, 2300 scoring, 1
-// thread.
+// batch 256, channels 32-64-128-256) and scoring pairs/s, at 1 and 2 threads (or the thread counts
+// given as arguments). The PyTorch peer of the same step is tools/bench/instruction_torch_peer.py;
+// tools/bench/instruction_vs_torch.py runs both in one run and prints them side by side.
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <vector>
 
 #include "instruction/instruction_train.h"
 #include "nn/matmul.h"
 
-int main() {
+int main(int argc, char** argv) {
   using namespace dodont;
   using Clock = std::chrono::steady_clock;
   // Synthetic videos: the cost does not depend on the pixels.
@@ -22,7 +24,14 @@ int main() {
     for (auto& b : vid.rgb) b = static_cast<uint8_t>(pix.below(256));
     data.add(std::move(vid), static_cast<float>(v % 2));
   }
-  for (const int threads : {1, 2}) {
+  std::vector<int> thread_counts;
+  for (int i = 1; i < argc; ++i) thread_counts.push_back(std::atoi(argv[i]));
+  if (thread_counts.empty()) thread_counts = {1, 2};
+  for (const int threads : thread_counts) {
+    if (threads < 1 || threads > 2) {
+      std::fprintf(stderr, "dodont_instruction_bench: thread counts are 1 or 2\n");
+      return 1;
+    }
     instruction::InstructionConfig c;
     c.batch = 256;
     c.epochs = 1;
@@ -43,7 +52,7 @@ int main() {
     const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     std::printf(
         "threads %d: training %.0f pairs/s (batch 256, incl. shift), scoring %.0f pairs/s "
-        "(chunks of 256)  [PyTorch ref 1 thread: ~950 / ~2300]\n",
+        "(chunks of 256)\n",
         threads, train_rate, static_cast<double>(pairs.size()) / secs);
   }
   return 0;
