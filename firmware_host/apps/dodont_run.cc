@@ -105,8 +105,11 @@ int main(int argc, char** argv) {
                  "replay: write command frames here (candump -l; - = stdout)");
   app.add_option("--log", log_path, "live: log every frame sent and received (candump -l)");
   app.add_option("--skill", skill, "fixed skill: z1,z2,... or a skill name from the model");
-  app.add_option("--goal", goal, "goal-directed: x,y (z = normalise(phi(g) - phi(s)) every step)");
-  app.add_flag("--controller", controller, "let the model's controller graph choose z");
+  app.add_option("--goal", goal,
+                 "goal-directed: x,y (z = normalise(phi(g) - phi(s)) every step); with "
+                 "--controller, the goal a goal-conditioned controller steers to");
+  app.add_flag("--controller", controller,
+               "let the model's controller graph choose z every runner.controller_interval steps");
   app.add_option("--kernels", kernels, "auto or reference")
       ->check(CLI::IsMember({"auto", "reference"}));
   app.add_option("--fifo", fifo, "live: SCHED_FIFO priority (1..99), 0 = normal scheduling")
@@ -122,7 +125,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return fail(std::string(e.what()) + " (see --help)");
   }
-  const int modes = (skill.empty() ? 0 : 1) + (goal.empty() ? 0 : 1) + (controller ? 1 : 0);
+  const int modes =
+      (skill.empty() ? 0 : 1) + (goal.empty() || controller ? 0 : 1) + (controller ? 1 : 0);
   if (modes > 1) return fail("choose one of --skill, --goal and --controller");
   if (replay_path.empty() && can_list.empty())
     return fail("give --can IFACE[,IFACE...] or --replay LOG");
@@ -146,11 +150,14 @@ int main(int argc, char** argv) {
       opt.skill.clear();
       opt.skill_name = skill;
     }
-  } else if (!goal.empty()) {
-    opt.mode = runner::SkillMode::kGoal;
-    if (!parse_reals(goal, &opt.goal)) return fail("--goal " + goal + ": expected numbers x,y");
-  } else if (controller) {
-    opt.mode = runner::SkillMode::kController;
+  } else {
+    if (!goal.empty() && !parse_reals(goal, &opt.goal))
+      return fail("--goal " + goal + ": expected numbers x,y");
+    if (controller) {
+      opt.mode = runner::SkillMode::kController;
+    } else if (!goal.empty()) {
+      opt.mode = runner::SkillMode::kGoal;
+    }
   }
   auto run = std::make_unique<runner::Runner>();
   if (!run->configure(model, prof, opt, &error)) return fail(model_path + ": " + error);

@@ -593,14 +593,35 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     if (controller_g_ == format::kNone)
       return fail("--controller needs a 'controller' graph in the model");
     const GraphView cg = model_graph(model, controller_g_);
-    if (cg.input_count != 1 ||
-        model_value(model, cg.inputs[0]).elements != static_cast<uint64_t>(obs_n_) ||
+    const uint64_t cin = cg.input_count == 1 ? model_value(model, cg.inputs[0]).elements : 0;
+    if (cg.input_count != 1 || cin < static_cast<uint64_t>(obs_n_) ||
+        cin > static_cast<uint64_t>(obs_n_ + kMaxGoal) ||
         model_value(model, cg.outputs[0]).elements != static_cast<uint64_t>(skill_n_)) {
       return fail("controller graph must map the observation (" + std::to_string(obs_n_) +
-                  ") to a skill (" + std::to_string(skill_n_) + ")");
+                  "), then up to " + std::to_string(kMaxGoal) + " goal values, to a skill (" +
+                  std::to_string(skill_n_) + ")");
+    }
+    // A goal-conditioned controller (the trainer's: input obs ++ goal) steers to --goal.
+    controller_goal_n_ = static_cast<int>(cin) - obs_n_;
+    if (options.goal.size() != static_cast<size_t>(controller_goal_n_)) {
+      return fail(controller_goal_n_ == 0
+                      ? "this controller takes no goal: --goal does not apply"
+                      : "the controller takes a goal of " + std::to_string(controller_goal_n_) +
+                            " values after the observation: pass --goal with " +
+                            std::to_string(controller_goal_n_) + " values");
     }
     controller_s_.index = 0;
     if (!bind_obs(controller_g_, 0, &controller_s_, error)) return false;
+    if (controller_goal_n_ > 0) {
+      Quant gq;
+      if (!get_quant(model, "controller", "input", 0, cin, &gq, error)) return false;
+      for (int k = 0; k < controller_goal_n_; ++k) {
+        const size_t e = static_cast<size_t>(obs_n_ + k);
+        controller_goal_q_[static_cast<size_t>(k)] = sat16(static_cast<int64_t>(std::clamp(
+            std::round(options.goal[static_cast<size_t>(k)] / gq.scale[e]) + gq.zero_point[e],
+            -40000.0, 40000.0)));
+      }
+    }
     Quant cq;
     if (!get_quant(model, "controller", "output", 0, static_cast<uint64_t>(skill_n_), &cq, error))
       return false;
@@ -685,6 +706,7 @@ void Runner::select_goal_skill() {
 void Runner::select_controller_skill() {
   auto* in = static_cast<int16_t*>(graph_input(*model_, state_, controller_g_, 0));
   map_obs(prev_.data(), controller_s_, in);
+  for (int k = 0; k < controller_goal_n_; ++k) in[obs_n_ + k] = controller_goal_q_[k];
   graph_run(*model_, state_, controller_g_);
   for (int k = 0; k < skill_n_; ++k) {
     z_[k] = static_cast<int16_t>(controller_map_[k].apply(

@@ -24,6 +24,8 @@ inline constexpr int kMaxObs = 256;   // observation elements
 inline constexpr int kMaxSkill = 64;  // skill dimension
 inline constexpr int kMaxOut = 256;   // elements of any graph output the runner reads
 inline constexpr int kDecisionCapacity = 64;
+inline constexpr int kMaxGoal =
+    16;  // goal values a controller graph may take after the observation
 
 enum class SkillMode : uint8_t { kFixed, kGoal, kController };
 
@@ -32,7 +34,8 @@ struct RunnerOptions {
   std::vector<double>
       skill;                 // kFixed: the skill z (real units); empty with skill_name empty: zeros
   std::string skill_name;    // kFixed: a named skill from runner.skill_names
-  std::vector<double> goal;  // kGoal: goal values for runner.goal_indices
+  std::vector<double> goal;  // kGoal: goal values for runner.goal_indices; kController: the goal
+                             // a goal-conditioned controller (input obs ++ goal) steers to
   KernelChoice kernels = KernelChoice::kAuto;
 };
 
@@ -138,6 +141,8 @@ class Runner {
   // controller output -> policy z
   std::array<AffineMap, kMaxSkill> controller_map_{};
   int controller_interval_ = 50;
+  int controller_goal_n_ = 0;                          // goal values after the observation
+  std::array<int16_t, kMaxGoal> controller_goal_q_{};  // in controller.input0 units
 
   // commands
   ActionMode action_mode_ = ActionMode::kPosition;

@@ -302,6 +302,60 @@ TEST(RunnerGoal, SkillIsNormalisedPhiDifferenceEveryStep) {
   EXPECT_NE(error.find("--goal has 1 values"), std::string::npos) << error;
 }
 
+// The trainer's controller takes the observation and then the goal (x, y): --goal feeds it.
+TEST(RunnerController, GoalConditionedControllerSteersToTheGivenGoal) {
+  std::vector<int8_t> w;  // 2 x 14: kCtrlW's observation weights, then the goal's
+  for (int k = 0; k < 2; ++k) {
+    w.insert(w.end(), kCtrlW.begin() + 12 * k, kCtrlW.begin() + 12 * (k + 1));
+    w.push_back(k == 0 ? 20 : -8);
+    w.push_back(k == 0 ? 4 : 16);
+  }
+  std::vector<float> in_scale = testing::runner_obs_scale(12);
+  in_scale.push_back(1.0f / 2048);  // goal x, y in metres
+  in_scale.push_back(1.0f / 2048);
+  const auto bytes = testing::runner_test_model(false, 0.0f, 12, 6, 10000000, [&](ModelWriter& mw) {
+    testing::add_linear_graph(mw, "controller", w, in_scale, kCtrlOutScale);
+    mw.set_u32("runner.controller_interval", 1);
+  });
+  Loaded l;
+  load_bytes(bytes, &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  std::array<mit::ReplyRaw, 6> fb{};
+  std::array<mit::CommandRaw, 6> cmd{};
+  std::vector<std::vector<int16_t>> chosen;
+  for (const std::vector<double>& goal : {std::vector<double>{1.5, -2.0}, {-3.0, 0.5}}) {
+    Runner r;
+    RunnerOptions o;
+    o.mode = SkillMode::kController;
+    o.goal = goal;
+    std::string error;
+    ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+    for (int s = 0; s < 20; ++s) {
+      feedback_in_limits(s, prof, fb.data());
+      r.step(fb.data(), cmd.data());
+      std::vector<double> x = real_obs(prof, fb.data());
+      x.insert(x.end(), goal.begin(), goal.end());
+      const std::vector<double> z = linear_real(w, in_scale, kCtrlOutScale, x);
+      EXPECT_NEAR(r.skill()[0] * kZScale, z[0], 0.003) << "step " << s;
+      EXPECT_NEAR(r.skill()[1] * kZScale, z[1], 0.003) << "step " << s;
+    }
+    chosen.push_back({r.skill()[0], r.skill()[1]});
+  }
+  EXPECT_NE(chosen[0], chosen[1]);  // the goal reaches the controller
+
+  Runner r;
+  RunnerOptions o;
+  o.mode = SkillMode::kController;
+  std::string error;
+  EXPECT_FALSE(r.configure(l.model, prof, o, &error));
+  EXPECT_NE(error.find("pass --goal with 2 values"), std::string::npos) << error;
+  Loaded plain;  // an observation-only controller refuses a goal
+  load_bytes(goal_controller_model(5), &plain);
+  o.goal = {1, 2};
+  EXPECT_FALSE(r.configure(plain.model, prof, o, &error));
+  EXPECT_NE(error.find("takes no goal"), std::string::npos) << error;
+}
+
 TEST(RunnerController, ChoosesTheSkillEveryKSteps) {
   constexpr int kK = 5;
   Loaded l;
