@@ -14,11 +14,32 @@ Prints one line per thread count:
 Run with Debian's python3-torch: /usr/bin/python3 tools/bench/instruction_torch_peer.py
 """
 import argparse
+import os
 import time
 
-import torch
-import torch.nn as nn
-import torch.nn.functional as F
+
+def parse_args():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--threads", default="1,2", help="comma-separated thread counts")
+    ap.add_argument("--steps", type=int, default=10, help="measured training steps of 256")
+    ap.add_argument("--warmup", type=int, default=3, help="training steps before timing")
+    return ap.parse_args()
+
+
+ARGS = parse_args()
+THREADS = [int(t) for t in ARGS.threads.split(",")]
+# Before torch loads (OpenMP and OpenBLAS read these at load): one thread count sets every pool;
+# idle OpenMP workers spin by default, which stalls parallel regions on a shared machine, so
+# sleeping waits (PyTorch at its best there).
+if len(THREADS) == 1:
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, str(THREADS[0]))
+if max(THREADS) > 1:
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import torch  # noqa: E402
+import torch.nn as nn  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
 
 
 def make_net(channels=(32, 64, 128, 256), hidden=(256, 256), size=64):
@@ -36,41 +57,45 @@ def make_net(channels=(32, 64, 128, 256), hidden=(256, 256), size=64):
     return nn.Sequential(*layers)
 
 
-def make_batch(videos, labels, batch, pad, gen):
-    """Class-balanced pairs (half Do, half Don't), each with its own random shift."""
-    n_frames = videos.shape[1]
+def pad_videos(videos, pad):
+    """[V, F, H, W, 3] uint8 -> [V, F, 3, H + 2 pad, W + 2 pad] uint8, edges repeated (once, so
+    each batch only slices: the random shift at its cheapest)."""
+    v, f, h, w, _ = videos.shape
+    x = videos.reshape(v * f, h, w, 3).permute(0, 3, 1, 2).float()
+    x = F.pad(x, (pad, pad, pad, pad), mode="replicate").to(torch.uint8)
+    return x.reshape(v, f, 3, h + 2 * pad, w + 2 * pad)
+
+
+def make_batch(padded, labels, batch, pad, gen):
+    """Class-balanced pairs (half Do, half Don't), each with its own random shift (both frames
+    alike), as [B, 6, H, W] floats in [0, 1] (channels-last memory, mkldnn's fastest)."""
+    n_frames = padded.shape[1]
+    h, w = padded.shape[3] - 2 * pad, padded.shape[4] - 2 * pad
     half = batch // 2
     do_ids = [i for i, l in enumerate(labels) if l == 1]
     dont_ids = [i for i, l in enumerate(labels) if l == 0]
     vid = torch.cat([
         torch.tensor(do_ids)[torch.randint(len(do_ids), (batch - half,), generator=gen)],
-        torch.tensor(dont_ids)[torch.randint(len(dont_ids), (half,), generator=gen)]])
-    frame = torch.randint(n_frames - 1, (batch,), generator=gen)
-    # [B, 2, H, W, 3] uint8 -> [B, 6, H, W] float in [0, 1]
-    pair = torch.stack([videos[vid, frame], videos[vid, frame + 1]], dim=1)
-    b, _, h, w, _ = pair.shape
-    x = pair.permute(0, 1, 4, 2, 3).reshape(b, 6, h, w).float().div_(255.0)
+        torch.tensor(dont_ids)[torch.randint(len(dont_ids), (half,), generator=gen)]]).tolist()
+    frame = torch.randint(n_frames - 1, (batch,), generator=gen).tolist()
+    off = torch.randint(2 * pad + 1, (batch, 2), generator=gen).tolist()
+    xs = torch.stack([padded[v, f:f + 2, :, dy:dy + h, dx:dx + w].reshape(6, h, w)
+                      for v, f, (dy, dx) in zip(vid, frame, off)])
+    x = xs.float().div_(255.0).contiguous(memory_format=torch.channels_last)
     y = torch.cat([torch.ones(batch - half), torch.zeros(half)]).unsqueeze(1)
-    # Random shift: replicate-pad, then crop each sample at its own offset.
-    xp = F.pad(x, (pad, pad, pad, pad), mode="replicate")
-    dy = torch.randint(2 * pad + 1, (batch,), generator=gen)
-    dx = torch.randint(2 * pad + 1, (batch,), generator=gen)
-    rows = (dy.view(b, 1) + torch.arange(h).view(1, h))  # [B, H]
-    cols = (dx.view(b, 1) + torch.arange(w).view(1, w))  # [B, W]
-    xs = xp[torch.arange(b).view(b, 1, 1, 1), torch.arange(6).view(1, 6, 1, 1),
-            rows.view(b, 1, h, 1), cols.view(b, 1, 1, w)]
-    return xs, y
+    return x, y
 
 
 def bench(threads, steps, warmup, videos, labels):
     torch.set_num_threads(threads)
     torch.manual_seed(1)
     gen = torch.Generator().manual_seed(2)
-    net = make_net()
+    net = make_net().to(memory_format=torch.channels_last)
+    padded = pad_videos(videos, 4)
     opt = torch.optim.Adam(net.parameters(), lr=1e-4)
 
     def train_step():
-        x, y = make_batch(videos, labels, 256, 4, gen)
+        x, y = make_batch(padded, labels, 256, 4, gen)
         p = (net(x) + 1) * 0.5
         loss = F.binary_cross_entropy(p.clamp(1e-7, 1 - 1e-7), y)
         opt.zero_grad(set_to_none=True)
@@ -97,7 +122,7 @@ def bench(threads, steps, warmup, videos, labels):
                 pair = torch.stack([videos[vi, fi], videos[vi, fi + 1]], dim=1)
                 b, _, h, w, _ = pair.shape
                 x = pair.permute(0, 1, 4, 2, 3).reshape(b, 6, h, w).float().div_(255.0)
-                (net(x) + 1) * 0.5
+                (net(x.contiguous(memory_format=torch.channels_last)) + 1) * 0.5
 
     net.eval()
     score_all()
@@ -108,17 +133,13 @@ def bench(threads, steps, warmup, videos, labels):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--threads", default="1,2", help="comma-separated thread counts")
-    ap.add_argument("--steps", type=int, default=10, help="measured training steps of 256")
-    ap.add_argument("--warmup", type=int, default=3, help="training steps before timing")
-    a = ap.parse_args()
+    a = ARGS
     # Synthetic videos as in the C++ bench (the cost does not depend on the pixels): 4 videos of
     # 300 frames, 2 Do and 2 Don't.
     g = torch.Generator().manual_seed(7)
     videos = torch.randint(0, 256, (4, 300, 64, 64, 3), dtype=torch.uint8, generator=g)
     labels = [0, 1, 0, 1]
-    for t in [int(s) for s in a.threads.split(",")]:
+    for t in THREADS:
         train_rate, score_rate = bench(t, a.steps, a.warmup, videos, labels)
         print("torch threads %d: training %.0f pairs/s (batch 256, incl. shift), scoring %.0f "
               "pairs/s (chunks of 256)" % (t, train_rate, score_rate), flush=True)
