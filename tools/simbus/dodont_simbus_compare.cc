@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   dodont::simbus::ReturnGapOptions o;
   double physics_dt_us = 500, gain_ramp_ms = 0;
   bool verbose = false;
+  std::string can_list;
   app.add_option("--profile", o.profile_path,
                  "cheetah robot profile (models/profiles/cheetah.json)")
       ->required();
@@ -39,11 +40,25 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100000));
   app.add_flag("--torque", o.torque,
                "torque action mode: t = gear * a, kp = kd = 0, clamped to torque_limit_nm");
+  app.add_option("--can", can_list,
+                 "run the bus side over SocketCAN: one interface per profile bus (vcan0,vcan1); "
+                 "the runner and the simbus each open a socket on it (default: in-process bus)");
   app.add_flag("--verbose", verbose, "print the live loop's bridge events");
   CLI11_PARSE(app, argc, argv);
   o.physics_dt_s = physics_dt_us * 1e-6;
   o.gain_ramp_ns = static_cast<int64_t>(std::llround(gain_ramp_ms * 1e6));
   if (verbose) o.diag = stderr;
+  for (size_t start = 0; !can_list.empty();) {
+    const size_t comma = can_list.find(',', start);
+    o.can_interfaces.push_back(can_list.substr(start, comma - start));
+    if (o.can_interfaces.back().empty()) {
+      std::fprintf(stderr, "dodont-simbus-compare: --can '%s': empty interface name\n",
+                   can_list.c_str());
+      return 1;
+    }
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
 
   dodont::simbus::ReturnGapResult r;
   std::string error;
@@ -66,10 +81,11 @@ int main(int argc, char** argv) {
   std::printf("trainer env (float policy, native 10 ms physics): return %.4f\n",
               r.env_native_return);
   std::printf(
-      "bus (16x8 policy, dodont-run live loop, lockstep simbus): return %.4f, torso x "
-      "%+.3f m, %llu runner steps, %llu limit violations, %llu fallback steps\n",
+      "bus (16x8 policy, dodont-run live loop, lockstep simbus, %s %s): return %.4f, torso x "
+      "%+.3f m, %llu runner steps, %llu frames, %llu limit violations, %llu fallback steps\n",
+      can_list.empty() ? "in-process" : "SocketCAN", can_list.empty() ? "bus" : can_list.c_str(),
       r.bus_return, r.distance_bus, static_cast<unsigned long long>(r.runner_steps),
-      static_cast<unsigned long long>(r.violations),
+      static_cast<unsigned long long>(r.frames), static_cast<unsigned long long>(r.violations),
       static_cast<unsigned long long>(r.fallback_steps));
   std::printf(
       "gap bus - env: %+.4f (%+.2f%% of the env return); max |a| %.3f; exporter "

@@ -6,11 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <span>
 
 #include "bridge/safety/limiter.h"
 #include "can/inproc_bus.h"
+#include "can/socketcan.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
 #include "envs/reset_distribution.h"
@@ -231,17 +233,57 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
   return ep;
 }
 
+// A SocketCAN endpoint of the lockstep comparison (vcan): received frames carry the episode's bus
+// time instead of the kernel's timestamps, so the bridge's and the firmware's watchdogs run on
+// the same clock as over the in-process bus, and a receive waits for every frame the other side's
+// socket on this bus has sent so far. The frames of a cycle are then all there when the cycle is
+// serviced, whatever the (emulated) kernel's delivery latency: the episode is as deterministic as
+// the in-process one.
+class LockstepSocket final : public can::CanTransport {
+ public:
+  static constexpr int64_t kDeliveryWaitNs = 5000000000;  // a frame owed this long is lost
+
+  LockstepSocket(std::unique_ptr<can::SocketCan> socket, const int64_t* bus_time)
+      : socket_(std::move(socket)), bus_time_(bus_time) {}
+  void set_peer(const can::CanTransport* peer) { peer_ = peer; }
+
+  can::SendResult send(const can::CanFrame& frame) override { return socket_->send(frame); }
+  can::ReceiveResult receive(can::CanFrame* out, can::ErrorFrameInfo* info,
+                             int64_t timeout_ns) override {
+    const bool owed = peer_ != nullptr && taken_ < peer_->counters().sent;
+    const can::ReceiveResult r = socket_->receive(out, info, owed ? kDeliveryWaitNs : timeout_ns);
+    if (r == can::ReceiveResult::kFrame || r == can::ReceiveResult::kBusEvent) {
+      ++taken_;
+      out->mono_ns = *bus_time_;
+      out->wall_ns = *bus_time_ + can::InprocBus::kWallEpochNs;
+    } else if (owed && r == can::ReceiveResult::kEmpty) {
+      ++lost_;
+    }
+    return r;
+  }
+  const char* name() const override { return socket_->name(); }
+  const char* last_error() const override { return socket_->last_error(); }
+  const can::TransportCounters& counters() const override { return socket_->counters(); }
+
+  uint64_t lost() const { return lost_ + socket_->kernel_drops(); }
+
+ private:
+  std::unique_ptr<can::SocketCan> socket_;
+  const int64_t* bus_time_;
+  const can::CanTransport* peer_ = nullptr;
+  uint64_t taken_ = 0, lost_ = 0;
+};
+
 // dodont-run's clock for the bus episode: each sleep lets the simbus answer the last tick's frames
 // (lockstep: one profile period of physics), then advances bus time to the deadline. The physics
 // is held until the runner's first command has been stored, so the runner's first observation is
 // the trainer's reset state; from then on the task reward is taken after every control step.
 class GapHost final : public runner::LiveHost {
  public:
-  GapHost(SimBus* sim, std::vector<std::unique_ptr<can::InprocBus>>* buses,
-          const runner::Runner* run, const envs::RobotModel* rm, int steps_per_control,
-          int rewards_wanted, int64_t now)
+  GapHost(SimBus* sim, std::function<void(int64_t)> set_bus_time, const runner::Runner* run,
+          const envs::RobotModel* rm, int steps_per_control, int rewards_wanted, int64_t now)
       : sim_(sim),
-        buses_(buses),
+        set_bus_time_(std::move(set_bus_time)),
         run_(run),
         rm_(rm),
         steps_per_control_(steps_per_control),
@@ -264,7 +306,7 @@ class GapHost final : public runner::LiveHost {
       collect_rewards();
     }
     now_ = deadline;
-    for (auto& b : *buses_) b->set_time_ns(deadline);
+    set_bus_time_(deadline);
     return deadline;
   }
   bool estop_requested() override { return rewards_ >= wanted_ || !error_.empty(); }
@@ -301,7 +343,7 @@ class GapHost final : public runner::LiveHost {
   }
 
   SimBus* sim_;
-  std::vector<std::unique_ptr<can::InprocBus>>* buses_;
+  std::function<void(int64_t)> set_bus_time_;
   const runner::Runner* run_;
   const envs::RobotModel* rm_;
   int steps_per_control_;
@@ -323,6 +365,11 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   profile::RobotProfile prof;
   if (!profile::load_profile(o.profile_path, &prof, error)) return false;
   prof.timing.gain_ramp_ns = o.gain_ramp_ns;
+  if (!o.can_interfaces.empty() && static_cast<int>(o.can_interfaces.size()) != prof.bus_count) {
+    *error = std::to_string(o.can_interfaces.size()) + " CAN interface(s) given but profile '" +
+             prof.name + "' has " + std::to_string(prof.bus_count) + " bus(es)";
+    return false;
+  }
   std::shared_ptr<const envs::RobotModel> rm;
   try {
     rm = envs::load_robot(envs::Robot::kCheetah);
@@ -404,13 +451,36 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   LoadedModel dep;
   if (!dep.load(deployable, "deployable", error)) return false;
 
-  // The bus: simbus in lockstep on in-process buses, started from the same reset state.
+  // The bus: simbus in lockstep on in-process buses (or SocketCAN), started from the same reset
+  // state.
+  int64_t now = 1000000000;  // bus time starts at 1 s (0 reads as "no timestamp")
   std::vector<std::unique_ptr<can::InprocBus>> buses;
+  std::vector<std::unique_ptr<LockstepSocket>> sockets;  // host side of bus b, then simbus side
   std::vector<can::CanTransport*> host, motors;
-  for (int b = 0; b < prof.bus_count; ++b) {
-    buses.push_back(std::make_unique<can::InprocBus>("inproc" + std::to_string(b)));
-    host.push_back(buses.back()->add_port("host", 1024));
-    motors.push_back(buses.back()->add_port("simbus", 1024));
+  if (o.can_interfaces.empty()) {
+    for (int b = 0; b < prof.bus_count; ++b) {
+      buses.push_back(std::make_unique<can::InprocBus>("inproc" + std::to_string(b)));
+      host.push_back(buses.back()->add_port("host", 1024));
+      motors.push_back(buses.back()->add_port("simbus", 1024));
+    }
+  } else {
+    for (int side = 0; side < 2; ++side) {
+      std::vector<std::unique_ptr<can::SocketCan>> opened;
+      std::vector<can::CanTransport*> unused;
+      can::SocketCanOptions so;
+      so.error_mask = side == 0 ? so.error_mask : 0;  // the motors ignore bus errors
+      so.receive_buffer = 1 << 20;  // a cycle's frames wait here while the other side runs
+      if (!can::open_buses(o.can_interfaces, so, &opened, &unused, error)) return false;
+      for (auto& s : opened) {
+        sockets.push_back(std::make_unique<LockstepSocket>(std::move(s), &now));
+        (side == 0 ? host : motors).push_back(sockets.back().get());
+      }
+    }
+    const size_t nb = o.can_interfaces.size();
+    for (size_t b = 0; b < nb; ++b) {
+      sockets[b]->set_peer(sockets[nb + b].get());
+      sockets[nb + b]->set_peer(sockets[b].get());
+    }
   }
   SimOptions so;
   so.lockstep = true;
@@ -434,7 +504,6 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
     return false;
   }
   sim.hold_physics(true);
-  int64_t now = 1000000000;  // bus time starts at 1 s (0 reads as "no timestamp")
   for (auto& b : buses) b->set_time_ns(now);
   sim.start(now);
 
@@ -442,7 +511,11 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   runner::RunnerOptions ro;
   ro.skill_name = "probe";
   if (!run.configure(dep.model, prof, ro, error)) return false;
-  GapHost gh(&sim, &buses, &run, rm.get(), steps_per_control, env.rewards, now);
+  const auto set_bus_time = [&](int64_t t) {
+    now = t;
+    for (auto& b : buses) b->set_time_ns(t);
+  };
+  GapHost gh(&sim, set_bus_time, &run, rm.get(), steps_per_control, env.rewards, now);
   gh.set_torque(o.torque);
   runner::LiveOptions lo;
   FILE* devnull = o.diag != nullptr ? nullptr : std::fopen("/dev/null", "w");
@@ -452,6 +525,15 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   const int rc = runner::run_live(run, prof, host, gh, lo, &stats, &res, error);
   if (devnull != nullptr) std::fclose(devnull);
   if (rc < 0) return false;
+  for (const auto& s : sockets) {
+    if (s->lost() > 0) {
+      *error = std::string("bus episode: ") + std::to_string(s->lost()) + " frame(s) sent on " +
+               s->name() + " never arrived (or the kernel dropped them)";
+      return false;
+    }
+  }
+  for (const can::CanTransport* t : host) result->frames += t->counters().received;
+  for (const can::CanTransport* t : motors) result->frames += t->counters().received;
   if (!gh.error().empty()) {
     *error = gh.error();
     return false;

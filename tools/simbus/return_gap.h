@@ -42,7 +42,10 @@ struct ReturnGapOptions {
   int64_t gain_ramp_ns = 0;                 // bridge gain ramp after enable (the trainer has none)
   int calibration_episodes = 4;  // env episodes (other reset seeds) calibrating the export
   int episode_steps = 0;         // 0: the env's episode length (200)
-  FILE* diag = nullptr;          // run_live's event lines; nullptr: quiet
+  // Empty: the in-process bus. Otherwise one SocketCAN interface per profile bus (vcan): the
+  // runner and the simbus each open their own socket on it, in the same lockstep.
+  std::vector<std::string> can_interfaces;
+  FILE* diag = nullptr;  // run_live's event lines; nullptr: quiet
 };
 
 struct ReturnGapResult {
@@ -55,6 +58,7 @@ struct ReturnGapResult {
   uint64_t runner_steps = 0;
   uint64_t violations = 0;  // commands the simbus saw outside the profile's limits
   uint64_t fallback_steps = 0;
+  uint64_t frames = 0;                        // frames the two sides exchanged on the bus
   double max_abs_action = 0;                  // over the env episode: how hard the policy drives
   double export_action_error = 0;             // exporter's held-out max |a_int - a_float|
   double distance_env = 0, distance_bus = 0;  // torso x travelled, m

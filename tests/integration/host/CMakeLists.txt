@@ -37,3 +37,11 @@ dodont_vm_test(NAME vm_host_bridge_simbus PAYLOAD host_payload.sh
                FILES ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json
                      ${PROJECT_SOURCE_DIR}/models/mjcf/cheetah.xml ${vm_policy}
                TIMEOUT 240)
+
+# The bus-vs-trainer return gap over vcan (dodont-simbus-compare --can), position and torque mode,
+# with the tolerance of simbus_return_gap_test. Lockstep on the episode's clock: cheetah.json as is.
+dodont_vm_test(NAME vm_simbus_return_gap PAYLOAD return_gap_payload.sh
+               BINARIES dodont-simbus-compare
+               FILES ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json
+                     ${PROJECT_SOURCE_DIR}/models/mjcf/cheetah.xml
+               TIMEOUT 400)
