@@ -529,5 +529,36 @@ TEST(Export, CheckpointsAreMergedIntoOneDeployable) {
   EXPECT_NE(error.find("disagree on runner.observation"), std::string::npos) << error;
 }
 
+// A trainer's calibration rows run oldest to newest and the states a learned policy reaches grow
+// with time: the held-out rows must come from the whole recording, not from its tail, or the
+// newest states fall outside the calibrated ranges.
+TEST(Export, HeldOutRowsSpanTheRecording) {
+  SynthSpec spec;
+  spec.arch = "mlp:12-32-3";
+  spec.calib_rows = 400;
+  Exported e;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &e.checkpoint, &e.calib, &error)) << error;
+  auto& rows = e.calib.graphs["policy"];
+  for (size_t r = 0; r < rows.size(); ++r) {  // |x| grows steadily, sign alternating
+    const double grow = std::exp(2.5 * static_cast<double>(r) / static_cast<double>(rows.size()));
+    for (double& x : rows[r][0]) x = (r % 2 ? 0.5 : -0.5) * grow;
+  }
+  ASSERT_TRUE(
+      export_model({{"ckpt", e.checkpoint}}, e.calib, ExportOptions{}, &e.model, &e.report, &error))
+      << error;
+  EXPECT_EQ(e.report.graphs[0].held_out_rows, 80u);
+  // the calibrated ranges cover the newest (largest) states too
+  Loaded dep(e.model);
+  ASSERT_EQ(dep.status, Status::kOk);
+  std::vector<double> scale;
+  ASSERT_TRUE(metadata::read_numbers(dep.model, "policy.input0.scale", &scale, &error));
+  for (size_t k = 0; k < scale.size(); ++k) {
+    double most = 0;
+    for (const auto& row : rows) most = std::max(most, std::fabs(row[0][k]));
+    EXPECT_GE(scale[k] * 32767, most) << "input element " << k;
+  }
+}
+
 }  // namespace
 }  // namespace dodont::exporter

@@ -182,12 +182,15 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
       return false;
     }
     const InputRows& rows = it->second;
-    size_t n_held = static_cast<size_t>(
-        std::ceil(static_cast<double>(rows.size()) * options.held_out_fraction));
-    n_held = std::clamp<size_t>(n_held, 1, rows.size());
-    const size_t n_cal = rows.size() > n_held ? rows.size() - n_held : rows.size();
-    const InputRows cal(rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(n_cal));
-    held[i] = InputRows(rows.end() - static_cast<std::ptrdiff_t>(n_held), rows.end());
+    // Every k-th row is held out (k = 1 / fraction), so both sets span the whole recording: a
+    // trainer's rows run oldest to newest, and a tail would hold out exactly the states the
+    // learned policy reached last, outside the ranges calibrated on the rest.
+    const size_t k = std::max<size_t>(
+        2, static_cast<size_t>(std::llround(1.0 / std::max(options.held_out_fraction, 1e-6))));
+    InputRows cal;
+    for (size_t r = 0; r < rows.size(); ++r) (r % k == k - 1 ? held[i] : cal).push_back(rows[r]);
+    if (held[i].empty()) held[i].push_back(rows.back());  // fewer than k rows: check on the last
+    if (cal.empty()) cal = rows;
     if (!quantize_graph(fgs[i], cal, held[i], options.quantize, w, &qs[i], error)) return false;
     set_io_metadata(w, qs[i], fgs[i]);
   }

@@ -17,7 +17,8 @@ struct ExportOptions {
   QuantizeOptions quantize;
   double max_action_error = 0.02;  // policy/controller: max |Δa| as a fraction of the action range
   double min_agreement = 0.99;     // safety/instruction: decisions that agree at the threshold
-  double held_out_fraction = 0.2;  // of the calibration rows, kept for the report and self-tests
+  double held_out_fraction = 0.2;  // of the calibration rows (every 5th), kept for the report and
+                                   // self-tests
   double safety_threshold = -1;    // >= 0: runner.safety_threshold (and the report's), else taken
                                    // from the checkpoints (default 0.5)
   NamedSkills skills;              // non-empty: runner.skill_names / runner.skills
