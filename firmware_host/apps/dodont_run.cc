@@ -205,14 +205,7 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
   sa.sa_handler = on_usr1;
   sigaction(SIGUSR1, &sa, nullptr);
-  if (lock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-    return fail(std::string("mlockall: ") + std::strerror(errno));
-  if (fifo > 0) {
-    sched_param sp{};
-    sp.sched_priority = fifo;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
-      return fail(std::string("SCHED_FIFO: ") + std::strerror(errno));
-  }
+  if (std::string rt_error; !runner::enter_realtime(lock, fifo, &rt_error)) return fail(rt_error);
 
   std::fprintf(stderr, "dodont-run: %s\n", run->describe().c_str());
   runner::RealTimeHost host(&g_stop, &g_stats);

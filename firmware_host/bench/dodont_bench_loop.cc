@@ -202,14 +202,7 @@ int main(int argc, char** argv) {
   sa.sa_handler = on_stop;
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-  if (lock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-    return fail(std::string("mlockall: ") + std::strerror(errno));
-  if (fifo > 0) {
-    sched_param sp{};
-    sp.sched_priority = fifo;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
-      return fail(std::string("SCHED_FIFO: ") + std::strerror(errno));
-  }
+  if (std::string rt_error; !runner::enter_realtime(lock, fifo, &rt_error)) return fail(rt_error);
 
   const int64_t period = prof.timing.period_ns;
   const auto duration = static_cast<int64_t>(seconds * 1e9);

@@ -2,15 +2,37 @@
 // statistics requests from flags that signal handlers set (dodont-run, dodont-bench-loop).
 #pragma once
 
+#include <sched.h>
+#include <sys/mman.h>
 #include <time.h>
 
 #include <cerrno>
 #include <csignal>
 #include <cstdint>
+#include <cstring>
+#include <string>
 
 #include "runner/live.h"
 
 namespace dodont::runner {
+
+// Before the loop: lock all memory (no page faults in the loop) and/or run SCHED_FIFO at
+// fifo_priority (0: keep the scheduler). False with "mlockall: ..." / "SCHED_FIFO: ...".
+inline bool enter_realtime(bool lock_memory, int fifo_priority, std::string* error) {
+  if (lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    *error = std::string("mlockall: ") + std::strerror(errno);
+    return false;
+  }
+  if (fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = fifo_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      *error = std::string("SCHED_FIFO: ") + std::strerror(errno);
+      return false;
+    }
+  }
+  return true;
+}
 
 inline int64_t clock_now_ns(clockid_t clock) {
   timespec ts{};

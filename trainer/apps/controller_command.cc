@@ -41,23 +41,11 @@ void register_controller_command(CLI::App& app) {
   cmd->callback([args] {
     dodont::ControllerConfig c;
     c.skills = args->skills;
-    for (const std::string& s : args->sets) {
-      const size_t eq = s.find('=');
-      if (eq == std::string::npos) throw std::runtime_error("--set: '" + s + "' is not key=value");
-      dodont::apply_sac_task_value(s.substr(0, eq), s.substr(eq + 1), &c.sac);
-    }
-    if (args->steps < 0) throw std::runtime_error("--steps: must be >= 1");
-    if (args->steps > 0) dodont::apply_sac_task_value("steps", std::to_string(args->steps), &c.sac);
-    if (args->width) dodont::apply_sac_task_value("width", std::to_string(args->width), &c.sac);
+    dodont::apply_sac_task_args(args->sets, args->steps, args->width, args->threads, args->seed,
+                                &c.sac);
     if (args->interval < 1 || args->interval > 100000)
       throw std::runtime_error("--interval: must be in [1, 100000]");
     c.interval = args->interval;
-    if (args->threads < 0 || args->threads > 2)
-      throw std::runtime_error("--threads: 1 or 2 (the NN library runs 1 or 2)");
-    if (args->threads) c.sac.threads = args->threads;
-    c.sac.seed = args->seed;
-    if (c.sac.warmup > c.sac.steps)
-      c.sac.warmup = std::max<int64_t>(c.sac.batch_size, c.sac.steps / 10);
     dodont::SacTaskRun run;
     run.out_dir = args->out;
     run.quiet = args->quiet;

@@ -1,6 +1,7 @@
 // The SAC loop on an extrinsic reward: random warm-up, then act / store / update each step.
 #include "dodont/sac_task.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -55,6 +56,24 @@ void apply_sac_task_value(const std::string& key, const std::string& value, SacT
     s.target_entropy_per_action_dim = static_cast<float>(parse_double(key, value));
   else
     throw std::runtime_error("unknown setting '" + key + "'");
+}
+
+void apply_sac_task_args(const std::vector<std::string>& sets, int64_t steps, int width,
+                         int threads, uint64_t seed, SacTaskConfig* c) {
+  for (const std::string& s : sets) {
+    const size_t eq = s.find('=');
+    if (eq == std::string::npos) throw std::runtime_error("--set: '" + s + "' is not key=value");
+    apply_sac_task_value(s.substr(0, eq), s.substr(eq + 1), c);
+  }
+  if (steps < 0) throw std::runtime_error("--steps: must be >= 1");
+  if (steps > 0) apply_sac_task_value("steps", std::to_string(steps), c);
+  if (width) apply_sac_task_value("width", std::to_string(width), c);
+  if (threads < 0 || threads > 2) {
+    throw std::runtime_error("--threads: 1 or 2 (the NN library runs 1 or 2)");
+  }
+  if (threads) c->threads = threads;
+  c->seed = seed;
+  if (c->warmup > c->steps) c->warmup = std::max<int64_t>(c->batch_size, c->steps / 10);
 }
 
 std::string describe(const SacTaskConfig& c) {

@@ -51,6 +51,11 @@ struct SacTaskConfig {
 // buffer_capacity, eval_every, eval_episodes, checkpoint_every, width, lr, gamma, tau, alpha0,
 // target_entropy_per_action_dim. Throws std::runtime_error "key: ..." for a bad key or value.
 void apply_sac_task_value(const std::string& key, const std::string& value, SacTaskConfig* c);
+// The command-line knobs `expert` and `controller` share, in this order: --set key=value pairs,
+// then --steps, --width and --threads when non-zero, the seed, and a warm-up no longer than the
+// run. Throws std::runtime_error naming the flag.
+void apply_sac_task_args(const std::vector<std::string>& sets, int64_t steps, int width,
+                         int threads, uint64_t seed, SacTaskConfig* c);
 std::string describe(const SacTaskConfig& c);
 
 struct SacTaskRun {
