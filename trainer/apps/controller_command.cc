@@ -16,7 +16,7 @@ void register_controller_command(CLI::App& app) {
     uint64_t seed = 0;
     int interval = 50, width = 0, threads = 0;
     std::vector<std::string> sets;
-    bool quiet = false;
+    bool quiet = false, resume = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -29,7 +29,8 @@ void register_controller_command(CLI::App& app) {
       "  dodont-train controller --skills runs/point/checkpoint.dodont --steps 4000 --out pg");
   cmd->add_option("--skills", args->skills, "skills checkpoint (graphs 'policy' and 'phi')")
       ->required();
-  cmd->add_option("--steps", args->steps, "skill choices to train on (20000)");
+  cmd->add_option("--steps", args->steps,
+                  "skill choices to train on (20000), rounded up to a whole episode");
   cmd->add_option("--interval", args->interval, "K: env steps per skill choice (50)");
   cmd->add_option("--seed", args->seed, "random seed (0)");
   cmd->add_option("--width", args->width, "hidden width of the controller's networks (256)");
@@ -37,6 +38,9 @@ void register_controller_command(CLI::App& app) {
   cmd->add_option("--set", args->sets,
                   "one 'key=value' setting (repeatable; keys as for dodont-train expert)");
   cmd->add_option("--out", args->out, "output directory")->required();
+  cmd->add_flag("--resume", args->resume,
+                "continue from DIR/checkpoint.dodont (same skills and settings; --steps may be "
+                "larger)");
   cmd->add_flag("--quiet", args->quiet, "no progress lines");
   cmd->callback([args] {
     dodont::ControllerConfig c;
@@ -49,6 +53,7 @@ void register_controller_command(CLI::App& app) {
     dodont::SacTaskRun run;
     run.out_dir = args->out;
     run.quiet = args->quiet;
+    run.resume = args->resume;
     run.stop_flag = &g_stop;
     dodont::run_controller(c, run);
   });

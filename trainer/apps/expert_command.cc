@@ -16,7 +16,7 @@ void register_expert_command(CLI::App& app) {
     uint64_t seed = 0;
     int width = 0, threads = 0;
     std::vector<std::string> sets;
-    bool quiet = false;
+    bool quiet = false, resume = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
@@ -25,13 +25,15 @@ void register_expert_command(CLI::App& app) {
       "action),\nfor Do videos with dodont-render --task-expert. Examples:\n"
       "  dodont-train expert --env cheetah --task run --out runs/expert-run\n"
       "  dodont-train expert --env quadruped --task walk --steps 300000 --out runs/expert-walk\n"
+      "  dodont-train expert --env cheetah --task run --steps 400000 --out runs/expert-run "
+      "--resume\n"
       "  dodont-render --env cheetah --task-expert runs/expert-run/checkpoint.dodont --out do/");
   cmd->add_option("--env", args->env, "cheetah | quadruped | point")->required();
   cmd->add_option("--task", args->task,
                   "cheetah: run, run_backward, flip; quadruped: walk, run, upright; point: reach, "
                   "move_right")
       ->required();
-  cmd->add_option("--steps", args->steps, "env steps (200000)");
+  cmd->add_option("--steps", args->steps, "env steps (200000), rounded up to a whole episode");
   cmd->add_option("--seed", args->seed, "random seed (0)");
   cmd->add_option("--width", args->width, "hidden width of the networks (256)");
   cmd->add_option("--threads", args->threads, "1 or 2 threads for the products (1)");
@@ -40,6 +42,8 @@ void register_expert_command(CLI::App& app) {
                   "buffer_capacity, eval_every, eval_episodes, checkpoint_every, lr, gamma, tau, "
                   "alpha0, target_entropy_per_action_dim");
   cmd->add_option("--out", args->out, "output directory")->required();
+  cmd->add_flag("--resume", args->resume,
+                "continue from DIR/checkpoint.dodont (same settings; --steps may be larger)");
   cmd->add_flag("--quiet", args->quiet, "no progress lines");
   cmd->callback([args] {
     dodont::ExpertConfig c;
@@ -54,7 +58,9 @@ void register_expert_command(CLI::App& app) {
     c.task = *task;
     dodont::apply_sac_task_args(args->sets, args->steps, args->width, args->threads, args->seed,
                                 &c.sac);
-    dodont::run_expert(c, {.out_dir = args->out, .quiet = args->quiet, .stop_flag = &g_stop});
+    dodont::run_expert(
+        c,
+        {.out_dir = args->out, .quiet = args->quiet, .resume = args->resume, .stop_flag = &g_stop});
   });
 }
 

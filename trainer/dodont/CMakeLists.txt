@@ -15,6 +15,6 @@ add_library(dodont_dodont STATIC
 add_library(dodont::dodont ALIAS dodont_dodont)
 target_include_directories(dodont_dodont PUBLIC ${PROJECT_SOURCE_DIR}/trainer)
 target_link_libraries(dodont_dodont PUBLIC dodont::metra dodont::envs
-                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+                      PRIVATE dodont::metadata opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dodont_dodont SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 dodont_target_options(dodont_dodont)

@@ -1,6 +1,7 @@
 // Trainer state <-> model container tensors.
 #include "dodont/checkpoint_io.h"
 
+#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
@@ -71,6 +72,130 @@ void read_adam(const Model& m, const std::string& prefix, const std::string& met
     read_tensor(m, prefix + "v" + std::to_string(i), adam.v(i).data(), n);
   }
   adam.set_steps(meta_i64(m, meta_key));
+}
+
+void add_sac_state(ModelWriter& w, sac::Sac& sac) {
+  add_adam(w, "train/policy/", "dodont.train.adam.policy", *sac.policy_opt);
+  add_adam(w, "train/q/", "dodont.train.adam.q", *sac.q_opt);
+  add_adam(w, "train/alpha/", "dodont.train.adam.alpha", *sac.alpha_opt);
+  add_params(w, "train/q1_target/", sac.q1_target.params());
+  add_params(w, "train/q2_target/", sac.q2_target.params());
+}
+
+void read_sac_state(const Model& m, sac::Sac& sac) {
+  read_adam(m, "train/policy/", "dodont.train.adam.policy", *sac.policy_opt);
+  read_adam(m, "train/q/", "dodont.train.adam.q", *sac.q_opt);
+  read_adam(m, "train/alpha/", "dodont.train.adam.alpha", *sac.alpha_opt);
+  read_params(m, "train/q1_target/", sac.q1_target.params());
+  read_params(m, "train/q2_target/", sac.q2_target.params());
+}
+
+namespace {
+
+// The replay tensors: name, buffer matrix, rows per transition.
+struct ReplayColumn {
+  const char* name;
+  nn::Matrix metra::ReplayBuffer::*matrix;
+  int rows;
+};
+
+std::vector<ReplayColumn> replay_columns(const metra::ReplayBuffer& b) {
+  using B = metra::ReplayBuffer;
+  std::vector<ReplayColumn> cols = {{"train/replay/obs", &B::obs, b.obs_dim()},
+                                    {"train/replay/next_obs", &B::next_obs, b.obs_dim()},
+                                    {"train/replay/action", &B::action, b.action_dim()},
+                                    {"train/replay/done", &B::done, 1},
+                                    {"train/replay/score", &B::score, 1}};
+  if (b.skill_dim() > 0) cols.push_back({"train/replay/skill", &B::skill, b.skill_dim()});
+  return cols;
+}
+
+}  // namespace
+
+void write_replay_file(const std::string& path, const metra::ReplayBuffer& buffer,
+                       const std::string& producer, const std::string& counter_key,
+                       int64_t counter) {
+  ModelWriter w;
+  w.set_string("dodont.kind", "replay");
+  w.set_string("dodont.producer", producer);
+  w.set_i64(counter_key, counter);
+  w.set_i64("dodont.train.replay.size", buffer.size());
+  w.set_i64("dodont.train.replay.next", buffer.next());
+  w.set_i64("dodont.train.replay.capacity", buffer.capacity());
+  const auto n = static_cast<uint32_t>(buffer.size());
+  if (n > 0) {
+    for (const ReplayColumn& c : replay_columns(buffer)) {
+      const auto rows = static_cast<uint32_t>(c.rows);
+      const float* data = (buffer.*c.matrix).data();
+      if (rows == 1)
+        w.add_tensor(c.name, format::DType::kF32, {n}, data);
+      else
+        w.add_tensor(c.name, format::DType::kF32, {n, rows}, data);
+    }
+  }
+  write_file(path, w);
+}
+
+void read_replay_file(const std::string& path, const std::string& counter_key, int64_t counter,
+                      metra::ReplayBuffer* buffer) {
+  LoadedFile f;
+  load_file(path, &f);
+  const Model& m = f.model;
+  int64_t size = 0, next = 0, capacity = 0;
+  try {
+    if (meta_i64(m, counter_key) != counter)
+      throw std::runtime_error("written at " + counter_key.substr(counter_key.rfind('.') + 1) +
+                               " " + std::to_string(meta_i64(m, counter_key)) +
+                               ", the checkpoint at " + std::to_string(counter));
+    size = meta_i64(m, "dodont.train.replay.size");
+    next = meta_i64(m, "dodont.train.replay.next");
+    // Files of before the capacity key held a ring no larger than the buffer they came from.
+    capacity = model_find_meta(m, "dodont.train.replay.capacity") != format::kNone
+                   ? meta_i64(m, "dodont.train.replay.capacity")
+                   : buffer->capacity();
+    if (size < 0 || size > capacity || next < 0 || (size > 0 && next >= capacity) ||
+        (size < capacity && next != size % capacity))
+      throw std::runtime_error("replay fill " + std::to_string(size) + " / next " +
+                               std::to_string(next) + " does not fit capacity " +
+                               std::to_string(capacity));
+    if (size == 0) {
+      buffer->set_fill(0, 0);
+      return;
+    }
+    const std::vector<ReplayColumn> cols = replay_columns(*buffer);
+    std::vector<const float*> src;
+    for (const ReplayColumn& c : cols) {
+      const uint32_t t = model_find_tensor(m, c.name);
+      if (t == format::kNone) throw std::runtime_error("no tensor '" + std::string(c.name) + "'");
+      const TensorView v = model_tensor(m, t);
+      if (v.dtype != static_cast<uint32_t>(format::DType::kF32) ||
+          v.elements != static_cast<uint64_t>(size) * static_cast<uint64_t>(c.rows))
+        throw std::runtime_error("tensor '" + std::string(c.name) +
+                                 "' does not match this run's sizes");
+      src.push_back(static_cast<const float*>(v.data));
+    }
+    if (capacity == buffer->capacity()) {
+      for (size_t k = 0; k < cols.size(); ++k)
+        std::memcpy((buffer->*cols[k].matrix).data(), src[k],
+                    static_cast<size_t>(size) * static_cast<size_t>(cols[k].rows) * sizeof(float));
+      buffer->set_fill(size, next);
+      return;
+    }
+    // Another capacity: the newest transitions, oldest first.
+    const int64_t keep = std::min(size, buffer->capacity());
+    const int64_t oldest = size < capacity ? 0 : next;  // ring position of the oldest transition
+    for (int64_t j = 0; j < keep; ++j) {
+      const int64_t from = (oldest + size - keep + j) % capacity;
+      for (size_t k = 0; k < cols.size(); ++k) {
+        const auto rows = static_cast<size_t>(cols[k].rows);
+        std::memcpy((buffer->*cols[k].matrix).data() + static_cast<size_t>(j) * rows,
+                    src[k] + static_cast<size_t>(from) * rows, rows * sizeof(float));
+      }
+    }
+    buffer->set_fill(keep, keep % buffer->capacity());
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
 }
 
 void add_runner_metadata(ModelWriter& w, const envs::HostLayout& h, int skill_dim) {

@@ -9,7 +9,9 @@
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
 #include "envs/host_layout.h"
+#include "metra/replay_buffer.h"
 #include "nn/adam.h"
+#include "sac/sac.h"
 
 namespace dodont::dodont {
 
@@ -31,6 +33,22 @@ void add_adam(ModelWriter& w, const std::string& prefix, const std::string& meta
 void read_params(const Model& m, const std::string& prefix, const std::vector<nn::ParamRef>& ps);
 void read_adam(const Model& m, const std::string& prefix, const std::string& meta_key,
                nn::Adam& adam);
+// SAC's training state beyond its graphs: policy, critics and temperature with their Adam moments,
+// and the target critics (tensors "train/policy/...", "train/q/...", "train/alpha/...",
+// "train/q{1,2}_target/...").
+void add_sac_state(ModelWriter& w, sac::Sac& sac);
+void read_sac_state(const Model& m, sac::Sac& sac);
+// A replay file ("dodont.kind" replay): the ring's columns as stored and its fill, plus the
+// counter ("dodont.train.epoch" or "dodont.train.steps") of the checkpoint that names it.
+void write_replay_file(const std::string& path, const metra::ReplayBuffer& buffer,
+                       const std::string& producer, const std::string& counter_key,
+                       int64_t counter);
+// Refills `buffer` from such a file. A buffer of the same capacity gets the ring as it was (so a
+// resumed run samples what an uninterrupted one would); another capacity gets the newest
+// transitions, oldest first. Throws std::runtime_error "path: reason" when the file does not
+// belong to the checkpoint (counter) or to this buffer (sizes).
+void read_replay_file(const std::string& path, const std::string& counter_key, int64_t counter,
+                      metra::ReplayBuffer* buffer);
 // Copies tensor `name` (exactly `count` floats) into dst.
 void read_tensor(const Model& m, const std::string& name, float* dst, uint64_t count);
 // The robot host's `runner.*` metadata (firmware_host/DESIGN.md) for a policy trained on layout h

@@ -45,10 +45,17 @@ double run_expert(const ExpertConfig& c, const ExpertRun& run) {
   r.quiet = run.quiet;
   r.stop_flag = run.stop_flag;
   r.label = std::string("expert ") + spec.name + " " + envs::task_name(c.task);
-  r.save = [&](const sac::Sac& sac, const metra::ReplayBuffer&, int64_t steps) {
-    ModelWriter w;
-    w.set_string("dodont.kind", "checkpoint");
-    w.set_string("dodont.producer", "dodont-train expert");
+  r.resume = run.resume;
+  r.producer = "dodont-train expert";
+  r.check_resume = [&](const Model& m) {
+    const std::string env = meta_string(m, "dodont.train.env");
+    const std::string task = meta_string(m, "dodont.train.task");
+    if (env != spec.name || task != envs::task_name(c.task))
+      throw std::runtime_error("an expert for " + env + " " + task + ", not " + spec.name + " " +
+                               envs::task_name(c.task));
+  };
+  r.fill_checkpoint = [&](ModelWriter& w, const sac::Sac& sac, const metra::ReplayBuffer&,
+                          int64_t) {
     w.set_string("dodont.model_name",
                  std::string("expert-") + spec.name + "-" + envs::task_name(c.task));
     w.set_string("dodont.train.env", spec.name);
@@ -56,12 +63,10 @@ double run_expert(const ExpertConfig& c, const ExpertRun& run) {
     w.set_string("dodont.train.config", describe(c.sac));
     w.set_u32("dodont.train.obs_dim", static_cast<uint32_t>(spec.obs_dim));
     w.set_u32("dodont.train.action_dim", static_cast<uint32_t>(spec.action_dim));
-    w.set_i64("dodont.train.steps", steps);
     w.set_i64("dodont.train.seed", static_cast<int64_t>(c.sac.seed));
     std::string error;
     if (!nn::write_sequential(w, "policy", sac.deterministic_policy(), &error))
       throw std::runtime_error(error);
-    write_file(run.out_dir + "/checkpoint.dodont", w);
   };
   return run_sac_task(train, eval, c.sac, r);
 }

@@ -43,6 +43,7 @@ struct ExpertConfig {
 struct ExpertRun {
   std::string out_dir;
   bool quiet = false;
+  bool resume = false;  // continue from DIR/checkpoint.dodont
   const volatile int* stop_flag = nullptr;
 };
 

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <stdexcept>
 
 #include "dodont/checkpoint_io.h"
@@ -224,6 +225,21 @@ SacTaskConfig ControllerConfig::default_controller_sac() {
   return c;
 }
 
+namespace {
+
+bool same_parameters(nn::Sequential& a, nn::Sequential& b) {
+  const std::vector<nn::ParamRef> pa = a.params(), pb = b.params();
+  if (pa.size() != pb.size()) return false;
+  for (size_t i = 0; i < pa.size(); ++i) {
+    if (pa[i].size != pb[i].size ||
+        std::memcmp(pa[i].value, pb[i].value, static_cast<size_t>(pa[i].size) * sizeof(float)) != 0)
+      return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
   LoadedFile f;
   load_file(c.skills, &f);
@@ -245,10 +261,24 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
   const GoalTask task = goal_task(*robot);
   SacTaskRun r = run;
   r.label = "controller " + env_name;
-  r.save = [&](const sac::Sac& sac, const metra::ReplayBuffer& buffer, int64_t steps) {
-    ModelWriter w;
-    w.set_string("dodont.kind", "checkpoint");
-    w.set_string("dodont.producer", "dodont-train controller");
+  r.producer = "dodont-train controller";
+  r.check_resume = [&](const Model& m) {
+    // The skills it steers must be the same networks, bit for bit.
+    nn::Sequential had_policy, had_phi;
+    std::string err;
+    if (!nn::read_sequential(m, "policy", &had_policy, &err) ||
+        !nn::read_sequential(m, "phi", &had_phi, &err))
+      throw std::runtime_error(err);
+    if (!same_parameters(had_policy, policy) || !same_parameters(had_phi, phi))
+      throw std::runtime_error("trained on other skills than " + c.skills);
+    uint32_t interval = 0;
+    if (!model_meta_u32(m, "runner.controller_interval", &interval) ||
+        static_cast<int>(interval) != c.interval)
+      throw std::runtime_error("trained with --interval " + std::to_string(interval) + ", not " +
+                               std::to_string(c.interval));
+  };
+  r.fill_checkpoint = [&](ModelWriter& w, const sac::Sac& sac, const metra::ReplayBuffer& buffer,
+                          int64_t) {
     w.set_string("dodont.model_name", "controller-" + env_name);
     w.set_string("dodont.train.env", env_name);
     w.set_string("dodont.train.skills", c.skills);
@@ -260,7 +290,6 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
     std::vector<int32_t> idx;
     for (int k = 0; k < task.dims; ++k) idx.push_back(task.obs_index[static_cast<size_t>(k)]);
     w.set_array_i32("dodont.train.goal_indices", idx);
-    w.set_i64("dodont.train.steps", steps);
     w.set_i64("dodont.train.seed", static_cast<int64_t>(c.sac.seed));
     add_runner_metadata(w, envs::host_layout(*envs::load_robot(*robot)), d);
     w.set_u32("runner.controller_interval", static_cast<uint32_t>(c.interval));
@@ -269,7 +298,6 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
         !nn::write_sequential(w, "phi", phi, &err) ||
         !nn::write_sequential(w, "controller", sac.deterministic_policy(), &err))
       throw std::runtime_error(err);
-    write_file(run.out_dir + "/checkpoint.dodont", w);
     // Calibration rows concat(obs, goal) for the exporter (the skills' own rows are in the skills
     // run's calibration.dodont: pass both with --calib).
     const int64_t n = std::min<int64_t>(2000, buffer.size());

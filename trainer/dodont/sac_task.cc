@@ -9,7 +9,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dodont/checkpoint_io.h"
 #include "dodont/config_values.h"
+#include "dodont/metadata.h"
 #include "metra/replay_buffer.h"
 #include "nn/matmul.h"
 
@@ -115,33 +117,129 @@ SacEvaluation evaluate_sac(sac::Sac& sac, SacProblem& problem, int episodes, uin
   return out;
 }
 
+namespace {
+
+std::string replay_name(int64_t steps) {
+  return "replay-" + std::to_string(steps) + ".dodont";
+}
+
+// Where a run stands between two episodes: what a checkpoint holds beyond the networks.
+struct SacTaskProgress {
+  int64_t step = 0, episode = 0;
+  uint64_t rng_state = 0;
+  double last_eval = 0;
+};
+
+// 1. the replay buffer, 2. the checkpoint that names it (atomic), 3. the older replay file.
+void save_checkpoint(const SacTaskRun& run, sac::Sac& sac, const metra::ReplayBuffer& buffer,
+                     const SacTaskProgress& p, std::string* previous_replay) {
+  const std::string replay = replay_name(p.step);
+  write_replay_file(run.out_dir + "/" + replay, buffer, run.producer, "dodont.train.steps", p.step);
+  ModelWriter w;
+  w.set_string("dodont.kind", "checkpoint");
+  w.set_string("dodont.producer", run.producer);
+  run.fill_checkpoint(w, sac, buffer, p.step);
+  w.set_i64("dodont.train.steps", p.step);
+  w.set_i64("dodont.train.episode", p.episode);
+  // The stream's state as a bit pattern (the container has no u64).
+  w.set_i64("dodont.train.rng_state", static_cast<int64_t>(p.rng_state));
+  w.set_f64("dodont.train.last_eval", p.last_eval);
+  w.set_string("dodont.train.replay_file", replay);
+  add_sac_state(w, sac);
+  write_file(run.out_dir + "/checkpoint.dodont", w);
+  if (!previous_replay->empty() && *previous_replay != replay) {
+    std::error_code ec;
+    std::filesystem::remove(run.out_dir + "/" + *previous_replay, ec);
+  }
+  *previous_replay = replay;
+}
+
+SacTaskProgress restore_checkpoint(const SacTaskRun& run, sac::Sac& sac,
+                                   metra::ReplayBuffer* buffer, std::string* previous_replay) {
+  const std::string path = run.out_dir + "/checkpoint.dodont";
+  if (!std::filesystem::exists(path))
+    throw std::runtime_error(path + ": no checkpoint to resume from");
+  LoadedFile f;
+  load_file(path, &f);
+  const Model& m = f.model;
+  SacTaskProgress p;
+  try {
+    const std::string producer = meta_string(m, "dodont.producer");
+    if (producer != run.producer)
+      throw std::runtime_error("written by " + producer + ", not " + run.producer);
+    if (run.check_resume) run.check_resume(m);
+    p.step = meta_i64(m, "dodont.train.steps");
+    p.episode = meta_i64(m, "dodont.train.episode");
+    p.rng_state = static_cast<uint64_t>(meta_i64(m, "dodont.train.rng_state"));
+    std::string error;
+    if (!metadata::read_real(m, "dodont.train.last_eval", &p.last_eval, &error))
+      throw std::runtime_error(error.empty() ? "no metadata 'dodont.train.last_eval'" : error);
+    read_sac_state(m, sac);
+    *previous_replay = meta_string(m, "dodont.train.replay_file");
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
+  read_replay_file(run.out_dir + "/" + *previous_replay, "dodont.train.steps", p.step, buffer);
+  return p;
+}
+
+}  // namespace
+
 double run_sac_task(SacProblem& train, SacProblem& eval, const SacTaskConfig& c,
                     const SacTaskRun& run) {
   if (c.batch_size > c.warmup) throw std::runtime_error("warmup must be at least batch_size");
+  if (!run.fill_checkpoint) throw std::logic_error("run_sac_task: no fill_checkpoint");
   nn::set_num_threads(c.threads);
   const int obs_dim = train.obs_dim(), act_dim = train.action_dim();
   sac::Sac sac(obs_dim, act_dim, c.sac, c.seed);
-  metra::ReplayBuffer buffer(obs_dim, act_dim, /*skill_dim=*/0,
-                             std::min<int64_t>(c.buffer_capacity, c.steps));
+  // The capacity does not depend on c.steps, so a run stopped early and resumed keeps what an
+  // uninterrupted one would (pages are only touched as the ring fills).
+  metra::ReplayBuffer buffer(obs_dim, act_dim, /*skill_dim=*/0, c.buffer_capacity);
   metra::Minibatch batch;
   batch.resize(obs_dim, act_dim, 0, c.batch_size);
   std::filesystem::create_directories(run.out_dir);
-  std::ofstream metrics(run.out_dir + "/metrics.jsonl", std::ios::trunc);
+  SacTaskProgress p;
+  p.rng_state = c.seed ^ 0xA5A5A5A5ull;
+  std::string previous_replay;
+  if (run.resume) p = restore_checkpoint(run, sac, &buffer, &previous_replay);
+  std::ofstream metrics(run.out_dir + "/metrics.jsonl",
+                        run.resume ? std::ios::app : std::ios::trunc);
   if (!metrics) throw std::runtime_error(run.out_dir + "/metrics.jsonl: cannot open for writing");
-  if (!run.quiet) std::fprintf(stderr, "%s", describe(c).c_str());
+  if (!run.quiet) {
+    std::fprintf(stderr, "%s", describe(c).c_str());
+    if (run.resume)
+      std::fprintf(stderr, "resuming after step %lld (%lld transitions)\n",
+                   static_cast<long long>(p.step), static_cast<long long>(buffer.size()));
+  }
 
-  nn::Rng rng(c.seed ^ 0xA5A5A5A5ull);
+  nn::Rng rng(p.rng_state);
   nn::Matrix in(obs_dim, 1), a(act_dim, 1);
   std::vector<float> prev(static_cast<size_t>(obs_dim));
   sac::SacStats stats{};
-  double last_eval = 0;
-  int64_t step = 0, episode = 0, last_saved = -1;
+  int64_t& step = p.step;
+  int64_t last_saved = step, last_eval_step = run.resume ? step : -1;
   auto t0 = std::chrono::steady_clock::now();
+  auto evaluate_now = [&] {
+    const SacEvaluation e = evaluate_sac(sac, eval, c.eval_episodes, 0x5EEDull + c.seed);
+    p.last_eval = e.mean_return;
+    last_eval_step = step;
+    metrics << "{\"eval\":true,\"steps\":" << step << ",\"eval_return\":" << rounded(e.mean_return);
+    for (const auto& f : e.figures) metrics << ",\"eval_" << f.first << "\":" << rounded(f.second);
+    metrics << "}\n";
+    if (!run.quiet) {
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::fprintf(stderr, "%s step %lld/%lld  eval return %.2f", run.label.c_str(),
+                   static_cast<long long>(step), static_cast<long long>(c.steps), e.mean_return);
+      for (const auto& f : e.figures) std::fprintf(stderr, "  %s %.3f", f.first.c_str(), f.second);
+      std::fprintf(stderr, "  alpha %.4f  %.1f s\n", sac.alpha(), secs);
+    }
+  };
   while (step < c.steps) {
-    std::span<const float> obs = train.reset(c.seed * 1000003ull + static_cast<uint64_t>(episode));
+    std::span<const float> obs =
+        train.reset(c.seed * 1000003ull + static_cast<uint64_t>(p.episode));
     double ret = 0;
-    bool last = false;
-    while (!last && step < c.steps) {
+    for (bool last = false; !last;) {
       for (int i = 0; i < obs_dim; ++i)
         prev[static_cast<size_t>(i)] = in(i, 0) = obs[static_cast<size_t>(i)];
       if (step < c.warmup) {
@@ -164,43 +262,27 @@ double run_sac_task(SacProblem& train, SacProblem& eval, const SacTaskConfig& c,
           stats = sac.update(batch.obs, batch.action, batch.score, batch.next_obs, batch.done, rng);
         }
       }
-      if (step % c.eval_every == 0 || step == c.steps) {
-        const SacEvaluation e = evaluate_sac(sac, eval, c.eval_episodes, 0x5EEDull + c.seed);
-        last_eval = e.mean_return;
-        metrics << "{\"eval\":true,\"steps\":" << step
-                << ",\"eval_return\":" << rounded(e.mean_return);
-        for (const auto& f : e.figures)
-          metrics << ",\"eval_" << f.first << "\":" << rounded(f.second);
-        metrics << "}\n";
-        if (!run.quiet) {
-          const double secs =
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          std::fprintf(stderr, "%s step %lld/%lld  eval return %.2f", run.label.c_str(),
-                       static_cast<long long>(step), static_cast<long long>(c.steps),
-                       e.mean_return);
-          for (const auto& f : e.figures)
-            std::fprintf(stderr, "  %s %.3f", f.first.c_str(), f.second);
-          std::fprintf(stderr, "  alpha %.4f  %.1f s\n", sac.alpha(), secs);
-        }
-      }
-      if (step % c.checkpoint_every == 0 && run.save) {
-        run.save(sac, buffer, step);
-        last_saved = step;
-      }
+      if (step % c.eval_every == 0) evaluate_now();
     }
-    ++episode;
-    metrics << "{\"episode\":" << episode << ",\"steps\":" << step << ",\"return\":" << rounded(ret)
-            << ",\"q_loss\":" << rounded(stats.q_loss)
+    ++p.episode;
+    metrics << "{\"episode\":" << p.episode << ",\"steps\":" << step
+            << ",\"return\":" << rounded(ret) << ",\"q_loss\":" << rounded(stats.q_loss)
             << ",\"policy_loss\":" << rounded(stats.policy_loss)
             << ",\"alpha\":" << rounded(sac.alpha()) << ",\"entropy\":" << rounded(stats.entropy);
     for (const auto& f : train.episode_figures())
       metrics << ",\"" << f.first << "\":" << rounded(f.second);
     metrics << "}\n";
+    const bool stopping = (run.stop_flag && *run.stop_flag) || step >= c.steps;
+    if (stopping && last_eval_step != step) evaluate_now();
     metrics.flush();
-    if (run.stop_flag && *run.stop_flag) break;
+    if (stopping || step / c.checkpoint_every > last_saved / c.checkpoint_every) {
+      p.rng_state = rng.state();
+      save_checkpoint(run, sac, buffer, p, &previous_replay);
+      last_saved = step;
+    }
+    if (stopping) break;
   }
-  if (run.save && last_saved != step) run.save(sac, buffer, step);
-  return last_eval;
+  return p.last_eval;
 }
 
 }  // namespace dodont::dodont

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "dodont/model_writer.h"
+#include "dodont/runtime.h"
 #include "metra/replay_buffer.h"
 #include "sac/sac.h"
 #include "sac/sac_config.h"
@@ -59,17 +61,27 @@ void apply_sac_task_args(const std::vector<std::string>& sets, int64_t steps, in
 std::string describe(const SacTaskConfig& c);
 
 struct SacTaskRun {
-  std::string out_dir;  // metrics.jsonl goes here
+  std::string out_dir;  // checkpoint.dodont, replay-<steps>.dodont and metrics.jsonl go here
   bool quiet = false;
+  bool resume = false;  // continue from out_dir/checkpoint.dodont (bit-identical to no stop)
   const volatile int* stop_flag = nullptr;  // polled after each episode: save and return
   std::string label = "sac";                // progress-line prefix
-  // Writes the checkpoint (called every checkpoint_every steps, at the end and on stop); the
-  // buffer holds the observations seen so far (calibration rows for the exporter).
-  std::function<void(const sac::Sac& sac, const metra::ReplayBuffer& buffer, int64_t steps)> save;
+  std::string producer;                     // "dodont.producer" of the checkpoint
+  // Adds the job's graphs and metadata to the checkpoint (every checkpoint_every steps at the end
+  // of an episode, at the end and on stop); run_sac_task adds the training state and writes it.
+  // The buffer holds the observations seen so far (calibration rows for the exporter).
+  std::function<void(ModelWriter& w, const sac::Sac& sac, const metra::ReplayBuffer& buffer,
+                     int64_t steps)>
+      fill_checkpoint;
+  // On resume: throws std::runtime_error(reason) when the checkpoint is of another job (another
+  // env, task or skills).
+  std::function<void(const Model& checkpoint)> check_resume;
 };
 
 // Trains SAC on `train` (evaluating on `eval`, a separate instance so evaluation does not disturb
-// the training episode) and returns the mean return of the last evaluation.
+// the training episode) and returns the mean return of the last evaluation. Training ends at the
+// first episode end at or after c.steps, so every checkpoint falls between episodes and a resumed
+// run (run.resume, with the same or a larger c.steps) continues exactly where it stopped.
 double run_sac_task(SacProblem& train, SacProblem& eval, const SacTaskConfig& c,
                     const SacTaskRun& run);
 

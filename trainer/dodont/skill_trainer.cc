@@ -276,28 +276,8 @@ class Job {
   void save(int64_t epoch) {
     const std::string replay = replay_name(epoch);
     // 1. The replay buffer (large), then 2. the checkpoint that names it, then 3. drop the old one.
-    {
-      ModelWriter w;
-      w.set_string("dodont.kind", "replay");
-      w.set_string("dodont.producer", "dodont-train skills");
-      w.set_i64("dodont.train.epoch", epoch);
-      w.set_i64("dodont.train.replay.size", buffer_.size());
-      w.set_i64("dodont.train.replay.next", buffer_.next());
-      const auto n = static_cast<uint32_t>(buffer_.size());
-      if (n > 0) {
-        const auto f = format::DType::kF32;
-        w.add_tensor("train/replay/obs", f, {n, static_cast<uint32_t>(obs_dim_)},
-                     buffer_.obs.data());
-        w.add_tensor("train/replay/next_obs", f, {n, static_cast<uint32_t>(obs_dim_)},
-                     buffer_.next_obs.data());
-        w.add_tensor("train/replay/action", f, {n, static_cast<uint32_t>(act_dim_)},
-                     buffer_.action.data());
-        w.add_tensor("train/replay/skill", f, {n, static_cast<uint32_t>(d_)}, buffer_.skill.data());
-        w.add_tensor("train/replay/done", f, {n}, buffer_.done.data());
-        w.add_tensor("train/replay/score", f, {n}, buffer_.score.data());
-      }
-      write_file(o_.out_dir + "/" + replay, w);
-    }
+    write_replay_file(o_.out_dir + "/" + replay, buffer_, "dodont-train skills",
+                      "dodont.train.epoch", epoch);
     ModelWriter w;
     w.set_string("dodont.kind", "checkpoint");
     w.set_string("dodont.producer", "dodont-train skills");
@@ -318,13 +298,9 @@ class Job {
       fail(error);
     }
     sac::Sac& sac = metra_.sac;
-    add_adam(w, "train/policy/", "dodont.train.adam.policy", *sac.policy_opt);
-    add_adam(w, "train/q/", "dodont.train.adam.q", *sac.q_opt);
-    add_adam(w, "train/alpha/", "dodont.train.adam.alpha", *sac.alpha_opt);
+    add_sac_state(w, sac);
     add_adam(w, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
     add_adam(w, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
-    add_params(w, "train/q1_target/", sac.q1_target.params());
-    add_params(w, "train/q2_target/", sac.q2_target.params());
     write_file(o_.out_dir + "/checkpoint.dodont", w);
     if (!previous_replay_.empty() && previous_replay_ != replay) {
       std::error_code ec;
@@ -382,44 +358,19 @@ class Job {
     }
     try {
       sac::Sac& sac = metra_.sac;
-      read_adam(m, "train/policy/", "dodont.train.adam.policy", *sac.policy_opt);
-      read_adam(m, "train/q/", "dodont.train.adam.q", *sac.q_opt);
-      read_adam(m, "train/alpha/", "dodont.train.adam.alpha", *sac.alpha_opt);
+      read_sac_state(m, sac);
       read_adam(m, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
       read_adam(m, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
-      read_params(m, "train/q1_target/", sac.q1_target.params());
-      read_params(m, "train/q2_target/", sac.q2_target.params());
     } catch (const std::runtime_error& e) {
       fail(path + ": " + e.what());
     }
     const int64_t epoch = meta_i64(m, "dodont.train.epoch");
     const std::string replay = meta_string(m, "dodont.train.replay_file");
-    LoadedFile rb;
-    load_file(o_.out_dir + "/" + replay, &rb);
-    const int64_t size = meta_i64(rb.model, "dodont.train.replay.size");
-    const int64_t next = meta_i64(rb.model, "dodont.train.replay.next");
-    if (meta_i64(rb.model, "dodont.train.epoch") != epoch || size > buffer_.capacity() ||
-        next >= buffer_.capacity()) {
-      fail(replay + ": does not match the checkpoint (epoch or buffer capacity)");
-    }
-    if (size > 0) {
-      const auto n = static_cast<uint64_t>(size);
-      read_tensor(rb.model, "train/replay/obs", buffer_.obs.data(),
-                  n * static_cast<uint64_t>(obs_dim_));
-      read_tensor(rb.model, "train/replay/next_obs", buffer_.next_obs.data(),
-                  n * static_cast<uint64_t>(obs_dim_));
-      read_tensor(rb.model, "train/replay/action", buffer_.action.data(),
-                  n * static_cast<uint64_t>(act_dim_));
-      read_tensor(rb.model, "train/replay/skill", buffer_.skill.data(),
-                  n * static_cast<uint64_t>(d_));
-      read_tensor(rb.model, "train/replay/done", buffer_.done.data(), n);
-      read_tensor(rb.model, "train/replay/score", buffer_.score.data(), n);
-    }
-    buffer_.set_fill(size, next);
+    read_replay_file(o_.out_dir + "/" + replay, "dodont.train.epoch", epoch, &buffer_);
     previous_replay_ = replay;
     if (!o_.quiet)
       std::fprintf(stderr, "resuming after epoch %lld (%lld transitions)\n",
-                   static_cast<long long>(epoch), static_cast<long long>(size));
+                   static_cast<long long>(epoch), static_cast<long long>(buffer_.size()));
     return epoch;
   }
 

@@ -31,6 +31,8 @@ class Rng {
   }
   // Uniform integer in [0, n), n >= 1 (modulo bias below 2^-40 for n < 2^24).
   uint64_t below(uint64_t n) { return next_u64() % n; }
+  // The whole state: Rng(state()) continues this stream (checkpoints).
+  uint64_t state() const { return state_; }
 
  private:
   uint64_t state_;

@@ -28,6 +28,7 @@ check expert --env point --out "$tmp/x"
 check expert --env point --task reach --steps -3 --out "$tmp/x"
 check controller --skills "$tmp/missing.dodont" --out "$tmp/x"
 check controller --skills "$tmp/missing.dodont" --interval 0 --out "$tmp/x"
+check expert --env point --task reach --out "$tmp/x" --resume
 check eval random:point --videos 2 --out "$tmp/x"
 check eval random:point --goals -1
 "$bin" skills --help >/dev/null || { echo "FAIL: skills --help"; fail=1; }
@@ -40,6 +41,12 @@ q="--quiet --width 16"
   --out "$tmp/expert" || { echo "FAIL: expert"; fail=1; }
 [ -s "$tmp/expert/checkpoint.dodont" ] && grep -q '"eval_return"' "$tmp/expert/metrics.jsonl" ||
   { echo "FAIL: expert outputs"; fail=1; }
+# --resume goes on to a larger --steps; another task is refused with one line.
+"$bin" expert --env point --task move_right --steps 1000 --set warmup=300 --set eval_every=300 $q \
+  --out "$tmp/expert" --resume || { echo "FAIL: expert --resume"; fail=1; }
+[ -s "$tmp/expert/replay-1000.dodont" ] && [ ! -e "$tmp/expert/replay-600.dodont" ] ||
+  { echo "FAIL: expert --resume replay files"; ls "$tmp/expert"; fail=1; }
+check expert --env point --task reach --steps 1200 $q --out "$tmp/expert" --resume
 "$bin" skills --env point --epochs 2 --set min_buffer_size=256 --set eval_every=1 $q \
   --out "$tmp/skills" || { echo "FAIL: skills"; fail=1; }
 grep -q '"eval_coverage"' "$tmp/skills/metrics.jsonl" || { echo "FAIL: eval_coverage"; fail=1; }

@@ -64,7 +64,8 @@ TEST(Expert, SacLearnsPointMassMoveRightAndWritesPolicy) {
   LoadedFile f;
   load_file((dir / "checkpoint.dodont").string(), &f);
   EXPECT_EQ(meta_string(f.model, "dodont.train.task"), "move_right");
-  EXPECT_EQ(meta_i64(f.model, "dodont.train.steps"), 1500);
+  // Training ends at the first episode end at or after 1500 steps (200-step episodes).
+  EXPECT_EQ(meta_i64(f.model, "dodont.train.steps"), 1600);
   nn::Sequential policy;
   std::string error;
   ASSERT_TRUE(nn::read_sequential(f.model, "policy", &policy, &error)) << error;
@@ -74,6 +75,95 @@ TEST(Expert, SacLearnsPointMassMoveRightAndWritesPolicy) {
   // A task of another robot is refused.
   c.task = envs::Task::kCheetahRun;
   EXPECT_THROW(run_expert(c, {.out_dir = dir.string(), .quiet = true}), std::runtime_error);
+}
+
+std::vector<float> tensor(const fs::path& path, const std::string& name) {
+  LoadedFile f;
+  load_file(path.string(), &f);
+  const uint32_t t = model_find_tensor(f.model, name.c_str());
+  EXPECT_NE(t, format::kNone) << name;
+  if (t == format::kNone) return {};
+  const TensorView v = model_tensor(f.model, t);
+  const float* p = static_cast<const float*>(v.data);
+  return std::vector<float>(p, p + v.elements);
+}
+
+ExpertConfig tiny_expert() {
+  ExpertConfig c;
+  c.robot = Robot::kPointMass;
+  c.task = envs::Task::kPointMassMoveRight;
+  c.sac.steps = 1200;
+  c.sac.warmup = 300;
+  c.sac.eval_every = 400;
+  c.sac.checkpoint_every = 400;
+  c.sac.batch_size = 32;
+  c.sac.sac.hidden_width = 16;
+  c.sac.seed = 5;
+  return c;
+}
+
+TEST(Expert, ResumedRunIsBitIdenticalToAnUninterruptedOne) {
+  const fs::path root = fresh_dir("dodont_expert_resume_test");
+  ExpertConfig c = tiny_expert();
+  run_expert(c, {.out_dir = (root / "straight").string(), .quiet = true});
+  // Stopped after 600 steps (as a kill after that checkpoint would leave it), resumed to 1200.
+  c.sac.steps = 600;
+  run_expert(c, {.out_dir = (root / "resumed").string(), .quiet = true});
+  c.sac.steps = 1200;
+  run_expert(c, {.out_dir = (root / "resumed").string(), .quiet = true, .resume = true});
+  const fs::path a = root / "straight" / "checkpoint.dodont",
+                 b = root / "resumed" / "checkpoint.dodont";
+  for (const char* name : {"policy/fc0.weight", "train/policy/m0", "train/q/p0", "train/q/v1",
+                           "train/alpha/p0", "train/q1_target/p2", "train/q2_target/p0"}) {
+    const std::vector<float> x = tensor(a, name);
+    EXPECT_FALSE(x.empty()) << name;
+    EXPECT_EQ(x, tensor(b, name)) << name;
+  }
+  EXPECT_EQ(tensor(root / "straight" / "replay-1200.dodont", "train/replay/obs"),
+            tensor(root / "resumed" / "replay-1200.dodont", "train/replay/obs"));
+  EXPECT_FALSE(fs::exists(root / "resumed" / "replay-600.dodont"));  // the older one is dropped
+  // The metrics go on in the same file: 6 episode lines and 3 evaluations (400, 800, 1200).
+  std::ifstream m(root / "resumed" / "metrics.jsonl");
+  int episodes = 0, evals = 0;
+  for (std::string line; std::getline(m, line);)
+    (line.find("\"eval\"") != std::string::npos ? evals : episodes)++;
+  EXPECT_EQ(episodes, 6);
+  EXPECT_EQ(evals, 4);  // 400, the stop at 600, 800, 1200
+  // Resuming another job, or nothing, is refused with the reason.
+  c.task = envs::Task::kPointMassReach;
+  try {
+    run_expert(c, {.out_dir = (root / "resumed").string(), .quiet = true, .resume = true});
+    ADD_FAILURE() << "resumed an expert for another task";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("not point_mass reach"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(run_expert(c, {.out_dir = (root / "none").string(), .quiet = true, .resume = true}),
+               std::runtime_error);
+}
+
+TEST(Expert, ReplayFileRefillsABufferOfAnotherCapacity) {
+  const fs::path dir = fresh_dir("dodont_replay_file_test");
+  metra::ReplayBuffer ring(1, 1, 0, 5);
+  for (int i = 0; i < 7; ++i) {  // wraps: the ring holds 5 6 2 3 4, next = 2
+    const float v = static_cast<float>(i);
+    ring.add(&v, &v, &v, nullptr, false, v);
+  }
+  const std::string path = (dir / "replay-7.dodont").string();
+  write_replay_file(path, ring, "test", "dodont.train.steps", 7);
+  auto read = [&](int64_t capacity) {
+    metra::ReplayBuffer b(1, 1, 0, capacity);
+    read_replay_file(path, "dodont.train.steps", 7, &b);
+    std::vector<float> v;
+    for (int64_t i = 0; i < b.size(); ++i) v.push_back(b.obs(0, static_cast<nn::Index>(i)));
+    return std::make_pair(v, b.next());
+  };
+  EXPECT_EQ(read(5), std::make_pair(std::vector<float>{5, 6, 2, 3, 4}, int64_t{2}));  // as it was
+  EXPECT_EQ(read(3), std::make_pair(std::vector<float>{4, 5, 6}, int64_t{0}));        // the newest
+  EXPECT_EQ(read(10), std::make_pair(std::vector<float>{2, 3, 4, 5, 6}, int64_t{5}));
+  metra::ReplayBuffer other(2, 1, 0, 5);  // another observation size
+  EXPECT_THROW(read_replay_file(path, "dodont.train.steps", 7, &other), std::runtime_error);
+  metra::ReplayBuffer b(1, 1, 0, 5);  // a checkpoint of another step
+  EXPECT_THROW(read_replay_file(path, "dodont.train.steps", 8, &b), std::runtime_error);
 }
 
 TEST(Goals, TasksAsInMetraGoalTasks) {
@@ -178,6 +268,32 @@ TEST(Goals, ControllerJobWritesControllerGraph) {
   const GoalResult r = evaluate_controller(Robot::kPointMass, policy, controller, 50, 4, 0);
   EXPECT_EQ(r.goals, 4);
   EXPECT_GE(r.mean_min_distance, 0.0);
+  // Resumed from 60 to 120 skill choices: the same controller as straight to 120.
+  c.sac.steps = 60;
+  run.out_dir = (dir / "resumed").string();
+  run_controller(c, run);
+  c.sac.steps = 120;
+  run.resume = true;
+  run_controller(c, run);
+  const int64_t straight_steps = meta_i64(f.model, "dodont.train.steps");
+  LoadedFile g;
+  load_file((dir / "resumed" / "checkpoint.dodont").string(), &g);
+  EXPECT_EQ(meta_i64(g.model, "dodont.train.steps"), straight_steps);
+  for (const char* name : {"controller/fc0.weight", "train/q/p0", "train/alpha/p0"}) {
+    const std::vector<float> x = tensor(dir / "controller" / "checkpoint.dodont", name);
+    EXPECT_FALSE(x.empty()) << name;
+    EXPECT_EQ(x, tensor(dir / "resumed" / "checkpoint.dodont", name)) << name;
+  }
+  // ... but not on other skills, nor with another interval.
+  s.seed = 9;
+  run_skills(s, {.out_dir = (dir / "skills2").string(), .quiet = true});
+  ControllerConfig other = c;
+  other.skills = (dir / "skills2" / "checkpoint.dodont").string();
+  EXPECT_THROW(run_controller(other, run), std::runtime_error);
+  other = c;
+  other.interval = 25;
+  EXPECT_THROW(run_controller(other, run), std::runtime_error);
+  run.resume = false;
   // A checkpoint without phi is not a skills checkpoint.
   c.skills = (dir / "controller" / "missing.dodont").string();
   EXPECT_THROW(run_controller(c, run), std::runtime_error);
