@@ -8,6 +8,7 @@ add_library(dodont_dodont STATIC
   evaluate.cc
   expert.cc
   goals.cc
+  obs_normalizer.cc
   plots.cc
   sac_task.cc
   skill_trainer.cc

@@ -12,6 +12,8 @@
 #include "dodont/checkpoint_io.h"
 #include "dodont/config_values.h"
 #include "dodont/evaluate.h"
+#include "dodont/metadata.h"
+#include "dodont/obs_normalizer.h"
 #include "envs/env.h"
 #include "nn/checkpoint.h"
 #include "nn/matmul.h"
@@ -67,6 +69,8 @@ void apply_config_value(const std::string& key, const std::string& value, Skills
     m.buffer_capacity = positive_int(key, value);
   else if (key == "min_buffer_size")
     m.min_buffer_size = positive_int(key, value);
+  else if (key == "normalizer_rollouts")
+    m.normalizer_rollouts = value == "0" ? 0 : positive_int(key, value);
   else if (key == "gamma")
     m.sac.gamma = static_cast<float>(parse_double(key, value));
   else if (key == "tau")
@@ -126,7 +130,8 @@ std::string describe(const SkillsConfig& c) {
     << "\ndual_slack = " << m.dual_slack << "\nepisodes_per_epoch = " << m.episodes_per_epoch
     << "\ngrad_steps_per_epoch = " << m.grad_steps_per_epoch << "\nbatch_size = " << m.batch_size
     << "\nbuffer_capacity = " << m.buffer_capacity << "\nmin_buffer_size = " << m.min_buffer_size
-    << "\ngamma = " << m.sac.gamma << "\ntau = " << m.sac.tau << "\nalpha0 = " << m.sac.alpha0
+    << "\nnormalizer_rollouts = " << m.normalizer_rollouts << "\ngamma = " << m.sac.gamma
+    << "\ntau = " << m.sac.tau << "\nalpha0 = " << m.sac.alpha0
     << "\ntarget_entropy_per_action_dim = " << m.sac.target_entropy_per_action_dim
     << "\nthreads = " << c.threads << "\ncheckpoint_every = " << c.checkpoint_every
     << "\neval_every = " << c.eval_every << "\n";
@@ -169,7 +174,11 @@ class Job {
   void run() {
     fs::create_directories(o_.out_dir);
     int64_t epoch = 0;
-    if (o_.resume) epoch = restore();
+    if (o_.resume) {
+      epoch = restore();
+    } else if (c_.metra.normalizer_rollouts > 0) {
+      norm_ = measure_random_rollouts(c_.robot, c_.metra.normalizer_rollouts, 50, c_.seed);
+    }
     if (!o_.quiet) std::fprintf(stderr, "%s", describe(c_).c_str());
     std::ofstream metrics(o_.out_dir + "/metrics.jsonl",
                           o_.resume ? std::ios::app : std::ios::trunc);
@@ -186,6 +195,8 @@ class Job {
       if (buffer_.size() >= c_.metra.min_buffer_size) {
         for (; steps < c_.metra.grad_steps_per_epoch; ++steps) {
           buffer_.sample(rng, &batch_);
+          norm_.apply(batch_.obs);
+          norm_.apply(batch_.next_obs);
           s = dodont_update(metra_, c_.dodont, batch_, &reward_, rng);
         }
       }
@@ -229,7 +240,7 @@ class Job {
   // The coverage curve: 48 deterministic trajectories with a fixed seed (no training stream is
   // drawn from, so resumed runs stay bit-identical).
   void write_eval(std::ofstream& metrics) {
-    nn::Sequential policy = metra_.sac.deterministic_policy();
+    nn::Sequential policy = deploy_policy();
     const EvalResult r = evaluate_policy(c_.robot, policy, d_, HazardSide::kNone, 48, c_.seed);
     metrics << ",\"eval_coverage\":" << r.coverage;
     for (const TaskResult& t : r.tasks)
@@ -247,6 +258,7 @@ class Job {
       for (int i = 0; i < obs_dim_; ++i)
         policy_in_(i, 0) = ep_obs_(i, t) = obs[static_cast<size_t>(i)];
       for (int k = 0; k < d_; ++k) policy_in_(obs_dim_ + k, 0) = z[k];
+      norm_.apply(policy_in_);
       metra_.sac.act(policy_in_, /*deterministic=*/false, rng, action_);
       ep_act_.col(t) = action_.col(0);
       obs = env_.step(std::span<const float>(action_.data(), static_cast<size_t>(act_dim_)));
@@ -267,6 +279,19 @@ class Job {
       buffer_.add(ep_obs_.col(t).data(), ep_act_.col(t).data(), ep_next_.col(t).data(), z,
                   /*done=*/t == steps - 1, scores_(0, t));
     }
+  }
+
+  // The graphs as deployed: on raw observations (the normaliser folded into the first layer).
+  nn::Sequential deploy_policy() const {
+    nn::Sequential p = metra_.sac.deterministic_policy();
+    norm_.fold_into(p);
+    return p;
+  }
+  nn::Sequential deploy_phi() const {
+    nn::Sequential p;
+    for (size_t i = 0; i < metra_.phi.size(); ++i) p.add(metra_.phi.layer(i).clone());
+    norm_.fold_into(p);
+    return p;
   }
 
   std::string replay_name(int64_t epoch) const {
@@ -293,9 +318,13 @@ class Job {
     w.set_i64("dodont.train.seed", static_cast<int64_t>(c_.seed));
     add_runner_metadata(w, envs::host_layout(env_.model()), d_);
     std::string error;
-    if (!nn::write_sequential(w, "policy", metra_.sac.deterministic_policy(), &error) ||
-        !nn::write_sequential(w, "phi", metra_.phi, &error)) {
+    if (!nn::write_sequential(w, "policy", deploy_policy(), &error) ||
+        !nn::write_sequential(w, "phi", deploy_phi(), &error)) {
       fail(error);
+    }
+    if (norm_.active()) {
+      w.set_array_f32("dodont.train.obs_scale", norm_.scale);
+      w.set_array_f32("dodont.train.obs_shift", norm_.shift);
     }
     sac::Sac& sac = metra_.sac;
     add_sac_state(w, sac);
@@ -364,6 +393,17 @@ class Job {
     } catch (const std::runtime_error& e) {
       fail(path + ": " + e.what());
     }
+    // The normaliser the networks were trained behind (none in checkpoints without it).
+    std::vector<double> scale, shift;
+    std::string error;
+    if (metadata::read_numbers(m, "dodont.train.obs_scale", &scale, &error) &&
+        metadata::read_numbers(m, "dodont.train.obs_shift", &shift, &error) &&
+        scale.size() == static_cast<size_t>(obs_dim_) && shift.size() == scale.size()) {
+      norm_.scale.assign(scale.begin(), scale.end());
+      norm_.shift.assign(shift.begin(), shift.end());
+    } else if (!error.empty() || !scale.empty()) {
+      fail(path + ": bad observation normaliser" + (error.empty() ? "" : ": " + error));
+    }
     const int64_t epoch = meta_i64(m, "dodont.train.epoch");
     const std::string replay = meta_string(m, "dodont.train.replay_file");
     read_replay_file(o_.out_dir + "/" + replay, "dodont.train.epoch", epoch, &buffer_);
@@ -381,6 +421,7 @@ class Job {
   metra::Metra metra_;
   metra::ReplayBuffer buffer_;
   std::unique_ptr<TransitionScorer> scorer_;
+  ObsNormalizer norm_;  // empty: off
   metra::Minibatch batch_;
   nn::Matrix reward_, ep_obs_, ep_next_, ep_act_, pairs_, scores_, policy_in_, action_;
   std::string previous_replay_;

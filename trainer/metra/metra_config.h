@@ -21,6 +21,10 @@ struct MetraConfig {
   int batch_size = 256;           // METRA --trans_minibatch_size 256
   int64_t buffer_capacity = 1000000;  // DoDont Table 2: 1e6 for state DMC
   int64_t min_buffer_size = 10000;    // METRA --sac_min_buffer_size: warm-up before updates
+  // METRA --normalizer_type preset (its state-based runs): inputs (obs - mean) / std, measured on
+  // this many random-action rollouts of 50 env steps ("10000 length-50 random rollouts",
+  // iod/utils.py). 0 = off (as METRA's pixel runs).
+  int normalizer_rollouts = 10000;
   sac::SacConfig sac;
 };
 

@@ -1,5 +1,5 @@
 # DoDont tests (trainer/dodont <-> tests/trainer/dodont).
-dodont_test(dodont_test SOURCES dodont_test.cc LIBS dodont::dodont LABELS unit trainer)
+dodont_test(dodont_test SOURCES dodont_test.cc LIBS dodont::dodont dodont::metadata LABELS unit trainer)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 dodont_test(dodont_goals_expert_test SOURCES goals_expert_test.cc
             LIBS dodont::dodont opencv_core opencv_imgcodecs LABELS unit trainer)

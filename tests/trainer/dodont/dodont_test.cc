@@ -1,5 +1,5 @@
 // DoDont: reward scaling of every variant, scorer loading, checkpoint + resume round trip,
-// calibration rows, evaluation coverage counting.
+// calibration rows, evaluation coverage counting, METRA's observation normaliser.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -8,6 +8,8 @@
 #include "dodont/checkpoint_io.h"
 #include "dodont/dodont.h"
 #include "dodont/evaluate.h"
+#include "dodont/metadata.h"
+#include "dodont/obs_normalizer.h"
 #include "dodont/skill_trainer.h"
 #include "nn/checkpoint.h"
 #include "nn/linear.h"
@@ -131,6 +133,67 @@ TEST(Dodont, CheckpointResumeRoundTrip) {
   EXPECT_THROW(
       run_skills(c, {.out_dir = (root / "resumed").string(), .resume = true, .quiet = true}),
       std::runtime_error);
+}
+
+TEST(ObsNormalizer, RandomRolloutStatisticsWhitenFreshRollouts) {
+  const ObsNormalizer n = measure_random_rollouts(envs::Robot::kPointMass, 400, 50, 1);
+  ASSERT_EQ(n.scale.size(), 4u);
+  // Fresh random rollouts (another seed), normalised: mean ~0 and std ~1 in every dimension.
+  const ObsNormalizer again = measure_random_rollouts(envs::Robot::kPointMass, 400, 50, 2);
+  for (size_t i = 0; i < 4; ++i) {
+    const double mean = -again.shift[i] / again.scale[i], sd = 1.0 / again.scale[i];
+    EXPECT_NEAR(n.scale[i] * mean + n.shift[i], 0.0, 0.1) << i;
+    EXPECT_NEAR(n.scale[i] * sd, 1.0, 0.1) << i;
+  }
+  EXPECT_GT(n.scale[0], 1.0f);  // the point mass's random-walk positions spread far less than 1 m
+}
+
+TEST(ObsNormalizer, FoldedGraphOnRawInputsEqualsNetworkOnNormalisedOnes) {
+  nn::Sequential net;
+  auto& fc = net.emplace<nn::Linear>(6, 5);  // [obs (4); skill (2)]
+  nn::Rng rng(3);
+  for (nn::Index i = 0; i < fc.weight.size(); ++i) fc.weight.data()[i] = rng.uniform(-1, 1);
+  for (nn::Index i = 0; i < fc.bias.size(); ++i) fc.bias[i] = rng.uniform(-1, 1);
+  nn::add_activation(net, nn::Act::kTanh);
+  ObsNormalizer n;
+  n.scale = {2.0f, 0.5f, 10.0f, 1.0f};
+  n.shift = {-1.0f, 0.25f, 3.0f, 0.0f};
+  nn::Matrix raw(6, 3);
+  for (nn::Index i = 0; i < raw.size(); ++i) raw.data()[i] = rng.uniform(-2, 2);
+  nn::Matrix normalised = raw;
+  n.apply(normalised);
+  EXPECT_FLOAT_EQ(normalised(2, 1), 10.0f * raw(2, 1) + 3.0f);
+  EXPECT_EQ(normalised.row(4), raw.row(4));  // the skill rows are left alone
+  const nn::Matrix want = net.forward(normalised);
+  n.fold_into(net);
+  const nn::Matrix got = net.forward(raw);
+  EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-5f);
+  nn::Sequential no_linear;
+  nn::add_activation(no_linear, nn::Act::kTanh);
+  EXPECT_THROW(n.fold_into(no_linear), std::logic_error);
+}
+
+TEST(Dodont, SkillsCheckpointCarriesTheNormaliserAndRawInputGraphs) {
+  const fs::path root = fs::temp_directory_path() / "dodont_normaliser_test";
+  fs::remove_all(root);
+  SkillsConfig c = tiny();
+  c.dodont.variant = Variant::kMetra;
+  c.metra.normalizer_rollouts = 50;
+  run_skills(c, {.out_dir = root.string(), .quiet = true});
+  LoadedFile f;
+  load_file((root / "checkpoint.dodont").string(), &f);
+  std::vector<double> scale;
+  std::string error;
+  ASSERT_TRUE(metadata::read_numbers(f.model, "dodont.train.obs_scale", &scale, &error)) << error;
+  const std::vector<float> want = measure_random_rollouts(c.robot, 50, 50, c.seed).scale;
+  EXPECT_EQ(scale, std::vector<double>(want.begin(), want.end()));
+  // Off: no normaliser keys, and the graphs are the networks as trained.
+  c.metra.normalizer_rollouts = 0;
+  run_skills(c, {.out_dir = (root / "off").string(), .quiet = true});
+  load_file((root / "off" / "checkpoint.dodont").string(), &f);
+  EXPECT_EQ(model_find_meta(f.model, "dodont.train.obs_scale"), format::kNone);
+  EXPECT_EQ(tensor((root / "off" / "checkpoint.dodont").string(), "phi/fc0.weight"),
+            tensor((root / "off" / "checkpoint.dodont").string(), "train/phi/p0"));
 }
 
 TEST(Dodont, VariantWithoutScorerIsRefused) {
