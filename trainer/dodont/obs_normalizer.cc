@@ -1,4 +1,4 @@
-// Random-rollout observation statistics and their folding into a graph's first layer.
+// Random-rollout observation statistics, and the normaliser as a graph's first layer.
 #include "dodont/obs_normalizer.h"
 
 #include <algorithm>
@@ -20,19 +20,24 @@ void ObsNormalizer::apply(nn::MutRef x) const {
       x(i, c) = scale[static_cast<size_t>(i)] * x(i, c) + shift[static_cast<size_t>(i)];
 }
 
-void ObsNormalizer::fold_into(nn::Sequential& net) const {
-  if (!active()) return;
-  auto* fc = net.size() > 0 ? dynamic_cast<nn::Linear*>(&net.layer(0)) : nullptr;
-  const auto n = static_cast<nn::Index>(scale.size());
-  if (fc == nullptr || fc->in_features() < n)
-    throw std::logic_error("ObsNormalizer::fold_into: first layer is not a Linear over " +
-                           std::to_string(n) + "+ inputs");
-  // W (s * x + t) + b = (W diag(s)) x + (b + W t)
-  for (nn::Index i = 0; i < n; ++i) {
-    const float s = scale[static_cast<size_t>(i)], t = shift[static_cast<size_t>(i)];
-    fc->bias += fc->weight.col(i) * t;
-    fc->weight.col(i) *= s;
+nn::Sequential ObsNormalizer::prepend_to(const nn::Sequential& net) const {
+  nn::Sequential out;
+  if (active()) {
+    const auto n = static_cast<nn::Index>(scale.size());
+    const nn::Index in = net.in_features();
+    if (in < n)
+      throw std::logic_error("ObsNormalizer::prepend_to: the network takes " + std::to_string(in) +
+                             " inputs, fewer than the " + std::to_string(n) + " observed");
+    auto& fc = out.emplace<nn::Linear>(in, in);
+    fc.weight.setIdentity();
+    fc.bias.setZero();
+    for (nn::Index i = 0; i < n; ++i) {
+      fc.weight(i, i) = scale[static_cast<size_t>(i)];
+      fc.bias[i] = shift[static_cast<size_t>(i)];
+    }
   }
+  for (size_t i = 0; i < net.size(); ++i) out.add(net.layer(i).clone());
+  return out;
 }
 
 ObsNormalizer measure_random_rollouts(envs::Robot robot, int rollouts, int steps, uint64_t seed) {

@@ -4,9 +4,13 @@
 // for its state-based HalfCheetah and Ant; ours are measured the same way on our own models at
 // the start of a run, and stored in the checkpoint so a resumed run uses the same ones.
 //
-// The deployable graphs take raw observations: fold_into() moves the normalisation into the first
-// Linear layer, so the exporter, the runtime and every consumer of graphs `policy` and `phi`
-// never see it.
+// The deployable graphs take raw observations: prepend_to() writes the normalisation as a first
+// fully_connected layer with a diagonal weight, so the exporter, the runtime and every consumer of
+// graphs `policy` and `phi` see an ordinary MLP. It is kept as a layer of its own, not folded into
+// the next one: folding multiplies weight columns by scales up to ~30 (the cheetah's rootz), and
+// int8 weights quantised per output channel then lose the small columns (a METRA cheetah policy
+// of 1600 epochs exported with a max action error of 46 % of the range folded, 6.9 % as a layer
+// of its own).
 #pragma once
 
 #include <cstdint>
@@ -25,10 +29,11 @@ struct ObsNormalizer {
   bool active() const { return !scale.empty(); }
   // Normalises rows [0, scale.size()) of every column of x in place (no allocation).
   void apply(nn::MutRef x) const;
-  // Rewrites the first layer of net (a Linear over [obs; rest]) so that net(raw) equals the
-  // original net(normalised); the columns past the observation (skill, goal) are untouched.
-  // Throws std::logic_error when the first layer is not a Linear at least obs-wide.
-  void fold_into(nn::Sequential& net) const;
+  // A copy of net behind a Linear(in, in) with weight diag(scale, 1, ..., 1) and bias
+  // (shift, 0, ..., 0): net(normalised) on raw inputs; the inputs past the observation (skill,
+  // goal) pass through unchanged. Throws std::logic_error when net takes fewer inputs than the
+  // observation. Without a normaliser, a plain copy.
+  nn::Sequential prepend_to(const nn::Sequential& net) const;
 };
 
 // mean and std over every observation of `rollouts` episodes of `steps` uniform random actions

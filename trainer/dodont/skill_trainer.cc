@@ -281,18 +281,11 @@ class Job {
     }
   }
 
-  // The graphs as deployed: on raw observations (the normaliser folded into the first layer).
+  // The graphs as deployed: on raw observations (the normaliser as their first layer).
   nn::Sequential deploy_policy() const {
-    nn::Sequential p = metra_.sac.deterministic_policy();
-    norm_.fold_into(p);
-    return p;
+    return norm_.prepend_to(metra_.sac.deterministic_policy());
   }
-  nn::Sequential deploy_phi() const {
-    nn::Sequential p;
-    for (size_t i = 0; i < metra_.phi.size(); ++i) p.add(metra_.phi.layer(i).clone());
-    norm_.fold_into(p);
-    return p;
-  }
+  nn::Sequential deploy_phi() const { return norm_.prepend_to(metra_.phi); }
 
   std::string replay_name(int64_t epoch) const {
     return "replay-" + std::to_string(epoch) + ".dodont";

@@ -148,7 +148,7 @@ TEST(ObsNormalizer, RandomRolloutStatisticsWhitenFreshRollouts) {
   EXPECT_GT(n.scale[0], 1.0f);  // the point mass's random-walk positions spread far less than 1 m
 }
 
-TEST(ObsNormalizer, FoldedGraphOnRawInputsEqualsNetworkOnNormalisedOnes) {
+TEST(ObsNormalizer, DeployedGraphOnRawInputsEqualsNetworkOnNormalisedOnes) {
   nn::Sequential net;
   auto& fc = net.emplace<nn::Linear>(6, 5);  // [obs (4); skill (2)]
   nn::Rng rng(3);
@@ -165,12 +165,14 @@ TEST(ObsNormalizer, FoldedGraphOnRawInputsEqualsNetworkOnNormalisedOnes) {
   EXPECT_FLOAT_EQ(normalised(2, 1), 10.0f * raw(2, 1) + 3.0f);
   EXPECT_EQ(normalised.row(4), raw.row(4));  // the skill rows are left alone
   const nn::Matrix want = net.forward(normalised);
-  n.fold_into(net);
-  const nn::Matrix got = net.forward(raw);
+  nn::Sequential deployed = n.prepend_to(net);
+  EXPECT_EQ(deployed.size(), net.size() + 1);
+  EXPECT_EQ(deployed.in_features(), 6);
+  const nn::Matrix got = deployed.forward(raw);
   EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-5f);
-  nn::Sequential no_linear;
-  nn::add_activation(no_linear, nn::Act::kTanh);
-  EXPECT_THROW(n.fold_into(no_linear), std::logic_error);
+  nn::Sequential narrow;
+  narrow.emplace<nn::Linear>(3, 2);  // fewer inputs than the observation
+  EXPECT_THROW(n.prepend_to(narrow), std::logic_error);
 }
 
 TEST(Dodont, SkillsCheckpointCarriesTheNormaliserAndRawInputGraphs) {
