@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <stdexcept>
 
 namespace dodont::dodont {
@@ -134,6 +135,18 @@ void write_replay_file(const std::string& path, const metra::ReplayBuffer& buffe
     }
   }
   write_file(path, w);
+}
+
+std::string replay_file_name(int64_t counter) {
+  return "replay-" + std::to_string(counter) + ".dodont";
+}
+
+void drop_older_replay(const std::string& dir, const std::string& current, std::string* previous) {
+  if (!previous->empty() && *previous != current) {
+    std::error_code ec;
+    std::filesystem::remove(dir + "/" + *previous, ec);
+  }
+  *previous = current;
 }
 
 void read_replay_file(const std::string& path, const std::string& counter_key, int64_t counter,

@@ -43,6 +43,11 @@ void read_sac_state(const Model& m, sac::Sac& sac);
 void write_replay_file(const std::string& path, const metra::ReplayBuffer& buffer,
                        const std::string& producer, const std::string& counter_key,
                        int64_t counter);
+// "replay-<counter>.dodont": the replay file a checkpoint at that epoch or step names.
+std::string replay_file_name(int64_t counter);
+// After a checkpoint naming `current` is written: removes dir/*previous (when it is another file)
+// and makes current the previous one.
+void drop_older_replay(const std::string& dir, const std::string& current, std::string* previous);
 // Refills `buffer` from such a file. A buffer of the same capacity gets the ring as it was (so a
 // resumed run samples what an uninterrupted one would); another capacity gets the newest
 // transitions, oldest first. Throws std::runtime_error "path: reason" when the file does not

@@ -119,10 +119,6 @@ SacEvaluation evaluate_sac(sac::Sac& sac, SacProblem& problem, int episodes, uin
 
 namespace {
 
-std::string replay_name(int64_t steps) {
-  return "replay-" + std::to_string(steps) + ".dodont";
-}
-
 // Where a run stands between two episodes: what a checkpoint holds beyond the networks.
 struct SacTaskProgress {
   int64_t step = 0, episode = 0;
@@ -133,7 +129,7 @@ struct SacTaskProgress {
 // 1. the replay buffer, 2. the checkpoint that names it (atomic), 3. the older replay file.
 void save_checkpoint(const SacTaskRun& run, sac::Sac& sac, const metra::ReplayBuffer& buffer,
                      const SacTaskProgress& p, std::string* previous_replay) {
-  const std::string replay = replay_name(p.step);
+  const std::string replay = replay_file_name(p.step);
   write_replay_file(run.out_dir + "/" + replay, buffer, run.producer, "dodont.train.steps", p.step);
   ModelWriter w;
   w.set_string("dodont.kind", "checkpoint");
@@ -147,11 +143,7 @@ void save_checkpoint(const SacTaskRun& run, sac::Sac& sac, const metra::ReplayBu
   w.set_string("dodont.train.replay_file", replay);
   add_sac_state(w, sac);
   write_file(run.out_dir + "/checkpoint.dodont", w);
-  if (!previous_replay->empty() && *previous_replay != replay) {
-    std::error_code ec;
-    std::filesystem::remove(run.out_dir + "/" + *previous_replay, ec);
-  }
-  *previous_replay = replay;
+  drop_older_replay(run.out_dir, replay, previous_replay);
 }
 
 SacTaskProgress restore_checkpoint(const SacTaskRun& run, sac::Sac& sac,

@@ -177,7 +177,8 @@ class Job {
     if (o_.resume) {
       epoch = restore();
     } else if (c_.metra.normalizer_rollouts > 0) {
-      norm_ = measure_random_rollouts(c_.robot, c_.metra.normalizer_rollouts, 50, c_.seed);
+      norm_ = measure_random_rollouts(c_.robot, c_.metra.normalizer_rollouts,
+                                      c_.metra.normalizer_rollout_steps, c_.seed);
     }
     if (!o_.quiet) std::fprintf(stderr, "%s", describe(c_).c_str());
     std::ofstream metrics(o_.out_dir + "/metrics.jsonl",
@@ -287,12 +288,8 @@ class Job {
   }
   nn::Sequential deploy_phi() const { return norm_.prepend_to(metra_.phi); }
 
-  std::string replay_name(int64_t epoch) const {
-    return "replay-" + std::to_string(epoch) + ".dodont";
-  }
-
   void save(int64_t epoch) {
-    const std::string replay = replay_name(epoch);
+    const std::string replay = replay_file_name(epoch);
     // 1. The replay buffer (large), then 2. the checkpoint that names it, then 3. drop the old one.
     write_replay_file(o_.out_dir + "/" + replay, buffer_, "dodont-train skills",
                       "dodont.train.epoch", epoch);
@@ -324,11 +321,7 @@ class Job {
     add_adam(w, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
     add_adam(w, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
     write_file(o_.out_dir + "/checkpoint.dodont", w);
-    if (!previous_replay_.empty() && previous_replay_ != replay) {
-      std::error_code ec;
-      fs::remove(o_.out_dir + "/" + previous_replay_, ec);
-    }
-    previous_replay_ = replay;
+    drop_older_replay(o_.out_dir, replay, &previous_replay_);
     write_calibration();
   }
 

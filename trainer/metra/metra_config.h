@@ -25,6 +25,7 @@ struct MetraConfig {
   // this many random-action rollouts of 50 env steps ("10000 length-50 random rollouts",
   // iod/utils.py). 0 = off (as METRA's pixel runs).
   int normalizer_rollouts = 10000;
+  int normalizer_rollout_steps = 50;  // METRA: "length-50"
   sac::SacConfig sac;
 };
 

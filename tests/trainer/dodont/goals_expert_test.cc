@@ -48,16 +48,21 @@ nn::Sequential position_phi() {
   return p;
 }
 
-TEST(Expert, SacLearnsPointMassMoveRightAndWritesPolicy) {
-  const fs::path dir = fresh_dir("dodont_expert_test");
+// A point-mass move-right expert; the rest of SacTaskConfig as its defaults.
+ExpertConfig point_expert(int64_t steps, int64_t warmup_and_eval_every, int width, uint64_t seed) {
   ExpertConfig c;
   c.robot = Robot::kPointMass;
   c.task = envs::Task::kPointMassMoveRight;
-  c.sac.steps = 1500;
-  c.sac.warmup = 500;
-  c.sac.eval_every = 500;
-  c.sac.sac.hidden_width = 64;
-  c.sac.seed = 3;
+  c.sac.steps = steps;
+  c.sac.warmup = c.sac.eval_every = warmup_and_eval_every;
+  c.sac.sac.hidden_width = width;
+  c.sac.seed = seed;
+  return c;
+}
+
+TEST(Expert, SacLearnsPointMassMoveRightAndWritesPolicy) {
+  const fs::path dir = fresh_dir("dodont_expert_test");
+  ExpertConfig c = point_expert(1500, 500, 64, 3);
   const double ret = run_expert(c, {.out_dir = dir.string(), .quiet = true});
   // Full speed to the right earns at most 2 per env step over 200 steps; random actions ~10.
   EXPECT_GT(ret, 200.0);
@@ -89,16 +94,10 @@ std::vector<float> tensor(const fs::path& path, const std::string& name) {
 }
 
 ExpertConfig tiny_expert() {
-  ExpertConfig c;
-  c.robot = Robot::kPointMass;
-  c.task = envs::Task::kPointMassMoveRight;
-  c.sac.steps = 1200;
+  ExpertConfig c = point_expert(1200, 400, 16, 5);
   c.sac.warmup = 300;
-  c.sac.eval_every = 400;
   c.sac.checkpoint_every = 400;
   c.sac.batch_size = 32;
-  c.sac.sac.hidden_width = 16;
-  c.sac.seed = 5;
   return c;
 }
 
