@@ -53,7 +53,7 @@ float shaped_reward(const DodontConfig& c, float r, float p) {
 
 metra::MetraStats dodont_update(metra::Metra& m, const DodontConfig& c,
                                 const metra::Minibatch& batch, nn::Matrix* reward, nn::Rng& rng) {
-  // 1-2. phi and log lambda as in METRA (p_hat as the constraint's bound for kConstraint);
+  // 1-2. phi and log lambda as in METRA (p_hat bounds the latent step for kConstraint);
   // 3. METRA's reward with the updated phi, scaled by the stored p_hat; 4. SAC.
   const nn::Matrix* bound = c.variant == Variant::kConstraint ? &batch.score : nullptr;
   const metra::MetraStats stats = m.update_shaped(

@@ -20,8 +20,9 @@ enum class Variant {
   kDodont,      // r = alpha p_hat r_METRA (Eq. 7, §5.3.2 with alpha)
   kOnlyDos,     // "Only Do's" ablation: r = alpha max(p_hat, 0.5) r_METRA
   kAdditive,    // additive ablation: r = r_METRA + alpha p_hat
-  kConstraint,  // delayed signal: p_hat enters phi's constraint, |dphi|^2 / D <= p_hat, and the
-                // policy only feels it once phi has moved (our reading; see DESIGN.md)
+  kConstraint,  // delayed signal (Eq. 5-6): |dphi| <= p_hat in phi's constraint, on METRA's
+                // mean-over-dims form |dphi|^2 / D <= p_hat^2; the policy only feels it once phi
+                // has moved (see DESIGN.md)
 };
 const char* variant_name(Variant v);
 std::optional<Variant> variant_from_name(std::string_view name);

@@ -46,8 +46,7 @@ void Metra::forward_delta(const nn::ConstRef& obs, const nn::ConstRef& next_obs)
 }
 
 PhiStats Metra::update_phi_and_dual(const nn::ConstRef& obs, const nn::ConstRef& next_obs,
-                                    const nn::ConstRef& skill,
-                                    const nn::Matrix* constraint_target) {
+                                    const nn::ConstRef& skill, const nn::Matrix* distance_bound) {
   const Index batch = obs.cols(), d = config_.skill_dim;
   const float inv_b = 1.0f / static_cast<float>(batch), inv_d = 1.0f / static_cast<float>(d);
   const float lam = std::exp(log_lambda), eps = config_.dual_slack;
@@ -60,7 +59,8 @@ PhiStats Metra::update_phi_and_dual(const nn::ConstRef& obs, const nn::ConstRef&
   float reward_sum = 0, pen_sum = 0;
   for (Index b = 0; b < batch; ++b) {
     const float r = delta.col(b).dot(skill.col(b));
-    const float c = constraint_target ? (*constraint_target)(0, b) : 1.0f;
+    const float p = distance_bound ? (*distance_bound)(0, b) : 1.0f;
+    const float c = p * p;
     const float slack = c - delta.col(b).squaredNorm() * inv_d;
     const float pen = std::min(eps, slack);
     reward_sum += r;

@@ -2,7 +2,7 @@
 // variable, the intrinsic reward, and one full gradient step with SAC
 // (shared/notes/metra-dmc-facts.md §1.3, §1.4).
 //
-//   pen    = min(eps, c - (1/D) sum_d (phi_d(s') - phi_d(s))^2)      c = 1 (METRA)
+//   pen    = min(eps, c - (1/D) sum_d (phi_d(s') - phi_d(s))^2)      c = 1 (METRA), p^2 (bound p)
 //   J_phi  = mean[(phi(s') - phi(s))^T z + stopgrad(lambda) pen],    L_phi = -J_phi
 //   L_lam  = log lambda * mean[stopgrad(pen)],  lambda = exp(log lambda), lambda_0 = 30
 //   r      = (phi(s') - phi(s))^T z, recomputed per minibatch with the updated phi
@@ -42,10 +42,12 @@ class Metra {
   Metra(const Metra&) = delete;
   Metra& operator=(const Metra&) = delete;
 
-  // One phi step then one log-lambda step. constraint_target is c per transition ([1, B]) or
-  // nullptr for METRA's c = 1 (DoDont's constraint variant passes p_hat).
+  // One phi step then one log-lambda step. distance_bound is a bound p per transition ([1, B]) on
+  // the latent step, |phi(s') - phi(s)| <= p (DoDont Eq. 5-6, whose delayed variant passes p_hat),
+  // or nullptr for METRA's p = 1. The constraint is on mean_d delta^2, so p enters squared, as
+  // METRA's `l2` dual distance does: mean_d delta^2 <= p^2.
   PhiStats update_phi_and_dual(const nn::ConstRef& obs, const nn::ConstRef& next_obs,
-                               const nn::ConstRef& skill, const nn::Matrix* constraint_target);
+                               const nn::ConstRef& skill, const nn::Matrix* distance_bound);
   // r = (phi(s') - phi(s))^T z for each column into reward [1, B].
   void compute_rewards(const nn::ConstRef& obs, const nn::ConstRef& next_obs,
                        const nn::ConstRef& skill, nn::MutRef reward);
@@ -60,14 +62,13 @@ class Metra {
   // step, dual step and reward run next to SAC's reward-free part (targets at s', critics at
   // (s, a)); neither reads what the other writes, so the bytes are those of 1 thread.
   template <typename Shape>
-  MetraStats update_shaped(const Minibatch& batch, const nn::Matrix* constraint_target,
-                           Shape&& shape, nn::Rng& rng) {
+  MetraStats update_shaped(const Minibatch& batch, const nn::Matrix* distance_bound, Shape&& shape,
+                           nn::Rng& rng) {
     MetraStats stats;
     nn::View r = reward_.resize(1, batch.obs.cols());
     nn::run_pair(
         [&] {
-          stats.phi =
-              update_phi_and_dual(batch.obs, batch.next_obs, batch.skill, constraint_target);
+          stats.phi = update_phi_and_dual(batch.obs, batch.next_obs, batch.skill, distance_bound);
           compute_rewards(batch.obs, batch.next_obs, batch.skill, r);
           shape(r);
         },

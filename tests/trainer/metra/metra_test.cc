@@ -69,13 +69,31 @@ TEST(Metra, PhiLossAndDualSigns) {
   nn::Matrix r(1, 1);
   v.compute_rewards(s, far, z, r);
   EXPECT_LT(r(0, 0), 3.0f);
-  // With a lax bound c = 10 (constraint variant) the same step is inside: lambda falls.
+  // With a lax distance bound p = 2.5 (delayed variant) the same step is inside, because the
+  // bound enters squared (4.5 <= 2.5^2): lambda falls.
   Metra w(3, 2, c, 1);
   make_phi_identity(w);
-  nn::Matrix bound = nn::Matrix::Constant(1, 1, 10.0f);
+  nn::Matrix bound = nn::Matrix::Constant(1, 1, 2.5f);
   st = w.update_phi_and_dual(s, far, z, &bound);
   EXPECT_NEAR(st.mean_penalty, 1e-3f, 1e-9);
   EXPECT_LT(w.log_lambda, log_lam0);
+}
+
+// DoDont's delayed variant bounds |phi(s') - phi(s)| by p_hat; on METRA's mean-over-dims
+// constraint that is mean_d delta^2 <= p_hat^2. A step with mean delta^2 = 0.32 is inside an
+// unsquared bound 0.5 but outside 0.5^2 = 0.25: the penalty must be 0.25 - 0.32.
+TEST(Metra, DistanceBoundEntersSquared) {
+  Metra m(3, 2, small(), 1);
+  make_phi_identity(m);
+  nn::Matrix s = nn::Matrix::Constant(3, 1, 1.0f), z(2, 1);
+  z << 1, 0;
+  nn::Matrix step = s;
+  step(0, 0) += 0.8f;
+  const nn::Matrix bound = nn::Matrix::Constant(1, 1, 0.5f);
+  const float log_lam0 = m.log_lambda;
+  const PhiStats st = m.update_phi_and_dual(s, step, z, &bound);
+  EXPECT_NEAR(st.mean_penalty, 0.25f - 0.32f, 1e-5);
+  EXPECT_GT(m.log_lambda, log_lam0);  // violated: lambda rises
 }
 
 TEST(Metra, PhiStepIncreasesRewardAlongSkill) {
