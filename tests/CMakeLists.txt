@@ -16,6 +16,7 @@ add_subdirectory(runtime)
 add_subdirectory(golden)
 add_subdirectory(fuzz)
 add_subdirectory(package)
+add_subdirectory(docs)
 
 # dodont_vm_test(): tests that run inside the QEMU VM with real SocketCAN (tests/integration/vm/).
 include(${CMAKE_CURRENT_SOURCE_DIR}/integration/vm/DodontVm.cmake)

@@ -1,5 +1,5 @@
 <!-- Planar cheetah for dodont: the DMC cheetah's dimensions, masses, joints and motors, written from
-     the facts in shared/notes/metra-dmc-facts.md §2.3 (DMC cheetah.xml, compiled with MuJoCo 2.2.2).
+     the facts in docs/facts/metra-dmc.md §2.3 (DMC cheetah.xml, compiled with MuJoCo 2.2.2).
      Physics 0.01 s, control 0.01 s (DMC §2.1); the env adds action repeat 2 (METRA, §0.8). -->
 <mujoco model="cheetah">
   <!-- DMC: angles in degrees (the MJCF default); density-based masses rescaled to 14 kg in total. -->
@@ -9,7 +9,7 @@
           iterations="100"/>
 
   <!-- Offscreen buffer for 64x64 training renders and small videos; cheap shadows, no MSAA
-       (shared/notes/mujoco-rendering-opencv.md: the shadow map and MSAA dominate render cost). -->
+       (docs/facts/mujoco-rendering.md §2.3: the shadow map and MSAA dominate render cost). -->
   <visual>
     <global offwidth="256" offheight="256"/>
     <quality shadowsize="512" offsamples="0"/>

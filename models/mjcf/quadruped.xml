@@ -1,5 +1,5 @@
 <!-- Quadruped for dodont: the DMC quadruped's bodies, masses, joints, tendons, servos and sensors,
-     written from the facts in shared/notes/metra-dmc-facts.md §2.4 (DMC quadruped.xml as compiled
+     written from the facts in docs/facts/metra-dmc.md §2.4 (DMC quadruped.xml as compiled
      by MuJoCo 2.2.2; walls, ball, terrain and rangefinders removed as DMC's walk/run tasks do).
      Physics 0.005 s, control 0.02 s (4 sub-steps, DMC §2.1); the env adds action repeat 2. -->
 <mujoco model="quadruped">
@@ -8,7 +8,7 @@
   <option timestep="0.005" gravity="0 0 -9.81" integrator="Euler" solver="Newton" cone="pyramidal"
           iterations="100"/>
 
-  <!-- Cheap offscreen rendering (shared/notes/mujoco-rendering-opencv.md). -->
+  <!-- Cheap offscreen rendering (docs/facts/mujoco-rendering.md §2.3). -->
   <visual>
     <global offwidth="256" offheight="256"/>
     <quality shadowsize="512" offsamples="0"/>

@@ -22,7 +22,7 @@ namespace dodont::bench {
 namespace {
 
 // No performance counters on the development VMs: cycles are wall time times the effective core
-// clock measured there (performance-facts.md), not the 2.096 GHz TSC.
+// clock measured there (docs/facts/performance.md §1), not the 2.096 GHz TSC.
 constexpr double kCoreGhz = 3.16;
 
 double g_seconds = 1.0;  // measuring time per row

@@ -1,5 +1,5 @@
 // Post-training quantisation of one float graph into an integer graph (models/FORMAT.md §7 and
-// ARCHITECTURE §4): MLPs to 16x8, graphs with convolutions to 8x8.
+// docs/ARCHITECTURE.md §4): MLPs to 16x8, graphs with convolutions to 8x8.
 //
 //   16x8: int16 symmetric activations, one scale per value. (Per-element input scales folded into
 //         the next layer's weights look free but are not: with per-row weight scales, the columns of

@@ -1,7 +1,7 @@
 // DoDont (Kim et al., NeurIPS 2024): METRA whose reward is scaled by a frozen instruction network,
 // r = alpha p_hat(s, s') (phi(s') - phi(s))^T z, with p_hat computed once per transition at
-// collection time and stored in the replay buffer (ARCHITECTURE.md §5; notes §5). Also the
-// paper's ablations, and the scorer interface.
+// collection time and stored in the replay buffer (docs/ARCHITECTURE.md §5,
+// docs/facts/metra-dmc.md §5). Also the paper's ablations, and the scorer interface.
 #pragma once
 
 #include <optional>

@@ -1,4 +1,4 @@
-// Goal use of skills (METRA §5, DoDont §D.1; shared/notes/metra-dmc-facts.md §1.8).
+// Goal use of skills (METRA §5, DoDont §D.1; docs/facts/metra-dmc.md §1.8).
 //
 // Goal tasks: CheetahGoal x_g ~ U[-10, 10], QuadrupedGoal (x, y)_g ~ U[-7.5, 7.5]^2, reached
 // within radius 3 of the torso (reward 10); the point mass (ours): (x, y)_g ~ U[-4, 4]^2, radius

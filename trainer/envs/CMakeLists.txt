@@ -2,7 +2,7 @@
 include(GNUInstallDirs)
 
 # Debian's MuJoCo 2.2.2 CMake package lists /usr/include/libqhull_r, which only libqhull-dev ships;
-# without it CMake's generate step fails (shared/notes/mujoco-rendering-opencv.md §4).
+# without it CMake's generate step fails (docs/facts/mujoco-rendering.md §4).
 if(NOT TARGET mujoco::mujoco)
   find_package(mujoco REQUIRED)
 endif()

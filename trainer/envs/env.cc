@@ -51,7 +51,7 @@ std::span<const float> Env::step(std::span<const float> action) {
                    " values, expected " + std::to_string(s.action_dim));
   }
   const mjModel* m = model_->mj();
-  // ctrl = lo + (a + 1) / 2 (hi - lo): METRA's ActionScaleWrapper (facts §1.6).
+  // ctrl = lo + (a + 1) / 2 (hi - lo): METRA's ActionScaleWrapper (docs/facts/metra-dmc.md §1.6).
   for (int i = 0; i < m->nu; ++i) {
     float a = action[static_cast<size_t>(i)];
     if (!std::isfinite(a)) {

@@ -1,4 +1,4 @@
-// Observation writers; layouts documented in observation.h (facts §1.6 and §2.4).
+// Observation writers; layouts documented in observation.h (docs/facts/metra-dmc.md §1.6, §2.4).
 #include "envs/observation.h"
 
 #include <cmath>

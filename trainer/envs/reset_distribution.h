@@ -1,4 +1,4 @@
-// Initial-state distributions of each robot (shared/notes/metra-dmc-facts.md §2.3, §2.4).
+// Initial-state distributions of each robot (docs/facts/metra-dmc.md §2.3, §2.4).
 #pragma once
 
 #include <mujoco/mujoco.h>

@@ -1,4 +1,4 @@
-// Task rewards (shared/notes/metra-dmc-facts.md §2.2-§2.4; flip from HILP's custom cheetah).
+// Task rewards (docs/facts/metra-dmc.md §2.2-§2.4, §3; flip from HILP's custom cheetah).
 #include "envs/rewards.h"
 
 #include <cmath>

@@ -10,7 +10,7 @@ namespace dodont::envs {
 
 // dm_control rewards.tolerance(x, bounds=(lo, hi), margin, sigmoid='linear', value_at_margin):
 // 1 inside [lo, hi]; outside, 1 - d * (1 - value_at_margin) with d = distance / margin, floored at
-// 0; with margin 0, simply 0 outside. (facts §2.2)
+// 0; with margin 0, simply 0 outside. (docs/facts/metra-dmc.md §2.2)
 double tolerance_linear(double x, double lo, double hi, double margin, double value_at_margin);
 
 // DMC quadruped _upright_reward: tolerance(torso_zz, (1, inf), margin 2, 0, linear) = (1 + zz) / 2.

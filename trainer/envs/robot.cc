@@ -1,4 +1,4 @@
-// The robot table: rates and sizes from shared/notes/metra-dmc-facts.md (§1.6, §2.1, §2.3, §2.4).
+// The robot table: rates and sizes from docs/facts/metra-dmc.md (§1.6, §2.1, §2.3, §2.4).
 #include "envs/robot.h"
 
 #include <array>

@@ -18,7 +18,7 @@
 namespace dodont::instruction {
 
 struct StateScorerConfig {
-  std::vector<int> hidden = {256, 256};  // as the policy / phi MLPs (metra-dmc-facts.md §1.5)
+  std::vector<int> hidden = {256, 256};  // as the policy / phi MLPs (docs/facts/metra-dmc.md §1.5)
   double lr = 1e-3;
   int batch = 256;
   int epochs = 30;

@@ -1,6 +1,6 @@
 // DoDont's instruction network p̂ψ(s, s'): 4 conv + 3 fully connected layers on two stacked 64 x 64
 // RGB frames, output bounded by tanh and mapped to [0, 1] (Kim et al. 2024, §4 and App. D;
-// shared/notes/metra-dmc-facts.md §5), and its float checkpoint as graph `instruction`.
+// docs/facts/metra-dmc.md §5), and its float checkpoint as graph `instruction`.
 #pragma once
 
 #include <optional>

@@ -1,13 +1,14 @@
 // METRA (Park et al., ICLR 2024) as released: the temporal-distance representation phi, its dual
 // variable, the intrinsic reward, and one full gradient step with SAC
-// (shared/notes/metra-dmc-facts.md §1.3, §1.4).
+// (docs/facts/metra-dmc.md §1.3, §1.4).
 //
 //   pen    = min(eps, c - (1/D) sum_d (phi_d(s') - phi_d(s))^2)      c = 1 (METRA), p^2 (bound p)
 //   J_phi  = mean[(phi(s') - phi(s))^T z + stopgrad(lambda) pen],    L_phi = -J_phi
 //   L_lam  = log lambda * mean[stopgrad(pen)],  lambda = exp(log lambda), lambda_0 = 30
 //   r      = (phi(s') - phi(s))^T z, recomputed per minibatch with the updated phi
 //
-// The mean over dims (not the paper's norm) is the released code's constraint (notes §0.1).
+// The mean over dims (not the paper's norm) is the released code's constraint
+// (docs/facts/metra-dmc.md §0.1).
 #pragma once
 
 #include <cstdint>
@@ -54,7 +55,7 @@ class Metra {
   // SAC on concat(obs, z) with the given reward.
   sac::SacStats update_sac(const Minibatch& batch, const nn::ConstRef& reward, nn::Rng& rng);
 
-  // Plain METRA gradient step: phi, lambda, recompute rewards, SAC (notes §1.3 order).
+  // Plain METRA gradient step: phi, lambda, recompute rewards, SAC (docs/facts/metra-dmc.md §1.3).
   MetraStats update(const Minibatch& batch, nn::Rng& rng);
 
   // The same step with the reward shaped by shape(nn::View reward [1, B]) after the recompute,

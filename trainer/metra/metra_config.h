@@ -1,4 +1,4 @@
-// METRA's hyperparameters in one place, with their sources (shared/notes/metra-dmc-facts.md §1,
+// METRA's hyperparameters in one place, with their sources (docs/facts/metra-dmc.md §1,
 // DoDont Table 2 for state-based DMC). The SAC part is sac::SacConfig.
 #pragma once
 

@@ -1,6 +1,6 @@
 // METRA's replay buffer: a FIFO ring of transitions (obs, action, next obs, skill, done, and the
 // DoDont instruction score computed at collection), sampled uniformly with replacement
-// (garagei/replay_buffer/path_buffer_ex.py; shared/notes/metra-dmc-facts.md §1.5).
+// (garagei/replay_buffer/path_buffer_ex.py; docs/facts/metra-dmc.md §1.5).
 #pragma once
 
 #include <cstdint>

@@ -17,7 +17,7 @@
 
 namespace dodont::nn {
 
-// PyTorch's defaults; METRA uses lr = 1e-4 for every optimiser (metra-dmc-facts.md §1.5).
+// PyTorch's defaults; METRA uses lr = 1e-4 for every optimiser (docs/facts/metra-dmc.md §1.5).
 struct AdamConfig {
   double lr = 1e-3;
   double beta1 = 0.9;

@@ -1,6 +1,6 @@
 // Weight initialisers of PyTorch's torch.nn.init, drawn from the library's own PRNG.
 //
-// METRA (shared/notes/metra-dmc-facts.md §1.5): policy trunk and phi use xavier_uniform with zero
+// METRA (docs/facts/metra-dmc.md §1.5): policy trunk and phi use xavier_uniform with zero
 // bias, the critics xavier_normal with zero bias, the policy heads xavier_normal with gain 0.1.
 // PyTorch's default nn.Linear / nn.Conv2d init (what METRA's CNN encoder gets) is
 // pytorch_default_init. Weights are drawn in row-major order, then the bias.

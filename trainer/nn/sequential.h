@@ -66,7 +66,7 @@ struct MlpSpec {
   Index out = 0;
   Act hidden_act = Act::kRelu;
   Act out_act = Act::kNone;
-  Init init = Init::kXavierUniform;  // METRA's phi and policy trunk (metra-dmc-facts.md §1.5)
+  Init init = Init::kXavierUniform;  // METRA's phi and policy trunk (docs/facts/metra-dmc.md §1.5)
   float out_gain = 1.0f;             // gain of the last layer's Xavier init (policy heads: 0.1)
 };
 // Builds and initialises the MLP; the same seed gives the same bytes.

@@ -60,7 +60,8 @@ Renderer::Renderer(const mjModel* m, const RenderConfig& config)
     camera_.fixedcamid = id;
   }
 
-  // EGL on Mesa's surfaceless platform: no X, no /dev/dri needed (notes §2).
+  // EGL on Mesa's surfaceless platform: no X, no /dev/dri needed
+  // (docs/facts/mujoco-rendering.md §2.2).
   auto get_platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
       eglGetProcAddress("eglGetPlatformDisplayEXT"));
   if (get_platform_display == nullptr) {

@@ -3,8 +3,7 @@
 //
 // Why EGL and only EGL: MuJoCo 2.2.2's bundled glad loader takes every GL entry point from the
 // first of eglGetProcAddress / OSMesaGetProcAddress it finds in the process, so anything linking
-// this library must not also link OSMesa's loader first (shared/notes/mujoco-rendering-opencv.md
-// §2).
+// this library must not also link OSMesa's loader first (docs/facts/mujoco-rendering.md §2.1).
 #pragma once
 
 #include <mujoco/mujoco.h>
@@ -53,7 +52,8 @@ struct RenderConfig {
 
 // One EGL context, MuJoCo scene and render context for one model. Not thread-safe: one Renderer
 // per thread; the model must outlive it. Shadows, reflections and MSAA are off (5-20x faster on
-// llvmpipe, notes §2); the look is the same for every frame, which is all the network needs.
+// llvmpipe, docs/facts/mujoco-rendering.md §2.3); the look is the same for every frame, which is
+// all the network needs.
 class Renderer {
  public:
   // Creates the EGL surfaceless context and the MuJoCo render context (0.1-0.6 s). Throws

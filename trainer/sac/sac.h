@@ -1,5 +1,5 @@
 // Soft actor-critic as METRA runs it: tanh-Gaussian policy, twin critics with Polyak-averaged
-// targets, learned temperature, done = 1 on the last step (shared/notes/metra-dmc-facts.md §1.5).
+// targets, learned temperature, done = 1 on the last step (docs/facts/metra-dmc.md §1.5).
 //
 // Shapes: every batch is column-major [features, batch]. "obs" here is the policy input, i.e.
 // METRA's concat(observation, skill). Buffers are sized on the first update and reused, so

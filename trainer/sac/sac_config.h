@@ -1,5 +1,5 @@
-// SAC's hyperparameters as METRA uses them, in one place (source: shared/notes/metra-dmc-facts.md
-// §1.5, METRA's tests/main.py and iod/sac_utils.py).
+// SAC's hyperparameters as METRA uses them, in one place (source: docs/facts/metra-dmc.md §1.5,
+// METRA's tests/main.py and iod/sac_utils.py).
 #pragma once
 
 namespace dodont::sac {

@@ -77,7 +77,8 @@ TEST(RobotModel, CheetahHasDmcDimensionsMassesAndRates) {
   EXPECT_DOUBLE_EQ(m->opt.timestep, 0.01);
   EXPECT_DOUBLE_EQ(model->spec().physics_timestep * model->spec().control_substeps, 0.01);
   EXPECT_DOUBLE_EQ(model->spec().env_step_seconds(), 0.02);
-  // settotalmass 14 and the DMC per-body masses compiled by MuJoCo 2.2.2 (facts §2.3).
+  // settotalmass 14 and the DMC per-body masses compiled by MuJoCo 2.2.2
+  // (docs/facts/metra-dmc.md §2.3).
   EXPECT_NEAR(total_mass(m), 14.0, 1e-9);
   const std::pair<const char*, double> masses[] = {
       {"torso", 6.2502},  {"bthigh", 1.5435}, {"bshin", 1.5874}, {"bfoot", 1.0954},
@@ -96,7 +97,8 @@ TEST(RobotModel, CheetahJointTableMatchesDmc) {
     JointKind kind;
     double lo_deg, hi_deg, stiffness, damping;
   };
-  // DMC cheetah joint table (facts §2.3); root joints unlimited with no stiffness or damping.
+  // DMC cheetah joint table (docs/facts/metra-dmc.md §2.3); root joints unlimited with no stiffness
+  // or damping.
   const Row expected[] = {{"rootx", JointKind::kSlide, 0, 0, 0, 0},
                           {"rootz", JointKind::kSlide, 0, 0, 0, 0},
                           {"rooty", JointKind::kHinge, 0, 0, 0, 0},
@@ -149,7 +151,8 @@ TEST(RobotModel, QuadrupedHasDmcDimensionsMassesAndRates) {
   EXPECT_DOUBLE_EQ(model->spec().env_step_seconds(), 0.04);
   EXPECT_NEAR(total_mass(m), 107.118, 1e-3);
   EXPECT_NEAR(m->body_mass[mj_name2id(m, mjOBJ_BODY, "torso")], 67.858, 1e-3);
-  // 36 sensor values: accel, gyro, velocimeter (3 each), 4 forces, 4 torques, COM (facts §2.4).
+  // 36 sensor values: accel, gyro, velocimeter (3 each), 4 forces, 4 torques, COM
+  // (docs/facts/metra-dmc.md §2.4).
   EXPECT_EQ(m->nsensordata, 36);
   EXPECT_EQ(m->ntendon, 12);
   EXPECT_EQ(m->neq, 4);

@@ -1,6 +1,6 @@
 // Training-speed benchmark of trainer/nn: forward + backward + Adam of a 3-layer MLP, and a step
 // with the network passes of one METRA + SAC gradient step, at widths 256 and 1024, batch 256,
-// on 1 and 2 threads. Compare with the PyTorch figures in shared/notes/performance-facts.md
+// on 1 and 2 threads. Compare with the PyTorch figures in docs/facts/performance.md §2
 // (METRA + SAC, cheetah sizes, batch 256: 68 / 7.5 steps/s at width 256 / 1024 on one thread with
 // AVX-512 OpenBLAS; 81 / 13 on two).
 //
@@ -23,7 +23,7 @@ using nn::Matrix;
 
 namespace {
 
-// Cheetah sizes (metra-dmc-facts.md §1.6, §1.2): 18-D state obs, 6-D action, 4-D skill.
+// Cheetah sizes (docs/facts/metra-dmc.md §1.6, §1.2): 18-D state obs, 6-D action, 4-D skill.
 constexpr Index kObs = 18, kAct = 6, kSkill = 4, kBatch = 256;
 
 Matrix random_matrix(Index rows, Index cols, nn::Rng& rng) {
@@ -83,7 +83,7 @@ struct MlpStep {
   }
 };
 
-// The network passes of one METRA + SAC gradient step in METRA's order (metra-dmc-facts.md §1.3):
+// The network passes of one METRA + SAC gradient step in order (docs/facts/metra-dmc.md §1.3):
 // phi update on (s, s') as one 2B batch, reward recompute, critic update (target action from pi,
 // two target critics, two critics), policy update (pi, both critics back to the action), Polyak.
 // Losses are replaced by fixed upstream gradients and the Gaussian head by a copy: the elementwise
