@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # no_outside_refs.sh SRC_DIR: the repository explains itself.
-#  1. No tracked file (except .ci/) points at notes a user never has: the team's shared/ folder or
-#     the names of its notes whose facts now live in docs/facts/.
+#  1. No tracked file (except .ci/) points at notes a user never has: the team's shared/ folder,
+#     the names of its notes (their facts live in docs/facts/), or absolute /work/ paths.
 #  2. Every citation of a page under docs/ names a tracked page, and its section numbers
 #     (`§N`, `§N, §M`, `(§N, §M)`, `§N-§M`, `§N and §M`, also on the next comment line) are
 #     sections that page has: headings that start with a number, `## 2 Title`, `### 2.3 Title`.
@@ -28,8 +28,8 @@ printf '%s\0' "${checked[@]}" | perl -e '
   use strict;
   use warnings;
   my $sec = "\xc2\xa7";
-  my @outside = ("shared/notes", "shared/design", "../shared", "metra-dmc-facts.md",
-                 "mujoco-rendering-opencv", "performance-facts.md");
+  my @outside = ("shared/notes", "shared/design", "../shared", "`shared`", "/work/", "-facts.md",
+                 "mujoco-rendering-opencv", "socketcan-in-qemu");
   local $/ = "\0";
   my @files = map { chomp; $_ } <STDIN>;
   my (%text, %page, %have);

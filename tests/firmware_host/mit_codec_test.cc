@@ -22,7 +22,7 @@ Bytes pack(const Ranges& r, const Command& c) {
 const Ranges kV65{12.5f, 65.0f, 500.0f, 5.0f, 18.0f};  // bgkatz HEAD defaults
 const Ranges kV45{12.5f, 45.0f, 500.0f, 5.0f, 18.0f};  // mbed / SPIne
 
-// Test vectors from can-protocol-facts.md 1.5 (float32, math_ops.c formula).
+// Test vectors from docs/facts/can-protocol.md §1.5 (float32, math_ops.c formula).
 TEST(MitCodec, ZeroCommandGoldenBytes) {
   EXPECT_EQ(pack(kV65, {}), (Bytes{0x7F, 0xFF, 0x7F, 0xF0, 0x00, 0x00, 0x07, 0xFF}));
 }
