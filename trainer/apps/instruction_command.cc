@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <stdexcept>
+#include <tuple>
 
 #include "apps/commands.h"
 #include "dodont/model_writer.h"
@@ -35,7 +36,7 @@ void write_checkpoint(ModelWriter& w, const std::string& out) {
 }
 
 struct InstructionArgs {
-  std::vector<std::string> dos, donts;
+  std::vector<std::string> dos, donts, val_dos, val_donts;
   std::string out, metrics, env;
   instruction::InstructionConfig config;
 };
@@ -64,11 +65,20 @@ void run_instruction(const InstructionArgs& a) {
   size_t counts[2] = {0, 0}, without_camera = 0;
   std::optional<instruction::CameraRecord> camera = declared;
   std::string camera_source = "--env " + a.env;
+  // Separately rendered validation videos (--val-do / --val-dont): every given Do and Don't
+  // video trains, as the paper's four of each do; otherwise whole videos are held out.
+  const bool separate_validation = !a.val_dos.empty() || !a.val_donts.empty();
+  if (separate_validation && (a.val_dos.empty() || a.val_donts.empty()))
+    fail("--val-do and --val-dont: give both (held-out videos of each class)");
+  std::vector<size_t> validation_videos;
   try {
-    for (const auto& [inputs, label] : {std::pair{&a.dos, 1.0f}, std::pair{&a.donts, 0.0f}}) {
+    for (const auto& [inputs, label, held_out] :
+         {std::tuple{&a.dos, 1.0f, false}, std::tuple{&a.donts, 0.0f, false},
+          std::tuple{&a.val_dos, 1.0f, true}, std::tuple{&a.val_donts, 0.0f, true}}) {
       for (const auto& path : video::expand_video_paths(*inputs)) {
+        if (held_out) validation_videos.push_back(data.videos());
         data.add(video::read_video(path, c.height, c.width), label);
-        ++counts[label > 0.5f];
+        if (!held_out) ++counts[label > 0.5f];
         const std::optional<instruction::CameraRecord> r = instruction::read_camera_sidecar(path);
         if (!r) {
           ++without_camera;
@@ -103,7 +113,13 @@ void run_instruction(const InstructionArgs& a) {
                  "instruction: the videos have no .camera.json and no --env was given: the "
                  "checkpoint records no camera and cannot score rendered transitions\n");
   }
-  const video::VideoSplit split = video::split_by_video(data, c.val_fraction, c.seed);
+  video::VideoSplit split;
+  if (separate_validation) {
+    split.validation = validation_videos;
+    for (size_t i = 0; i < validation_videos.front(); ++i) split.train.push_back(i);
+  } else {
+    split = video::split_by_video(data, c.val_fraction, c.seed);
+  }
   std::fprintf(stderr,
                "instruction: %zu Do and %zu Don't videos, %zu train / %zu held-out videos; "
                "batch %d, lr %g, %d epochs of >= %d pairs, %d thread(s)\n",
@@ -281,9 +297,18 @@ void register_instruction_command(CLI::App& app) {
   cmd->add_option("--shift", c.shift_pad, "random shift in pixels")
       ->capture_default_str()
       ->check(CLI::Range(0, 16));
-  cmd->add_option("--val-fraction", c.val_fraction, "share of each class's videos held out")
+  CLI::Option* val_do = cmd->add_option(
+      "--val-do", args->val_dos,
+      "held-out Do videos for validation only (with --val-dont: every --do and --dont video "
+      "trains)");
+  CLI::Option* val_dont =
+      cmd->add_option("--val-dont", args->val_donts, "held-out Don't videos for validation only");
+  cmd->add_option("--val-fraction", c.val_fraction,
+                  "share of each class's videos held out (without --val-do/--val-dont)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 0.9));
+      ->check(CLI::Range(0.0, 0.9))
+      ->excludes(val_do)
+      ->excludes(val_dont);
   cmd->add_option("--seed", c.seed)->capture_default_str();
   cmd->add_option("--threads", c.threads)->capture_default_str()->check(CLI::Range(1, 2));
   cmd->callback([args] { run_instruction(*args); });

@@ -98,6 +98,18 @@ expect "$tmp/missing.ddnt" distill --instruction "$tmp/missing.ddnt" --env point
   --val-fraction 0 --out "$tmp/ok.ddnt" 2>"$tmp/stderr" ||
   { echo "FAIL: instruction on good videos:"; cat "$tmp/stderr"; fail=1; }
 [ -s "$tmp/ok.ddnt" ] || { echo "FAIL: instruction wrote no checkpoint"; fail=1; }
+# Separately rendered validation videos: every given video trains, the others only validate.
+"$render" --env point_mass --controller move-right --max-steps 8 --seed 7 --out "$tmp/val_do" \
+  2>/dev/null && "$render" --env point_mass --controller move-left --max-steps 8 --seed 7 \
+  --out "$tmp/val_dont" 2>/dev/null || { echo "FAIL: dodont-render (validation videos)"; exit 1; }
+"$train" instruction --do "$do_video" --dont "$dont_video" --val-do "$tmp/val_do" \
+  --val-dont "$tmp/val_dont" --epochs 1 --epoch-pairs 0 --batch 16 --out "$tmp/val.ddnt" \
+  2>"$tmp/stderr" || { echo "FAIL: instruction with --val-do/--val-dont:"; cat "$tmp/stderr"; fail=1; }
+grep -q "1 Do and 1 Don't videos, 2 train / 2 held-out videos" "$tmp/stderr" ||
+  { echo "FAIL: --val-do/--val-dont did not train on both given videos:"; cat "$tmp/stderr"; fail=1; }
+expect "--val-dont" instruction --do "$do_video" --dont "$dont_video" --val-do "$tmp/val_do" $out
+expect "--val-fraction" instruction --do "$do_video" --dont "$dont_video" --val-do "$tmp/val_do" \
+  --val-dont "$tmp/val_dont" --val-fraction 0.5 $out
 expect "$tmp/short.csv" distill --instruction "$tmp/ok.ddnt" --env point_mass \
   --data "$tmp/short.csv" $out
 "$train" distill --instruction "$tmp/ok.ddnt" --env point_mass --epochs 1 \
