@@ -85,7 +85,9 @@ void register_eval_command(CLI::App& app) {
   cmd->add_option("--goals", args->goals, "goals for zero-shot goal reaching (48; 0: skip)");
   cmd->add_option("--seed", args->seed, "skill / reset / goal seed (0)");
   cmd->add_option("--out,--plots", args->out,
-                  "directory for paths.csv, paths.png, coverage.png (from the run's metrics) and "
+                  "directory for paths.csv, paths.png, skills.csv (each skill's returns and z), "
+                  "skills.json (the best skill of each task, for dodont-export --skills), "
+                  "coverage.png (from the run's metrics) and "
                   "videos");
   cmd->add_option("--metrics", args->metrics,
                   "metrics.jsonl for coverage.png (default: beside the checkpoint)");
@@ -171,6 +173,10 @@ void register_eval_command(CLI::App& app) {
       fs::create_directories(args->out);
       dodont::write_paths_csv(args->out + "/paths.csv", r);
       dodont::write_paths_png(args->out + "/paths.png", r, hazard);
+      if (!r.skills.empty()) {
+        dodont::write_skills_csv(args->out + "/skills.csv", r);
+        dodont::write_best_skills_json(args->out + "/skills.json", r);
+      }
       std::string metrics = args->metrics;
       if (metrics.empty() && args->checkpoint.rfind(prefix, 0) != 0) {
         const fs::path beside = fs::path(args->checkpoint).parent_path() / "metrics.jsonl";

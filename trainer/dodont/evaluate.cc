@@ -48,8 +48,11 @@ EvalResult rollouts(Robot robot, int trajectories, uint64_t seed, ActFn&& act) {
     TaskResult tr;
     tr.name = envs::task_name(tasks[t]);
     for (double v : returns[t]) tr.mean_return += v / trajectories;
-    tr.best_return = *std::max_element(returns[t].begin(), returns[t].end());
-    r.tasks.push_back(tr);
+    const auto best = std::max_element(returns[t].begin(), returns[t].end());
+    tr.best_return = *best;
+    tr.best_trajectory = static_cast<int>(best - returns[t].begin());
+    tr.returns = std::move(returns[t]);
+    r.tasks.push_back(std::move(tr));
   }
   return r;
 }
@@ -157,6 +160,42 @@ void write_paths_csv(const std::string& path, const EvalResult& r) {
       out << i << ',' << t << ',' << r.paths[i][t].x << ',' << r.paths[i][t].y << '\n';
     }
   }
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+void write_skills_csv(const std::string& path, const EvalResult& r) {
+  if (r.skills.size() != r.paths.size())
+    throw std::runtime_error(path + ": the evaluation has no skills (not a skill policy)");
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot open for writing");
+  out << "trajectory,reset_seed";
+  for (const TaskResult& t : r.tasks) out << ',' << t.name << "_return";
+  for (size_t k = 0; k < (r.skills.empty() ? 0 : r.skills[0].size()); ++k) out << ",z" << k;
+  out << '\n';
+  out.precision(9);  // z round-trips through float
+  for (size_t i = 0; i < r.skills.size(); ++i) {
+    out << i << ',' << r.reset_seeds[i];
+    for (const TaskResult& t : r.tasks) out << ',' << t.returns[i];
+    for (float z : r.skills[i]) out << ',' << z;
+    out << '\n';
+  }
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+void write_best_skills_json(const std::string& path, const EvalResult& r) {
+  if (r.skills.size() != r.paths.size())
+    throw std::runtime_error(path + ": the evaluation has no skills (not a skill policy)");
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot open for writing");
+  out.precision(9);
+  out << "{";
+  for (size_t t = 0; t < r.tasks.size(); ++t) {
+    out << (t ? ",\n " : "") << '"' << r.tasks[t].name << "\": [";
+    const auto& z = r.skills[static_cast<size_t>(r.tasks[t].best_trajectory)];
+    for (size_t k = 0; k < z.size(); ++k) out << (k ? ", " : "") << z[k];
+    out << "]";
+  }
+  out << "}\n";
   if (!out) throw std::runtime_error(path + ": write failed");
 }
 

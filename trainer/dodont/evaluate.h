@@ -18,8 +18,10 @@ enum class HazardSide { kNone, kLeft, kRight };  // which half-plane (x < 0 or x
 
 struct TaskResult {
   std::string name;
-  double mean_return = 0;  // mean over the trajectories
-  double best_return = 0;  // the best skill's return (picking z for the task)
+  double mean_return = 0;       // mean over the trajectories
+  double best_return = 0;       // the best skill's return (picking z for the task)
+  int best_trajectory = 0;      // which trajectory (and so which skill) got best_return
+  std::vector<double> returns;  // per trajectory
 };
 
 struct EvalResult {
@@ -57,6 +59,11 @@ EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int t
 
 // Writes "trajectory,step,x,y" rows (PNG plots: dodont/plots.h).
 void write_paths_csv(const std::string& path, const EvalResult& r);
+// Per trajectory (skill policies): its reset seed, every task's return and its skill z, as CSV;
+// and the best skill of each task as dodont-export's named-skills JSON ({"run": [z...], ...}), so
+// the skills eval found can be deployed by name.
+void write_skills_csv(const std::string& path, const EvalResult& r);
+void write_best_skills_json(const std::string& path, const EvalResult& r);
 // One JSON object with the figures (no paths).
 std::string to_json(const EvalResult& r);
 

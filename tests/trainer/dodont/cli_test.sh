@@ -60,4 +60,9 @@ grep -q '"goal_reaching":{"goals":4' "$tmp/j" && grep -q '"controller":{"goals":
 for f in paths.png coverage.png skill_00.mkv; do
   [ -s "$tmp/plots/$f" ] || { echo "FAIL: eval wrote no $f"; fail=1; }
 done
+# Each evaluated skill's returns and z, and the best skill per task as named skills to export.
+[ "$(wc -l <"$tmp/plots/skills.csv")" -eq 5 ] && head -n 1 "$tmp/plots/skills.csv" | grep -q '^trajectory,reset_seed,reach_return,move_right_return,z0,z1,z2,z3$' ||
+  { echo "FAIL: eval skills.csv"; cat "$tmp/plots/skills.csv"; fail=1; }
+grep -q '^{"reach": \[' "$tmp/plots/skills.json" && grep -q '"move_right": \[' "$tmp/plots/skills.json" ||
+  { echo "FAIL: eval skills.json"; cat "$tmp/plots/skills.json"; fail=1; }
 exit $fail

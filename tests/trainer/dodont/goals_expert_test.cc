@@ -2,9 +2,11 @@
 // the evaluation plots, on the point mass.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "dodont/checkpoint_io.h"
@@ -303,6 +305,19 @@ TEST(Plots, PathsAndCurveAreReadablePngs) {
   nn::Sequential policy = push_along_z();
   const EvalResult r = evaluate_policy(Robot::kPointMass, policy, 2, HazardSide::kLeft, 8, 0);
   ASSERT_EQ(r.skills.size(), 8u);
+  // Each task keeps every trajectory's return, and its best one names the skill to deploy.
+  for (const TaskResult& t : r.tasks) {
+    ASSERT_EQ(t.returns.size(), 8u) << t.name;
+    EXPECT_EQ(t.returns[static_cast<size_t>(t.best_trajectory)], t.best_return) << t.name;
+    EXPECT_EQ(*std::max_element(t.returns.begin(), t.returns.end()), t.best_return) << t.name;
+  }
+  write_best_skills_json((dir / "skills.json").string(), r);
+  const nlohmann::json best = nlohmann::json::parse(std::ifstream(dir / "skills.json"));
+  ASSERT_EQ(best.size(), r.tasks.size());
+  for (const TaskResult& t : r.tasks)
+    EXPECT_EQ(best.at(t.name).get<std::vector<float>>(),
+              r.skills[static_cast<size_t>(t.best_trajectory)])
+        << t.name;
   write_paths_png((dir / "paths.png").string(), r, HazardSide::kLeft);
   const cv::Mat img = cv::imread((dir / "paths.png").string());
   ASSERT_FALSE(img.empty());
