@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# cheetah_run.sh: the cheetah run experiment (DoDont paper §5.3.1, Fig. 4 left): METRA against
+# DoDont at the same budget, every seed, two runs at a time (one per core). Resumable: each stage
+# is skipped when its output exists, and a killed skill run resumes from its checkpoint.
+#
+#   tools/repro/cheetah_run.sh [OUT]        (default out/repro/cheetah_run)
+#
+# Environment: SEEDS (default "0 1 2"), METHODS ("metra dodont"), EPOCHS (1000), WIDTH (256),
+# JOBS (2), BIN (build/bin). Two instances may share OUT when their METHODS differ (METRA needs no
+# videos, so METHODS=metra and METHODS=dodont with JOBS=1 each keep both cores busy from the start).
+# Do = a run-forward task expert trained here (SAC on the DMC run reward), Don't = uniform random
+# actions, 16 videos each; the pixel instruction network is distilled into a state scorer on the
+# same trajectories, which DoDont uses at collection time (trainer/dodont/DESIGN.md says why).
+set -euo pipefail
+src=$(cd "$(dirname "$0")/../.." && pwd)
+out=${1:-$src/out/repro/cheetah_run}
+bin=${BIN:-$src/build/bin}
+seeds=${SEEDS:-0 1 2}
+methods=${METHODS:-metra dodont}
+epochs=${EPOCHS:-1000}
+width=${WIDTH:-256}
+jobs=${JOBS:-2}
+mkdir -p "$out"
+log() { echo "[$(date +%H:%M:%S)] cheetah_run: $*"; }
+
+# 1. The Do's: a run-forward expert (87 s alone on a core), then its videos and random Don'ts.
+needs_scorer=""  # only DoDont runs need the videos and the scorer
+case " $methods " in *" dodont "*) needs_scorer=1 ;; esac
+if [ -n "$needs_scorer" ] && [ ! -f "$out/expert/checkpoint.dodont" ]; then
+  log "expert (SAC on cheetah run, 50000 steps)"
+  "$bin/dodont-train" expert --env cheetah --task run --steps 50000 --width 128 --quiet \
+    --out "$out/expert"
+fi
+if [ -n "$needs_scorer" ] && [ ! -d "$out/videos/do" ]; then
+  log "videos: 16 Do (expert), 16 Don't (random)"
+  "$bin/dodont-render" --env cheetah --task-expert "$out/expert/checkpoint.dodont" --episodes 16 \
+    --seed 100 --out "$out/videos/do.tmp" >/dev/null
+  "$bin/dodont-render" --env cheetah --random --episodes 16 --seed 200 \
+    --out "$out/videos/dont.tmp" >/dev/null
+  mv "$out/videos/dont.tmp" "$out/videos/dont" && mv "$out/videos/do.tmp" "$out/videos/do"
+fi
+# 2. The instruction network on the videos, then the state scorer distilled from its soft p_hat.
+if [ -n "$needs_scorer" ] && [ ! -f "$out/instruction.dodont" ]; then
+  log "instruction network (20 epochs)"
+  "$bin/dodont-train" instruction --env cheetah --do "$out/videos/do" --dont "$out/videos/dont" \
+    --epochs 20 --metrics "$out/instruction.jsonl" --out "$out/instruction.dodont" \
+    > "$out/instruction.log"
+  tail -n 3 "$out/instruction.log"
+fi
+if [ -n "$needs_scorer" ] && [ ! -f "$out/scorer.dodont" ]; then
+  log "distil the state scorer"
+  "$bin/dodont-train" distill --instruction "$out/instruction.dodont" --env cheetah \
+    --data "$out/videos/do" "$out/videos/dont" --out "$out/scorer.dodont" > "$out/distill.log"
+  tail -n 2 "$out/distill.log"
+fi
+
+# 3. Skill runs: METRA and DoDont per seed, JOBS at a time; then eval of each.
+run_one() {  # method seed
+  local method=$1 seed=$2 dir="$out/$1_s$2"
+  local extra=()
+  [ "$method" = dodont ] && extra=(--instruction "$out/scorer.dodont")
+  if [ ! -f "$dir/done" ]; then
+    local resume=()
+    [ -f "$dir/checkpoint.dodont" ] && resume=(--resume)
+    "$bin/dodont-train" skills --env cheetah --width "$width" --epochs "$epochs" --seed "$seed" \
+      "${extra[@]}" "${resume[@]}" --quiet --out "$dir" > "$dir.log" 2>&1
+    touch "$dir/done"
+  fi
+  if [ ! -s "$dir/eval.json" ]; then
+    "$bin/dodont-train" eval "$dir/checkpoint.dodont" --hazard-side left --goals 48 \
+      --out "$dir/eval" > "$dir/eval.json.tmp" 2> "$dir/eval.log"
+    mv "$dir/eval.json.tmp" "$dir/eval.json"
+  fi
+  mkdir -p "$out/results" && cp "$dir/eval.json" "$out/results/$1_s$2.json"
+  echo "[$(date +%H:%M:%S)] cheetah_run: $method seed $seed done"
+}
+export -f run_one
+export out bin epochs width
+for s in $seeds; do for m in $methods; do printf '%s %s\n' "$m" "$s"; done; done |
+  xargs -P "$jobs" -L 1 bash -c 'run_one "$0" "$1"'
+log "all runs done: $out"
+"$src/tools/repro/report.py" "$out/results" --md "$out/results/table.md"
