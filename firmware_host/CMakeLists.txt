@@ -9,6 +9,7 @@ add_library(dodont_host STATIC
   can/inproc_bus.cc
   can/candump_log.cc
   protocol/mit/codec.cc
+  protocol/body_state/codec.cc
   profile/profile.cc
   bridge/bridge.cc
   bridge/setpoint_line.cc)

@@ -1,6 +1,7 @@
 // Robot profile parsing (nlohmann::json, configure time only) and validation.
 #include "profile/profile.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -82,6 +83,204 @@ std::string fmt(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%g", v);
   return b;
+}
+
+const std::set<std::string>& body_units() {
+  static const std::set<std::string> units = {"m", "rad", "m/s", "rad/s",    "m/s^2",
+                                              "1", "N",   "N m", "asinh(N)", "asinh(N m)"};
+  return units;
+}
+
+void parse_body_state(const json& b, const std::string& source, BodyStateNode* out) {
+  const std::string w = source + ": body_state";
+  if (!b.is_object()) fail(w, "must be an object");
+  reject_unknown_keys(b,
+                      {"comment", "bus", "transport", "base_id", "extended_id", "data_id",
+                       "rate_hz", "timeout_us", "max_delta_counter", "sim_latency_us", "fields"},
+                      w);
+  BodyStateNode n;
+  n.present = true;
+  n.bus = static_cast<int>(integer(b, "bus", w));
+  const json& t = field(b, "transport", w);
+  if (!t.is_string() || (t != "classic" && t != "fd")) {
+    fail(w, "'transport' must be \"classic\" or \"fd\"");
+  }
+  n.layout.transport = t == "fd" ? body_state::Transport::kFd : body_state::Transport::kClassic;
+  const int64_t base = integer(b, "base_id", w);
+  if (b.contains("extended_id")) {
+    if (!b.at("extended_id").is_boolean()) fail(w, "'extended_id' must be true or false");
+    n.layout.extended = b.at("extended_id").get<bool>();
+  }
+  const int64_t id_max = n.layout.extended ? can::kEffMask : can::kSffMask;
+  if (base < 0 || base > id_max) {
+    fail(w, "base_id " + std::to_string(base) + " outside 0.." + std::to_string(id_max));
+  }
+  n.layout.base_id = static_cast<uint32_t>(base);
+  const int64_t did = integer(b, "data_id", w);
+  if (did < 0 || did > 0xFFFF) fail(w, "data_id " + std::to_string(did) + " outside 0..65535");
+  n.layout.data_id = static_cast<uint16_t>(did);
+  const int64_t rate = integer(b, "rate_hz", w);
+  if (rate < 1 || rate > 10000) fail(w, "rate_hz " + std::to_string(rate) + " outside 1..10000");
+  n.rate_hz = static_cast<int>(rate);
+  n.timeout_ns = us_or(b, "timeout_us", 0, w);
+  if (n.timeout_ns == 0) fail(w, "missing 'timeout_us'");
+  if (b.contains("max_delta_counter")) {
+    const int64_t d = integer(b, "max_delta_counter", w);
+    if (d < 1 || d > 7) fail(w, "max_delta_counter " + std::to_string(d) + " outside 1..7");
+    n.max_delta_counter = static_cast<int>(d);
+  }
+  if (b.contains("sim_latency_us")) {
+    const int64_t l = integer(b, "sim_latency_us", w);
+    if (l < 0 || l > 1000000) fail(w, "sim_latency_us outside 0..1000000");
+    n.sim_latency_ns = l * 1000;
+  }
+  const json& fields = field(b, "fields", w);
+  if (!fields.is_array() || fields.empty()) fail(w, "'fields' must be a non-empty array");
+  int count = 0;
+  for (size_t i = 0; i < fields.size(); ++i) {
+    const json& f = fields[i];
+    std::string fw = w + ": fields[" + std::to_string(i) + "]";
+    if (!f.is_object()) fail(fw, "must be an object");
+    const json& name = field(f, "name", fw);
+    if (!name.is_string() || name.get<std::string>().empty()) {
+      fail(fw, "'name' must be an observation element name");
+    }
+    const std::string base_name = name.get<std::string>();
+    fw += " '" + base_name + "'";
+    reject_unknown_keys(
+        f, {"name", "components", "unit", "range", "sim_noise_std", "sim_bias", "comment"}, fw);
+    int64_t components = 0;  // 0: a scalar element named `name`; k: name:0 .. name:k-1
+    if (f.contains("components")) {
+      components = integer(f, "components", fw);
+      if (components < 1 || components > body_state::kMaxFields) {
+        fail(fw, "components must be 1.." + std::to_string(body_state::kMaxFields));
+      }
+    }
+    const json& unit = field(f, "unit", fw);
+    if (!unit.is_string() || !body_units().count(unit.get<std::string>())) {
+      std::string list;
+      for (const auto& u : body_units()) list += (list.empty() ? "" : ", ") + u;
+      fail(fw, "'unit' must be one of " + list);
+    }
+    const double range = number(f, "range", fw);
+    if (!(range > 0) || range > 1e6) fail(fw, "range must be in (0, 1e6]");
+    const double noise = number_or(f, "sim_noise_std", 0.0, fw);
+    if (noise < 0) fail(fw, "sim_noise_std must be >= 0");
+    const double bias = number_or(f, "sim_bias", 0.0, fw);
+    for (int64_t c = 0; c < std::max<int64_t>(components, 1); ++c) {
+      if (count >= body_state::kMaxFields) {
+        fail(w, "more than " + std::to_string(body_state::kMaxFields) + " fields");
+      }
+      const std::string element = components == 0 ? base_name : base_name + ":" + std::to_string(c);
+      if (element.size() >= static_cast<size_t>(kMaxBodyFieldName)) {
+        fail(fw, "element name '" + element + "' longer than " +
+                     std::to_string(kMaxBodyFieldName - 1) + " characters");
+      }
+      BodyField& bf = n.fields[static_cast<size_t>(count++)];
+      std::snprintf(bf.name, sizeof bf.name, "%s", element.c_str());
+      std::snprintf(bf.unit, sizeof bf.unit, "%s", unit.get<std::string>().c_str());
+      bf.range = static_cast<float>(range);
+      bf.sim_noise_std = static_cast<float>(noise);
+      bf.sim_bias = static_cast<float>(bias);
+    }
+  }
+  n.layout.field_count = count;
+  *out = n;
+}
+
+}  // namespace
+
+int BodyStateNode::find_field(const std::string& name) const {
+  for (int i = 0; i < layout.field_count; ++i) {
+    if (name == fields[static_cast<size_t>(i)].name) return i;
+  }
+  return -1;
+}
+
+int64_t body_frame_worst_ns(const body_state::Layout& l) {
+  const int64_t bits = 55 + 10 * int64_t{body_state::frame_length(l)} + (l.extended ? 25 : 0) +
+                       (l.transport == body_state::Transport::kFd ? 20 : 0);
+  return bits * 1000;  // 1 bit = 1000 ns at 1 Mbit/s
+}
+
+namespace {
+
+// The body node's own rules and how it shares its bus with the motors; "" when valid.
+std::string validate_body(const RobotProfile& p, const std::array<int, kMaxBuses>& per_bus) {
+  const BodyStateNode& n = p.body;
+  const std::string w = "body_state";
+  const body_state::Layout& l = n.layout;
+  if (n.bus < 0 || n.bus >= p.bus_count) {
+    return w + ": bus " + std::to_string(n.bus) + " but the profile has " +
+           std::to_string(p.bus_count) + " bus(es)";
+  }
+  const int limit =
+      l.transport == body_state::Transport::kFd ? body_state::kMaxFdFields : body_state::kMaxFields;
+  if (l.field_count < 1 || l.field_count > limit) {
+    return w + ": " + std::to_string(l.field_count) + " fields, a " +
+           (l.transport == body_state::Transport::kFd ? "CAN FD frame (E2E P01 bound)"
+                                                      : "classic sample") +
+           " carries 1.." + std::to_string(limit);
+  }
+  if (!body_state::valid_layout(l)) {
+    return w + ": base_id " + std::to_string(l.base_id) + " + " +
+           std::to_string(body_state::frame_count(l)) + " frames leave the identifier range";
+  }
+  const int frames = body_state::frame_count(l);
+  if (!l.extended) {
+    for (int k = 0; k < frames; ++k) {
+      const uint32_t id = l.base_id + static_cast<uint32_t>(k);
+      if (id == p.host_id) return w + ": frame id " + std::to_string(id) + " is the host_id";
+      for (int i = 0; i < p.motor_count; ++i) {
+        if (p.motors[i].bus == n.bus && p.motors[i].can_id == id) {
+          return w + ": frame id " + std::to_string(id) + " is motor '" + p.motors[i].joint +
+                 "''s can_id on bus " + std::to_string(n.bus);
+        }
+      }
+    }
+  }
+  const int64_t period = n.sample_period_ns();
+  if (n.timeout_ns < period) {
+    return w + ": timeout_us " + std::to_string(n.timeout_ns / 1000) +
+           " is shorter than one sample period (" + std::to_string(period / 1000) + " us)";
+  }
+  // A silence long enough for the 4-bit counter to come round again must be caught as stale
+  // before a sample could look like the next one.
+  if (n.timeout_ns * n.rate_hz >= 1000000000LL * body_state::kCounterModulo) {
+    return w + ": timeout_us " + std::to_string(n.timeout_ns / 1000) +
+           " is 15 or more sample periods: the counter could wrap unseen";
+  }
+  if (n.timeout_ns > p.timing.reply_timeout_ns) {
+    return w + ": timeout_us " + std::to_string(n.timeout_ns / 1000) +
+           " exceeds watchdog.reply_timeout_us " +
+           std::to_string(p.timing.reply_timeout_ns / 1000) +
+           " (a silent body node must damp as fast as a silent motor)";
+  }
+  for (int i = 0; i < l.field_count; ++i) {
+    const std::string name = n.fields[static_cast<size_t>(i)].name;
+    for (int j = 0; j < i; ++j) {
+      if (name == n.fields[static_cast<size_t>(j)].name) {
+        return w + ": element '" + name + "' listed twice";
+      }
+    }
+    const size_t colon = name.find(':');
+    const std::string kind = name.substr(0, colon);
+    if (colon != std::string::npos && (kind == "q" || kind == "qd" || kind == "tau") &&
+        p.find_joint(name.substr(colon + 1)) >= 0) {
+      return w + ": element '" + name + "' is a motor's feedback (one source per element)";
+    }
+  }
+  // Bus time: the node's frames per control period next to the motors' exchanges.
+  const int64_t need = per_bus[n.bus] * kExchangeWorstNs + frames * body_frame_worst_ns(l) *
+                                                               p.timing.period_ns * n.rate_hz /
+                                                               1000000000LL;
+  if (need * 10 > p.timing.period_ns * 8) {
+    return w + ": bus " + std::to_string(n.bus) + " needs " + std::to_string(need / 1000) +
+           " us per period for " + std::to_string(per_bus[n.bus]) + " motors and " +
+           std::to_string(frames) + " body frame(s) at " + std::to_string(n.rate_hz) +
+           " Hz, over 80% of period " + std::to_string(p.timing.period_ns / 1000) + " us";
+  }
+  return "";
 }
 
 }  // namespace
@@ -199,8 +398,11 @@ std::string validate_profile(const RobotProfile& p) {
              std::to_string(need / 1000) + " us per cycle, over 80% of period " +
              std::to_string(t.period_ns / 1000) + " us (at 1 Mbit/s)";
     }
-    if (per_bus[b] == 0) return "bus " + std::to_string(b) + " has no motors";
+    if (per_bus[b] == 0 && !(p.body.present && p.body.bus == b)) {
+      return "bus " + std::to_string(b) + " has no motors";
+    }
   }
+  if (p.body.present) return validate_body(p, per_bus);
   return "";
 }
 
@@ -210,10 +412,11 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
   try {
     const json doc = json::parse(text);
     if (!doc.is_object()) fail(source, "top level must be an object");
-    reject_unknown_keys(doc,
-                        {"name", "model", "comment", "host_id", "buses", "period_us", "watchdog",
-                         "encoder_checks", "enable_tolerance_rad", "motor_types", "motors"},
-                        source);
+    reject_unknown_keys(
+        doc,
+        {"name", "model", "comment", "host_id", "buses", "period_us", "watchdog", "encoder_checks",
+         "enable_tolerance_rad", "motor_types", "motors", "body_state"},
+        source);
     const json& name = field(doc, "name", source);
     if (!name.is_string()) fail(source, "'name' must be a string");
     p.name = name.get<std::string>();
@@ -335,6 +538,7 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
       mp.default_kd = static_cast<float>(number(m, "default_kd", w));
       mp.damping_kd = static_cast<float>(number(m, "damping_kd", w));
     }
+    if (doc.contains("body_state")) parse_body_state(doc.at("body_state"), source, &p.body);
   } catch (const ProfileError& e) {
     *error = e.message;
     return false;

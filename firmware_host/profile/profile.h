@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "protocol/body_state/codec.h"
 #include "protocol/mit/codec.h"
 
 namespace dodont::profile {
@@ -54,6 +55,36 @@ struct EncoderChecks {
   int implausible_count = 5;          // inconsistent replies in the window -> fault (0: off)
 };
 
+inline constexpr int kMaxBodyFieldName = 48;  // bytes including NUL
+inline constexpr int kMaxBodyUnit = 16;
+
+// One field of the body-state node (models/BODY_STATE.md): an observation element the trainer
+// writes, its unit, and the range +-range that maps to raw +-32767.
+struct BodyField {
+  char name[kMaxBodyFieldName] = {};  // "q:rootx", "sensor:imu_gyro:2", "upright:torso"
+  char unit[kMaxBodyUnit] = {};       // "m", "rad", "m/s", "rad/s", "m/s^2", "1", "asinh(N)", ...
+  float range = 0;                    // > 0, in unit
+  float sim_noise_std = 0;            // emulation only (dodont-simbus): white noise, in unit
+  float sim_bias = 0;                 // emulation only: constant offset, in unit
+};
+
+// The body-state node: a state-estimation board on one of the CAN buses.
+struct BodyStateNode {
+  bool present = false;
+  int bus = 0;
+  body_state::Layout layout;   // transport, ids, Data ID, field count
+  int rate_hz = 0;             // samples per second the node sends
+  int64_t timeout_ns = 0;      // no new valid sample for this long -> damping
+  int max_delta_counter = 2;   // counter steps accepted between samples (1: no loss allowed)
+  int64_t sim_latency_ns = 0;  // emulation only: state-to-frame delay
+  std::array<BodyField, body_state::kMaxFields> fields{};
+
+  int field_count() const { return layout.field_count; }
+  // Index of the field carrying observation element `name`, or -1.
+  int find_field(const std::string& name) const;
+  int64_t sample_period_ns() const { return rate_hz > 0 ? 1000000000LL / rate_hz : 0; }
+};
+
 struct RobotProfile {
   std::string name;                 // "cheetah", "quadruped"
   std::string model;                // MJCF file name in models/mjcf/ the joints refer to
@@ -66,6 +97,7 @@ struct RobotProfile {
   // Enable accepts a joint measured up to this far outside its position limits (a joint resting
   // at a hard stop just past the software limit); commands are still clamped inside the limits.
   float enable_tolerance_rad = 0.03f;
+  BodyStateNode body;  // present when the profile has a body_state section
 
   // Index of a joint by name, or -1.
   int find_joint(const std::string& joint) const;
@@ -85,5 +117,11 @@ std::string validate_profile(const RobotProfile& p);
 // Worst-case bus time of one MIT exchange (8-byte command + 8-byte reply, fully stuffed,
 // 1 Mbit/s): 2 x (55 + 10 * 8) bits = 270 us (can-protocol-facts.md 6.3).
 inline constexpr int64_t kExchangeWorstNs = 270000;
+
+// Worst-case bus time of one body-state frame at 1 Mbit/s with full stuffing (ISO 11898-1 frame
+// format): 55 + 10 * bytes bits with an 11-bit id, 25 more with a 29-bit id; FD frames are
+// counted with their payload at the nominal rate (no bit-rate switch assumed) plus 20 bits for
+// the longer control field and CRC.
+int64_t body_frame_worst_ns(const body_state::Layout& l);
 
 }  // namespace dodont::profile

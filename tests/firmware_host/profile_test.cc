@@ -40,7 +40,7 @@ std::map<std::string, std::pair<double, double>> mjcf_joints(const std::string& 
 
 TEST(Profile, ExamplesLoadAndMatchTheirMjcf) {
   for (const auto& [name, motors, buses] :
-       {std::tuple{"cheetah", 6, 2}, std::tuple{"quadruped", 12, 4}}) {
+       {std::tuple{"cheetah", 6, 2}, std::tuple{"quadruped", 12, 5}}) {
     RobotProfile p;
     std::string error;
     const std::string path = source_dir() + "/models/profiles/" + name + ".json";
@@ -188,6 +188,141 @@ TEST(Profile, ValidationMessagesSayWhatIsWrong) {
   EXPECT_NE(e.find("parse error"), std::string::npos) << e;
   EXPECT_FALSE(load_profile("/nonexistent/profile.json", &p, &e));
   EXPECT_EQ(e, "/nonexistent/profile.json: cannot open profile");
+}
+
+// The example profiles' body nodes carry exactly the elements the trainer's observation names
+// (trainer/envs/host_layout.cc) that no motor reports.
+TEST(Profile, ExampleBodyNodes) {
+  RobotProfile p;
+  std::string error;
+  ASSERT_TRUE(load_profile(source_dir() + "/models/profiles/cheetah.json", &p, &error)) << error;
+  ASSERT_TRUE(p.body.present);
+  const std::vector<std::string> cheetah = {"q:rootx",  "q:rootz",  "q:rooty",
+                                            "qd:rootx", "qd:rootz", "qd:rooty"};
+  const std::vector<std::string> cheetah_units = {"m", "m", "rad", "m/s", "m/s", "rad/s"};
+  ASSERT_EQ(p.body.field_count(), 6);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(p.body.fields[i].name, cheetah[i]);
+    EXPECT_EQ(p.body.fields[i].unit, cheetah_units[i]);
+  }
+  EXPECT_EQ(p.body.layout.transport, body_state::Transport::kClassic);
+  EXPECT_EQ(body_state::frame_count(p.body.layout), 2);
+  EXPECT_EQ(p.body.find_field("qd:rooty"), 5);
+  EXPECT_EQ(p.body.find_field("q:bthigh"), -1);
+  EXPECT_LE(p.body.timeout_ns, p.timing.reply_timeout_ns);
+
+  ASSERT_TRUE(load_profile(source_dir() + "/models/profiles/quadruped.json", &p, &error)) << error;
+  ASSERT_TRUE(p.body.present);
+  ASSERT_EQ(p.body.field_count(), 37);
+  EXPECT_STREQ(p.body.fields[0].name, "xpos:torso:0");
+  EXPECT_STREQ(p.body.fields[6].name, "upright:torso");
+  EXPECT_STREQ(p.body.fields[6].unit, "1");
+  EXPECT_STREQ(p.body.fields[12].name, "sensor:imu_gyro:2");
+  EXPECT_STREQ(p.body.fields[12].unit, "rad/s");
+  EXPECT_STREQ(p.body.fields[13].name, "asinh:sensor:force_toe_front_left:0");
+  EXPECT_STREQ(p.body.fields[13].unit, "asinh(N)");
+  EXPECT_STREQ(p.body.fields[36].name, "asinh:sensor:torque_toe_back_left:2");
+  EXPECT_EQ(body_state::frame_count(p.body.layout), 13);
+}
+
+nlohmann::json with_body() {
+  auto j = base();
+  j["body_state"] = nlohmann::json::parse(R"({
+    "bus": 0, "transport": "classic", "base_id": 256, "data_id": 4660, "rate_hz": 500,
+    "timeout_us": 6000,
+    "fields": [{"name": "q:rootx", "unit": "m", "range": 100},
+               {"name": "sensor:imu_gyro", "components": 3, "unit": "rad/s", "range": 35}]})");
+  return j;
+}
+
+TEST(Profile, BodyStateParses) {
+  RobotProfile p;
+  std::string error;
+  ASSERT_TRUE(parse_profile(with_body().dump(), "t.json", &p, &error)) << error;
+  EXPECT_TRUE(p.body.present);
+  EXPECT_EQ(p.body.field_count(), 4);
+  EXPECT_STREQ(p.body.fields[3].name, "sensor:imu_gyro:2");
+  EXPECT_FLOAT_EQ(p.body.fields[3].range, 35.0f);
+  EXPECT_EQ(p.body.layout.base_id, 256u);
+  EXPECT_EQ(p.body.layout.data_id, 4660);
+  EXPECT_EQ(p.body.max_delta_counter, 2);  // default
+  EXPECT_EQ(p.body.sample_period_ns(), 2000000);
+  EXPECT_EQ(p.body.timeout_ns, 6000000);
+  ASSERT_TRUE(parse_profile(base().dump(), "t.json", &p, &error)) << error;
+  EXPECT_FALSE(p.body.present);
+}
+
+TEST(Profile, BodyStateValidationMessages) {
+  const auto expect = [](nlohmann::json j, const std::string& what) {
+    const std::string e = error_of(j);
+    EXPECT_NE(e.find(what), std::string::npos) << "got: " << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  };
+  auto j = with_body();
+  j["body_state"]["bus"] = 1;
+  expect(j, "body_state: bus 1 but the profile has 1 bus(es)");
+  j = with_body();
+  j["body_state"]["transport"] = "ethernet";
+  expect(j, "'transport' must be \"classic\" or \"fd\"");
+  j = with_body();
+  j["body_state"]["base_id"] = 2;
+  expect(j, "frame id 2 is motor 'knee''s can_id on bus 0");
+  j = with_body();
+  j["body_state"]["base_id"] = 0x7FF;
+  expect(j, "leave the identifier range");
+  j = with_body();
+  j["body_state"]["base_id"] = 0;
+  expect(j, "frame id 0 is the host_id");
+  j = with_body();
+  j["body_state"]["data_id"] = 70000;
+  expect(j, "data_id 70000 outside 0..65535");
+  j = with_body();
+  j["body_state"]["timeout_us"] = 1000;
+  expect(j, "timeout_us 1000 is shorter than one sample period (2000 us)");
+  j = with_body();
+  j["body_state"]["rate_hz"] = 5000;
+  j["body_state"]["timeout_us"] = 3000;
+  expect(j, "15 or more sample periods: the counter could wrap unseen");
+  j = with_body();
+  j["body_state"]["timeout_us"] = 8000;
+  expect(j, "exceeds watchdog.reply_timeout_us 6000");
+  j = with_body();
+  j["body_state"]["fields"][0]["unit"] = "meters";
+  expect(j, "fields[0] 'q:rootx': 'unit' must be one of");
+  j = with_body();
+  j["body_state"]["fields"][0]["range"] = 0;
+  expect(j, "fields[0] 'q:rootx': range must be in (0, 1e6]");
+  j = with_body();
+  j["body_state"]["fields"][0]["name"] = "q:hip";
+  expect(j, "element 'q:hip' is a motor's feedback");
+  j = with_body();
+  j["body_state"]["fields"][1]["name"] = "q:rootx";
+  j["body_state"]["fields"][1].erase("components");
+  expect(j, "element 'q:rootx' listed twice");
+  j = with_body();
+  j["body_state"]["fields"][0]["typo"] = 1;
+  expect(j, "fields[0] 'q:rootx': unknown key 'typo'");
+  j = with_body();
+  j["body_state"]["transport"] = "fd";
+  j["body_state"]["fields"][1]["components"] = 11;
+  expect(j, "12 fields, a CAN FD frame (E2E P01 bound) carries 1..11");
+  j = with_body();
+  j["body_state"].erase("timeout_us");
+  expect(j, "missing 'timeout_us'");
+  j = with_body();
+  j["body_state"]["max_delta_counter"] = 9;
+  expect(j, "max_delta_counter 9 outside 1..7");
+  // 2 motors (540 us) + 16 frames of 135 us at 500 Hz do not fit in 80% of 2000 us.
+  j = with_body();
+  j["body_state"]["fields"][1]["components"] = 47;
+  expect(j, "body_state: bus 0 needs 2700 us per period for 2 motors and 16 body frame(s)");
+  // A bus with only the body node on it is fine.
+  j = with_body();
+  j["buses"] = 2;
+  j["body_state"]["bus"] = 1;
+  RobotProfile p;
+  std::string e;
+  EXPECT_TRUE(parse_profile(j.dump(), "t.json", &p, &e)) << e;
 }
 
 }  // namespace
