@@ -10,6 +10,7 @@ add_library(dodont_host STATIC
   can/candump_log.cc
   protocol/mit/codec.cc
   protocol/body_state/codec.cc
+  protocol/body_state/receiver.cc
   profile/profile.cc
   bridge/bridge.cc
   bridge/setpoint_line.cc)

@@ -149,6 +149,26 @@ void print_status(const bridge::Bridge& b, const std::vector<std::string>& iface
         static_cast<unsigned long long>(s.malformed),
         static_cast<unsigned long long>(s.unknown_ids));
   }
+  if (p.body.present) {
+    const body_state::Receiver& rx = b.body();
+    const body_state::ReceiverCounters& c = rx.counters();
+    const double age = rx.has_sample() ? static_cast<double>(now - rx.latest_ns()) * 1e-6 : -1.0;
+    std::printf(
+        "body node bus %d %-8s id 0x%X %s %d fields: %s, samples %llu, last age_ms %.1f "
+        "counter %d, lost %llu, crc %llu length %llu counter-nibble %llu index %llu padding %llu "
+        "torn %llu repeated %llu out-of-order %llu no-estimate %llu, trips %llu\n",
+        p.body.bus, ifaces[p.body.bus].c_str(), static_cast<unsigned>(p.body.layout.base_id),
+        p.body.layout.transport == body_state::Transport::kFd ? "fd" : "classic",
+        p.body.field_count(), body_state::fault_name(rx.health(now)),
+        static_cast<unsigned long long>(c.samples), age, rx.has_sample() ? rx.latest().counter : -1,
+        static_cast<unsigned long long>(c.lost), static_cast<unsigned long long>(c.crc),
+        static_cast<unsigned long long>(c.length), static_cast<unsigned long long>(c.counter),
+        static_cast<unsigned long long>(c.index), static_cast<unsigned long long>(c.padding),
+        static_cast<unsigned long long>(c.torn), static_cast<unsigned long long>(c.repeated),
+        static_cast<unsigned long long>(c.out_of_order),
+        static_cast<unsigned long long>(c.no_estimate),
+        static_cast<unsigned long long>(b.counters().body_trips));
+  }
   std::fflush(stdout);
 }
 
@@ -263,8 +283,7 @@ int main(int argc, char** argv) {
   // Open every bus; only replies (host id) and error frames pass the kernel filter.
   std::vector<std::unique_ptr<can::SocketCan>> sockets;
   std::vector<can::CanTransport*> transports;
-  can::SocketCanOptions so;
-  so.filters = {can::exact_sff_filter(prof.host_id)};
+  const can::SocketCanOptions so = bridge::host_socket_options(prof);
   if (!can::open_buses(ifaces, so, &sockets, &transports, &error)) die(kExitUsage, error);
   bridge::Bridge br;
   if (!br.configure(prof, transports, &error)) die(kExitUsage, error);

@@ -85,6 +85,24 @@ void print_feedback(const runner::FeedbackCounters& c) {
       static_cast<unsigned long long>(c.error_frames));
 }
 
+// trips: live, body faults that damped the robot; replay, steps written as damping.
+void print_body(const body_state::ReceiverCounters& c, uint64_t trips, body_state::Fault first) {
+  std::fprintf(
+      stderr,
+      "dodont-run: body-state samples %llu frames %llu lost %llu faults %llu (crc %llu "
+      "length %llu counter %llu index %llu padding %llu torn %llu repeated %llu "
+      "out-of-order %llu no-estimate %llu) damped %llu%s%s\n",
+      static_cast<unsigned long long>(c.samples), static_cast<unsigned long long>(c.frames),
+      static_cast<unsigned long long>(c.lost), static_cast<unsigned long long>(c.faults()),
+      static_cast<unsigned long long>(c.crc), static_cast<unsigned long long>(c.length),
+      static_cast<unsigned long long>(c.counter), static_cast<unsigned long long>(c.index),
+      static_cast<unsigned long long>(c.padding), static_cast<unsigned long long>(c.torn),
+      static_cast<unsigned long long>(c.repeated), static_cast<unsigned long long>(c.out_of_order),
+      static_cast<unsigned long long>(c.no_estimate), static_cast<unsigned long long>(trips),
+      first == body_state::Fault::kNone ? "" : ": ",
+      first == body_state::Fault::kNone ? "" : body_state::fault_name(first));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -186,6 +204,7 @@ int main(int argc, char** argv) {
                  static_cast<unsigned long long>(run->counters().fallback_steps),
                  static_cast<unsigned long long>(run->counters().clamped));
     print_feedback(res.feedback);
+    if (prof.body.present) print_body(res.body, res.body_damped, res.body_fault);
     if (!quiet) stats->print(stderr, "dodont-run: replay compute");
     return bridge::kExitOk;
   }
@@ -193,8 +212,8 @@ int main(int argc, char** argv) {
   // ---- live ----
   std::vector<std::unique_ptr<can::SocketCan>> sockets;
   std::vector<can::CanTransport*> transports;
-  can::SocketCanOptions so;  // replies (host id) and error frames only
-  so.filters = {can::exact_sff_filter(prof.host_id)};
+  // replies (host id), the body-state node's frames and error frames only
+  const can::SocketCanOptions so = bridge::host_socket_options(prof);
   if (!can::open_buses(ifaces, so, &sockets, &transports, &error)) return fail(error);
   can::CandumpWriter log;
   if (!log_path.empty() && !log.open(log_path, &error)) return fail(error);
@@ -218,6 +237,7 @@ int main(int argc, char** argv) {
   if (rc < 0) return fail(error);
   if (!log.close(&error)) std::fprintf(stderr, "dodont-run: %s\n", error.c_str());
   print_feedback(res.feedback);
+  if (prof.body.present) print_body(res.body, res.bridge.body_trips, body_state::Fault::kNone);
   if (!quiet) stats->print(stderr, "dodont-run: loop");
   return runner::live_exit_status(rc, res);
 }

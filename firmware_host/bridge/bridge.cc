@@ -144,6 +144,12 @@ const char* event_name(EventKind k) {
       return "encoder-stuck: position frozen while moving, fault";
     case EventKind::kEncoderImplausible:
       return "encoder-implausible: position jump or velocity mismatch, fault";
+    case EventKind::kBodyFault:
+      return "body-state fault: damping";
+    case EventKind::kBodyStale:
+      return "body-state stale: damping";
+    case EventKind::kEnableFailedNoBodyState:
+      return "enable-failed: no usable body-state sample";
   }
   return "?";
 }
@@ -177,8 +183,41 @@ bool Bridge::configure(const profile::RobotProfile& profile,
     by_id_[profile_.motors[i].bus][profile_.motors[i].can_id] = static_cast<int8_t>(i);
     raw_limits_[i] = raw_limits(profile_.motors[i]);
   }
+  if (profile_.body.present) {
+    body_rx_.configure(profile_.body.layout, profile_.body.max_delta_counter,
+                       profile_.body.timeout_ns);
+  }
   state_ = State::kInactive;
   return true;
+}
+
+can::SocketCanOptions host_socket_options(const profile::RobotProfile& p) {
+  can::SocketCanOptions o;
+  o.filters = {can::exact_sff_filter(p.host_id)};
+  if (p.body.present) {
+    const body_state::Layout& l = p.body.layout;
+    for (int k = 0; k < body_state::frame_count(l); ++k) {
+      const uint32_t id = body_state::frame_id(l, k);
+      o.filters.push_back(l.extended
+                              ? can::CanFilter{id, can::kEffFlag | can::kRtrFlag | can::kEffMask}
+                              : can::exact_sff_filter(id));
+    }
+    o.fd_frames = l.transport == body_state::Transport::kFd;
+  }
+  return o;
+}
+
+bool Bridge::set_body_required(bool required) {
+  if (required && !profile_.body.present) return false;
+  body_required_ = required;
+  return true;
+}
+
+void Bridge::body_trip(EventKind why, int32_t detail, int64_t now_ns) {
+  if (!body_required_ || state_ != State::kActive || body_damping_) return;
+  body_damping_ = true;
+  ++counters_.body_trips;
+  push_event(now_ns, why, -1, profile_.body.bus, detail);
 }
 
 void Bridge::push_event(int64_t t, EventKind k, int motor, int bus, int32_t detail) {
@@ -209,6 +248,18 @@ void Bridge::format_event(const Event& e, char* buf, size_t size) const {
   } else if (e.bus >= 0 && e.bus < profile_.bus_count) {
     std::snprintf(who, sizeof who, "bus %d (%s): ", e.bus, transports_[e.bus]->name());
   }
+  if (e.kind == EventKind::kBodyFault || e.kind == EventKind::kEnableFailedNoBodyState) {
+    std::snprintf(who, sizeof who, "body node (bus %d id 0x%X): ", profile_.body.bus,
+                  static_cast<unsigned>(profile_.body.layout.base_id));
+    std::snprintf(buf, size, "[%.3f s] %s%s (%s)", static_cast<double>(e.t_ns) * 1e-9, who,
+                  event_name(e.kind),
+                  body_state::fault_name(static_cast<body_state::Fault>(e.detail)));
+    return;
+  }
+  if (e.kind == EventKind::kBodyStale) {
+    std::snprintf(who, sizeof who, "body node (bus %d id 0x%X): ", profile_.body.bus,
+                  static_cast<unsigned>(profile_.body.layout.base_id));
+  }
   std::snprintf(buf, size, "[%.3f s] %s%s%s", static_cast<double>(e.t_ns) * 1e-9, who,
                 event_name(e.kind), e.detail != 0 ? " " : "");
   if (e.detail != 0) {
@@ -228,6 +279,8 @@ Status Bridge::activate(int64_t now_ns) {
   }
   for (int b = 0; b < profile_.bus_count; ++b) buses_[b].mode = BusMode::kNormal;
   stale_ = false;
+  body_damping_ = false;
+  body_rx_.clear_fault();  // a fault before this enable does not block it; a new one does
   phase_ = EnablePhase::kZeroGain;
   state_ = State::kEnabling;
   push_event(now_ns, EventKind::kEnableStarted);
@@ -412,6 +465,13 @@ void Bridge::handle_bus_event(int b, uint32_t ev, int64_t now_ns) {
 
 void Bridge::handle_frame(int b, const can::CanFrame& f, int64_t now_ns) {
   BusStatus& bs = buses_[b];
+  if (profile_.body.present && b == profile_.body.bus) {
+    const body_state::FrameResult r = body_rx_.handle(f, f.mono_ns > 0 ? f.mono_ns : now_ns);
+    if (r == body_state::FrameResult::kFault) {
+      body_trip(EventKind::kBodyFault, static_cast<int32_t>(body_rx_.last_fault()), now_ns);
+    }
+    if (r != body_state::FrameResult::kNotOurs) return;
+  }
   const bool on_host_id = !f.extended() && f.raw_id() == profile_.host_id;
   if (!on_host_id) {
     ++bs.unknown_ids;  // another node's traffic (or a command from a second host)
@@ -530,6 +590,9 @@ void Bridge::finish_enable_check(int64_t now_ns) {
   for (int i = 0; i < profile_.motor_count; ++i) {
     if (!motors_[i].replied_since_enter) return;
   }
+  // A policy that observes the body state cannot start without it: wait (run_watchdogs fails
+  // the enable after enable_reply_timeout).
+  if (body_required_ && body_rx_.health(now_ns) != body_state::Fault::kNone) return;
   // Every motor answered after enter-motor-mode: check each reply before commanding anything.
   for (int i = 0; i < profile_.motor_count; ++i) {
     const MotorStatus& ms = motors_[i];
@@ -565,11 +628,17 @@ void Bridge::run_watchdogs(int64_t now_ns) {
   const profile::Timing& t = profile_.timing;
   if (state_ == State::kEnabling && phase_ == EnablePhase::kAwaitReplies &&
       now_ns - enter_sent_ns_ > t.enable_reply_timeout_ns) {
+    bool all_replied = true;
     for (int i = 0; i < profile_.motor_count; ++i) {
       if (!motors_[i].replied_since_enter) {
         push_event(now_ns, EventKind::kEnableFailedNoReply, i);
+        all_replied = false;
         break;
       }
+    }
+    if (all_replied && body_required_) {
+      push_event(now_ns, EventKind::kEnableFailedNoBodyState, -1, profile_.body.bus,
+                 static_cast<int32_t>(body_rx_.health(now_ns)));
     }
     begin_disable(State::kInactive, now_ns);
     return;
@@ -585,6 +654,16 @@ void Bridge::run_watchdogs(int64_t now_ns) {
   if (stale_ && now_ns - stale_since_ns_ > t.setpoint_exit_ns) {
     begin_disable(State::kInactive, now_ns);
     return;
+  }
+  // Body state: missing or stale (faults trip at the frame, in handle_frame()).
+  if (body_required_ && !body_damping_) {
+    const body_state::Fault h = body_rx_.health(now_ns);
+    if (h == body_state::Fault::kStale || h == body_state::Fault::kMissing) {
+      const int64_t age = body_rx_.has_sample() ? now_ns - body_rx_.latest_ns() : -1;
+      body_trip(EventKind::kBodyStale, static_cast<int32_t>(age / 1000), now_ns);
+    } else if (h != body_state::Fault::kNone) {
+      body_trip(EventKind::kBodyFault, static_cast<int32_t>(h), now_ns);
+    }
   }
   // Feedback staleness per motor, from receive timestamps.
   for (int i = 0; i < profile_.motor_count && state_ == State::kActive; ++i) {
@@ -730,7 +809,7 @@ Status Bridge::write(int64_t now_ns) {
         if (!bus_ok(i)) continue;
         const profile::MotorProfile& mp = profile_.motors[i];
         JointCommand c;
-        if (stale_ || buses_[mp.bus].mode == BusMode::kDamping) {
+        if (stale_ || body_damping_ || buses_[mp.bus].mode == BusMode::kDamping) {
           c = damping(i);
         } else if (slots_[i].is_raw) {
           mit::CommandRaw rc = slots_[i].raw;

@@ -22,6 +22,14 @@
 //                  is usable again.
 //   kEstop         latched: damping, exit motor mode, then silence until the process ends.
 //
+// Body state (models/BODY_STATE.md): frames on the profile's body_state node ids are decoded by
+// the bridge's body_state::Receiver in every state (body() for status and the runner). When
+// set_body_required(true) (dodont-run with a policy that observes the body state): enabling waits
+// for a usable sample (else it fails after enable_reply_timeout), and while active a node fault
+// (CRC, length, counter, index, padding, torn, repeated, out of order, no estimate: at the frame)
+// or a stale/missing sample (older than body_state.timeout_us <= reply_timeout_us: at the next
+// read()) damps every motor until the next enable, like a silent motor damps its bus.
+//
 // Two setpoint paths: set_setpoint() takes joint-space floats (dodont-bridge's operator commands);
 // set_setpoint_raw() takes the MIT command fields as integers in motor space (dodont-run), clamped
 // in the integer domain to the codes of the profile's limits (raw_limits()) and ramped with an
@@ -50,8 +58,10 @@
 
 #include "bridge/joint_map.h"
 #include "bridge/safety/limiter.h"
+#include "can/socketcan.h"
 #include "can/transport.h"
 #include "profile/profile.h"
+#include "protocol/body_state/receiver.h"
 
 namespace dodont::bridge {
 
@@ -93,8 +103,11 @@ enum class EventKind : uint8_t {
   kRearmed,
   kRearmRefused,
   kZeroSent,
-  kEncoderStuck,        // position code frozen while the joint must move: fault
-  kEncoderImplausible,  // position jump or velocity inconsistent with position: fault
+  kEncoderStuck,             // position code frozen while the joint must move: fault
+  kEncoderImplausible,       // position jump or velocity inconsistent with position: fault
+  kBodyFault,                // body-state node frame or sample refused (detail: body_state::Fault)
+  kBodyStale,                // body state missing or older than its timeout (detail: age in us)
+  kEnableFailedNoBodyState,  // no usable body-state sample by enable_reply_timeout
 };
 
 const char* event_name(EventKind k);
@@ -143,6 +156,7 @@ struct BridgeCounters {
   uint64_t stale_trips = 0;
   uint64_t events_lost = 0;  // event ring overflow
   uint64_t encoder_faults = 0;
+  uint64_t body_trips = 0;  // body-state faults or staleness that damped the robot
 };
 
 // Integer bounds of each MIT command field (inclusive codes, motor space): the codes whose values
@@ -154,6 +168,10 @@ struct RawLimits {
 RawLimits raw_limits(const profile::MotorProfile& m);
 // Clamps every field into l; returns the LimitBit mask of the fields it changed.
 uint32_t enforce_raw(const RawLimits& l, mit::CommandRaw* c);
+
+// Socket options of a host program on the profile's buses: kernel filters that pass the motor
+// replies (host id) and the body-state node's frames, CAN FD when the node sends FD.
+can::SocketCanOptions host_socket_options(const profile::RobotProfile& p);
 
 class Bridge {
  public:
@@ -211,6 +229,15 @@ class Bridge {
 
   void set_frame_sink(FrameSink* sink) { sink_ = sink; }
 
+  // Whether the body state must be usable to enable and stay undamped (see the top comment).
+  // Refused (false) when the profile has no body_state node.
+  bool set_body_required(bool required);
+  bool body_required() const { return body_required_; }
+  // The body-state node as decoded from the bus (empty without a body_state node).
+  const body_state::Receiver& body() const { return body_rx_; }
+  // True while the robot damps because of the body state (until the next enable).
+  bool body_damping() const { return body_damping_; }
+
  private:
   struct Slot {
     JointCommand setpoint;
@@ -244,6 +271,7 @@ class Bridge {
   bool send_raw(int i, const mit::CommandRaw& c);
   bool send_special(int i, const uint8_t (&payload)[8]);
   JointCommand damping(int i) const;
+  void body_trip(EventKind why, int32_t detail, int64_t now_ns);
 
   profile::RobotProfile profile_;
   std::array<can::CanTransport*, profile::kMaxBuses> transports_{};
@@ -273,6 +301,10 @@ class Bridge {
   std::array<Event, kEventCapacity> events_{};
   int event_head_ = 0, event_count_ = 0;
   FrameSink* sink_ = nullptr;
+
+  body_state::Receiver body_rx_;
+  bool body_required_ = false;
+  bool body_damping_ = false;
 };
 
 }  // namespace dodont::bridge

@@ -19,6 +19,7 @@ struct FeedbackCounters {
   uint64_t saturated = 0;     // position at either end of the 16-bit field: not a position
   uint64_t motor_errors = 0;  // replies carrying a CubeMars error code
   uint64_t error_frames = 0;  // bus error frames
+  uint64_t body_frames = 0;   // frames of the body-state node (decoded by body_state::Receiver)
 };
 
 enum class FeedbackResult : uint8_t { kReply, kIgnored, kRejected };
@@ -42,6 +43,11 @@ class FeedbackDecoder {
   FeedbackResult handle(int b, const can::CanFrame& f) {
     if (f.error()) {
       ++counters_.error_frames;
+      return FeedbackResult::kIgnored;
+    }
+    if (profile_->body.present && b == profile_->body.bus &&
+        body_state::frame_index(profile_->body.layout, f) >= 0) {
+      ++counters_.body_frames;
       return FeedbackResult::kIgnored;
     }
     const uint32_t id = f.raw_id();

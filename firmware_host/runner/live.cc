@@ -42,6 +42,11 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
   }
   bridge::Bridge br;
   if (!br.configure(profile, buses, error)) return -1;
+  if (runner.needs_body() && !br.set_body_required(true)) {
+    *error = "live: the policy observes the body state but profile '" + profile.name +
+             "' has no body_state node";
+    return -1;
+  }
   FeedbackDecoder decoder;
   decoder.configure(profile);
   LiveSink sink(&decoder, &opt, &host);
@@ -84,7 +89,9 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
     if (br.state() == bridge::State::kActive && decoder.complete()) {
       if (!have_cmd || active_ticks % static_cast<uint64_t>(every) == 0) {
         const int64_t t_step = host.now_ns();
-        runner.step(decoder.latest(), cmd.data());
+        // The bridge enabled only with a usable sample and damps when it goes bad or stale.
+        const int16_t* body = br.body().has_sample() ? br.body().latest().value.data() : nullptr;
+        runner.step(decoder.latest(), body, cmd.data());
         stats->step.add(host.now_ns() - t_step);
         have_cmd = true;
         ++result->steps;
@@ -116,6 +123,7 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
   result->final_state = br.state();
   result->bridge = br.counters();
   result->feedback = decoder.counters();
+  result->body = br.body().counters();
   return rc;
 }
 

@@ -47,6 +47,7 @@ struct LiveResult {
   bridge::State final_state = bridge::State::kUnconfigured;
   bridge::BridgeCounters bridge;
   FeedbackCounters feedback;
+  body_state::ReceiverCounters body;
 };
 
 // Runs until e-stop (returns 0), the end of duration (0), a fault (1) or a failed enable (1).

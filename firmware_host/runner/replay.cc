@@ -83,17 +83,46 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
   }
   FeedbackDecoder decoder;
   decoder.configure(profile);
+  if (runner.needs_body() && !profile.body.present) {
+    *error = "the policy observes the body state but profile '" + profile.name +
+             "' has no body_state node";
+    return false;
+  }
+  body_state::Receiver body;
+  if (profile.body.present) {
+    body.configure(profile.body.layout, profile.body.max_delta_counter, profile.body.timeout_ns);
+  }
   std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
   const int64_t period = runner.period_ns();
+  bool damped = false;
 
   auto tick = [&](int64_t t) {
     ++result->ticks;
-    if (!decoder.complete()) {
+    const bool need_body = runner.needs_body();
+    if (!decoder.complete() || (need_body && !body.has_sample())) {
       ++result->waiting;
       return;
     }
+    if (need_body && !damped && body.health(t) != body_state::Fault::kNone) {
+      damped = true;
+      result->body_fault = body.health(t);
+      std::fprintf(diag, "replay: t %lld.%06lld: body state %s -> damping\n",
+                   static_cast<long long>(t / 1000000000),
+                   static_cast<long long>((t % 1000000000) / 1000),
+                   body_state::fault_name(result->body_fault));
+    }
+    if (damped) {
+      for (int i = 0; i < profile.motor_count; ++i) {
+        const profile::MotorProfile& m = profile.motors[static_cast<size_t>(i)];
+        out->write(command_frame(m, runner.damping(i, decoder.latest()[i])), t,
+                   ifaces[m.bus].c_str());
+        ++result->frames_out;
+      }
+      ++result->body_damped;
+      return;
+    }
     const int64_t t0 = mono_now();
-    runner.step(decoder.latest(), cmd.data());
+    runner.step(decoder.latest(), need_body ? body.latest().value.data() : nullptr, cmd.data());
     if (stats != nullptr) stats->compute.add(mono_now() - t0);
     ++result->steps;
     DecisionRecord d;
@@ -119,10 +148,14 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
       ++result->foreign_iface;
       continue;
     }
+    if (profile.body.present && bus == profile.body.bus) {
+      body.handle(rec.frame, rec.wall_ns);  // refused frames latch a fault (counted)
+    }
     decoder.handle(bus, rec.frame);
   }
   tick(next);  // the replies after the last tick
   result->feedback = decoder.counters();
+  result->body = body.counters();
   return true;
 }
 

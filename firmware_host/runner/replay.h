@@ -1,6 +1,9 @@
 // Replay: a recorded candump -l feedback log through the runner's loop with no bus. Control ticks
-// are log time t0 + k * period; each tick uses the replies received up to it and writes one
-// command frame per motor stamped with the tick time. Integer only, so the same model and log give
+// are log time t0 + k * period; each tick uses the replies and the body-state sample received up
+// to it and writes one command frame per motor stamped with the tick time. A policy that observes
+// the body state waits for its first sample; from the first tick at which the body state is
+// faulty or stale (models/BODY_STATE.md §7, log time) every command is damping, as the bridge's
+// would be until a re-enable. Integer only, so the same model and log give
 // the same frames byte for byte on every platform.
 #pragma once
 
@@ -10,6 +13,7 @@
 #include <vector>
 
 #include "can/candump_log.h"
+#include "protocol/body_state/receiver.h"
 #include "runner/feedback.h"
 #include "runner/loop_stats.h"
 #include "runner/runner.h"
@@ -31,7 +35,10 @@ struct ReplayResult {
   uint64_t waiting = 0;  // ticks before every motor had replied
   uint64_t frames_out = 0;
   uint64_t foreign_iface = 0;  // records on an interface not in the bus list
+  uint64_t body_damped = 0;    // steps written as damping: body state faulty or stale (latched)
   FeedbackCounters feedback;
+  body_state::ReceiverCounters body;
+  body_state::Fault body_fault = body_state::Fault::kNone;  // what first damped, if anything
 };
 
 // ifaces: the bus list (index = profile bus). Empty: interfaces are numbered in order of first

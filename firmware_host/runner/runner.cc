@@ -74,7 +74,7 @@ int16_t sat16(int64_t v) {
 }
 
 const char* field_name(Field f) {
-  return f == Field::kQ ? "q" : (f == Field::kQd ? "qd" : "tau");
+  return f == Field::kQ ? "q" : (f == Field::kQd ? "qd" : (f == Field::kTau ? "tau" : "body"));
 }
 
 }  // namespace
@@ -116,10 +116,34 @@ bool Runner::bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* er
   if (!get_quant(*model_, g.name, "input", input, v.elements, &q, error)) return false;
   for (int k = 0; k < obs_n_; ++k) {
     const size_t e = in->index + static_cast<size_t>(k);
+    if (obs_field_[k] == Field::kBody) {
+      // value = raw * range / 32767 (BODY_STATE.md §2); model = value / scale + zp. The field
+      // must hold every value the graph input can represent (the exporter's calibrated range).
+      const profile::BodyField& bf = profile_->body.fields[static_cast<size_t>(obs_body_[k])];
+      const double range = bf.range, s = q.scale[e], zp = q.zero_point[e];
+      const double need =
+          std::max(std::fabs((INT16_MIN - zp) * s), std::fabs((INT16_MAX - zp) * s));
+      if (range < need - s) {
+        *error = "runner.observation[" + std::to_string(k) + "] '" + bf.name +
+                 "': body_state range +-" + std::to_string(range) + " " + bf.unit +
+                 " cannot hold " + g.name + ".input" + std::to_string(input) + "[" +
+                 std::to_string(e) + "]'s calibrated range +-" + std::to_string(need) + " " +
+                 bf.unit + " (widen the field's range in the profile)";
+        return false;
+      }
+      if (!make_affine(range / body_state::kFullScale / s, zp, INT16_MIN, INT16_MAX,
+                       &in->map[static_cast<size_t>(k)])) {
+        *error = std::string(g.name) + ".input" + std::to_string(input) + "[" + std::to_string(e) +
+                 "]: scale " + std::to_string(s) + " gives no integer map";
+        return false;
+      }
+      continue;
+    }
     const profile::MotorProfile& mp = profile_->motors[static_cast<size_t>(obs_motor_[k])];
     const double d = mp.direction;
     double range = 0, bits = 0, offset = 0;
     switch (obs_field_[k]) {
+      case Field::kBody:
       case Field::kQ:
         range = mp.ranges.p_max;
         bits = mit::kPositionBits;
@@ -219,30 +243,42 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     return fail("runner.observation_unit has " + std::to_string(units.size()) +
                 " entries, runner.observation " + std::to_string(layout.size()));
   }
+  body_n_ = 0;
+  const profile::BodyStateNode& body = profile.body;
   for (int k = 0; k < obs_n_; ++k) {
     const std::string& e = layout[static_cast<size_t>(k)];
     const std::string where = "runner.observation[" + std::to_string(k) + "] '" + e + "'";
+    const std::string unit = units.empty() ? std::string() : units[static_cast<size_t>(k)];
     const size_t colon = e.find(':');
-    if (colon == std::string::npos || colon == 0 || colon + 1 == e.size())
-      return fail(where + ": expected KIND:NAME (q:JOINT, qd:JOINT or tau:JOINT)");
-    const std::string f = e.substr(0, colon), joint = e.substr(colon + 1);
-    if (f != "q" && f != "qd" && f != "tau") {
-      return fail(where + ": '" + f +
-                  "' cannot be sourced from motor feedback (the runner reads q, qd and tau of the "
-                  "profile's motors only)");
+    const std::string f = colon == std::string::npos ? e : e.substr(0, colon);
+    const std::string joint = colon == std::string::npos ? std::string() : e.substr(colon + 1);
+    const int j = (f == "q" || f == "qd" || f == "tau") ? profile.find_joint(joint) : -1;
+    if (j >= 0) {
+      obs_field_[k] = f == "q" ? Field::kQ : (f == "qd" ? Field::kQd : Field::kTau);
+      obs_motor_[k] = static_cast<int8_t>(j);
+      const char* want = f == "q" ? "rad" : (f == "qd" ? "rad/s" : "N m");
+      if (!unit.empty() && unit != want) {
+        return fail(where + ": runner.observation_unit says '" + unit +
+                    "', motor feedback gives '" + want + "'");
+      }
+      continue;
     }
-    const int j = profile.find_joint(joint);
-    if (j < 0) {
-      return fail(where + ": joint '" + joint + "' is not a motor of profile '" + profile.name +
-                  "', so its state cannot be sourced from motor feedback");
+    const int bi = body.present ? body.find_field(e) : -1;
+    if (bi < 0) {
+      return fail(where + ": neither a motor's feedback (q, qd, tau of profile '" + profile.name +
+                  "''s motors) nor a field of its body_state node" +
+                  (body.present ? "" : " (the profile has none)") +
+                  ", so the runner cannot source it");
     }
-    obs_field_[k] = f == "q" ? Field::kQ : (f == "qd" ? Field::kQd : Field::kTau);
-    obs_motor_[k] = static_cast<int8_t>(j);
-    const char* want = f == "q" ? "rad" : (f == "qd" ? "rad/s" : "N m");
-    if (!units.empty() && units[static_cast<size_t>(k)] != want) {
-      return fail(where + ": runner.observation_unit says '" + units[static_cast<size_t>(k)] +
-                  "', motor feedback gives '" + want + "'");
+    const profile::BodyField& bf = body.fields[static_cast<size_t>(bi)];
+    if (!unit.empty() && unit != bf.unit) {
+      return fail(where + ": runner.observation_unit says '" + unit +
+                  "', the profile's body_state field gives '" + bf.unit + "'");
     }
+    obs_field_[k] = Field::kBody;
+    obs_body_[k] = static_cast<int8_t>(bi);
+    obs_motor_[k] = 0;
+    ++body_n_;
   }
 
   // ---- policy ----
@@ -645,10 +681,16 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   return true;
 }
 
-void Runner::map_obs(const mit::ReplyRaw* fb, const Input& in, int16_t* out) const {
+void Runner::map_obs(const mit::ReplyRaw* fb, const int16_t* body, const Input& in,
+                     int16_t* out) const {
   for (int k = 0; k < obs_n_; ++k) {
-    const mit::ReplyRaw& r = fb[obs_motor_[k]];
-    const uint16_t u = obs_field_[k] == Field::kQ ? r.p : (obs_field_[k] == Field::kQd ? r.v : r.t);
+    int32_t u = 0;
+    if (obs_field_[k] == Field::kBody) {
+      u = body[obs_body_[k]];
+    } else {
+      const mit::ReplyRaw& r = fb[obs_motor_[k]];
+      u = obs_field_[k] == Field::kQ ? r.p : (obs_field_[k] == Field::kQd ? r.v : r.t);
+    }
     out[k] = static_cast<int16_t>(in.map[static_cast<size_t>(k)].apply(u));
   }
 }
@@ -677,12 +719,13 @@ void Runner::run_policy(const int16_t* z) {
 void Runner::select_goal_skill() {
   std::array<int32_t, kMaxSkill> phi_s{};
   auto* in = static_cast<int16_t*>(graph_input(*model_, state_, phi_g_, 0));
-  map_obs(prev_.data(), phi_s_, in);  // prev_ holds this step's feedback (see step())
+  map_obs(prev_.data(), prev_body_.data(), phi_s_,
+          in);  // prev_ holds this step's feedback (see step())
   graph_run(*model_, state_, phi_g_);
   for (int k = 0; k < phi_n_; ++k)
     phi_s[k] = read_out(*model_, state_, phi_g_, static_cast<uint32_t>(k));
   in = static_cast<int16_t*>(graph_input(*model_, state_, phi_g_, 0));
-  map_obs(prev_.data(), phi_s_, in);
+  map_obs(prev_.data(), prev_body_.data(), phi_s_, in);
   for (int k = 0; k < goal_n_; ++k) in[goal_index_[k]] = goal_q_[k];
   graph_run(*model_, state_, phi_g_);
   // z = normalise(phi(g) - phi(s)) with the output scales folded in as weights
@@ -705,7 +748,7 @@ void Runner::select_goal_skill() {
 
 void Runner::select_controller_skill() {
   auto* in = static_cast<int16_t*>(graph_input(*model_, state_, controller_g_, 0));
-  map_obs(prev_.data(), controller_s_, in);
+  map_obs(prev_.data(), prev_body_.data(), controller_s_, in);
   for (int k = 0; k < controller_goal_n_; ++k) in[obs_n_ + k] = controller_goal_q_[k];
   graph_run(*model_, state_, controller_g_);
   for (int k = 0; k < skill_n_; ++k) {
@@ -738,19 +781,26 @@ mit::CommandRaw Runner::damping(int i, const mit::ReplyRaw& feedback) const {
   return c;
 }
 
-void Runner::step(const mit::ReplyRaw* feedback, mit::CommandRaw* out) {
+void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::CommandRaw* out) {
   const int motors = profile_->motor_count;
-  // 1. feedback -> observation
-  map_obs(feedback, policy_obs_, obs_.data());
+  if (body_n_ > 0 && body == nullptr) {
+    // Callers wait for a sample; should one not be there, nothing is known about the base.
+    for (int i = 0; i < motors; ++i) out[i] = damping(i, feedback[i]);
+    ++counters_.body_missing;
+    ++counters_.steps;
+    return;
+  }
+  // 1. feedback and body state -> observation
+  map_obs(feedback, body, policy_obs_, obs_.data());
 
   // 2. safety score of the last transition (s, s'), then the monitor
   if (safety_g_ != format::kNone && have_prev_) {
     auto* s = static_cast<int16_t*>(graph_input(*model_, state_, safety_g_, 0));
-    map_obs(prev_.data(), safety_s_, s);
+    map_obs(prev_.data(), prev_body_.data(), safety_s_, s);
     int16_t* s2 = safety_concat_
                       ? s + obs_n_
                       : static_cast<int16_t*>(graph_input(*model_, state_, safety_g_, 1));
-    map_obs(feedback, safety_s2_, s2);
+    map_obs(feedback, body, safety_s2_, s2);
     graph_run(*model_, state_, safety_g_);
     score_ = read_out(*model_, state_, safety_g_, 0);
     if (monitor_.update(score_)) {
@@ -759,6 +809,7 @@ void Runner::step(const mit::ReplyRaw* feedback, mit::CommandRaw* out) {
     }
   }
   std::copy(feedback, feedback + motors, prev_.begin());
+  if (body_n_ > 0) std::copy(body, body + profile_->body.field_count(), prev_body_.begin());
   have_prev_ = true;
 
   // 3. skill selection (or the fallback)

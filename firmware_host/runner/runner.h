@@ -53,10 +53,11 @@ struct StepCounters {
   uint64_t fallback_steps = 0;  // steps run with the fallback skill or damping
   uint64_t clamped = 0;         // command fields the limits changed
   uint64_t goal_reached = 0;    // goal steps with phi(g) == phi(s): previous z kept
+  uint64_t body_missing = 0;    // steps without a body-state sample although the policy needs one
 };
 
-// Observation source of one element.
-enum class Field : uint8_t { kQ, kQd, kTau };
+// Observation source of one element: a motor's reply field, or a field of the body-state node.
+enum class Field : uint8_t { kQ, kQd, kTau, kBody };
 
 // What a policy action commands (runner.action_mode): a position target with the profile's
 // gains, or a feed-forward torque with kp = kd = 0.
@@ -70,9 +71,14 @@ class Runner {
   bool configure(const Model& model, const profile::RobotProfile& profile,
                  const RunnerOptions& options, std::string* error);
 
-  // One control step. feedback[i]: the latest accepted reply of motor i (profile order).
-  // Writes one command per motor to out[i]. Integer only; allocates nothing.
-  void step(const mit::ReplyRaw* feedback, mit::CommandRaw* out);
+  // One control step. feedback[i]: the latest accepted reply of motor i (profile order); body:
+  // the raw fields of the latest accepted body-state sample (profile body_state field order), or
+  // null when there is none. Writes one command per motor to out[i]; without a body sample that
+  // the observation needs, damping (counted in body_missing). Integer only; allocates nothing.
+  void step(const mit::ReplyRaw* feedback, const int16_t* body, mit::CommandRaw* out);
+  void step(const mit::ReplyRaw* feedback, mit::CommandRaw* out) { step(feedback, nullptr, out); }
+  // True when some observation element comes from the body-state node.
+  bool needs_body() const { return body_n_ > 0; }
 
   // Damping command for motor i from its feedback (kp 0, kd damping_kd, v 0, t 0).
   mit::CommandRaw damping(int i, const mit::ReplyRaw& feedback) const;
@@ -102,7 +108,7 @@ class Runner {
     std::array<AffineMap, kMaxObs> map{};
   };
   bool bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* error);
-  void map_obs(const mit::ReplyRaw* fb, const Input& in, int16_t* out) const;
+  void map_obs(const mit::ReplyRaw* fb, const int16_t* body, const Input& in, int16_t* out) const;
   void run_policy(const int16_t* z);
   void select_goal_skill();
   void select_controller_skill();
@@ -118,6 +124,8 @@ class Runner {
   int obs_n_ = 0;
   std::array<int8_t, kMaxObs> obs_motor_{};
   std::array<Field, kMaxObs> obs_field_{};
+  std::array<int8_t, kMaxObs> obs_body_{};  // kBody: index into the profile's body fields
+  int body_n_ = 0;                          // elements sourced from the body state
 
   uint32_t policy_g_ = format::kNone, safety_g_ = format::kNone;
   uint32_t phi_g_ = format::kNone, controller_g_ = format::kNone;
@@ -161,6 +169,7 @@ class Runner {
   int32_t score_ = 0;
   bool have_prev_ = false;
   std::array<mit::ReplyRaw, profile::kMaxMotors> prev_{};
+  std::array<int16_t, body_state::kMaxFields> prev_body_{};
   double score_scale_ = 0, score_zp_ = 0, trip_real_ = 0, recover_real_ = 0;
 
   std::array<int16_t, kMaxObs> obs_{};

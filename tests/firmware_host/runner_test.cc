@@ -516,18 +516,18 @@ TEST(RunnerTorque, RefusalsAreOneClearLine) {
       {[](ModelWriter& w) {
          w.set_array_string(
              "runner.observation",
-             {"q:rootx", "q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "qd:bthigh",
+             {"q:rooty_typo", "q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "qd:bthigh",
               "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin", "qd:ffoot"});
        },
-       "runner.observation[0] 'q:rootx': joint 'rootx' is not a motor of profile 'cheetah', so "
-       "its state cannot be sourced from motor feedback"},
+       "runner.observation[0] 'q:rooty_typo': neither a motor's feedback"},
       {[](ModelWriter& w) {
          w.set_array_string(
              "runner.observation",
              {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot", "qd:bthigh",
               "qd:bshin", "xpos:torso:0", "qd:fthigh", "qd:fshin", "qd:ffoot"});
        },
-       "runner.observation[8] 'xpos:torso:0': 'xpos' cannot be sourced from motor feedback"},
+       "runner.observation[8] 'xpos:torso:0': neither a motor's feedback (q, qd, tau of profile "
+       "'cheetah''s motors) nor a field of its body_state node, so the runner cannot source it"},
       {[](ModelWriter& w) {
          w.set_array_string(
              "runner.observation",
