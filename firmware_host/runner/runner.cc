@@ -124,11 +124,13 @@ bool Runner::bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* er
       const double need =
           std::max(std::fabs((INT16_MIN - zp) * s), std::fabs((INT16_MAX - zp) * s));
       if (range < need - s) {
-        *error = "runner.observation[" + std::to_string(k) + "] '" + bf.name +
-                 "': body_state range +-" + std::to_string(range) + " " + bf.unit +
-                 " cannot hold " + g.name + ".input" + std::to_string(input) + "[" +
-                 std::to_string(e) + "]'s calibrated range +-" + std::to_string(need) + " " +
-                 bf.unit + " (widen the field's range in the profile)";
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "+-%g %s cannot hold ", range, bf.unit);
+        std::string msg = "runner.observation[" + std::to_string(k) + "] '" + bf.name +
+                          "': body_state range " + buf + g.name + ".input" +
+                          std::to_string(input) + "[" + std::to_string(e) + "]'s calibrated range ";
+        std::snprintf(buf, sizeof buf, "+-%g %s", need, bf.unit);
+        *error = msg + buf + " (widen the field's range in the profile)";
         return false;
       }
       if (!make_affine(range / body_state::kFullScale / s, zp, INT16_MIN, INT16_MAX,

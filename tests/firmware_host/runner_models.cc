@@ -103,4 +103,46 @@ std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t ob
   return out;
 }
 
+std::vector<float> runner_body_obs_scale() {
+  std::vector<float> s(18);
+  const float root_q[3] = {100, 4, 32}, root_qd[3] = {32, 16, 64};
+  for (int k = 0; k < 3; ++k) {
+    s[k] = root_q[k] / 32768;
+    s[9 + k] = root_qd[k] / 32768;
+  }
+  for (int k = 3; k < 9; ++k) {
+    s[k] = 1.0f / 8192;
+    s[9 + k] = 1.0f / 512;
+  }
+  return s;
+}
+
+std::vector<std::string> runner_body_observation() {
+  const char* joints[9] = {"rootx", "rootz",  "rooty", "bthigh", "bshin",
+                           "bfoot", "fthigh", "fshin", "ffoot"};
+  std::vector<std::string> names;
+  for (const char* j : joints) names.push_back(std::string("q:") + j);
+  for (const char* j : joints) names.push_back(std::string("qd:") + j);
+  return names;
+}
+
+std::vector<uint8_t> runner_body_model(bool safety, float threshold,
+                                       const std::function<void(ModelWriter&)>& extra) {
+  return runner_test_model(safety, threshold, 18, 6, 10000000, [&](ModelWriter& w) {
+    const std::vector<float> scale = runner_body_obs_scale();
+    w.set_array_f32("policy.input0.scale", scale);
+    if (safety) {
+      w.set_array_f32("safety.input0.scale", scale);
+      w.set_array_f32("safety.input1.scale", scale);
+    }
+    w.set_array_string("runner.observation", runner_body_observation());
+    std::vector<std::string> units = {"m", "m", "rad"};
+    for (int k = 0; k < 6; ++k) units.push_back("rad");
+    for (const char* u : {"m/s", "m/s", "rad/s"}) units.push_back(u);
+    for (int k = 0; k < 6; ++k) units.push_back("rad/s");
+    w.set_array_string("runner.observation_unit", units);
+    if (extra) extra(w);
+  });
+}
+
 }  // namespace dodont::testing

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "dodont/model_writer.h"
@@ -23,6 +24,16 @@ std::vector<uint8_t> runner_test_model(bool safety, float threshold, uint32_t ob
 // Its real map is y_k = sum_j w_kj / 16 * out_scale[k] / obs_scale[j] * x_j (before rounding).
 void add_linear_graph(ModelWriter& w, const char* name, const std::vector<int8_t>& weights,
                       const std::vector<float>& obs_scale, const std::vector<float>& out_scale);
+
+// A cheetah policy that observes what the trainer writes (trainer/envs/host_layout.cc): q and qd
+// of every joint, root joints first (q:rootx, q:rootz, q:rooty, the six motors, then the same for
+// qd), with units; the root joints come from the body-state node. Input scales (real per code):
+// rootx 100/32768 m, rootz 4/32768 m, rooty 32/32768 rad, motor q 2^-13 rad, qd:rootx 32/32768
+// m/s, qd:rootz 16/32768 m/s, qd:rooty 64/32768 rad/s, motor qd 2^-9 rad/s.
+std::vector<uint8_t> runner_body_model(bool safety, float threshold,
+                                       const std::function<void(ModelWriter&)>& extra = {});
+std::vector<float> runner_body_obs_scale();
+std::vector<std::string> runner_body_observation();
 
 // The observation scales runner_test_model uses: q at 2^-13 (first half), qd at 2^-9.
 std::vector<float> runner_obs_scale(uint32_t obs);

@@ -1,7 +1,10 @@
 // Onboard skill runner: golden replay byte for byte, no allocation per step, commands inside the
 // bridge limiter's bounds, one clear error for a profile that does not fit, monitor hysteresis.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -659,6 +662,185 @@ TEST(SafetyMonitor, WindowAndHysteresis) {
   EXPECT_EQ(m.mode(), MonitorMode::kNormal);
   EXPECT_FALSE(m.update(101));  // mean still >= trip
   EXPECT_EQ(m.mode(), MonitorMode::kNormal);
+}
+
+}  // namespace
+}  // namespace dodont::runner
+
+namespace dodont::runner {
+namespace {
+
+// The BODY_STATE.md 6.2 sample, raw, in cheetah.json's field order (q:rootx, q:rootz, q:rooty,
+// qd:rootx, qd:rootz, qd:rooty).
+constexpr int16_t kBody[6] = {246, -419, 197, 2458, -1311, -1638};
+
+TEST(RunnerBody, SourcesTheRootJointsFromTheBodyNode) {
+  Loaded l;
+  load_bytes(testing::runner_body_model(false, 0.0f), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, RunnerOptions{}, &error)) << error;
+  EXPECT_TRUE(r.needs_body());
+  EXPECT_EQ(r.obs_size(), 18);
+  std::array<mit::ReplyRaw, 6> fb{};
+  feedback(3, 6, fb.data());
+  std::array<mit::CommandRaw, 6> cmd{};
+  r.step(fb.data(), kBody, cmd.data());
+  const std::vector<float> scale = testing::runner_body_obs_scale();
+  // observation element -> body field: q:rootx 0, q:rootz 1, q:rooty 2, qd:* 9.. -> 3..
+  const int element[6] = {0, 1, 2, 9, 10, 11};
+  for (int f = 0; f < 6; ++f) {
+    const profile::BodyField& bf = prof.body.fields[static_cast<size_t>(f)];
+    const double real = kBody[f] * static_cast<double>(bf.range) / 32767;
+    EXPECT_NEAR(r.observation()[element[f]], real / scale[static_cast<size_t>(element[f])], 1.0)
+        << bf.name;
+  }
+  // A motor element keeps its feedback map: q:bthigh is observation 3, motor 0.
+  Loaded motors_only;
+  load_bytes(testing::runner_test_model(false, 0.0f), &motors_only);
+  Runner m;
+  ASSERT_TRUE(m.configure(motors_only.model, prof, RunnerOptions{}, &error)) << error;
+  EXPECT_FALSE(m.needs_body());
+  m.step(fb.data(), cmd.data());
+  EXPECT_EQ(r.observation()[3], m.observation()[0]);
+  EXPECT_EQ(r.observation()[9 + 3 + 5], m.observation()[6 + 5]);  // qd:ffoot
+}
+
+TEST(RunnerBody, RefusalsNameTheElement) {
+  const profile::RobotProfile cheetah = load("cheetah.json");
+  struct Case {
+    std::function<void(ModelWriter&)> meta;
+    std::function<void(profile::RobotProfile&)> prof;
+    std::string want;
+  };
+  const std::vector<Case> cases = {
+      {[](ModelWriter& w) {
+         std::vector<std::string> units(18, "rad/s");
+         for (int k = 0; k < 9; ++k) units[static_cast<size_t>(k)] = "rad";
+         w.set_array_string("runner.observation_unit", units);
+       },
+       nullptr,
+       "runner.observation[0] 'q:rootx': runner.observation_unit says 'rad', the profile's "
+       "body_state field gives 'm'"},
+      {nullptr, [](profile::RobotProfile& p) { p.body.fields[3].range = 20; },
+       "runner.observation[9] 'qd:rootx': body_state range +-20 m/s cannot hold "
+       "policy.input0[9]'s calibrated range +-32 m/s (widen the field's range in the profile)"},
+      {nullptr, [](profile::RobotProfile& p) { p.body.present = false; },
+       "runner.observation[0] 'q:rootx': neither a motor's feedback (q, qd, tau of profile "
+       "'cheetah''s motors) nor a field of its body_state node (the profile has none), so the "
+       "runner cannot source it"},
+      {nullptr,
+       [](profile::RobotProfile& p) {
+         std::snprintf(p.body.fields[2].name, sizeof p.body.fields[2].name, "q:root_pitch");
+       },
+       "runner.observation[2] 'q:rooty': neither a motor's feedback"},
+  };
+  for (const Case& c : cases) {
+    Loaded l;
+    load_bytes(testing::runner_body_model(true, 0.0f, c.meta), &l);
+    profile::RobotProfile p = cheetah;
+    if (c.prof) c.prof(p);
+    Runner r;
+    std::string error;
+    EXPECT_FALSE(r.configure(l.model, p, RunnerOptions{}, &error)) << c.want;
+    EXPECT_NE(error.find(c.want), std::string::npos) << error;
+    EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  }
+  // dodont-run says the same, in one line, and sends nothing (replay: no output file written).
+  const std::string model = ::testing::TempDir() + "runner_body_refused.ddnt";
+  {
+    const std::vector<uint8_t> bytes = testing::runner_body_model(false, 0.0f, [](ModelWriter& w) {
+      w.set_array_string("runner.observation_unit", std::vector<std::string>(18, "rad"));
+    });
+    std::FILE* f = std::fopen(model.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    ASSERT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
+    std::fclose(f);
+  }
+  const std::string out = ::testing::TempDir() + "runner_body_refused.log";
+  std::remove(out.c_str());
+  const std::string err = ::testing::TempDir() + "runner_body_refused.err";
+  const std::string cmd = binary_dir() + "/bin/dodont-run --model " + model + " --profile " +
+                          source_dir() + "/models/profiles/cheetah.json --replay " + source_dir() +
+                          "/tests/firmware_host/testdata/runner_body_feedback.log" + " -o " + out +
+                          " 2>" + err;
+  const int rc = std::system(cmd.c_str());
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << cmd;
+  const std::string text = slurp(err);
+  EXPECT_NE(text.find("'q:rootx': runner.observation_unit says 'rad'"), std::string::npos) << text;
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
+  EXPECT_FALSE(std::ifstream(out).good());
+}
+
+TEST(RunnerBody, NoSampleMeansDamping) {
+  Loaded l;
+  load_bytes(testing::runner_body_model(false, 0.0f), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, RunnerOptions{}, &error)) << error;
+  std::array<mit::ReplyRaw, 6> fb{};
+  feedback(7, 6, fb.data());
+  std::array<mit::CommandRaw, 6> cmd{};
+  r.step(fb.data(), nullptr, cmd.data());
+  for (int i = 0; i < 6; ++i) {
+    const mit::CommandRaw d = r.damping(i, fb[static_cast<size_t>(i)]);
+    EXPECT_EQ(cmd[static_cast<size_t>(i)].p, d.p);
+    EXPECT_EQ(cmd[static_cast<size_t>(i)].kp, 0);
+    EXPECT_EQ(cmd[static_cast<size_t>(i)].kd, d.kd);
+    EXPECT_GT(d.kd, 0);
+  }
+  EXPECT_EQ(r.counters().body_missing, 1u);
+}
+
+TEST(RunnerBody, StepAllocatesNothing) {
+#if !defined(DODONT_COUNT_ALLOCATIONS)
+  GTEST_SKIP() << "allocation counting is off in sanitizer builds";
+#else
+  Loaded l;
+  load_bytes(testing::runner_body_model(true, 0.0f), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, RunnerOptions{}, &error)) << error;
+  std::array<mit::ReplyRaw, 6> fb{};
+  std::array<int16_t, 6> body{};
+  std::array<mit::CommandRaw, 6> cmd{};
+  const long before = dodont::testing::heap_allocations();
+  for (int s = 0; s < 5000; ++s) {
+    feedback(s, 6, fb.data());
+    for (int f = 0; f < 6; ++f) body[static_cast<size_t>(f)] = static_cast<int16_t>(s * 13 - f);
+    r.step(fb.data(), body.data(), cmd.data());
+  }
+  EXPECT_EQ(dodont::testing::heap_allocations() - before, 0);
+  EXPECT_EQ(r.counters().steps, 5000u);
+#endif
+}
+
+// Replay of a log with the body node's frames (a late start, a lost sample, then a repeated
+// counter): the same command frames byte for byte, and damping from the repeat on.
+TEST(RunnerReplay, BodyStateGoldenLog) {
+  const std::string dir = source_dir() + "/tests/firmware_host/testdata/";
+  for (const char* kernels : {"auto", "reference"}) {
+    const std::string out = ::testing::TempDir() + "runner_body_out_" + kernels + ".log";
+    const std::string err = ::testing::TempDir() + "runner_body_out_" + kernels + ".err";
+    const std::string cmd = binary_dir() + "/bin/dodont-run --model " + dir +
+                            "runner_body_golden.ddnt --profile " + source_dir() +
+                            "/models/profiles/cheetah.json --replay " + dir +
+                            "runner_body_feedback.log --can can0,can1 --skill forward -q "
+                            "--kernels " +
+                            kernels + " -o " + out + " 2>" + err;
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    const std::string want = slurp(dir + "runner_body_commands.log");
+    ASSERT_FALSE(want.empty());
+    EXPECT_TRUE(slurp(out) == want)
+        << "command frames differ from the golden log (" << kernels << ")";
+    const std::string text = slurp(err);
+    EXPECT_NE(text.find("body state repeated counter -> damping"), std::string::npos) << text;
+    EXPECT_NE(text.find("body-state samples 393 frames 788 lost 1 faults 1"), std::string::npos)
+        << text;
+  }
 }
 
 }  // namespace
