@@ -1,5 +1,7 @@
 # tests/firmware_host: robot host unit tests over the in-process bus (real SocketCAN runs in the VM).
 dodont_test(mit_codec_test SOURCES mit_codec_test.cc LIBS dodont::host LABELS unit firmware_host)
+dodont_test(body_state_receiver_test SOURCES body_state_receiver_test.cc LIBS dodont::host
+            LABELS unit firmware_host)
 dodont_test(body_state_codec_test SOURCES body_state_codec_test.cc LIBS dodont::host
             LABELS unit firmware_host)
 dodont_test(candump_log_test SOURCES candump_log_test.cc LIBS dodont::host LABELS unit firmware_host)

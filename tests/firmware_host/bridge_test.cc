@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -63,8 +64,31 @@ struct Rig {
   int64_t t = 1000 * kMs;
   std::vector<WireFrame> wire;  // every frame the bridge put on a bus
 
-  explicit Rig(float enable_tolerance_rad = 0.03f) {
+  // The body-state node (with_body): six fields on bus 0, ids 0x100/0x101, 500 Hz, 6 ms timeout;
+  // node_auto sends one good sample (counter + 1) at the start of every cycle.
+  can::InprocPort* node = nullptr;
+  bool node_auto = false;
+  uint8_t node_counter = 0;
+
+  explicit Rig(float enable_tolerance_rad = 0.03f, bool with_body = false) {
     prof.enable_tolerance_rad = enable_tolerance_rad;
+    if (with_body) {
+      profile::BodyStateNode& n = prof.body;
+      n.present = true;
+      n.bus = 0;
+      n.layout.base_id = 0x100;
+      n.layout.data_id = 0x0D00;
+      n.layout.field_count = 6;
+      n.rate_hz = 500;
+      n.timeout_ns = 6 * kMs;
+      n.max_delta_counter = 2;
+      for (int f = 0; f < 6; ++f) {
+        std::snprintf(n.fields[f].name, sizeof n.fields[f].name, "q:root%d", f);
+        std::snprintf(n.fields[f].unit, sizeof n.fields[f].unit, "m");
+        n.fields[f].range = 10;
+      }
+      node = bus[0].add_port("node");
+    }
     for (int b = 0; b < 2; ++b) {
       host[b] = bus[b].add_port("host");
       motor_port[b] = bus[b].add_port("motors");
@@ -81,8 +105,29 @@ struct Rig {
     EXPECT_TRUE(br.configure(prof, tr, &error)) << error;
   }
   FakeMotor& fake(int i) { return motors[i / 2]->motor(static_cast<size_t>(i % 2)); }
+  body_state::Sample body_sample(uint8_t counter) const {
+    body_state::Sample smp;
+    smp.counter = counter;
+    for (int f = 0; f < 6; ++f) smp.value[f] = static_cast<int16_t>(100 * f + counter);
+    return smp;
+  }
+  // Sends both frames of a sample through the node port (edit may change them first).
+  void send_body(const body_state::Sample& smp,
+                 const std::function<void(can::CanFrame*)>& edit = {}) {
+    can::CanFrame f[2];
+    ASSERT_EQ(body_state::pack(prof.body.layout, smp, f), 2);
+    if (edit) edit(f);
+    bus[0].set_time_ns(t);
+    for (auto& fr : f) {
+      if (fr.len != 0xFF) node->send(fr);  // len 0xFF: the test dropped that frame
+    }
+  }
   void cycle() {
     for (auto& b : bus) b.set_time_ns(t);
+    if (node_auto) {
+      node_counter = static_cast<uint8_t>((node_counter + 1) % 15);
+      send_body(body_sample(node_counter));
+    }
     br.read(t);
     br.write(t);
     for (auto& m : motors) m->service();
@@ -697,6 +742,200 @@ TEST(BridgeRaw, InactiveRawWriteCannotMoveAJoint) {
     for (const auto& c : r.commands_to(i)) ASSERT_TRUE(zero_gain(c));
     EXPECT_FALSE(r.fake(i).motor_mode);
   }
+}
+
+// ---- body state (models/BODY_STATE.md §7) ----
+
+// True when the last command of every motor since wire index `from` is damping.
+bool all_damping(Rig& r, size_t from) {
+  for (int i = 0; i < 4; ++i) {
+    const auto cmds = r.commands_to(i, from);
+    if (cmds.empty()) return false;
+    const mit::Command& c = cmds.back();
+    if (c.kp != 0.0f || std::fabs(c.kd - r.prof.motors[i].damping_kd) > 0.01f) return false;
+  }
+  return true;
+}
+
+void hold(Rig& r) {
+  for (int i = 0; i < 4; ++i) r.br.set_setpoint(i, {0, 0, 20, 0.5f, 0}, r.t);
+}
+
+TEST(BridgeBody, EnableWaitsForAUsableSample) {
+  Rig r(0.03f, true);
+  ASSERT_TRUE(r.br.set_body_required(true));
+  r.br.activate(r.t);
+  r.run_ms(120);  // past enable_reply_timeout (100 ms) with no body frame
+  EXPECT_NE(r.br.state(), State::kActive);
+  EXPECT_TRUE(r.has_event(EventKind::kEnableFailedNoBodyState));
+  r.run_ms(200);
+  ASSERT_EQ(r.br.state(), State::kInactive);
+  r.node_auto = true;
+  EXPECT_TRUE(r.enable());
+  EXPECT_EQ(r.br.body().health(r.t), body_state::Fault::kNone);
+  // Without a body node nothing can be required.
+  Rig plain;
+  EXPECT_FALSE(plain.br.set_body_required(true));
+}
+
+// Every fault class damps every motor within the bound of a silent motor (reply_timeout_us),
+// is counted once as a trip, reported as an event, and stays until the next enable.
+TEST(BridgeBody, EveryFaultDampsWithinTheSilentMotorBound) {
+  struct Case {
+    const char* name;
+    std::function<void(Rig&)> inject;  // replaces the cycle's good sample
+    EventKind event;
+    std::function<uint64_t(const body_state::ReceiverCounters&)> count;
+  };
+  using C = body_state::ReceiverCounters;
+  const auto recrc = [](can::CanFrame* f, int k) {
+    f[k].data[0] = body_state::crc8_p01(static_cast<uint16_t>(0x0D00 + k), &f[k].data[1], 7);
+  };
+  const std::vector<Case> cases = {
+      {"silence", [](Rig& r) { r.node_auto = false; }, EventKind::kBodyStale,
+       [](const C& c) { return c.samples > 0 ? uint64_t{1} : 0; }},
+      {"repeated",
+       [](Rig& r) {
+         r.node_auto = false;
+         r.send_body(r.body_sample(r.node_counter));  // the last counter again
+       },
+       EventKind::kBodyFault, [](const C& c) { return c.repeated; }},
+      {"out of order",
+       [](Rig& r) {
+         r.node_auto = false;
+         r.node_counter = static_cast<uint8_t>((r.node_counter + 4) % 15);  // 3 samples skipped
+         r.send_body(r.body_sample(r.node_counter));
+       },
+       EventKind::kBodyFault, [](const C& c) { return c.out_of_order; }},
+      {"backwards",
+       [](Rig& r) {
+         r.node_auto = false;
+         r.send_body(r.body_sample(static_cast<uint8_t>((r.node_counter + 14) % 15)));
+       },
+       EventKind::kBodyFault, [](const C& c) { return c.out_of_order; }},
+      {"torn",
+       [&](Rig& r) {
+         r.node_auto = false;
+         const uint8_t c = static_cast<uint8_t>((r.node_counter + 1) % 15);
+         r.send_body(r.body_sample(c), [&](can::CanFrame* f) {
+           f[1].data[1] = static_cast<uint8_t>(0x10 | ((c + 1) % 15));  // frame 1 of the next
+           recrc(f, 1);
+         });
+       },
+       EventKind::kBodyFault, [](const C& c) { return c.torn; }},
+      {"crc",
+       [](Rig& r) {
+         r.node_auto = false;
+         r.send_body(r.body_sample(static_cast<uint8_t>((r.node_counter + 1) % 15)),
+                     [](can::CanFrame* f) { f[1].data[5] ^= 0x04; });
+       },
+       EventKind::kBodyFault, [](const C& c) { return c.crc; }},
+      {"length",
+       [](Rig& r) {
+         r.node_auto = false;
+         r.send_body(r.body_sample(static_cast<uint8_t>((r.node_counter + 1) % 15)),
+                     [](can::CanFrame* f) { f[0].len = 6; });
+       },
+       EventKind::kBodyFault, [](const C& c) { return c.length; }},
+      {"counter 15",
+       [&](Rig& r) {
+         r.node_auto = false;
+         r.send_body(r.body_sample(0), [&](can::CanFrame* f) {
+           f[0].data[1] = 0x0F;
+           recrc(f, 0);
+         });
+       },
+       EventKind::kBodyFault, [](const C& c) { return c.counter; }},
+      {"no estimate",
+       [](Rig& r) {
+         r.node_auto = false;
+         body_state::Sample smp = r.body_sample(static_cast<uint8_t>((r.node_counter + 1) % 15));
+         smp.value[4] = body_state::kInvalidValue;
+         r.send_body(smp);
+       },
+       EventKind::kBodyFault, [](const C& c) { return c.no_estimate; }},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    Rig r(0.03f, true);
+    ASSERT_TRUE(r.br.set_body_required(true));
+    r.node_auto = true;
+    ASSERT_TRUE(r.enable());
+    for (int k = 0; k < 10; ++k) {
+      hold(r);
+      r.cycle();
+    }
+    ASSERT_FALSE(all_damping(r, r.wire.size() - 8));
+    ASSERT_FALSE(r.has_event(EventKind::kBodyFault));
+    const int64_t last_good = r.t - r.prof.timing.period_ns;  // the previous cycle's sample
+    c.inject(r);
+    // Cycle by cycle until every motor damps; setpoints stay fresh all along.
+    int64_t damped_at = -1;
+    for (int k = 0; k < 20 && damped_at < 0; ++k) {
+      const size_t mark = r.wire.size();
+      const int64_t now = r.t;
+      hold(r);
+      r.cycle();
+      if (all_damping(r, mark)) damped_at = now;
+    }
+    ASSERT_GE(damped_at, 0);
+    EXPECT_LE(damped_at - last_good, r.prof.timing.reply_timeout_ns + r.prof.timing.period_ns);
+    EXPECT_TRUE(r.br.body_damping());
+    EXPECT_EQ(r.br.counters().body_trips, 1u);
+    EXPECT_TRUE(r.has_event(c.event));
+    EXPECT_GE(c.count(r.br.body().counters()), 1u);
+    EXPECT_EQ(r.br.state(), State::kActive);  // damping, not a fault: the motors stay enabled
+    // Good samples again: still damping until the operator re-enables.
+    r.node_auto = true;
+    for (int k = 0; k < 10; ++k) {
+      hold(r);
+      r.cycle();
+    }
+    EXPECT_TRUE(all_damping(r, r.wire.size() - 8));
+    EXPECT_EQ(r.br.counters().body_trips, 1u);
+    r.br.deactivate(r.t);
+    r.run_ms(150);
+    ASSERT_EQ(r.br.state(), State::kInactive);
+    ASSERT_TRUE(r.enable());
+    for (int k = 0; k < 10; ++k) {
+      hold(r);
+      r.cycle();
+    }
+    EXPECT_FALSE(r.br.body_damping());
+    EXPECT_FALSE(all_damping(r, r.wire.size() - 8));
+  }
+}
+
+TEST(BridgeBody, NotRequiredMeansDecodedButNotEnforced) {
+  Rig r(0.03f, true);
+  r.node_auto = true;
+  ASSERT_TRUE(r.enable());
+  r.run_ms(20);
+  r.node_auto = false;
+  r.send_body(r.body_sample(r.node_counter));  // repeated
+  for (int k = 0; k < 10; ++k) {
+    hold(r);
+    r.cycle();
+  }
+  EXPECT_FALSE(r.br.body_damping());
+  EXPECT_FALSE(all_damping(r, r.wire.size() - 8));
+  EXPECT_EQ(r.br.body().counters().repeated, 1u);
+  EXPECT_EQ(r.br.body().health(r.t), body_state::Fault::kRepeated);
+  EXPECT_GE(r.br.body().counters().samples, 10u);
+  // The node's frames are not counted as unknown ids of bus 0.
+  EXPECT_EQ(r.br.bus(0).unknown_ids, 0u);
+}
+
+TEST(BridgeBody, SocketOptionsPassTheNodesFrames) {
+  Rig r(0.03f, true);
+  const can::SocketCanOptions o = host_socket_options(r.prof);
+  ASSERT_EQ(o.filters.size(), 3u);
+  EXPECT_EQ(o.filters[1].id, 0x100u);
+  EXPECT_EQ(o.filters[2].id, 0x101u);
+  EXPECT_FALSE(o.fd_frames);
+  r.prof.body.layout.transport = body_state::Transport::kFd;
+  EXPECT_TRUE(host_socket_options(r.prof).fd_frames);
+  EXPECT_EQ(host_socket_options(r.prof).filters.size(), 2u);
 }
 
 }  // namespace
