@@ -20,6 +20,7 @@
 #include "can/inproc_bus.h"
 #include "profile/profile.h"
 #include "runner/live.h"
+#include "runner/replay.h"
 #include "runner/runner.h"
 #include "runner/safety_monitor.h"
 #include "runner_models.h"
@@ -578,12 +579,18 @@ struct LiveRig final : LiveHost {
   int64_t t = 1000000000;
   int64_t estop_at = INT64_MAX;
 
-  explicit LiveRig(const profile::RobotProfile& p) : prof(p) {
+  // The body-state node (profile body_state): one sample per sleep while t < node_stop_at.
+  can::InprocPort* node = nullptr;
+  int64_t node_stop_at = INT64_MAX;
+  uint8_t node_counter = 0;
+
+  explicit LiveRig(const profile::RobotProfile& p, bool with_node = false) : prof(p) {
     for (int b = 0; b < prof.bus_count; ++b) {
       bus.push_back(std::make_unique<can::InprocBus>("inproc" + std::to_string(b)));
       host_ports.push_back(bus.back()->add_port("host"));
       motor_ports.push_back(bus.back()->add_port("motors"));
     }
+    if (with_node) node = bus[static_cast<size_t>(prof.body.bus)]->add_port("node");
     motors = testing::fake_robot(prof, motor_ports, 0.004f);
     set_time();
   }
@@ -595,8 +602,18 @@ struct LiveRig final : LiveHost {
     for (auto& m : motors) m->service();  // replies to this tick's commands
     t = std::max(t, deadline);
     set_time();
+    if (node != nullptr && t < node_stop_at) {
+      body_state::Sample smp;
+      smp.counter = node_counter;
+      node_counter = static_cast<uint8_t>((node_counter + 1) % body_state::kCounterModulo);
+      for (int f = 0; f < 6; ++f) smp.value[static_cast<size_t>(f)] = kBodyLive[f];
+      can::CanFrame fr[2];
+      body_state::pack(prof.body.layout, smp, fr);
+      for (const auto& x : fr) node->send(x);
+    }
     return t;
   }
+  static constexpr int16_t kBodyLive[6] = {246, -419, 197, 2458, -1311, -1638};
   bool estop_requested() override { return t >= estop_at; }
 };
 
@@ -645,6 +662,115 @@ TEST(RunnerLive, ExitStatusIsTheBridgeConvention) {
   }
   LiveResult none;
   EXPECT_EQ(live_exit_status(-1, none), bridge::kExitUsage);
+}
+
+// Records the time and fields of every command frame the live loop sends.
+struct CommandTap final : bridge::FrameSink {
+  const LiveRig* rig;
+  struct Sent {
+    int64_t t;
+    int bus;
+    uint32_t id;
+    mit::CommandRaw c;
+  };
+  std::vector<Sent> sent;
+  explicit CommandTap(const LiveRig* r) : rig(r) { sent.reserve(20000); }
+  void on_frame(int bus, const can::CanFrame& f, bool transmitted) override {
+    if (transmitted && mit::classify_frame(f.data, f.len) == mit::FrameKind::kCommand) {
+      sent.push_back({rig->t, bus, f.raw_id(), mit::unpack_command(f.data)});
+    }
+  }
+};
+
+// The live loop with the body node: the policy steps on its samples, the candump log holds its
+// frames, its silence damps every motor within the silent-motor bound, and the log replays.
+TEST(RunnerLive, BodyStateNodeFeedsThePolicyAndItsSilenceDamps) {
+  const profile::RobotProfile prof = load("cheetah.json");
+  LiveRig rig(prof, true);
+  const int64_t t0 = rig.t;
+  rig.node_stop_at = t0 + 500000000;  // the node goes silent after 0.5 s
+  Loaded l;
+  load_bytes(testing::runner_body_model(false, 0.0f), &l);
+  Runner r;
+  RunnerOptions o;
+  o.skill_name = "forward";
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  const std::string log_path = ::testing::TempDir() + "runner_live_body.log";
+  can::CandumpWriter log;
+  ASSERT_TRUE(log.open(log_path, &error)) << error;
+  CommandTap tap(&rig);
+  LiveOptions lo;
+  lo.duration_ns = 1000000000;
+  lo.log = &log;
+  lo.ifaces = {"can0", "can1"};
+  lo.tap = &tap;
+  lo.diag = std::fopen("/dev/null", "w");
+  LoopStats stats;
+  LiveResult res;
+  const int rc = run_live(r, prof, rig.host_ports, rig, lo, &stats, &res, &error);
+  std::fclose(lo.diag);
+  ASSERT_TRUE(log.close(&error)) << error;
+  ASSERT_EQ(rc, 0) << error;
+  EXPECT_GT(res.steps, 30u);
+  EXPECT_EQ(res.bridge.body_trips, 1u);
+  EXPECT_GT(res.body.samples, 200u);
+  EXPECT_EQ(res.body.faults(), 0u);
+  EXPECT_EQ(res.feedback.unknown_ids, 0u);
+  EXPECT_GT(res.feedback.body_frames, 400u);
+  // The policy saw the node's sample: q:rootx of the last step is its value in model units.
+  const double rootx = 246 * 200.0 / 32767;
+  EXPECT_NEAR(r.observation()[0], rootx / testing::runner_body_obs_scale()[0], 1.0);
+
+  // Damping on every motor from the first write past the node's timeout, within
+  // reply_timeout_us + one period of its last sample.
+  const int64_t last_sample = rig.node_stop_at - prof.timing.period_ns;
+  int64_t damped_at = -1;
+  for (size_t k = 0; k + 6 <= tap.sent.size() && damped_at < 0; ++k) {
+    if (tap.sent[k].t <= last_sample) continue;
+    bool all = true;
+    for (size_t j = k; j < k + 6; ++j) {
+      all = all && tap.sent[j].t == tap.sent[k].t && tap.sent[j].c.kp == 0 && tap.sent[j].c.kd > 0;
+    }
+    if (all) damped_at = tap.sent[k].t;
+  }
+  ASSERT_GT(damped_at, 0);
+  EXPECT_LE(damped_at - last_sample, prof.timing.reply_timeout_ns + prof.timing.period_ns);
+  for (const auto& c : tap.sent) {
+    if (c.t >= damped_at) {
+      ASSERT_EQ(c.c.kp, 0) << "undamped command after the body trip";
+    }
+  }
+
+  // The live log holds the node's frames and replays through the same rules.
+  std::ifstream in(log_path);
+  std::string line;
+  int node_frames = 0;
+  while (std::getline(in, line)) {
+    if (line.find(" can0 100#") != std::string::npos ||
+        line.find(" can0 101#") != std::string::npos) {
+      ++node_frames;
+    }
+  }
+  EXPECT_GT(node_frames, 400);
+  ReplayLog rl;
+  ASSERT_TRUE(read_replay_log(log_path, &rl, stderr, &error)) << error;
+  EXPECT_EQ(rl.bad_lines, 0u);
+  Runner r2;
+  ASSERT_TRUE(r2.configure(l.model, prof, o, &error)) << error;
+  can::CandumpWriter out;
+  const std::string replay_path = ::testing::TempDir() + "runner_live_body_replay.log";
+  ASSERT_TRUE(out.open(replay_path, &error)) << error;
+  ReplayResult rr;
+  std::FILE* quiet = std::fopen("/dev/null", "w");
+  ASSERT_TRUE(run_replay(r2, prof, rl, {"can0", "can1"}, &out, quiet, nullptr, &rr, &error))
+      << error;
+  std::fclose(quiet);
+  ASSERT_TRUE(out.close(&error));
+  EXPECT_GT(rr.steps, 30u);
+  EXPECT_GT(rr.body_damped, 0u);
+  EXPECT_EQ(rr.body_fault, body_state::Fault::kStale);
+  EXPECT_EQ(rr.body.samples, res.body.samples);
 }
 
 TEST(SafetyMonitor, WindowAndHysteresis) {
