@@ -31,3 +31,9 @@ if(NOT DODONT_SANITIZE)  # the sanitizers replace malloc themselves
   target_compile_definitions(runner_test PRIVATE DODONT_COUNT_ALLOCATIONS)
   target_link_libraries(runner_test PRIVATE dodont_allocation_counter)
 endif()
+
+# The profiles' body_state fields against the trainer's observation names (needs trainer/envs).
+if(TARGET dodont_envs)
+  dodont_test(profile_trainer_layout_test SOURCES profile_trainer_layout_test.cc
+              LIBS dodont::host dodont::envs LABELS unit firmware_host)
+endif()

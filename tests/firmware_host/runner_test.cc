@@ -899,6 +899,34 @@ TEST(RunnerBody, RefusalsNameTheElement) {
   EXPECT_FALSE(std::ifstream(out).good());
 }
 
+// The quadruped's torso position comes from its body node; its passive ankle (no motor, not in
+// the node) is the first element the runner cannot source, and the refusal names it.
+TEST(RunnerBody, QuadrupedRefusalNamesTheFirstUnsourceableElement) {
+  const profile::RobotProfile quad = load("quadruped.json");
+  std::vector<std::string> names = {"xpos:torso:0",      "xpos:torso:1",       "xpos:torso:2",
+                                    "q:yaw_front_left",  "q:pitch_front_left", "q:knee_front_left",
+                                    "q:ankle_front_left"};
+  std::vector<std::string> units = {"m", "m", "m", "rad", "rad", "rad", "rad"};
+  while (names.size() < 81) {
+    names.push_back("upright:torso");
+    units.push_back("1");
+  }
+  Loaded l;
+  load_bytes(testing::runner_test_model(false, 0.0f, 81, 12, 10000000,
+                                        [&](ModelWriter& w) {
+                                          w.set_array_string("runner.observation", names);
+                                          w.set_array_string("runner.observation_unit", units);
+                                        }),
+             &l);
+  Runner r;
+  std::string error;
+  EXPECT_FALSE(r.configure(l.model, quad, RunnerOptions{}, &error));
+  EXPECT_EQ(error,
+            "runner.observation[6] 'q:ankle_front_left': neither a motor's feedback (q, qd, tau of "
+            "profile 'quadruped''s motors) nor a field of its body_state node, so the runner "
+            "cannot source it");
+}
+
 TEST(RunnerBody, NoSampleMeansDamping) {
   Loaded l;
   load_bytes(testing::runner_body_model(false, 0.0f), &l);
