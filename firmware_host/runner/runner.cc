@@ -857,9 +857,11 @@ std::string Runner::describe() const {
   char buf[512];
   const char* mode =
       mode_ == SkillMode::kFixed ? "fixed" : (mode_ == SkillMode::kGoal ? "goal" : "controller");
+  char body[48] = "";
+  if (body_n_ > 0) std::snprintf(body, sizeof body, " (%d from the body state)", body_n_);
   std::snprintf(buf, sizeof buf,
-                "period %lld us, observation %d, skill %d (%s), actions %d (%s), safety %s",
-                static_cast<long long>(period_ns_ / 1000), obs_n_, skill_n_, mode, action_n_,
+                "period %lld us, observation %d%s, skill %d (%s), actions %d (%s), safety %s",
+                static_cast<long long>(period_ns_ / 1000), obs_n_, body, skill_n_, mode, action_n_,
                 action_mode_ == ActionMode::kTorque ? "torque" : "position",
                 safety_g_ == format::kNone ? "none" : "");
   std::string s = buf;
