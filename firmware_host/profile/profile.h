@@ -115,7 +115,7 @@ bool load_profile(const std::string& path, RobotProfile* out, std::string* error
 std::string validate_profile(const RobotProfile& p);
 
 // Worst-case bus time of one MIT exchange (8-byte command + 8-byte reply, fully stuffed,
-// 1 Mbit/s): 2 x (55 + 10 * 8) bits = 270 us (can-protocol-facts.md 6.3).
+// 1 Mbit/s): 2 x (55 + 10 * 8) bits = 270 us (ISO 11898-1 frame format).
 inline constexpr int64_t kExchangeWorstNs = 270000;
 
 // Worst-case bus time of one body-state frame at 1 Mbit/s with full stuffing (ISO 11898-1 frame

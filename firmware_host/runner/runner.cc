@@ -127,8 +127,8 @@ bool Runner::bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* er
         char buf[96];
         std::snprintf(buf, sizeof buf, "+-%g %s cannot hold ", range, bf.unit);
         std::string msg = "runner.observation[" + std::to_string(k) + "] '" + bf.name +
-                          "': body_state range " + buf + g.name + ".input" +
-                          std::to_string(input) + "[" + std::to_string(e) + "]'s calibrated range ";
+                          "': body_state range " + buf + g.name + ".input" + std::to_string(input) +
+                          "[" + std::to_string(e) + "]'s calibrated range ";
         std::snprintf(buf, sizeof buf, "+-%g %s", need, bf.unit);
         *error = msg + buf + " (widen the field's range in the profile)";
         return false;
