@@ -156,7 +156,7 @@ void print_status(const bridge::Bridge& b, const std::vector<std::string>& iface
     std::printf(
         "body node bus %d %-8s id 0x%X %s %d fields: %s, samples %llu, last age_ms %.1f "
         "counter %d, lost %llu, crc %llu length %llu counter-nibble %llu index %llu padding %llu "
-        "torn %llu repeated %llu out-of-order %llu no-estimate %llu, trips %llu\n",
+        "torn %llu repeated %llu out-of-order %llu no-estimate %llu stale-gaps %llu, trips %llu\n",
         p.body.bus, ifaces[p.body.bus].c_str(), static_cast<unsigned>(p.body.layout.base_id),
         p.body.layout.transport == body_state::Transport::kFd ? "fd" : "classic",
         p.body.field_count(), body_state::fault_name(rx.health(now)),
@@ -166,7 +166,7 @@ void print_status(const bridge::Bridge& b, const std::vector<std::string>& iface
         static_cast<unsigned long long>(c.index), static_cast<unsigned long long>(c.padding),
         static_cast<unsigned long long>(c.torn), static_cast<unsigned long long>(c.repeated),
         static_cast<unsigned long long>(c.out_of_order),
-        static_cast<unsigned long long>(c.no_estimate),
+        static_cast<unsigned long long>(c.no_estimate), static_cast<unsigned long long>(c.gaps),
         static_cast<unsigned long long>(b.counters().body_trips));
   }
   std::fflush(stdout);

@@ -91,7 +91,7 @@ void print_body(const body_state::ReceiverCounters& c, uint64_t trips, body_stat
       stderr,
       "dodont-run: body-state samples %llu frames %llu lost %llu faults %llu (crc %llu "
       "length %llu counter %llu index %llu padding %llu torn %llu repeated %llu "
-      "out-of-order %llu no-estimate %llu) damped %llu%s%s\n",
+      "out-of-order %llu no-estimate %llu stale-gaps %llu) damped %llu%s%s\n",
       static_cast<unsigned long long>(c.samples), static_cast<unsigned long long>(c.frames),
       static_cast<unsigned long long>(c.lost), static_cast<unsigned long long>(c.faults()),
       static_cast<unsigned long long>(c.crc), static_cast<unsigned long long>(c.length),

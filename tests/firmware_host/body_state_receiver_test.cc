@@ -181,9 +181,18 @@ TEST(BodyStateReceiver, StaleAfterTheTimeout) {
   n.t += 6 * kMs;
   EXPECT_EQ(n.rx.health(n.t), Fault::kNone);  // exactly the timeout: still fresh
   EXPECT_EQ(n.rx.health(n.t + 1), Fault::kStale);
-  n.t += 1;
-  n.send(n.sample(1));
-  EXPECT_EQ(n.rx.health(n.t), Fault::kNone);  // staleness is not latched: a new sample ends it
+  n.send(n.sample(1));  // in time
+  EXPECT_EQ(n.rx.health(n.t), Fault::kNone);
+  // A sample after a longer silence: the silence is latched as stale even if nobody polled
+  // during it, and the counter is not compared across it (16 samples later it reads 2 again).
+  n.t += 6 * kMs + 1;
+  EXPECT_EQ(n.send(n.sample(2)), FrameResult::kFault);
+  EXPECT_EQ(n.rx.latched(), Fault::kStale);
+  EXPECT_EQ(n.rx.counters().gaps, 1u);
+  EXPECT_EQ(n.rx.latest().counter, 2);  // taken: fresh data, new sequence
+  n.rx.clear_fault();
+  EXPECT_EQ(n.rx.health(n.t), Fault::kNone);
+  EXPECT_EQ(n.send(n.sample(3)), FrameResult::kSample);
   n.rx.reset();
   EXPECT_EQ(n.rx.health(n.t), Fault::kMissing);
   EXPECT_EQ(n.rx.counters().samples, 0u);

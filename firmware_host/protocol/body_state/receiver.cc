@@ -81,6 +81,9 @@ FrameResult Receiver::fault(Fault f) {
     case Fault::kNoEstimate:
       ++counters_.no_estimate;
       break;
+    case Fault::kStale:
+      ++counters_.gaps;
+      break;
     default:
       break;
   }
@@ -127,7 +130,11 @@ FrameResult Receiver::handle(const can::CanFrame& f, int64_t t_ns) {
   for (int i = 0; i < layout_.field_count; ++i) {
     if (building_.value[static_cast<size_t>(i)] == kInvalidValue) return fault(Fault::kNoEstimate);
   }
-  if (have_counter_) {
+  // A sample after a silence longer than the timeout: the silence is a stale fault, whoever
+  // polls health(); the counter cannot be compared across it (it may have wrapped), so the
+  // receiver takes the sample and follows its counter.
+  const bool gap = have_sample_ && t_ns - latest_ns_ > timeout_ns_;
+  if (have_counter_ && !gap) {
     const int delta = (c + kCounterModulo - last_counter_) % kCounterModulo;
     if (delta == 0) return fault(Fault::kRepeated);
     if (delta > max_delta_) {
@@ -143,6 +150,7 @@ FrameResult Receiver::handle(const can::CanFrame& f, int64_t t_ns) {
   have_sample_ = true;
   latest_ns_ = t_ns;
   ++counters_.samples;
+  if (gap) return fault(Fault::kStale);
   return torn == FrameResult::kFault ? FrameResult::kFault : FrameResult::kSample;
 }
 

@@ -17,7 +17,7 @@ namespace dodont::body_state {
 enum class Fault : uint8_t {
   kNone,
   kMissing,     // no sample accepted yet
-  kStale,       // the last accepted sample is older than the timeout
+  kStale,       // the last accepted sample is older than the timeout (or was, when one arrived)
   kLength,      // frame of the wrong length or kind (classic / FD, remote)
   kCrc,         // CRC over Data ID and payload does not match
   kCounter,     // counter nibble 15
@@ -36,8 +36,10 @@ struct ReceiverCounters {
   uint64_t lost = 0;     // samples the counter says were skipped (within max_delta_counter)
   uint64_t length = 0, crc = 0, counter = 0, index = 0, padding = 0;
   uint64_t torn = 0, repeated = 0, out_of_order = 0, no_estimate = 0;
+  uint64_t gaps = 0;  // samples that arrived more than the timeout after the previous one
   uint64_t faults() const {
-    return length + crc + counter + index + padding + torn + repeated + out_of_order + no_estimate;
+    return length + crc + counter + index + padding + torn + repeated + out_of_order + no_estimate +
+           gaps;
   }
 };
 
