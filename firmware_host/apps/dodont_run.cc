@@ -98,8 +98,8 @@ void print_body(const body_state::ReceiverCounters& c, uint64_t trips, body_stat
       static_cast<unsigned long long>(c.counter), static_cast<unsigned long long>(c.index),
       static_cast<unsigned long long>(c.padding), static_cast<unsigned long long>(c.torn),
       static_cast<unsigned long long>(c.repeated), static_cast<unsigned long long>(c.out_of_order),
-      static_cast<unsigned long long>(c.no_estimate), static_cast<unsigned long long>(trips),
-      first == body_state::Fault::kNone ? "" : ": ",
+      static_cast<unsigned long long>(c.no_estimate), static_cast<unsigned long long>(c.gaps),
+      static_cast<unsigned long long>(trips), first == body_state::Fault::kNone ? "" : ": ",
       first == body_state::Fault::kNone ? "" : body_state::fault_name(first));
 }
 
