@@ -47,8 +47,11 @@ const char* kFooter =
     R"(Live: enables the motors through the command bridge (limits, watchdogs), runs the policy at
 the model's period and stops at --duration (disable) or on SIGINT/SIGTERM: a latched e-stop
 (damp, exit motor mode). SIGUSR1 prints the loop statistics.
-Replay (--replay LOG): the same runner over a recorded candump -l feedback log, no bus; the
-command frames go to -o.)";
+Body state: observation elements that are not motor feedback (q:rootx, xpos:torso:0, ...)
+come from the profile's body_state node (models/BODY_STATE.md); enabling waits for its first
+sample, and a faulty or stale node damps every motor until the next run.
+Replay (--replay LOG): the same runner over a recorded candump -l feedback log (motor replies
+and body-state frames), no bus; the command frames go to -o.)";
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
