@@ -9,6 +9,8 @@ add_library(dodont_host STATIC
   can/inproc_bus.cc
   can/candump_log.cc
   protocol/mit/codec.cc
+  protocol/body_state/codec.cc
+  protocol/body_state/receiver.cc
   profile/profile.cc
   bridge/bridge.cc
   bridge/setpoint_line.cc)

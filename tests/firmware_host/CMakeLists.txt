@@ -1,5 +1,9 @@
 # tests/firmware_host: robot host unit tests over the in-process bus (real SocketCAN runs in the VM).
 dodont_test(mit_codec_test SOURCES mit_codec_test.cc LIBS dodont::host LABELS unit firmware_host)
+dodont_test(body_state_receiver_test SOURCES body_state_receiver_test.cc LIBS dodont::host
+            LABELS unit firmware_host)
+dodont_test(body_state_codec_test SOURCES body_state_codec_test.cc LIBS dodont::host
+            LABELS unit firmware_host)
 dodont_test(candump_log_test SOURCES candump_log_test.cc LIBS dodont::host LABELS unit firmware_host)
 dodont_test(can_transport_test SOURCES can_transport_test.cc LIBS dodont::host
             LABELS unit firmware_host)
@@ -26,4 +30,10 @@ add_dependencies(runner_test dodont-run)
 if(NOT DODONT_SANITIZE)  # the sanitizers replace malloc themselves
   target_compile_definitions(runner_test PRIVATE DODONT_COUNT_ALLOCATIONS)
   target_link_libraries(runner_test PRIVATE dodont_allocation_counter)
+endif()
+
+# The profiles' body_state fields against the trainer's observation names (needs trainer/envs).
+if(TARGET dodont_envs)
+  dodont_test(profile_trainer_layout_test SOURCES profile_trainer_layout_test.cc
+              LIBS dodont::host dodont::envs LABELS unit firmware_host)
 endif()

@@ -1,7 +1,10 @@
 // Onboard skill runner: golden replay byte for byte, no allocation per step, commands inside the
 // bridge limiter's bounds, one clear error for a profile that does not fit, monitor hysteresis.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -17,6 +20,7 @@
 #include "can/inproc_bus.h"
 #include "profile/profile.h"
 #include "runner/live.h"
+#include "runner/replay.h"
 #include "runner/runner.h"
 #include "runner/safety_monitor.h"
 #include "runner_models.h"
@@ -516,18 +520,18 @@ TEST(RunnerTorque, RefusalsAreOneClearLine) {
       {[](ModelWriter& w) {
          w.set_array_string(
              "runner.observation",
-             {"q:rootx", "q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "qd:bthigh",
+             {"q:rooty_typo", "q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "qd:bthigh",
               "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin", "qd:ffoot"});
        },
-       "runner.observation[0] 'q:rootx': joint 'rootx' is not a motor of profile 'cheetah', so "
-       "its state cannot be sourced from motor feedback"},
+       "runner.observation[0] 'q:rooty_typo': neither a motor's feedback"},
       {[](ModelWriter& w) {
          w.set_array_string(
              "runner.observation",
              {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot", "qd:bthigh",
               "qd:bshin", "xpos:torso:0", "qd:fthigh", "qd:fshin", "qd:ffoot"});
        },
-       "runner.observation[8] 'xpos:torso:0': 'xpos' cannot be sourced from motor feedback"},
+       "runner.observation[8] 'xpos:torso:0': neither a motor's feedback (q, qd, tau of profile "
+       "'cheetah''s motors) nor a field of its body_state node, so the runner cannot source it"},
       {[](ModelWriter& w) {
          w.set_array_string(
              "runner.observation",
@@ -575,12 +579,18 @@ struct LiveRig final : LiveHost {
   int64_t t = 1000000000;
   int64_t estop_at = INT64_MAX;
 
-  explicit LiveRig(const profile::RobotProfile& p) : prof(p) {
+  // The body-state node (profile body_state): one sample per sleep while t < node_stop_at.
+  can::InprocPort* node = nullptr;
+  int64_t node_stop_at = INT64_MAX;
+  uint8_t node_counter = 0;
+
+  explicit LiveRig(const profile::RobotProfile& p, bool with_node = false) : prof(p) {
     for (int b = 0; b < prof.bus_count; ++b) {
       bus.push_back(std::make_unique<can::InprocBus>("inproc" + std::to_string(b)));
       host_ports.push_back(bus.back()->add_port("host"));
       motor_ports.push_back(bus.back()->add_port("motors"));
     }
+    if (with_node) node = bus[static_cast<size_t>(prof.body.bus)]->add_port("node");
     motors = testing::fake_robot(prof, motor_ports, 0.004f);
     set_time();
   }
@@ -592,8 +602,18 @@ struct LiveRig final : LiveHost {
     for (auto& m : motors) m->service();  // replies to this tick's commands
     t = std::max(t, deadline);
     set_time();
+    if (node != nullptr && t < node_stop_at) {
+      body_state::Sample smp;
+      smp.counter = node_counter;
+      node_counter = static_cast<uint8_t>((node_counter + 1) % body_state::kCounterModulo);
+      for (int f = 0; f < 6; ++f) smp.value[static_cast<size_t>(f)] = kBodyLive[f];
+      can::CanFrame fr[2];
+      body_state::pack(prof.body.layout, smp, fr);
+      for (const auto& x : fr) node->send(x);
+    }
     return t;
   }
+  static constexpr int16_t kBodyLive[6] = {246, -419, 197, 2458, -1311, -1638};
   bool estop_requested() override { return t >= estop_at; }
 };
 
@@ -644,6 +664,115 @@ TEST(RunnerLive, ExitStatusIsTheBridgeConvention) {
   EXPECT_EQ(live_exit_status(-1, none), bridge::kExitUsage);
 }
 
+// Records the time and fields of every command frame the live loop sends.
+struct CommandTap final : bridge::FrameSink {
+  const LiveRig* rig;
+  struct Sent {
+    int64_t t;
+    int bus;
+    uint32_t id;
+    mit::CommandRaw c;
+  };
+  std::vector<Sent> sent;
+  explicit CommandTap(const LiveRig* r) : rig(r) { sent.reserve(20000); }
+  void on_frame(int bus, const can::CanFrame& f, bool transmitted) override {
+    if (transmitted && mit::classify_frame(f.data, f.len) == mit::FrameKind::kCommand) {
+      sent.push_back({rig->t, bus, f.raw_id(), mit::unpack_command(f.data)});
+    }
+  }
+};
+
+// The live loop with the body node: the policy steps on its samples, the candump log holds its
+// frames, its silence damps every motor within the silent-motor bound, and the log replays.
+TEST(RunnerLive, BodyStateNodeFeedsThePolicyAndItsSilenceDamps) {
+  const profile::RobotProfile prof = load("cheetah.json");
+  LiveRig rig(prof, true);
+  const int64_t t0 = rig.t;
+  rig.node_stop_at = t0 + 500000000;  // the node goes silent after 0.5 s
+  Loaded l;
+  load_bytes(testing::runner_body_model(false, 0.0f), &l);
+  Runner r;
+  RunnerOptions o;
+  o.skill_name = "forward";
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  const std::string log_path = ::testing::TempDir() + "runner_live_body.log";
+  can::CandumpWriter log;
+  ASSERT_TRUE(log.open(log_path, &error)) << error;
+  CommandTap tap(&rig);
+  LiveOptions lo;
+  lo.duration_ns = 1000000000;
+  lo.log = &log;
+  lo.ifaces = {"can0", "can1"};
+  lo.tap = &tap;
+  lo.diag = std::fopen("/dev/null", "w");
+  LoopStats stats;
+  LiveResult res;
+  const int rc = run_live(r, prof, rig.host_ports, rig, lo, &stats, &res, &error);
+  std::fclose(lo.diag);
+  ASSERT_TRUE(log.close(&error)) << error;
+  ASSERT_EQ(rc, 0) << error;
+  EXPECT_GT(res.steps, 30u);
+  EXPECT_EQ(res.bridge.body_trips, 1u);
+  EXPECT_GT(res.body.samples, 200u);
+  EXPECT_EQ(res.body.faults(), 0u);
+  EXPECT_EQ(res.feedback.unknown_ids, 0u);
+  EXPECT_GT(res.feedback.body_frames, 400u);
+  // The policy saw the node's sample: q:rootx of the last step is its value in model units.
+  const double rootx = 246 * 200.0 / 32767;
+  EXPECT_NEAR(r.observation()[0], rootx / testing::runner_body_obs_scale()[0], 1.0);
+
+  // Damping on every motor from the first write past the node's timeout, within
+  // reply_timeout_us + one period of its last sample.
+  const int64_t last_sample = rig.node_stop_at - prof.timing.period_ns;
+  int64_t damped_at = -1;
+  for (size_t k = 0; k + 6 <= tap.sent.size() && damped_at < 0; ++k) {
+    if (tap.sent[k].t <= last_sample) continue;
+    bool all = true;
+    for (size_t j = k; j < k + 6; ++j) {
+      all = all && tap.sent[j].t == tap.sent[k].t && tap.sent[j].c.kp == 0 && tap.sent[j].c.kd > 0;
+    }
+    if (all) damped_at = tap.sent[k].t;
+  }
+  ASSERT_GT(damped_at, 0);
+  EXPECT_LE(damped_at - last_sample, prof.timing.reply_timeout_ns + prof.timing.period_ns);
+  for (const auto& c : tap.sent) {
+    if (c.t >= damped_at) {
+      ASSERT_EQ(c.c.kp, 0) << "undamped command after the body trip";
+    }
+  }
+
+  // The live log holds the node's frames and replays through the same rules.
+  std::ifstream in(log_path);
+  std::string line;
+  int node_frames = 0;
+  while (std::getline(in, line)) {
+    if (line.find(" can0 100#") != std::string::npos ||
+        line.find(" can0 101#") != std::string::npos) {
+      ++node_frames;
+    }
+  }
+  EXPECT_GT(node_frames, 400);
+  ReplayLog rl;
+  ASSERT_TRUE(read_replay_log(log_path, &rl, stderr, &error)) << error;
+  EXPECT_EQ(rl.bad_lines, 0u);
+  Runner r2;
+  ASSERT_TRUE(r2.configure(l.model, prof, o, &error)) << error;
+  can::CandumpWriter out;
+  const std::string replay_path = ::testing::TempDir() + "runner_live_body_replay.log";
+  ASSERT_TRUE(out.open(replay_path, &error)) << error;
+  ReplayResult rr;
+  std::FILE* quiet = std::fopen("/dev/null", "w");
+  ASSERT_TRUE(run_replay(r2, prof, rl, {"can0", "can1"}, &out, quiet, nullptr, &rr, &error))
+      << error;
+  std::fclose(quiet);
+  ASSERT_TRUE(out.close(&error));
+  EXPECT_GT(rr.steps, 30u);
+  EXPECT_GT(rr.body_damped, 0u);
+  EXPECT_EQ(rr.body_fault, body_state::Fault::kStale);
+  EXPECT_EQ(rr.body.samples, res.body.samples);
+}
+
 TEST(SafetyMonitor, WindowAndHysteresis) {
   SafetyMonitor m;
   m.configure({4, 100, 200});
@@ -659,6 +788,213 @@ TEST(SafetyMonitor, WindowAndHysteresis) {
   EXPECT_EQ(m.mode(), MonitorMode::kNormal);
   EXPECT_FALSE(m.update(101));  // mean still >= trip
   EXPECT_EQ(m.mode(), MonitorMode::kNormal);
+}
+
+}  // namespace
+}  // namespace dodont::runner
+
+namespace dodont::runner {
+namespace {
+
+// The BODY_STATE.md 6.2 sample, raw, in cheetah.json's field order (q:rootx, q:rootz, q:rooty,
+// qd:rootx, qd:rootz, qd:rooty).
+constexpr int16_t kBody[6] = {246, -419, 197, 2458, -1311, -1638};
+
+TEST(RunnerBody, SourcesTheRootJointsFromTheBodyNode) {
+  Loaded l;
+  load_bytes(testing::runner_body_model(false, 0.0f), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, RunnerOptions{}, &error)) << error;
+  EXPECT_TRUE(r.needs_body());
+  EXPECT_EQ(r.obs_size(), 18);
+  std::array<mit::ReplyRaw, 6> fb{};
+  feedback(3, 6, fb.data());
+  std::array<mit::CommandRaw, 6> cmd{};
+  r.step(fb.data(), kBody, cmd.data());
+  const std::vector<float> scale = testing::runner_body_obs_scale();
+  // observation element -> body field: q:rootx 0, q:rootz 1, q:rooty 2, qd:* 9.. -> 3..
+  const int element[6] = {0, 1, 2, 9, 10, 11};
+  for (int f = 0; f < 6; ++f) {
+    const profile::BodyField& bf = prof.body.fields[static_cast<size_t>(f)];
+    const double real = kBody[f] * static_cast<double>(bf.range) / 32767;
+    EXPECT_NEAR(r.observation()[element[f]], real / scale[static_cast<size_t>(element[f])], 1.0)
+        << bf.name;
+  }
+  // A motor element keeps its feedback map: q:bthigh is observation 3, motor 0.
+  Loaded motors_only;
+  load_bytes(testing::runner_test_model(false, 0.0f), &motors_only);
+  Runner m;
+  ASSERT_TRUE(m.configure(motors_only.model, prof, RunnerOptions{}, &error)) << error;
+  EXPECT_FALSE(m.needs_body());
+  m.step(fb.data(), cmd.data());
+  EXPECT_EQ(r.observation()[3], m.observation()[0]);
+  EXPECT_EQ(r.observation()[9 + 3 + 5], m.observation()[6 + 5]);  // qd:ffoot
+}
+
+TEST(RunnerBody, RefusalsNameTheElement) {
+  const profile::RobotProfile cheetah = load("cheetah.json");
+  struct Case {
+    std::function<void(ModelWriter&)> meta;
+    std::function<void(profile::RobotProfile&)> prof;
+    std::string want;
+  };
+  const std::vector<Case> cases = {
+      {[](ModelWriter& w) {
+         std::vector<std::string> units(18, "rad/s");
+         for (int k = 0; k < 9; ++k) units[static_cast<size_t>(k)] = "rad";
+         w.set_array_string("runner.observation_unit", units);
+       },
+       nullptr,
+       "runner.observation[0] 'q:rootx': runner.observation_unit says 'rad', the profile's "
+       "body_state field gives 'm'"},
+      {nullptr, [](profile::RobotProfile& p) { p.body.fields[3].range = 20; },
+       "runner.observation[9] 'qd:rootx': body_state range +-20 m/s cannot hold "
+       "policy.input0[9]'s calibrated range +-32 m/s (widen the field's range in the profile)"},
+      {nullptr, [](profile::RobotProfile& p) { p.body.present = false; },
+       "runner.observation[0] 'q:rootx': neither a motor's feedback (q, qd, tau of profile "
+       "'cheetah''s motors) nor a field of its body_state node (the profile has none), so the "
+       "runner cannot source it"},
+      {nullptr,
+       [](profile::RobotProfile& p) {
+         std::snprintf(p.body.fields[2].name, sizeof p.body.fields[2].name, "q:root_pitch");
+       },
+       "runner.observation[2] 'q:rooty': neither a motor's feedback"},
+  };
+  for (const Case& c : cases) {
+    Loaded l;
+    load_bytes(testing::runner_body_model(true, 0.0f, c.meta), &l);
+    profile::RobotProfile p = cheetah;
+    if (c.prof) c.prof(p);
+    Runner r;
+    std::string error;
+    EXPECT_FALSE(r.configure(l.model, p, RunnerOptions{}, &error)) << c.want;
+    EXPECT_NE(error.find(c.want), std::string::npos) << error;
+    EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  }
+  // dodont-run says the same, in one line, and sends nothing (replay: no output file written).
+  const std::string model = ::testing::TempDir() + "runner_body_refused.ddnt";
+  {
+    const std::vector<uint8_t> bytes = testing::runner_body_model(false, 0.0f, [](ModelWriter& w) {
+      w.set_array_string("runner.observation_unit", std::vector<std::string>(18, "rad"));
+    });
+    std::FILE* f = std::fopen(model.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    ASSERT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
+    std::fclose(f);
+  }
+  const std::string out = ::testing::TempDir() + "runner_body_refused.log";
+  std::remove(out.c_str());
+  const std::string err = ::testing::TempDir() + "runner_body_refused.err";
+  const std::string cmd = binary_dir() + "/bin/dodont-run --model " + model + " --profile " +
+                          source_dir() + "/models/profiles/cheetah.json --replay " + source_dir() +
+                          "/tests/firmware_host/testdata/runner_body_feedback.log" + " -o " + out +
+                          " 2>" + err;
+  const int rc = std::system(cmd.c_str());
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << cmd;
+  const std::string text = slurp(err);
+  EXPECT_NE(text.find("'q:rootx': runner.observation_unit says 'rad'"), std::string::npos) << text;
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
+  EXPECT_FALSE(std::ifstream(out).good());
+}
+
+// The quadruped's torso position comes from its body node; its passive ankle (no motor, not in
+// the node) is the first element the runner cannot source, and the refusal names it.
+TEST(RunnerBody, QuadrupedRefusalNamesTheFirstUnsourceableElement) {
+  const profile::RobotProfile quad = load("quadruped.json");
+  std::vector<std::string> names = {"xpos:torso:0",      "xpos:torso:1",       "xpos:torso:2",
+                                    "q:yaw_front_left",  "q:pitch_front_left", "q:knee_front_left",
+                                    "q:ankle_front_left"};
+  std::vector<std::string> units = {"m", "m", "m", "rad", "rad", "rad", "rad"};
+  while (names.size() < 81) {
+    names.push_back("upright:torso");
+    units.push_back("1");
+  }
+  Loaded l;
+  load_bytes(testing::runner_test_model(false, 0.0f, 81, 12, 10000000,
+                                        [&](ModelWriter& w) {
+                                          w.set_array_string("runner.observation", names);
+                                          w.set_array_string("runner.observation_unit", units);
+                                        }),
+             &l);
+  Runner r;
+  std::string error;
+  EXPECT_FALSE(r.configure(l.model, quad, RunnerOptions{}, &error));
+  EXPECT_EQ(error,
+            "runner.observation[6] 'q:ankle_front_left': neither a motor's feedback (q, qd, tau of "
+            "profile 'quadruped''s motors) nor a field of its body_state node, so the runner "
+            "cannot source it");
+}
+
+TEST(RunnerBody, NoSampleMeansDamping) {
+  Loaded l;
+  load_bytes(testing::runner_body_model(false, 0.0f), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, RunnerOptions{}, &error)) << error;
+  std::array<mit::ReplyRaw, 6> fb{};
+  feedback(7, 6, fb.data());
+  std::array<mit::CommandRaw, 6> cmd{};
+  r.step(fb.data(), nullptr, cmd.data());
+  for (int i = 0; i < 6; ++i) {
+    const mit::CommandRaw d = r.damping(i, fb[static_cast<size_t>(i)]);
+    EXPECT_EQ(cmd[static_cast<size_t>(i)].p, d.p);
+    EXPECT_EQ(cmd[static_cast<size_t>(i)].kp, 0);
+    EXPECT_EQ(cmd[static_cast<size_t>(i)].kd, d.kd);
+    EXPECT_GT(d.kd, 0);
+  }
+  EXPECT_EQ(r.counters().body_missing, 1u);
+}
+
+TEST(RunnerBody, StepAllocatesNothing) {
+#if !defined(DODONT_COUNT_ALLOCATIONS)
+  GTEST_SKIP() << "allocation counting is off in sanitizer builds";
+#else
+  Loaded l;
+  load_bytes(testing::runner_body_model(true, 0.0f), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, RunnerOptions{}, &error)) << error;
+  std::array<mit::ReplyRaw, 6> fb{};
+  std::array<int16_t, 6> body{};
+  std::array<mit::CommandRaw, 6> cmd{};
+  const long before = dodont::testing::heap_allocations();
+  for (int s = 0; s < 5000; ++s) {
+    feedback(s, 6, fb.data());
+    for (int f = 0; f < 6; ++f) body[static_cast<size_t>(f)] = static_cast<int16_t>(s * 13 - f);
+    r.step(fb.data(), body.data(), cmd.data());
+  }
+  EXPECT_EQ(dodont::testing::heap_allocations() - before, 0);
+  EXPECT_EQ(r.counters().steps, 5000u);
+#endif
+}
+
+// Replay of a log with the body node's frames (a late start, a lost sample, then a repeated
+// counter): the same command frames byte for byte, and damping from the repeat on.
+TEST(RunnerReplay, BodyStateGoldenLog) {
+  const std::string dir = source_dir() + "/tests/firmware_host/testdata/";
+  for (const char* kernels : {"auto", "reference"}) {
+    const std::string out = ::testing::TempDir() + "runner_body_out_" + kernels + ".log";
+    const std::string err = ::testing::TempDir() + "runner_body_out_" + kernels + ".err";
+    const std::string cmd = binary_dir() + "/bin/dodont-run --model " + dir +
+                            "runner_body_golden.ddnt --profile " + source_dir() +
+                            "/models/profiles/cheetah.json --replay " + dir +
+                            "runner_body_feedback.log --can can0,can1 --skill forward -q "
+                            "--kernels " +
+                            kernels + " -o " + out + " 2>" + err;
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    const std::string want = slurp(dir + "runner_body_commands.log");
+    ASSERT_FALSE(want.empty());
+    EXPECT_TRUE(slurp(out) == want)
+        << "command frames differ from the golden log (" << kernels << ")";
+    const std::string text = slurp(err);
+    EXPECT_NE(text.find("body state repeated counter -> damping"), std::string::npos) << text;
+    EXPECT_NE(text.find("body-state samples 393 frames 788 lost 1 faults 1"), std::string::npos)
+        << text;
+  }
 }
 
 }  // namespace
