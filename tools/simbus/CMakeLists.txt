@@ -1,6 +1,6 @@
 # tools/simbus/: the simulated motor bus (MuJoCo model + emulated MIT motor firmware) and
 # dodont-simbus. Links MuJoCo through dodont::envs: never part of the robot-host binaries.
-add_library(dodont_simbus STATIC firmware.cc faults.cc command_check.cc sim_model.cc simbus.cc
+add_library(dodont_simbus STATIC firmware.cc faults.cc body_node.cc command_check.cc sim_model.cc simbus.cc
             video_plugin_loader.cc)
 add_library(dodont::simbus ALIAS dodont_simbus)
 target_include_directories(dodont_simbus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,8 +1,11 @@
-// dodont-simbus-compare: the episode return of one synthetic policy in the trainer's cheetah env
-// and on the simulated bus under dodont-run's live loop, and the gap (tools/simbus/return_gap.h).
+// dodont-simbus-compare: the episode return of one policy (a synthetic one, or a trained skill of
+// a deployable and its float checkpoint) in the trainer's cheetah env and on the simulated bus
+// under dodont-run's live loop, and the gap (tools/simbus/return_gap.h).
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -10,20 +13,26 @@
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "dodont-simbus-compare: one synthetic policy's cheetah-run return in the trainer env and "
-      "through dodont-run's live loop on the lockstep simbus"};
+      "dodont-simbus-compare: one policy's cheetah return in the trainer env and through "
+      "dodont-run's live loop on the lockstep simbus (a synthetic policy, or a trained skill: "
+      "--model ROBOT.ddnt --checkpoint CKPT --skill NAME|z1,z2,...)"};
   app.footer(
       "Both sides: observation q then qd of the profile's motors plus a fixed skill, position\n"
       "actions (q_des = limit centre + half range * a, the profile's default gains, clamped to\n"
       "t_max), 20 ms env steps, the cheetah run reward after every 10 ms control step. The env\n"
       "side uses the trainer's model at the simbus physics step (and, for reference, at its own\n"
       "10 ms step); the bus side exports the policy to 16x8 integers and runs the runner, the\n"
-      "bridge and the emulated MIT firmware. Exit 0 after printing, 1 on bad input or a failed "
-      "run.");
+      "bridge and the emulated MIT firmware.\n"
+      "Trained skill (--model and --checkpoint): the checkpoint's float policy on the trainer's\n"
+      "observation (root joints included) and torque actions t = gear * a, clamped to the\n"
+      "profile's torque limits, against the deployable on the bus, whose root state comes from\n"
+      "the emulated body-state node. Exit 0 after printing, 1 on bad input or a failed run, 3\n"
+      "when |gap| exceeds --max-gap.");
   dodont::simbus::ReturnGapOptions o;
   double physics_dt_us = 500, gain_ramp_ms = 0;
   bool verbose = false;
-  std::string can_list;
+  std::string can_list, skill;
+  double max_gap = -1;
   app.add_option("--profile", o.profile_path,
                  "cheetah robot profile (models/profiles/cheetah.json)")
       ->required();
@@ -31,7 +40,15 @@ int main(int argc, char** argv) {
   app.add_option("--policy-gain", o.policy_gain, "weight scale of the random policy (default 1.5)")
       ->check(CLI::Range(0.01, 100.0));
   app.add_option("--reset-seed", o.reset_seed, "trainer env reset seed of the episode (default 1)");
-  app.add_option("--skill", o.skill, "the fixed skill z (default 0.6 -0.8)")->expected(1, 64);
+  app.add_option("--skill", skill,
+                 "the skill: NAME (of the model's runner.skill_names) or z1,z2,... "
+                 "(--skill=-0.6,0.8 for a leading minus; default 0.6,-0.8)");
+  app.add_option("--model", o.model_path, "trained deployable (dodont-export quantize)");
+  app.add_option("--checkpoint", o.checkpoint_path, "the float checkpoint it was exported from");
+  app.add_option("--task", o.task, "trained: the reward summed, run | run_backward | flip (run)");
+  app.add_option("--max-gap", max_gap,
+                 "exit 3 when |bus - env| exceeds this fraction of |env return| (0.02 = 2 %)")
+      ->check(CLI::Range(0.0, 100.0));
   app.add_option("--physics-dt-us", physics_dt_us, "physics step, divides 2 ms (default 500)")
       ->check(CLI::Range(50.0, 2000.0));
   app.add_option("--gain-ramp-ms", gain_ramp_ms, "bridge gain ramp after enable (default 0)")
@@ -45,6 +62,34 @@ int main(int argc, char** argv) {
                  "the runner and the simbus each open a socket on it (default: in-process bus)");
   app.add_flag("--verbose", verbose, "print the live loop's bridge events");
   CLI11_PARSE(app, argc, argv);
+  const bool trained = !o.model_path.empty() || !o.checkpoint_path.empty();
+  if (!skill.empty()) {
+    // A z vector when it parses as numbers, else a skill name (trained mode only).
+    std::vector<double> z;
+    bool numbers = true;
+    for (size_t start = 0; numbers;) {
+      const size_t comma = skill.find(',', start);
+      const std::string tok = skill.substr(start, comma - start);
+      char* end = nullptr;
+      errno = 0;
+      const double v = std::strtod(tok.c_str(), &end);
+      numbers = !tok.empty() && end == tok.c_str() + tok.size() && errno == 0 && std::isfinite(v);
+      if (numbers) z.push_back(v);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    if (numbers) {
+      o.skill = z;
+    } else if (trained) {
+      o.skill_name = skill;
+    } else {
+      std::fprintf(stderr,
+                   "dodont-simbus-compare: --skill '%s': expected z1,z2,... (a named skill needs "
+                   "--model)\n",
+                   skill.c_str());
+      return 1;
+    }
+  }
   o.physics_dt_s = physics_dt_us * 1e-6;
   o.gain_ramp_ns = static_cast<int64_t>(std::llround(gain_ramp_ms * 1e6));
   if (verbose) o.diag = stderr;
@@ -66,12 +111,26 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "dodont-simbus-compare: %s\n", error.c_str());
     return 1;
   }
-  std::printf(
-      "episode: %d env steps, %d control-step rewards (cheetah run), %s actions, policy seed "
-      "%llu, reset seed %llu, physics %.0f us\n",
-      r.episode_steps, r.rewards, o.torque ? "torque" : "position",
-      static_cast<unsigned long long>(o.policy_seed), static_cast<unsigned long long>(o.reset_seed),
-      physics_dt_us);
+  std::string z_text;
+  for (double v : r.skill) z_text += (z_text.empty() ? "" : ",") + std::to_string(v);
+  if (trained) {
+    std::printf(
+        "episode: %d env steps, %d control-step rewards (cheetah %s), torque actions, trained "
+        "skill %s (z %s), reset seed %llu, physics %.0f us%s\n",
+        r.episode_steps, r.rewards, o.task.c_str(),
+        o.skill_name.empty() ? "given" : o.skill_name.c_str(), z_text.c_str(),
+        static_cast<unsigned long long>(o.reset_seed), physics_dt_us,
+        r.has_safety ? ", safety scorer on the monitor" : "");
+    std::printf("trainer env without the profile's torque limits (as trained): return %.4f\n",
+                r.env_unclamped_return);
+  } else {
+    std::printf(
+        "episode: %d env steps, %d control-step rewards (cheetah run), %s actions, policy seed "
+        "%llu, reset seed %llu, physics %.0f us\n",
+        r.episode_steps, r.rewards, o.torque ? "torque" : "position",
+        static_cast<unsigned long long>(o.policy_seed),
+        static_cast<unsigned long long>(o.reset_seed), physics_dt_us);
+  }
   std::printf("trainer env (float policy, %.0f us physics): return %.4f, torso x %+.3f m\n",
               physics_dt_us, r.env_return, r.distance_env);
   std::printf(
@@ -81,16 +140,31 @@ int main(int argc, char** argv) {
   std::printf("trainer env (float policy, native 10 ms physics): return %.4f\n",
               r.env_native_return);
   std::printf(
-      "bus (16x8 policy, dodont-run live loop, lockstep simbus, %s %s): return %.4f, torso x "
+      "bus (%s policy, dodont-run live loop, lockstep simbus, %s %s): return %.4f, torso x "
       "%+.3f m, %llu runner steps, %llu frames, %llu limit violations, %llu fallback steps\n",
-      can_list.empty() ? "in-process" : "SocketCAN", can_list.empty() ? "bus" : can_list.c_str(),
+      trained ? "deployable's" : "16x8", can_list.empty() ? "in-process" : "SocketCAN", can_list.empty() ? "bus" : can_list.c_str(),
       r.bus_return, r.distance_bus, static_cast<unsigned long long>(r.runner_steps),
       static_cast<unsigned long long>(r.frames), static_cast<unsigned long long>(r.violations),
       static_cast<unsigned long long>(r.fallback_steps));
-  std::printf(
-      "gap bus - env: %+.4f (%+.2f%% of the env return); max |a| %.3f; exporter "
-      "held-out max |da| %.5f\n",
-      r.gap(), r.env_return != 0 ? 100.0 * r.gap() / r.env_return : 0.0, r.max_abs_action,
-      r.export_action_error);
+  std::printf("runner step us: live mean %.1f max %.1f, back to back mean %.1f\n",
+              static_cast<double>(r.step_live_mean_ns) * 1e-3,
+              static_cast<double>(r.step_live_max_ns) * 1e-3,
+              static_cast<double>(r.step_b2b_mean_ns) * 1e-3);
+  const double rel = r.env_return != 0 ? r.gap() / std::fabs(r.env_return) : INFINITY;
+  if (trained) {
+    std::printf("gap bus - env: %+.4f (%+.2f%% of the env return); max |a| %.3f\n", r.gap(),
+                100.0 * rel, r.max_abs_action);
+  } else {
+    std::printf(
+        "gap bus - env: %+.4f (%+.2f%% of the env return); max |a| %.3f; exporter "
+        "held-out max |da| %.5f\n",
+        r.gap(), r.env_return != 0 ? 100.0 * r.gap() / r.env_return : 0.0, r.max_abs_action,
+        r.export_action_error);
+  }
+  if (max_gap >= 0 && !(std::fabs(rel) <= max_gap)) {
+    std::fprintf(stderr, "dodont-simbus-compare: |gap| %.2f%% of the env return exceeds --max-gap %.2f%%\n",
+                 100.0 * std::fabs(rel), 100.0 * max_gap);
+    return 3;
+  }
   return 0;
 }

@@ -22,7 +22,16 @@ constexpr KindName kKinds[] = {
     {FaultKind::kErrorPassive, "error-passive"},
     {FaultKind::kReplyLength, "reply-len"},
     {FaultKind::kMotorError, "motor-error"},
+    {FaultKind::kStaleCounter, "stale-counter"},
+    {FaultKind::kBadCrc, "bad-crc"},
+    {FaultKind::kFrozen, "frozen"},
+    {FaultKind::kTorn, "torn"},
 };
+
+bool body_only(FaultKind k) {
+  return k == FaultKind::kStaleCounter || k == FaultKind::kBadCrc || k == FaultKind::kFrozen ||
+         k == FaultKind::kTorn;
+}
 
 bool parse_double(std::string_view s, double* out) {
   if (s.empty()) return false;
@@ -82,11 +91,28 @@ bool parse_fault_line(std::string_view line, const profile::RobotProfile& p, Fau
   if (!known) {
     *error = "fault: unknown kind '" + std::string(tok[1]) +
              "' (drop, delay, stuck, noise, silent, bus-off, error-passive, reply-len, "
-             "motor-error)";
+             "motor-error; body: stale-counter, bad-crc, frozen, torn)";
     return false;
   }
   const std::string target(tok[2]);
-  if (target == "all") {
+  if (target == "body") {
+    if (!p.body.present) {
+      *error = "fault: target 'body': profile '" + p.name + "' has no body_state node";
+      return false;
+    }
+    if (!body_only(f.kind) && f.kind != FaultKind::kSilent && f.kind != FaultKind::kDrop) {
+      *error = "fault: " + std::string(tok[1]) +
+               " is a motor fault; the body-state node takes silent, drop, stale-counter, "
+               "bad-crc, frozen and torn";
+      return false;
+    }
+    f.body = true;
+    f.bus = p.body.bus;
+  } else if (body_only(f.kind)) {
+    *error = "fault: " + std::string(tok[1]) + " targets the body-state node (body), not '" +
+             target + "'";
+    return false;
+  } else if (target == "all") {
     f.motor = f.bus = -1;
   } else if (target.rfind("bus", 0) == 0 && target.size() > 3) {
     int b = -1;
@@ -195,6 +221,7 @@ bool load_fault_file(const std::string& path, const profile::RobotProfile& p,
 }
 
 bool fault_targets(const Fault& f, const profile::RobotProfile& p, int motor) {
+  if (f.body) return false;
   if (f.motor >= 0) return f.motor == motor;
   return f.bus < 0 || p.motors[motor].bus == f.bus;
 }

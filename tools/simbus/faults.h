@@ -14,7 +14,13 @@
 //           error-passive  an error-passive error frame (the bus keeps working)
 //           reply-len   replies carry len bytes (0..8) instead of the firmware's length
 //           motor-error replies carry CubeMars error code (default 1, over-temperature)
-//   TARGET  a joint name, busN (every motor of bus N) or all
+//   Body-state node only (TARGET body; silent and drop apply to it too):
+//           stale-counter  the alive counter stops advancing (values stay fresh)
+//           bad-crc     every frame's CRC byte is wrong
+//           frozen      the values stop changing (counter and CRC stay valid)
+//           torn        the frames of one sample carry different counters
+//   TARGET  a joint name, busN (every motor of bus N), all (every motor), or body (the profile's
+//           body-state node; motor faults never reach it otherwise)
 //   for=MS  duration (default: until the simbus exits)
 #pragma once
 
@@ -37,6 +43,10 @@ enum class FaultKind {
   kErrorPassive,
   kReplyLength,
   kMotorError,
+  kStaleCounter,
+  kBadCrc,
+  kFrozen,
+  kTorn,
 };
 
 const char* fault_kind_name(FaultKind k);
@@ -49,6 +59,7 @@ struct Fault {
   int64_t end_ns = kForever;  // exclusive
   int motor = -1;             // profile index, -1: every motor of `bus` (or all when bus = -1)
   int bus = -1;               // -1: all buses (only meaningful when motor = -1)
+  bool body = false;          // targets the body-state node (motor = -1, bus = the node's)
   double value = 0;           // p, delay in ns, std in rad, length or error code (by kind)
   std::string text;           // the line it came from, for logs
 };

@@ -4,6 +4,7 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -13,8 +14,10 @@
 #include "bridge/safety/limiter.h"
 #include "can/inproc_bus.h"
 #include "can/socketcan.h"
+#include "dodont/metadata.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
+#include "envs/observation.h"
 #include "envs/reset_distribution.h"
 #include "envs/rewards.h"
 #include "envs/rng.h"
@@ -33,7 +36,6 @@ namespace {
 using format::DType;
 using format::OpType;
 
-constexpr envs::Task kTask = envs::Task::kCheetahRun;
 constexpr int kHidden = 32;
 // qd is about ten times q in magnitude (rad/s vs rad): its weight columns are scaled down so both
 // halves of the observation move the random policy.
@@ -170,15 +172,26 @@ struct EnvEpisode {
   double distance = 0;
 };
 
+// What both sides of one comparison run: the reward, the action mode and the policy's inputs.
+struct EpisodeSpec {
+  envs::Task task = envs::Task::kCheetahRun;
+  bool torque = false;
+  // true: the trainer's observation (write_observation) then z as the policy's one input (a
+  // trained checkpoint); false: (q then qd of the profile's motors, z) as two inputs.
+  bool trainer_obs = false;
+  bool clamp_torque = true;  // torque mode: clamp gear * a to the profile's torque_limit_nm
+  std::vector<double> z;
+};
+
 // One episode in the trainer's model `m` (the env's, or a copy with another timestep) from the
-// reset of `seed`: float policy once per env step, PD law per physics step through ctrl, legacy
-// stepping, the task reward after every control step. Appends the policy inputs to *rows.
-// obs_delay > 0: from the second step on, the policy sees the state that many physics steps
-// before the step boundary (the bus's reply-to-command delay), the first step the reset state.
+// reset of `seed`: float policy once per env step, PD law (or torque) per physics step through
+// ctrl, legacy stepping, the task reward after every control step. `joints` are in action order.
+// Appends the policy inputs to *rows. obs_delay > 0: from the second step on, the policy sees the
+// state that many physics steps before the step boundary (the bus's reply-to-command delay), the
+// first step the reset state.
 EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::FloatGraph& policy,
-                       const std::vector<EnvJoint>& joints, bool torque,
-                       const std::vector<double>& z, uint64_t seed, int steps,
-                       exporter::InputRows* rows, int obs_delay = 0) {
+                       const std::vector<EnvJoint>& joints, const EpisodeSpec& es, uint64_t seed,
+                       int steps, exporter::InputRows* rows, int obs_delay = 0) {
   const envs::RobotSpec& spec = rm.spec();
   const DataPtr reset = trainer_reset(rm, seed);
   DataPtr d(mj_makeData(m));
@@ -189,19 +202,31 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
   const int substeps = std::max(1, static_cast<int>(std::lround(control_s / m->opt.timestep)));
   const size_t n = joints.size();
   const uint32_t out_v = policy.graph().outputs[0] - policy.graph().first_value;
-  std::vector<std::vector<double>> in(2);
+  std::vector<std::vector<double>> in(es.trainer_obs ? 1 : 2);
+  std::vector<double> obs;
+  std::vector<float> trainer_obs(static_cast<size_t>(spec.obs_dim));
   std::vector<double> q_des(n), a_step(n);
   EnvEpisode ep;
   const double x0 = d->qpos[0];
   const int per_step = spec.action_repeat * substeps;
   const auto observe = [&] {
-    in[0].clear();
-    for (const EnvJoint& j : joints) in[0].push_back(d->qpos[j.qpos]);
-    for (const EnvJoint& j : joints) in[0].push_back(d->qvel[j.dof]);
+    obs.clear();
+    if (es.trainer_obs) {
+      envs::write_observation(rm, d.get(), trainer_obs);
+      obs.assign(trainer_obs.begin(), trainer_obs.end());
+      return;
+    }
+    for (const EnvJoint& j : joints) obs.push_back(d->qpos[j.qpos]);
+    for (const EnvJoint& j : joints) obs.push_back(d->qvel[j.dof]);
   };
   observe();
   for (int t = 0; t < steps; ++t) {
-    in[1] = z;
+    in[0] = obs;
+    if (es.trainer_obs) {
+      in[0].insert(in[0].end(), es.z.begin(), es.z.end());
+    } else {
+      in[1] = es.z;
+    }
     if (rows != nullptr) rows->push_back(in);
     policy.run(in);
     const std::vector<double>& a = policy.value(out_v);
@@ -215,17 +240,18 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
       for (int k = 0; k < substeps; ++k) {
         for (size_t i = 0; i < n; ++i) {
           const EnvJoint& j = joints[i];
+          const double limit = es.clamp_torque ? j.torque_limit : INFINITY;
           const double tau =
-              torque ? std::clamp(j.gear * a_step[i], -j.torque_limit, j.torque_limit)
-                     : std::clamp(j.kp * (q_des[i] - d->qpos[j.qpos]) - j.kd * d->qvel[j.dof],
-                                  -j.t_max, j.t_max);
+              es.torque ? std::clamp(j.gear * a_step[i], -limit, limit)
+                        : std::clamp(j.kp * (q_des[i] - d->qpos[j.qpos]) - j.kd * d->qvel[j.dof],
+                                     -j.t_max, j.t_max);
           d->ctrl[j.actuator] = std::clamp(tau / j.gear, j.ctrl_lo, j.ctrl_hi);
         }
         mj_step2(m, d.get());
         mj_step1(m, d.get());
         if (r * substeps + k + 1 == per_step - std::min(obs_delay, per_step - 1)) observe();
       }
-      ep.ret += envs::task_reward(kTask, rm, d.get());
+      ep.ret += envs::task_reward(es.task, rm, d.get());
       ++ep.rewards;
     }
   }
@@ -278,20 +304,29 @@ class LockstepSocket final : public can::CanTransport {
 // (lockstep: one profile period of physics), then advances bus time to the deadline. The physics
 // is held until the runner's first command has been stored, so the runner's first observation is
 // the trainer's reset state; from then on the task reward is taken after every control step.
+// Within a tick now_ns() also advances by the wall time since the wake, so the loop's step and
+// compute statistics are the runner's real CPU time (bus time itself moves only at a sleep).
 class GapHost final : public runner::LiveHost {
  public:
   GapHost(SimBus* sim, std::function<void(int64_t)> set_bus_time, const runner::Runner* run,
-          const envs::RobotModel* rm, int steps_per_control, int rewards_wanted, int64_t now)
+          const envs::RobotModel* rm, envs::Task task, int steps_per_control, int rewards_wanted,
+          int64_t now)
       : sim_(sim),
         set_bus_time_(std::move(set_bus_time)),
         run_(run),
         rm_(rm),
+        task_(task),
         steps_per_control_(steps_per_control),
         wanted_(rewards_wanted),
         now_(now),
         scratch_(mj_makeData(sim->model())) {}
 
-  int64_t now_ns() override { return now_; }
+  int64_t now_ns() override {
+    if (!in_tick_) return now_;
+    return now_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                      std::chrono::steady_clock::now() - woke_)
+                      .count();
+  }
   int64_t sleep_until(int64_t deadline) override {
     sim_->service(now_);
     if (sim_->physics_held()) {
@@ -307,6 +342,8 @@ class GapHost final : public runner::LiveHost {
     }
     now_ = deadline;
     set_bus_time_(deadline);
+    in_tick_ = true;
+    woke_ = std::chrono::steady_clock::now();
     return deadline;
   }
   bool estop_requested() override { return rewards_ >= wanted_ || !error_.empty(); }
@@ -331,7 +368,7 @@ class GapHost final : public runner::LiveHost {
       // Velocity-stage sensors for the current state, without touching the simulated robot.
       mj_copyData(scratch_.get(), sim_->model(), sim_->data());
       mj_forward(sim_->model(), scratch_.get());
-      ret_ += envs::task_reward(kTask, *rm_, scratch_.get());
+      ret_ += envs::task_reward(task_, *rm_, scratch_.get());
       // The commands acting now are the policy's, in the mode asked for (torque: no gains).
       for (int i = 0; i < sim_->profile().motor_count; ++i) {
         const mit::Command& c = sim_->firmware(i).command();
@@ -346,9 +383,12 @@ class GapHost final : public runner::LiveHost {
   std::function<void(int64_t)> set_bus_time_;
   const runner::Runner* run_;
   const envs::RobotModel* rm_;
+  envs::Task task_;
   int steps_per_control_;
   int wanted_;
   int64_t now_;
+  bool in_tick_ = false;
+  std::chrono::steady_clock::time_point woke_;
   DataPtr scratch_;
   uint64_t start_steps_ = 0;
   double ret_ = 0, x0_ = 0, x_end_ = 0;
@@ -358,101 +398,92 @@ class GapHost final : public runner::LiveHost {
   std::string error_;
 };
 
-}  // namespace
-
-bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::string* error) {
-  *result = {};
+// Everything both comparisons share: the profile, the trainer's robot and its model at the
+// simbus's physics step, the episode length and the control-step arithmetic.
+struct Setup {
   profile::RobotProfile prof;
-  if (!profile::load_profile(o.profile_path, &prof, error)) return false;
-  prof.timing.gain_ramp_ns = o.gain_ramp_ns;
-  if (!o.can_interfaces.empty() && static_cast<int>(o.can_interfaces.size()) != prof.bus_count) {
+  std::shared_ptr<const envs::RobotModel> rm;
+  ModelPtr fine;  // the trainer's model at the simbus's physics step
+  int steps = 0, steps_per_control = 0, steps_per_period = 0;
+  int64_t period_ns = 0;  // one env step
+};
+
+bool setup(const ReturnGapOptions& o, Setup* s, std::string* error) {
+  if (!profile::load_profile(o.profile_path, &s->prof, error)) return false;
+  s->prof.timing.gain_ramp_ns = o.gain_ramp_ns;
+  if (!o.can_interfaces.empty() &&
+      static_cast<int>(o.can_interfaces.size()) != s->prof.bus_count) {
     *error = std::to_string(o.can_interfaces.size()) + " CAN interface(s) given but profile '" +
-             prof.name + "' has " + std::to_string(prof.bus_count) + " bus(es)";
+             s->prof.name + "' has " + std::to_string(s->prof.bus_count) + " bus(es)";
     return false;
   }
-  std::shared_ptr<const envs::RobotModel> rm;
   try {
-    rm = envs::load_robot(envs::Robot::kCheetah);
+    s->rm = envs::load_robot(envs::Robot::kCheetah);
   } catch (const std::exception& e) {
     *error = e.what();
     return false;
   }
-  const envs::RobotSpec& spec = rm->spec();
-  const int steps = o.episode_steps > 0 ? o.episode_steps : spec.episode_steps;
+  const envs::RobotSpec& spec = s->rm->spec();
+  s->steps = o.episode_steps > 0 ? o.episode_steps : spec.episode_steps;
   const double control_s = spec.physics_timestep * spec.control_substeps;
-  const int64_t period_ns = std::llround(control_s * spec.action_repeat * 1e9);
-  const int steps_per_control = static_cast<int>(std::lround(control_s / o.physics_dt_s));
-  if (steps_per_control < 1 || std::fabs(steps_per_control * o.physics_dt_s - control_s) > 1e-12 ||
-      prof.timing.period_ns % std::llround(o.physics_dt_s * 1e9) != 0) {
+  s->period_ns = std::llround(control_s * spec.action_repeat * 1e9);
+  s->steps_per_control = static_cast<int>(std::lround(control_s / o.physics_dt_s));
+  if (s->steps_per_control < 1 ||
+      std::fabs(s->steps_per_control * o.physics_dt_s - control_s) > 1e-12 ||
+      s->prof.timing.period_ns % std::llround(o.physics_dt_s * 1e9) != 0) {
     *error = "physics step must divide the control step (10 ms) and the profile period";
     return false;
   }
+  s->steps_per_period =
+      static_cast<int>(s->prof.timing.period_ns / std::llround(o.physics_dt_s * 1e9));
+  s->fine.reset(mj_copyModel(nullptr, s->rm->mj()));
+  s->fine->opt.timestep = o.physics_dt_s;
+  return true;
+}
 
-  const int steps_per_period =
-      static_cast<int>(prof.timing.period_ns / std::llround(o.physics_dt_s * 1e9));
-  // The trainer's model at the simbus's physics step.
-  ModelPtr fine(mj_copyModel(nullptr, rm->mj()));
-  fine->opt.timestep = o.physics_dt_s;
-  std::vector<EnvJoint> joints;
-  if (!bind_env_joints(fine.get(), prof, &joints, error)) return false;
-
-  // Float policy; calibration rows from env episodes on other reset seeds.
-  const int n = prof.motor_count;
-  std::vector<uint8_t> ckpt;
-  std::vector<float> gears;
-  for (const EnvJoint& j : joints) gears.push_back(static_cast<float>(j.gear));
-  if (!policy_checkpoint(2 * n, static_cast<int>(o.skill.size()), n, o, period_ns, gears, &ckpt,
-                         error)) {
-    *error = "policy checkpoint: " + *error;
-    return false;
-  }
-  LoadedModel float_model;
-  if (!float_model.load(ckpt, "policy checkpoint", error)) return false;
-  exporter::FloatGraph policy;
-  if (!policy.init(float_model.model, model_find_graph(float_model.model, "policy"), error)) {
-    return false;
-  }
-  exporter::CalibrationSet calib;
-  exporter::InputRows& rows = calib.graphs["policy"];
-  for (int k = 0; k < o.calibration_episodes; ++k) {
-    env_episode(*rm, fine.get(), policy, joints, o.torque, o.skill, o.reset_seed + 1000 + k, steps,
-                &rows);
-  }
-
-  // The trainer's view.
-  const EnvEpisode env =
-      env_episode(*rm, fine.get(), policy, joints, o.torque, o.skill, o.reset_seed, steps, nullptr);
+// The env-side returns of one policy: at the simbus's physics step (the reference), observing one
+// profile period late, and at the env's own step.
+bool env_returns(const Setup& s, exporter::FloatGraph& policy, const std::vector<EnvJoint>& joints,
+                 const EpisodeSpec& es, const ReturnGapOptions& o, ReturnGapResult* result,
+                 std::string* error) {
+  const EnvEpisode env = env_episode(*s.rm, s.fine.get(), policy, joints, es, o.reset_seed,
+                                     s.steps, nullptr);
   std::vector<EnvJoint> native_joints;
-  if (!bind_env_joints(rm->mj(), prof, &native_joints, error)) return false;
-  const EnvEpisode delayed = env_episode(*rm, fine.get(), policy, joints, o.torque, o.skill,
-                                         o.reset_seed, steps, nullptr, steps_per_period);
-  const EnvEpisode native = env_episode(*rm, rm->mj(), policy, native_joints, o.torque, o.skill,
-                                        o.reset_seed, steps, nullptr);
+  if (!bind_env_joints(s.rm->mj(), s.prof, &native_joints, error)) return false;
+  std::vector<EnvJoint> native_ordered(joints.size());
+  for (size_t k = 0; k < joints.size(); ++k) {
+    for (size_t i = 0; i < native_joints.size(); ++i) {
+      if (native_joints[i].qpos == joints[k].qpos) native_ordered[k] = native_joints[i];
+    }
+  }
+  const EnvEpisode delayed = env_episode(*s.rm, s.fine.get(), policy, joints, es, o.reset_seed,
+                                         s.steps, nullptr, s.steps_per_period);
+  const EnvEpisode native =
+      env_episode(*s.rm, s.rm->mj(), policy, native_ordered, es, o.reset_seed, s.steps, nullptr);
   result->env_return = env.ret;
   result->env_native_return = native.ret;
   result->env_delayed_return = delayed.ret;
   result->max_abs_action = env.max_abs_action;
   result->distance_env = env.distance;
-  result->episode_steps = steps;
+  result->episode_steps = s.steps;
   result->rewards = env.rewards;
-
-  // Deployable: the exporter's 16x8 quantisation.
-  exporter::ExportOptions eo;
-  std::vector<uint8_t> deployable;
-  exporter::Report report;
-  if (!exporter::export_model({{"return-gap policy", ckpt}}, calib, eo, &deployable, &report,
-                              error)) {
-    *error = "export: " + *error;
-    return false;
+  if (es.torque) {
+    EpisodeSpec unclamped = es;
+    unclamped.clamp_torque = false;
+    result->env_unclamped_return = env_episode(*s.rm, s.fine.get(), policy, joints, unclamped,
+                                               o.reset_seed, s.steps, nullptr)
+                                       .ret;
   }
-  for (const exporter::GraphReport& g : report.graphs) {
-    if (g.graph == "policy") result->export_action_error = g.action_max_error;
-  }
-  LoadedModel dep;
-  if (!dep.load(deployable, "deployable", error)) return false;
+  return true;
+}
 
-  // The bus: simbus in lockstep on in-process buses (or SocketCAN), started from the same reset
-  // state.
+// The bus side: the simbus in lockstep on in-process buses (or SocketCAN), started from the
+// trainer's reset state, and dodont-run's live loop with `dep` configured by `ro`.
+bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& ro,
+                 const EpisodeSpec& es, const ReturnGapOptions& o, ReturnGapResult* result,
+                 std::string* error) {
+  const profile::RobotProfile& prof = s.prof;
+  const int n = prof.motor_count;
   int64_t now = 1000000000;  // bus time starts at 1 s (0 reads as "no timestamp")
   std::vector<std::unique_ptr<can::InprocBus>> buses;
   std::vector<std::unique_ptr<LockstepSocket>> sockets;  // host side of bus b, then simbus side
@@ -471,8 +502,8 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
       so.error_mask = side == 0 ? so.error_mask : 0;  // the motors ignore bus errors
       so.receive_buffer = 1 << 20;  // a cycle's frames wait here while the other side runs
       if (!can::open_buses(o.can_interfaces, so, &opened, &unused, error)) return false;
-      for (auto& s : opened) {
-        sockets.push_back(std::make_unique<LockstepSocket>(std::move(s), &now));
+      for (auto& sock : opened) {
+        sockets.push_back(std::make_unique<LockstepSocket>(std::move(sock), &now));
         (side == 0 ? host : motors).push_back(sockets.back().get());
       }
     }
@@ -486,11 +517,12 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   so.lockstep = true;
   so.physics_dt_s = o.physics_dt_s;
   SimBus sim;
-  if (!sim.configure(spec.name, prof, motors, so, {}, error)) return false;
-  const DataPtr reset = trainer_reset(*rm, o.reset_seed);
+  if (!sim.configure(s.rm->spec().name, prof, motors, so, {}, error)) return false;
+  const DataPtr reset = trainer_reset(*s.rm, o.reset_seed);
   for (int i = 0; i < n; ++i) {
     const profile::MotorProfile& mp = prof.motors[i];
-    const double q = reset->qpos[joints[static_cast<size_t>(i)].qpos];
+    const int j = mj_name2id(s.rm->mj(), mjOBJ_JOINT, mp.joint);
+    const double q = reset->qpos[s.rm->mj()->jnt_qposadr[j]];
     if (q < mp.position_min_rad || q > mp.position_max_rad) {
       *error = "reset seed " + std::to_string(o.reset_seed) + " leaves '" + mp.joint + "' at " +
                std::to_string(q) + " rad, outside the profile's limits (the bridge would refuse " +
@@ -498,8 +530,8 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
       return false;
     }
   }
-  if (!sim.set_state(std::span<const double>(reset->qpos, static_cast<size_t>(rm->mj()->nq)),
-                     std::span<const double>(reset->qvel, static_cast<size_t>(rm->mj()->nv)),
+  if (!sim.set_state(std::span<const double>(reset->qpos, static_cast<size_t>(s.rm->mj()->nq)),
+                     std::span<const double>(reset->qvel, static_cast<size_t>(s.rm->mj()->nv)),
                      error)) {
     return false;
   }
@@ -508,15 +540,20 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   sim.start(now);
 
   runner::Runner run;
-  runner::RunnerOptions ro;
-  ro.skill_name = "probe";
-  if (!run.configure(dep.model, prof, ro, error)) return false;
+  if (!run.configure(dep, prof, ro, error)) return false;
+  if ((run.action_mode() == runner::ActionMode::kTorque) != es.torque) {
+    *error = std::string("the runner's action mode is ") +
+             (es.torque ? "position" : "torque") + ", the env side's " +
+             (es.torque ? "torque" : "position");
+    return false;
+  }
   const auto set_bus_time = [&](int64_t t) {
     now = t;
     for (auto& b : buses) b->set_time_ns(t);
   };
-  GapHost gh(&sim, set_bus_time, &run, rm.get(), steps_per_control, env.rewards, now);
-  gh.set_torque(o.torque);
+  GapHost gh(&sim, set_bus_time, &run, s.rm.get(), es.task, s.steps_per_control, result->rewards,
+             now);
+  gh.set_torque(es.torque);
   runner::LiveOptions lo;
   FILE* devnull = o.diag != nullptr ? nullptr : std::fopen("/dev/null", "w");
   lo.diag = o.diag != nullptr ? o.diag : devnull;
@@ -525,10 +562,10 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   const int rc = runner::run_live(run, prof, host, gh, lo, &stats, &res, error);
   if (devnull != nullptr) std::fclose(devnull);
   if (rc < 0) return false;
-  for (const auto& s : sockets) {
-    if (s->lost() > 0) {
-      *error = std::string("bus episode: ") + std::to_string(s->lost()) + " frame(s) sent on " +
-               s->name() + " never arrived (or the kernel dropped them)";
+  for (const auto& sock : sockets) {
+    if (sock->lost() > 0) {
+      *error = std::string("bus episode: ") + std::to_string(sock->lost()) + " frame(s) sent on " +
+               sock->name() + " never arrived (or the kernel dropped them)";
       return false;
     }
   }
@@ -538,18 +575,18 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
     *error = gh.error();
     return false;
   }
-  if (rc != 0 || res.final_state != bridge::State::kEstop || gh.rewards() != env.rewards) {
+  if (rc != 0 || res.final_state != bridge::State::kEstop || gh.rewards() != result->rewards) {
     *error = "bus episode ended early: live loop rc " + std::to_string(rc) + ", " +
-             std::to_string(gh.rewards()) + " of " + std::to_string(env.rewards) +
+             std::to_string(gh.rewards()) + " of " + std::to_string(result->rewards) +
              " control steps (run with diagnostics to see the bridge events)";
     return false;
   }
   if (gh.mode_mismatches() > 0) {
     *error = std::string("bus episode: ") + std::to_string(gh.mode_mismatches()) +
              " motor commands were not " +
-             (o.torque ? "torque commands (kp = kd = 0): the runner does not honour "
-                         "runner.action_mode torque"
-                       : "position commands (kp > 0)");
+             (es.torque ? "torque commands (kp = kd = 0): the runner does not honour "
+                          "runner.action_mode torque"
+                        : "position commands (kp > 0)");
     return false;
   }
   result->bus_return = gh.ret();
@@ -557,7 +594,238 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   result->runner_steps = res.steps;
   result->violations = sim.violations();
   result->fallback_steps = run.counters().fallback_steps;
+  result->step_live_mean_ns = stats.step.mean_ns();
+  result->step_live_max_ns = stats.step.max_ns();
+  // Back to back: the same runner on the last feedback it stepped on, nothing else in between.
+  std::array<mit::ReplyRaw, profile::kMaxMotors> fb{};
+  for (int i = 0; i < n; ++i) {
+    const profile::MotorProfile& mp = prof.motors[i];
+    const auto p = static_cast<float>(mp.direction * (sim.joint_q(i) - mp.offset_rad));
+    const auto v = static_cast<float>(mp.direction * sim.joint_qd(i));
+    mit::ReplyRaw& r = fb[static_cast<size_t>(i)];
+    r.motor_id = static_cast<uint8_t>(mp.can_id);
+    r.p = static_cast<uint16_t>(
+        mit::float_to_uint(p, -mp.ranges.p_max, mp.ranges.p_max, mit::kPositionBits));
+    r.v = static_cast<uint16_t>(
+        mit::float_to_uint(v, -mp.ranges.v_max, mp.ranges.v_max, mit::kVelocityBits));
+    r.t = static_cast<uint16_t>(1u << (mit::kTorqueBits - 1));
+    r.len = 8;
+  }
+  std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
+  constexpr int kBackToBack = 2000;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < kBackToBack; ++k) run.step(fb.data(), cmd.data());
+  result->step_b2b_mean_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                 std::chrono::steady_clock::now() - t0)
+                                 .count() /
+                             kBackToBack;
+  result->has_safety = run.has_safety();
   return true;
+}
+
+// A model file read into aligned storage and loaded.
+bool load_file(const std::string& path, const char* what, LoadedModel* out, std::string* error) {
+  std::vector<uint8_t> bytes;
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) {
+    *error = std::string(what) + " " + path + ": " + std::strerror(errno);
+    return false;
+  }
+  uint8_t buf[65536];
+  for (size_t got; (got = std::fread(buf, 1, sizeof buf, f)) > 0;) {
+    bytes.insert(bytes.end(), buf, buf + got);
+  }
+  std::fclose(f);
+  return out->load(bytes, (std::string(what) + " " + path).c_str(), error);
+}
+
+}  // namespace
+
+bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::string* error) {
+  *result = {};
+  if (!o.model_path.empty() || !o.checkpoint_path.empty()) {
+    return compare_trained(o, result, error);
+  }
+  Setup s;
+  if (!setup(o, &s, error)) return false;
+  const profile::RobotProfile& prof = s.prof;
+  std::vector<EnvJoint> joints;
+  if (!bind_env_joints(s.fine.get(), prof, &joints, error)) return false;
+
+  // Float policy; calibration rows from env episodes on other reset seeds.
+  const int n = prof.motor_count;
+  std::vector<uint8_t> ckpt;
+  std::vector<float> gears;
+  for (const EnvJoint& j : joints) gears.push_back(static_cast<float>(j.gear));
+  if (!policy_checkpoint(2 * n, static_cast<int>(o.skill.size()), n, o, s.period_ns, gears, &ckpt,
+                         error)) {
+    *error = "policy checkpoint: " + *error;
+    return false;
+  }
+  LoadedModel float_model;
+  if (!float_model.load(ckpt, "policy checkpoint", error)) return false;
+  exporter::FloatGraph policy;
+  if (!policy.init(float_model.model, model_find_graph(float_model.model, "policy"), error)) {
+    return false;
+  }
+  EpisodeSpec es;
+  es.torque = o.torque;
+  es.z = o.skill;
+  exporter::CalibrationSet calib;
+  exporter::InputRows& rows = calib.graphs["policy"];
+  for (int k = 0; k < o.calibration_episodes; ++k) {
+    env_episode(*s.rm, s.fine.get(), policy, joints, es, o.reset_seed + 1000 + k, s.steps, &rows);
+  }
+  if (!env_returns(s, policy, joints, es, o, result, error)) return false;
+
+  // Deployable: the exporter's 16x8 quantisation.
+  exporter::ExportOptions eo;
+  std::vector<uint8_t> deployable;
+  exporter::Report report;
+  if (!exporter::export_model({{"return-gap policy", ckpt}}, calib, eo, &deployable, &report,
+                              error)) {
+    *error = "export: " + *error;
+    return false;
+  }
+  for (const exporter::GraphReport& g : report.graphs) {
+    if (g.graph == "policy") result->export_action_error = g.action_max_error;
+  }
+  LoadedModel dep;
+  if (!dep.load(deployable, "deployable", error)) return false;
+  runner::RunnerOptions ro;
+  ro.skill_name = "probe";
+  result->skill = o.skill;
+  return bus_episode(s, dep.model, ro, es, o, result, error);
+}
+
+bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::string* error) {
+  *result = {};
+  if (o.model_path.empty() || o.checkpoint_path.empty()) {
+    *error = "a trained skill needs both --model (the deployable) and --checkpoint (the float "
+             "checkpoint it was exported from)";
+    return false;
+  }
+  Setup s;
+  if (!setup(o, &s, error)) return false;
+  const std::optional<envs::Task> task = envs::task_from_name(envs::Robot::kCheetah, o.task);
+  if (!task) {
+    *error = "--task '" + o.task + "': the cheetah's tasks are run, run_backward and flip";
+    return false;
+  }
+  LoadedModel ckpt, dep;
+  if (!load_file(o.checkpoint_path, "checkpoint", &ckpt, error) ||
+      !load_file(o.model_path, "model", &dep, error)) {
+    return false;
+  }
+  const uint32_t pg = model_find_graph(ckpt.model, "policy");
+  if (pg == format::kNone || (model_graph(ckpt.model, pg).flags & 1u) == 0) {
+    *error = "checkpoint " + o.checkpoint_path + ": no float 'policy' graph";
+    return false;
+  }
+  // The deployable must come from this checkpoint: the training provenance the exporter keeps
+  // and the runner's layout agree.
+  for (const char* key : {"dodont.train.env", "dodont.train.variant", "dodont.train.seed",
+                          "dodont.train.epoch", "dodont.train.skill_dim", "runner.observation",
+                          "runner.action", "runner.action_mode", "runner.period_ns"}) {
+    const uint32_t ia = model_find_meta(ckpt.model, key), ib = model_find_meta(dep.model, key);
+    bool same = ia == format::kNone && ib == format::kNone;
+    if (ia != format::kNone && ib != format::kNone) {
+      const MetaView va = model_meta(ckpt.model, ia), vb = model_meta(dep.model, ib);
+      same = va.type == vb.type && va.raw_bytes == vb.raw_bytes &&
+             std::memcmp(va.raw, vb.raw, va.raw_bytes) == 0;
+    }
+    if (!same) {
+      *error = "model " + o.model_path + " was not exported from checkpoint " +
+               o.checkpoint_path + ": " + key + " differs";
+      return false;
+    }
+  }
+  std::vector<std::string> env_name;
+  std::string e2;
+  if (!metadata::read_strings(ckpt.model, "dodont.train.env", &env_name, &e2) ||
+      env_name.size() != 1 || env_name[0] != "cheetah") {
+    *error = "checkpoint " + o.checkpoint_path + ": not trained on the cheetah";
+    return false;
+  }
+  std::vector<std::string> mode;
+  if (!metadata::read_strings(ckpt.model, "runner.action_mode", &mode, &e2) || mode.size() != 1 ||
+      mode[0] != "torque") {
+    *error = "checkpoint " + o.checkpoint_path +
+             ": runner.action_mode is not 'torque' (the cheetah trainer's actuation)";
+    return false;
+  }
+
+  // The env's joints in action order, with the checkpoint's torque map (t = scale * a).
+  std::vector<std::string> action;
+  std::vector<double> scale, offset;
+  if (!metadata::read_strings(ckpt.model, "runner.action", &action, &e2) ||
+      !metadata::read_numbers(ckpt.model, "runner.action_scale_nm", &scale, &e2) ||
+      scale.size() != action.size()) {
+    *error = "checkpoint " + o.checkpoint_path + ": runner.action / runner.action_scale_nm missing";
+    return false;
+  }
+  metadata::read_numbers(ckpt.model, "runner.action_offset_nm", &offset, &e2);
+  std::vector<EnvJoint> by_motor, joints;
+  if (!bind_env_joints(s.fine.get(), s.prof, &by_motor, error)) return false;
+  for (size_t k = 0; k < action.size(); ++k) {
+    const int i = s.prof.find_joint(action[k]);
+    if (i < 0) {
+      *error = "runner.action[" + std::to_string(k) + "] '" + action[k] +
+               "' is not a motor of profile '" + s.prof.name + "'";
+      return false;
+    }
+    EnvJoint j = by_motor[static_cast<size_t>(i)];
+    if (std::fabs(scale[k] - j.gear) > 1e-3 * j.gear ||
+        (k < offset.size() && offset[k] != 0.0)) {
+      *error = "runner.action_scale_nm / offset_nm of '" + action[k] +
+               "' is not the trainer's gear * a (the env side applies ctrl = a)";
+      return false;
+    }
+    joints.push_back(j);
+  }
+
+  // The skill: a named one from the deployable, or a z of the policy's skill dimension.
+  std::vector<double> z = o.skill;
+  runner::RunnerOptions ro;
+  if (!o.skill_name.empty()) {
+    std::vector<std::string> names;
+    std::vector<double> table;
+    metadata::read_strings(dep.model, "runner.skill_names", &names, &e2);
+    metadata::read_numbers(dep.model, "runner.skills", &table, &e2);
+    const auto it = std::find(names.begin(), names.end(), o.skill_name);
+    if (it == names.end() || names.empty() || table.size() % names.size() != 0) {
+      std::string list;
+      for (const std::string& nm : names) list += (list.empty() ? "" : ", ") + nm;
+      *error = "--skill " + o.skill_name + ": the model names no such skill (has: " +
+               (list.empty() ? "none" : list) + ")";
+      return false;
+    }
+    const size_t d = table.size() / names.size();
+    const auto r = static_cast<size_t>(it - names.begin());
+    z.assign(table.begin() + static_cast<std::ptrdiff_t>(r * d),
+             table.begin() + static_cast<std::ptrdiff_t>((r + 1) * d));
+    ro.skill_name = o.skill_name;
+  } else {
+    ro.skill = z;
+  }
+  exporter::FloatGraph policy;
+  if (!policy.init(ckpt.model, pg, error)) return false;
+  const GraphView g = model_graph(ckpt.model, pg);
+  const uint64_t in_n = model_value(ckpt.model, g.inputs[0]).elements;
+  if (g.input_count != 1 || in_n != static_cast<uint64_t>(s.rm->spec().obs_dim) + z.size()) {
+    *error = "skill has " + std::to_string(z.size()) + " values; the checkpoint's policy takes " +
+             std::to_string(in_n) + " inputs for a " + std::to_string(s.rm->spec().obs_dim) +
+             "-element observation";
+    return false;
+  }
+  EpisodeSpec es;
+  es.task = *task;
+  es.torque = true;
+  es.trainer_obs = true;
+  es.z = z;
+  if (!env_returns(s, policy, joints, es, o, result, error)) return false;
+  result->skill = z;
+  return bus_episode(s, dep.model, ro, es, o, result, error);
 }
 
 }  // namespace dodont::simbus

@@ -46,6 +46,11 @@ struct ReturnGapOptions {
   // runner and the simbus each open their own socket on it, in the same lockstep.
   std::vector<std::string> can_interfaces;
   FILE* diag = nullptr;  // run_live's event lines; nullptr: quiet
+  // A trained skill (compare_trained): the deployable dodont-export made from the float
+  // checkpoint, both files; the skill is skill_name (one of the model's runner.skill_names) or,
+  // when that is empty, `skill` (a z of the policy's skill dimension).
+  std::string model_path, checkpoint_path, skill_name;
+  std::string task = "run";  // trained: the cheetah task whose reward is summed (run_backward, flip)
 };
 
 struct ReturnGapResult {
@@ -62,11 +67,22 @@ struct ReturnGapResult {
   double max_abs_action = 0;                  // over the env episode: how hard the policy drives
   double export_action_error = 0;             // exporter's held-out max |a_int - a_float|
   double distance_env = 0, distance_bus = 0;  // torso x travelled, m
+  double env_unclamped_return = 0;  // torque mode: the env without the profile's torque limits
+  std::vector<double> skill;        // the z both sides ran
+  bool has_safety = false;          // the deployable has a safety scorer (the monitor runs)
+  int64_t step_live_mean_ns = 0, step_live_max_ns = 0;  // runner.step inside run_live, CPU time
+  int64_t step_b2b_mean_ns = 0;                         // runner.step back to back
   double gap() const { return bus_return - env_return; }
 };
 
 // Runs both episodes. False with one line in *error (profile, model, export, enable failure or
-// a bus episode that ended early).
+// a bus episode that ended early). With model_path or checkpoint_path set: compare_trained.
 bool compare_returns(const ReturnGapOptions& options, ReturnGapResult* result, std::string* error);
+
+// A trained skill: the checkpoint's float policy on the trainer's observation (root joints
+// included) in the env, against the deployable under dodont-run's live loop on the simbus (the
+// body-state node supplies what no motor measures). Torque actions (t = gear * a), clamped to the
+// profile's torque limits on both sides; the env return without the clamp is reported too.
+bool compare_trained(const ReturnGapOptions& options, ReturnGapResult* result, std::string* error);
 
 }  // namespace dodont::simbus

@@ -47,6 +47,13 @@ bool SimBus::configure(const std::string& robot_or_path, const profile::RobotPro
   }
   data_ = mj_makeData(model_.get());
   mj_forward(model_.get(), data_);
+  profile::BodyStateNode node = profile.body;
+  node.present = node.present && options.body_node;
+  if (!body_.configure(model_.get(), node, options.body_ideal, options.seed, error)) {
+    *error = model_path_ + ": " + *error;
+    return false;
+  }
+  body_.reset(data_);
   profile_ = profile;
   options_ = options;
   for (size_t b = 0; b < buses.size(); ++b) transports_[b] = buses[b];
@@ -77,6 +84,7 @@ bool SimBus::configure(const std::string& robot_or_path, const profile::RobotPro
 void SimBus::start(int64_t now_ns) {
   t0_ns_ = physics_t0_ns_ = last_service_ns_ = now_ns;
   physics_steps_since_start_ = 0;
+  body_.start(now_ns);
 }
 
 bool SimBus::active(int k, int motor) const {
@@ -257,6 +265,7 @@ void SimBus::physics_step(int64_t fw_now_ns) {
         static_cast<double>(profile_.motors[i].direction) * static_cast<double>(tau);
   }
   mj_step(m, data_);
+  body_.record(data_);
   ++counters_.physics_steps;
   const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                          std::chrono::steady_clock::now() - started)
@@ -287,16 +296,56 @@ void SimBus::service(int64_t now_ns) {
     }
   }
   delayed_.resize(kept);
-  if (options_.lockstep || held_) return;
-  const int64_t dt_ns = static_cast<int64_t>(std::llround(model_->opt.timestep * 1e9));
-  const int64_t target = (now_ns - physics_t0_ns_) / dt_ns;
-  if (target - physics_steps_since_start_ > kMaxLagNs / dt_ns) {
-    counters_.late_steps += static_cast<uint64_t>(target - physics_steps_since_start_ - 1);
-    physics_steps_since_start_ = target - 1;
+  if (!options_.lockstep && !held_) {
+    const int64_t dt_ns = static_cast<int64_t>(std::llround(model_->opt.timestep * 1e9));
+    const int64_t target = (now_ns - physics_t0_ns_) / dt_ns;
+    if (target - physics_steps_since_start_ > kMaxLagNs / dt_ns) {
+      counters_.late_steps += static_cast<uint64_t>(target - physics_steps_since_start_ - 1);
+      physics_steps_since_start_ = target - 1;
+    }
+    while (physics_steps_since_start_ < target) {
+      ++physics_steps_since_start_;
+      physics_step(physics_t0_ns_ + physics_steps_since_start_ * dt_ns);
+    }
   }
-  while (physics_steps_since_start_ < target) {
-    ++physics_steps_since_start_;
-    physics_step(physics_t0_ns_ + physics_steps_since_start_ * dt_ns);
+  send_body_sample(now_ns);
+}
+
+void SimBus::send_body_sample(int64_t now_ns) {
+  if (!body_.present()) return;
+  BodyFaults bf;
+  for (size_t k = 0; k < faults_.size(); ++k) {
+    const Fault& f = faults_[k];
+    if (fault_active_[k] == 0 || !f.body) continue;
+    switch (f.kind) {
+      case FaultKind::kSilent:
+        bf.silent = true;
+        break;
+      case FaultKind::kDrop:
+        bf.drop_p = std::max(bf.drop_p, f.value);
+        break;
+      case FaultKind::kStaleCounter:
+        bf.stale_counter = true;
+        break;
+      case FaultKind::kBadCrc:
+        bf.bad_crc = true;
+        break;
+      case FaultKind::kFrozen:
+        bf.frozen = true;
+        break;
+      case FaultKind::kTorn:
+        bf.torn = true;
+        break;
+      default:
+        break;
+    }
+  }
+  can::CanFrame frames[body_state::kMaxClassicFrames];
+  const int n = body_.poll(now_ns, bf, frames);
+  for (int k = 0; k < n; ++k) {
+    if (transports_[body_.bus()]->send(frames[k]) != can::SendResult::kSent) {
+      ++counters_.send_failures;
+    }
   }
 }
 
@@ -307,6 +356,7 @@ int64_t SimBus::next_deadline_ns() const {
     next = physics_t0_ns_ + (physics_steps_since_start_ + 1) * dt_ns;
   }
   for (const Delayed& d : delayed_) next = std::min(next, d.due_ns);
+  next = std::min(next, body_.next_due_ns());
   for (size_t k = 0; k < faults_.size(); ++k) {
     const Fault& f = faults_[k];
     if (fault_active_[k] == 0 && f.end_ns > f.start_ns) {
@@ -331,6 +381,7 @@ bool SimBus::set_state(std::span<const double> qpos, std::span<const double> qve
   std::copy(qpos.begin(), qpos.end(), data_->qpos);
   std::copy(qvel.begin(), qvel.end(), data_->qvel);
   mj_forward(m, data_);
+  body_.reset(data_);
   return true;
 }
 
@@ -388,6 +439,17 @@ void SimBus::report(FILE* out) const {
     std::fprintf(out, "violation: '%s' first at %.3f s: %s\n", profile_.motors[i].joint,
                  static_cast<double>(traffic_[i].first_violation_ns) * 1e-9,
                  traffic_[i].first_violation);
+  }
+  if (body_.present()) {
+    const BodyNodeCounters& c = body_.counters();
+    std::fprintf(out,
+                 "body-state node on bus %d: %d fields, %d Hz, %llu samples, %llu frames sent, "
+                 "%llu lost, %llu faulted\n",
+                 body_.bus(), body_.node().field_count(), body_.node().rate_hz,
+                 static_cast<unsigned long long>(c.samples),
+                 static_cast<unsigned long long>(c.frames_sent),
+                 static_cast<unsigned long long>(c.frames_lost),
+                 static_cast<unsigned long long>(c.frames_faulted));
   }
   for (const FaultLogEntry& e : fault_log_) {
     std::fprintf(out, "fault %s at %.3f s: %s\n", e.started ? "start" : "end",

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "body_node.h"
 #include "can/transport.h"
 #include "faults.h"
 #include "firmware.h"
@@ -36,6 +37,10 @@ struct SimOptions {
   int64_t zero_silence_ns = 1000000000;
   uint64_t seed = 1;    // drop and noise faults draw from one generator seeded here
   FILE* log = nullptr;  // fault start / end lines ("[t s] fault ..."); nullptr: quiet
+  // The profile's body-state node, when it has one: emulated unless body_node is false; ideal:
+  // without the profile's noise, bias and latency.
+  bool body_node = true;
+  bool body_ideal = false;
 };
 
 // What the simbus saw of one motor's traffic.
@@ -111,6 +116,7 @@ class SimBus {
   double joint_tau(int motor) const;
   const MotorFirmware& firmware(int motor) const { return firmware_[motor]; }
   const MotorTraffic& traffic(int motor) const { return traffic_[motor]; }
+  const BodyNode& body() const { return body_; }
   const SimCounters& counters() const { return counters_; }
   const std::vector<Fault>& faults() const { return faults_; }
   const std::vector<FaultLogEntry>& fault_log() const { return fault_log_; }
@@ -138,6 +144,7 @@ class SimBus {
   // The encoder's shaft angle and velocity (motor space) after stuck / noise faults.
   void encoder(int motor, float* p, float* v);
   void send_reply(int bus, int motor, const can::CanFrame& f);
+  void send_body_sample(int64_t now_ns);
   bool active(int fault_index, int motor) const;
 
   profile::RobotProfile profile_;
@@ -151,6 +158,7 @@ class SimBus {
   std::array<int, profile::kMaxMotors> frames_since_step_{};
   std::array<float, profile::kMaxMotors> stuck_p_{};
   std::array<can::CanTransport*, profile::kMaxBuses> transports_{};
+  BodyNode body_;
   std::array<std::array<int8_t, 128>, profile::kMaxBuses> by_id_{};
   std::vector<Fault> faults_;
   std::vector<uint8_t> fault_active_;     // per fault
