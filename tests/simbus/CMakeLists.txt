@@ -14,3 +14,5 @@ if(TARGET dodont_simbus_video)
               LABELS unit simbus)
   add_dependencies(simbus_video_test dodont_simbus_video)
 endif()
+dodont_test(simbus_body_node_test SOURCES body_node_test.cc LIBS dodont::simbus
+            LABELS unit simbus)

@@ -52,9 +52,11 @@ bool bind_body_field(const mjModel* m, const std::string& name, BodyFieldBinding
   }
   if (kind == "act") {
     const int a = mj_name2id(m, mjOBJ_ACTUATOR, rest.c_str());
-    if (a < 0 || m->actuator_actadr[a] < 0) return fail("the model has no stateful actuator");
+    if (a < 0 || m->actuator_dyntype[a] == mjDYN_NONE) {
+      return fail("the model has no stateful actuator '" + rest + "'");
+    }
     out->source = BodySource::kAct;
-    out->index = m->actuator_actadr[a];
+    out->index = a - (m->nu - m->na);  // MuJoCo keeps the stateful actuators last
     return true;
   }
   std::string target;

@@ -72,8 +72,15 @@ Faults (--fault LINE, repeatable, or --scenario FILE with one line each):
   AT_MS KIND TARGET [for=MS] [p=PROB] [ms=DELAY] [std=RAD] [len=N] [code=N]
   KIND   drop (p, default 1) | delay (ms, default 10) | stuck | noise (std, default 0.01) |
          silent | bus-off | error-passive | reply-len (len, default 5) | motor-error (code)
-  TARGET JOINT | busN | all
+  TARGET JOINT | busN | all | body
+  body   the profile's body-state node: silent | drop (p) | stale-counter | bad-crc | frozen |
+         torn (frames of one sample with different counters)
   e.g. --fault '500 silent bthigh for=200' --fault '1000 bus-off bus1 for=50'
+       --fault '800 torn body for=100'
+
+Body-state node: when the profile has a body_state section, the simbus also sends its samples
+(models/BODY_STATE.md) from MuJoCo's state at the node's rate, with the profile's sim_noise_std,
+sim_bias and sim_latency_us (--body-ideal: none of them; --no-body-state: no node).
 
 Examples:
   dodont-simbus --robot cheetah --profile models/profiles/cheetah.json --can vcan0,vcan1
@@ -97,7 +104,7 @@ int main(int argc, char** argv) {
   double duration_s = 0, physics_dt_us = 500, watchdog_ms = 25;
   int reply_len = 8;
   uint64_t seed = 1;
-  bool lockstep = false, quiet = false;
+  bool lockstep = false, quiet = false, body_ideal = false, no_body = false;
   app.add_option("--robot", robot, "cheetah | quadruped | point_mass | path/to/model.xml")
       ->required();
   app.add_option("--profile", profile_path, "robot profile JSON (models/profiles/*.json)")
@@ -118,6 +125,9 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "seed of drop and noise faults (default 1)");
   app.add_option("--report", report_path, "also write the exit report to this file");
   app.add_flag("--quiet", quiet, "do not print fault start/end lines");
+  app.add_flag("--body-ideal", body_ideal,
+               "body-state node without the profile's noise, bias and latency");
+  app.add_flag("--no-body-state", no_body, "do not emulate the profile's body-state node");
   std::string video_path, video_camera;
   double video_fps = 25, video_max_s = 600;
   int video_size = 256;
@@ -179,6 +189,8 @@ int main(int argc, char** argv) {
   opt.watchdog_ns = static_cast<int64_t>(watchdog_ms * 1e6);
   opt.seed = seed;
   opt.log = quiet ? nullptr : stderr;
+  opt.body_ideal = body_ideal;
+  opt.body_node = !no_body;
   simbus::SimBus sim;
   if (!sim.configure(robot, prof, transports, opt, std::move(faults), &error)) {
     die(kExitUsage, error);

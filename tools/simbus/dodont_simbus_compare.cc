@@ -61,6 +61,9 @@ int main(int argc, char** argv) {
                  "run the bus side over SocketCAN: one interface per profile bus (vcan0,vcan1); "
                  "the runner and the simbus each open a socket on it (default: in-process bus)");
   app.add_flag("--verbose", verbose, "print the live loop's bridge events");
+  app.add_flag("--body-ideal", o.body_ideal,
+               "body-state node without the profile's noise, bias and latency");
+  app.add_flag("--env-only", o.env_only, "trained: print the env side only (choosing skills)");
   CLI11_PARSE(app, argc, argv);
   const bool trained = !o.model_path.empty() || !o.checkpoint_path.empty();
   if (!skill.empty()) {
@@ -133,6 +136,7 @@ int main(int argc, char** argv) {
   }
   std::printf("trainer env (float policy, %.0f us physics): return %.4f, torso x %+.3f m\n",
               physics_dt_us, r.env_return, r.distance_env);
+  if (o.env_only) return 0;
   std::printf(
       "trainer env (float policy, %.0f us physics, observation 2 ms late as on the bus): "
       "return %.4f\n",

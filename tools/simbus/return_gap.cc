@@ -516,6 +516,7 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   SimOptions so;
   so.lockstep = true;
   so.physics_dt_s = o.physics_dt_s;
+  so.body_ideal = o.body_ideal;
   SimBus sim;
   if (!sim.configure(s.rm->spec().name, prof, motors, so, {}, error)) return false;
   const DataPtr reset = trainer_reset(*s.rm, o.reset_seed);
@@ -825,6 +826,7 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   es.z = z;
   if (!env_returns(s, policy, joints, es, o, result, error)) return false;
   result->skill = z;
+  if (o.env_only) return true;
   return bus_episode(s, dep.model, ro, es, o, result, error);
 }
 

@@ -50,6 +50,8 @@ struct ReturnGapOptions {
   // checkpoint, both files; the skill is skill_name (one of the model's runner.skill_names) or,
   // when that is empty, `skill` (a z of the policy's skill dimension).
   std::string model_path, checkpoint_path, skill_name;
+  bool env_only = false;    // trained: stop after the env side (choosing skills that move)
+  bool body_ideal = false;  // the body-state node without the profile's noise, bias and latency
   std::string task = "run";  // trained: the cheetah task whose reward is summed (run_backward, flip)
 };
 
