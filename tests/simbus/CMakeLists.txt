@@ -16,3 +16,5 @@ if(TARGET dodont_simbus_video)
 endif()
 dodont_test(simbus_body_node_test SOURCES body_node_test.cc LIBS dodont::simbus
             LABELS unit simbus)
+dodont_test(simbus_trained_gap_test SOURCES trained_gap_test.cc LIBS dodont_simbus_compare
+            LABELS integration simbus)

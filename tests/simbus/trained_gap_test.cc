@@ -1,0 +1,168 @@
+// A trained cheetah skill on the simulated bus: the float checkpoint in the trainer's env against
+// its 16x8 deployable through the body-state node, dodont-run's live loop, the bridge, the MIT
+// codec and the lockstep simbus (tools/simbus/return_gap.h, compare_trained).
+//
+// testdata/cheetah_metra_w64.dodont: `dodont-train skills --env cheetah --width 64 --epochs 300
+// --seed 1 --set calibration_rows=500` (METRA, 4-dim skills), and its calibration file; the
+// deployable is exported here with an action-error budget of 3 %: its held-out max error is
+// 2.5 % of the range, above the exporter's default 2 % (trained cheetah policies miss it until the
+// exporter's mixed-precision layers; the other options, --headroom and --percentile, do not
+// bring it under 2.4 %).
+//
+// Bound: |bus - env| <= 5 % of the env return + 0.05 (the test file's measurements, in the
+// README: 0.1-2 % on the skills below with the ideal node). What differs on the bus: the 16x8
+// policy (max action error ~2 % of the range: torque actions feel it most, 0.02 x 120 N m
+// = 2.4 N m on bthigh before the 48 N m clamp), MIT and body-state field quantisation (rootx in
+// 6.1 mm codes), and the 2 ms between a reply and the command computed from it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "export/calibration.h"
+#include "export/export.h"
+#include "return_gap.h"
+
+namespace dodont::simbus {
+namespace {
+
+std::string source(const std::string& rel) {
+  const char* dir = std::getenv("DODONT_SOURCE_DIR");
+  return std::string(dir != nullptr ? dir : ".") + "/" + rel;
+}
+
+const std::string kCheckpoint = "tests/simbus/testdata/cheetah_metra_w64.dodont";
+const std::string kCalibration = "tests/simbus/testdata/cheetah_metra_w64.calib.dodont";
+
+std::vector<uint8_t> read_bytes(const std::string& path) {
+  std::vector<uint8_t> out;
+  FILE* f = std::fopen(path.c_str(), "rb");
+  EXPECT_NE(f, nullptr) << path;
+  if (f == nullptr) return out;
+  uint8_t buf[65536];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) out.insert(out.end(), buf, buf + n);
+  std::fclose(f);
+  return out;
+}
+
+// The deployable, exported once per test binary with named skills, written next to the tests.
+const std::string& deployable() {
+  static const std::string path = [] {
+    exporter::CalibrationSet calib;
+    std::string error;
+    EXPECT_TRUE(exporter::read_calibration(source(kCalibration), &calib, &error)) << error;
+    exporter::ExportOptions eo;
+    eo.max_action_error = 0.03;
+    eo.skills.dim = 4;
+    eo.skills.names = {"e1", "e1n", "e2", "e2n", "e3", "e3n", "e4", "e4n"};
+    for (int k = 0; k < 8; ++k) {
+      for (int d = 0; d < 4; ++d) eo.skills.values.push_back(d == k / 2 ? (k % 2 ? -1.f : 1.f) : 0.f);
+    }
+    std::vector<uint8_t> model;
+    exporter::Report report;
+    EXPECT_TRUE(exporter::export_model({{"cheetah_metra_w64", read_bytes(source(kCheckpoint))}},
+                                       calib, eo, &model, &report, &error))
+        << error;
+    EXPECT_TRUE(report.pass) << report.to_table();
+    const std::string out = testing::TempDir() + "/cheetah_metra_w64.ddnt";
+    FILE* f = std::fopen(out.c_str(), "wb");
+    EXPECT_NE(f, nullptr);
+    if (f != nullptr) {
+      std::fwrite(model.data(), 1, model.size(), f);
+      std::fclose(f);
+    }
+    return out;
+  }();
+  return path;
+}
+
+ReturnGapOptions trained(const std::string& skill, const std::string& task) {
+  ReturnGapOptions o;
+  o.profile_path = source("models/profiles/cheetah.json");
+  o.model_path = deployable();
+  o.checkpoint_path = source(kCheckpoint);
+  o.skill_name = skill;
+  o.task = task;
+  o.body_ideal = true;
+  return o;
+}
+
+double bound(double env_return) {
+  return 0.05 * std::fabs(env_return) + 0.05;
+}
+
+ReturnGapResult run(const ReturnGapOptions& o) {
+  ReturnGapResult r;
+  std::string error;
+  EXPECT_TRUE(compare_trained(o, &r, &error)) << error;
+  std::printf(
+      "skill %s (%s%s): env %.4f (unclamped %.4f), bus %.4f, gap %+.4f (%+.2f%%), bound %.4f, "
+      "torso x env %+.3f bus %+.3f m, runner step us live %.1f back to back %.1f\n",
+      o.skill_name.c_str(), o.task.c_str(), o.body_ideal ? ", ideal node" : ", profile's node",
+      r.env_return, r.env_unclamped_return, r.bus_return, r.gap(),
+      100.0 * r.gap() / std::fabs(r.env_return), bound(r.env_return), r.distance_env,
+      r.distance_bus, 1e-3 * static_cast<double>(r.step_live_mean_ns),
+      1e-3 * static_cast<double>(r.step_b2b_mean_ns));
+  return r;
+}
+
+void expect_within_bound(const ReturnGapResult& r) {
+  EXPECT_EQ(r.rewards, 400);
+  EXPECT_GE(r.runner_steps, 200u);
+  EXPECT_EQ(r.violations, 0u);
+  EXPECT_EQ(r.fallback_steps, 0u);
+  EXPECT_GT(r.max_abs_action, 0.5) << "the skill drives the motors";
+  EXPECT_LE(std::fabs(r.gap()), bound(r.env_return));
+}
+
+TEST(TrainedGap, FlipSkillsReachTheEnvReturnOnTheBus) {
+  for (const char* skill : {"e1", "e3n"}) {
+    SCOPED_TRACE(skill);
+    const ReturnGapResult r = run(trained(skill, "flip"));
+    expect_within_bound(r);
+    EXPECT_GT(r.env_return, 1.0) << "a skill that moves";
+  }
+}
+
+TEST(TrainedGap, ProfilesNoisyNodeStaysNearTheEnvReturn) {
+  ReturnGapOptions o = trained("e1", "flip");
+  o.body_ideal = false;
+  const ReturnGapResult r = run(o);
+  EXPECT_EQ(r.violations, 0u);
+  // The profile's noise (2 mm, 0.02 m/s) and 0.5 ms latency on the root state: looser.
+  EXPECT_LE(std::fabs(r.gap()), 0.1 * std::fabs(r.env_return) + 0.1);
+}
+
+TEST(TrainedGap, ANamedSkillTheModelLacksIsOneClearError) {
+  ReturnGapOptions o = trained("walk", "run");
+  ReturnGapResult r;
+  std::string error;
+  EXPECT_FALSE(compare_trained(o, &r, &error));
+  EXPECT_NE(error.find("no such skill"), std::string::npos) << error;
+  EXPECT_NE(error.find("e1n"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+TEST(TrainedGap, AZOfTheWrongDimensionIsOneClearError) {
+  ReturnGapOptions o = trained("", "run");
+  o.skill = {0.5, 0.5};
+  ReturnGapResult r;
+  std::string error;
+  EXPECT_FALSE(compare_trained(o, &r, &error));
+  EXPECT_NE(error.find("skill has 2 values"), std::string::npos) << error;
+}
+
+TEST(TrainedGap, ADeployableGivenAsTheCheckpointIsRefused) {
+  ReturnGapOptions o = trained("e1", "run");
+  o.checkpoint_path = source("tests/firmware_host/testdata/runner_golden.ddnt");
+  ReturnGapResult r;
+  std::string error;
+  EXPECT_FALSE(compare_trained(o, &r, &error));
+  EXPECT_NE(error.find("no float 'policy' graph"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dodont::simbus
