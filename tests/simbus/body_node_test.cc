@@ -177,7 +177,8 @@ TEST(BodyNode, LatencyDelaysTheSampleByTheProfilesLatencyInSimulatedTime) {
   Rig r;
   ASSERT_EQ(setup_node(r, false), "");
   profile::BodyStateNode node = r.profile.body;
-  for (int k = 0; k < node.field_count(); ++k) node.fields[static_cast<size_t>(k)].sim_noise_std = 0;
+  for (int k = 0; k < node.field_count(); ++k)
+    node.fields[static_cast<size_t>(k)].sim_noise_std = 0;
   BodyNode late, now;
   std::string error;
   ASSERT_TRUE(late.configure(r.sim.model(), node, false, 1, &error)) << error;
@@ -187,9 +188,8 @@ TEST(BodyNode, LatencyDelaysTheSampleByTheProfilesLatencyInSimulatedTime) {
   now.reset(r.sim.data());
   late.start(0);
   now.start(0);
-  const int steps_latency =
-      static_cast<int>(std::lround(static_cast<double>(node.sim_latency_ns) * 1e-9 /
-                                   r.sim.model()->opt.timestep));
+  const int steps_latency = static_cast<int>(
+      std::lround(static_cast<double>(node.sim_latency_ns) * 1e-9 / r.sim.model()->opt.timestep));
   ASSERT_GE(steps_latency, 1);
   std::vector<double> xs;  // q:rootx after every physics step
   mjData* d = r.sim.data();

@@ -58,7 +58,8 @@ const std::string& deployable() {
     eo.skills.dim = 4;
     eo.skills.names = {"e1", "e1n", "e2", "e2n", "e3", "e3n", "e4", "e4n"};
     for (int k = 0; k < 8; ++k) {
-      for (int d = 0; d < 4; ++d) eo.skills.values.push_back(d == k / 2 ? (k % 2 ? -1.f : 1.f) : 0.f);
+      for (int d = 0; d < 4; ++d)
+        eo.skills.values.push_back(d == k / 2 ? (k % 2 ? -1.f : 1.f) : 0.f);
     }
     std::vector<uint8_t> model;
     exporter::Report report;
@@ -86,6 +87,9 @@ ReturnGapOptions trained(const std::string& skill, const std::string& task) {
   o.skill_name = skill;
   o.task = task;
   o.body_ideal = true;
+  // The exporter's one scale per input gives q:rootz and qd:rootz a +-20.9 range the profile's
+  // +-5 m / +-20 m/s fields cannot hold; the runner refuses that, so both ends widen them.
+  o.widen_body_ranges = true;
   return o;
 }
 

@@ -213,8 +213,8 @@ int BodyNode::poll(int64_t now_ns, const BodyFaults& faults, can::CanFrame* out)
   const bool faulted = faults.frozen || faults.stale_counter || faults.bad_crc || faults.torn;
   int kept = 0;
   for (int k = 0; k < n; ++k) {
-    if (faults.silent || (faults.drop_p > 0 && std::uniform_real_distribution<double>(0.0, 1.0)(
-                                                   rng_) < faults.drop_p)) {
+    if (faults.silent || (faults.drop_p > 0 &&
+                          std::uniform_real_distribution<double>(0.0, 1.0)(rng_) < faults.drop_p)) {
       ++counters_.frames_lost;
       continue;
     }

@@ -27,8 +27,16 @@
 namespace dodont::simbus {
 
 // How a field is read from mjData.
-enum class BodySource : uint8_t { kQpos, kQvel, kXpos, kGeomXpos, kSensor, kAsinhSensor, kUpright,
-                                  kAct };
+enum class BodySource : uint8_t {
+  kQpos,
+  kQvel,
+  kXpos,
+  kGeomXpos,
+  kSensor,
+  kAsinhSensor,
+  kUpright,
+  kAct
+};
 
 struct BodyFieldBinding {
   BodySource source = BodySource::kQpos;
@@ -61,7 +69,8 @@ struct BodyNodeCounters {
 
 class BodyNode {
  public:
-  static constexpr int kHistory = 512;  // physics records kept for the latency (>= 256 ms at 0.5 ms)
+  static constexpr int kHistory =
+      512;  // physics records kept for the latency (>= 256 ms at 0.5 ms)
 
   // Binds the profile's node to the model. ideal: no noise, bias or latency (tests; comparisons
   // that want the bus effects alone). False with one line.

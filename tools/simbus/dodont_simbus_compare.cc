@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
   app.add_flag("--body-ideal", o.body_ideal,
                "body-state node without the profile's noise, bias and latency");
   app.add_flag("--env-only", o.env_only, "trained: print the env side only (choosing skills)");
+  app.add_flag("--widen-body-ranges", o.widen_body_ranges,
+               "trained: widen body_state field ranges the runner finds narrower than the "
+               "model's input range (node and host alike; the fields are printed)");
   CLI11_PARSE(app, argc, argv);
   const bool trained = !o.model_path.empty() || !o.checkpoint_path.empty();
   if (!skill.empty()) {
@@ -124,6 +127,9 @@ int main(int argc, char** argv) {
         o.skill_name.empty() ? "given" : o.skill_name.c_str(), z_text.c_str(),
         static_cast<unsigned long long>(o.reset_seed), physics_dt_us,
         r.has_safety ? ", safety scorer on the monitor" : "");
+    for (const std::string& w : r.widened) {
+      std::printf("body_state range widened for the model's input range: %s\n", w.c_str());
+    }
     std::printf("trainer env without the profile's torque limits (as trained): return %.4f\n",
                 r.env_unclamped_return);
   } else {
@@ -146,9 +152,10 @@ int main(int argc, char** argv) {
   std::printf(
       "bus (%s policy, dodont-run live loop, lockstep simbus, %s %s): return %.4f, torso x "
       "%+.3f m, %llu runner steps, %llu frames, %llu limit violations, %llu fallback steps\n",
-      trained ? "deployable's" : "16x8", can_list.empty() ? "in-process" : "SocketCAN", can_list.empty() ? "bus" : can_list.c_str(),
-      r.bus_return, r.distance_bus, static_cast<unsigned long long>(r.runner_steps),
-      static_cast<unsigned long long>(r.frames), static_cast<unsigned long long>(r.violations),
+      trained ? "deployable's" : "16x8", can_list.empty() ? "in-process" : "SocketCAN",
+      can_list.empty() ? "bus" : can_list.c_str(), r.bus_return, r.distance_bus,
+      static_cast<unsigned long long>(r.runner_steps), static_cast<unsigned long long>(r.frames),
+      static_cast<unsigned long long>(r.violations),
       static_cast<unsigned long long>(r.fallback_steps));
   std::printf("runner step us: live mean %.1f max %.1f, back to back mean %.1f\n",
               static_cast<double>(r.step_live_mean_ns) * 1e-3,
@@ -166,7 +173,8 @@ int main(int argc, char** argv) {
         r.export_action_error);
   }
   if (max_gap >= 0 && !(std::fabs(rel) <= max_gap)) {
-    std::fprintf(stderr, "dodont-simbus-compare: |gap| %.2f%% of the env return exceeds --max-gap %.2f%%\n",
+    std::fprintf(stderr,
+                 "dodont-simbus-compare: |gap| %.2f%% of the env return exceeds --max-gap %.2f%%\n",
                  100.0 * std::fabs(rel), 100.0 * max_gap);
     return 3;
   }

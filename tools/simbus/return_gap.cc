@@ -411,8 +411,7 @@ struct Setup {
 bool setup(const ReturnGapOptions& o, Setup* s, std::string* error) {
   if (!profile::load_profile(o.profile_path, &s->prof, error)) return false;
   s->prof.timing.gain_ramp_ns = o.gain_ramp_ns;
-  if (!o.can_interfaces.empty() &&
-      static_cast<int>(o.can_interfaces.size()) != s->prof.bus_count) {
+  if (!o.can_interfaces.empty() && static_cast<int>(o.can_interfaces.size()) != s->prof.bus_count) {
     *error = std::to_string(o.can_interfaces.size()) + " CAN interface(s) given but profile '" +
              s->prof.name + "' has " + std::to_string(s->prof.bus_count) + " bus(es)";
     return false;
@@ -446,8 +445,8 @@ bool setup(const ReturnGapOptions& o, Setup* s, std::string* error) {
 bool env_returns(const Setup& s, exporter::FloatGraph& policy, const std::vector<EnvJoint>& joints,
                  const EpisodeSpec& es, const ReturnGapOptions& o, ReturnGapResult* result,
                  std::string* error) {
-  const EnvEpisode env = env_episode(*s.rm, s.fine.get(), policy, joints, es, o.reset_seed,
-                                     s.steps, nullptr);
+  const EnvEpisode env =
+      env_episode(*s.rm, s.fine.get(), policy, joints, es, o.reset_seed, s.steps, nullptr);
   std::vector<EnvJoint> native_joints;
   if (!bind_env_joints(s.rm->mj(), s.prof, &native_joints, error)) return false;
   std::vector<EnvJoint> native_ordered(joints.size());
@@ -470,9 +469,9 @@ bool env_returns(const Setup& s, exporter::FloatGraph& policy, const std::vector
   if (es.torque) {
     EpisodeSpec unclamped = es;
     unclamped.clamp_torque = false;
-    result->env_unclamped_return = env_episode(*s.rm, s.fine.get(), policy, joints, unclamped,
-                                               o.reset_seed, s.steps, nullptr)
-                                       .ret;
+    result->env_unclamped_return =
+        env_episode(*s.rm, s.fine.get(), policy, joints, unclamped, o.reset_seed, s.steps, nullptr)
+            .ret;
   }
   return true;
 }
@@ -543,9 +542,8 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   runner::Runner run;
   if (!run.configure(dep, prof, ro, error)) return false;
   if ((run.action_mode() == runner::ActionMode::kTorque) != es.torque) {
-    *error = std::string("the runner's action mode is ") +
-             (es.torque ? "position" : "torque") + ", the env side's " +
-             (es.torque ? "torque" : "position");
+    *error = std::string("the runner's action mode is ") + (es.torque ? "position" : "torque") +
+             ", the env side's " + (es.torque ? "torque" : "position");
     return false;
   }
   const auto set_bus_time = [&](int64_t t) {
@@ -612,15 +610,27 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
     r.t = static_cast<uint16_t>(1u << (mit::kTorqueBits - 1));
     r.len = 8;
   }
+  std::array<int16_t, body_state::kMaxFields> body{};
+  for (int k = 0; k < prof.body.field_count(); ++k) {
+    body[static_cast<size_t>(k)] = body_state::to_raw(
+        sim.body().true_value(k), prof.body.fields[static_cast<size_t>(k)].range);
+  }
   std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
   constexpr int kBackToBack = 2000;
+  const uint64_t damped = run.counters().body_missing;
   const auto t0 = std::chrono::steady_clock::now();
-  for (int k = 0; k < kBackToBack; ++k) run.step(fb.data(), cmd.data());
-  result->step_b2b_mean_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                 std::chrono::steady_clock::now() - t0)
-                                 .count() /
-                             kBackToBack;
+  for (int k = 0; k < kBackToBack; ++k) {
+    run.step(fb.data(), prof.body.present ? body.data() : nullptr, cmd.data());
+  }
+  result->step_b2b_mean_ns =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
+          .count() /
+      kBackToBack;
   result->has_safety = run.has_safety();
+  if (run.counters().body_missing != damped) {
+    *error = "back-to-back steps: the runner found no body state (it damped instead of stepping)";
+    return false;
+  }
   return true;
 }
 
@@ -638,6 +648,45 @@ bool load_file(const std::string& path, const char* what, LoadedModel* out, std:
   }
   std::fclose(f);
   return out->load(bytes, (std::string(what) + " " + path).c_str(), error);
+}
+
+// Widens each body_state field to the range its element of every graph input can represent
+// (what the runner asks of it), so the deployable can be run with the profile's node otherwise
+// as it is. Appends one description per widened field.
+bool widen_body_ranges(const Model& dep, profile::RobotProfile* prof,
+                       std::vector<std::string>* widened, std::string* error) {
+  std::vector<std::string> layout;
+  if (!metadata::read_strings(dep, "runner.observation", &layout, error)) {
+    if (error->empty()) *error = "model has no runner.observation";
+    return false;
+  }
+  for (const char* graph : {"policy", "safety"}) {
+    if (model_find_graph(dep, graph) == format::kNone) continue;
+    const std::string key = std::string(graph) + ".input0";
+    std::vector<double> scale, zp;
+    if (!metadata::read_numbers(dep, key + ".scale", &scale, error) ||
+        !metadata::read_numbers(dep, key + ".zero_point", &zp, error) ||
+        zp.size() != scale.size()) {
+      if (error->empty()) *error = "model has no " + key + ".scale / .zero_point";
+      return false;
+    }
+    // The observation fills the input from element 0 (a safety scorer's s, then s').
+    for (size_t e = 0; e < scale.size(); ++e) {
+      const int f = prof->body.find_field(layout[e % layout.size()]);
+      if (f < 0) continue;
+      profile::BodyField& bf = prof->body.fields[static_cast<size_t>(f)];
+      const double need = std::max(std::fabs((INT16_MIN - zp[e]) * scale[e]),
+                                   std::fabs((INT16_MAX - zp[e]) * scale[e]));
+      if (bf.range >= need) continue;
+      const auto wide = static_cast<float>(std::ceil(need * 1000.0) / 1000.0);
+      char line[160];
+      std::snprintf(line, sizeof line, "%s +-%g -> +-%g %s", bf.name, double{bf.range},
+                    double{wide}, bf.unit);
+      widened->push_back(line);
+      bf.range = wide;
+    }
+  }
+  return true;
 }
 
 }  // namespace
@@ -702,8 +751,9 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
 bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::string* error) {
   *result = {};
   if (o.model_path.empty() || o.checkpoint_path.empty()) {
-    *error = "a trained skill needs both --model (the deployable) and --checkpoint (the float "
-             "checkpoint it was exported from)";
+    *error =
+        "a trained skill needs both --model (the deployable) and --checkpoint (the float "
+        "checkpoint it was exported from)";
     return false;
   }
   Setup s;
@@ -736,8 +786,8 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
              std::memcmp(va.raw, vb.raw, va.raw_bytes) == 0;
     }
     if (!same) {
-      *error = "model " + o.model_path + " was not exported from checkpoint " +
-               o.checkpoint_path + ": " + key + " differs";
+      *error = "model " + o.model_path + " was not exported from checkpoint " + o.checkpoint_path +
+               ": " + key + " differs";
       return false;
     }
   }
@@ -776,8 +826,7 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
       return false;
     }
     EnvJoint j = by_motor[static_cast<size_t>(i)];
-    if (std::fabs(scale[k] - j.gear) > 1e-3 * j.gear ||
-        (k < offset.size() && offset[k] != 0.0)) {
+    if (std::fabs(scale[k] - j.gear) > 1e-3 * j.gear || (k < offset.size() && offset[k] != 0.0)) {
       *error = "runner.action_scale_nm / offset_nm of '" + action[k] +
                "' is not the trainer's gear * a (the env side applies ctrl = a)";
       return false;
@@ -797,8 +846,8 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
     if (it == names.end() || names.empty() || table.size() % names.size() != 0) {
       std::string list;
       for (const std::string& nm : names) list += (list.empty() ? "" : ", ") + nm;
-      *error = "--skill " + o.skill_name + ": the model names no such skill (has: " +
-               (list.empty() ? "none" : list) + ")";
+      *error = "--skill " + o.skill_name +
+               ": the model names no such skill (has: " + (list.empty() ? "none" : list) + ")";
       return false;
     }
     const size_t d = table.size() / names.size();
@@ -817,6 +866,9 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
     *error = "skill has " + std::to_string(z.size()) + " values; the checkpoint's policy takes " +
              std::to_string(in_n) + " inputs for a " + std::to_string(s.rm->spec().obs_dim) +
              "-element observation";
+    return false;
+  }
+  if (o.widen_body_ranges && !widen_body_ranges(dep.model, &s.prof, &result->widened, error)) {
     return false;
   }
   EpisodeSpec es;

@@ -52,7 +52,13 @@ struct ReturnGapOptions {
   std::string model_path, checkpoint_path, skill_name;
   bool env_only = false;    // trained: stop after the env side (choosing skills that move)
   bool body_ideal = false;  // the body-state node without the profile's noise, bias and latency
-  std::string task = "run";  // trained: the cheetah task whose reward is summed (run_backward, flip)
+  // trained: widen every body_state field range that is narrower than the deployable's graph
+  // input range for it (the runner refuses those), on both the node and the host, and list them
+  // in result.widened. The exporter quantises each graph input with one scale, so a field like
+  // q:rootz (+-5 m) must then hold the widest element's range (qd: +-20 rad/s).
+  bool widen_body_ranges = false;
+  std::string task =
+      "run";  // trained: the cheetah task whose reward is summed (run_backward, flip)
 };
 
 struct ReturnGapResult {
@@ -69,9 +75,10 @@ struct ReturnGapResult {
   double max_abs_action = 0;                  // over the env episode: how hard the policy drives
   double export_action_error = 0;             // exporter's held-out max |a_int - a_float|
   double distance_env = 0, distance_bus = 0;  // torso x travelled, m
-  double env_unclamped_return = 0;  // torque mode: the env without the profile's torque limits
-  std::vector<double> skill;        // the z both sides ran
-  bool has_safety = false;          // the deployable has a safety scorer (the monitor runs)
+  double env_unclamped_return = 0;   // torque mode: the env without the profile's torque limits
+  std::vector<double> skill;         // the z both sides ran
+  bool has_safety = false;           // the deployable has a safety scorer (the monitor runs)
+  std::vector<std::string> widened;  // "q:rootz +-5 -> +-20.9 m" (widen_body_ranges)
   int64_t step_live_mean_ns = 0, step_live_max_ns = 0;  // runner.step inside run_live, CPU time
   int64_t step_b2b_mean_ns = 0;                         // runner.step back to back
   double gap() const { return bus_return - env_return; }
