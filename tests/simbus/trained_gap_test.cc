@@ -168,5 +168,99 @@ TEST(TrainedGap, ADeployableGivenAsTheCheckpointIsRefused) {
   EXPECT_EQ(error.find('\n'), std::string::npos);
 }
 
+// ---- body-state node faults on the bus: the runner's bridge must damp the robot ----
+
+// Bus time (s) of the first bridge event line containing `what`, or -1.
+double event_time(const std::string& events, const std::string& what) {
+  for (size_t at = 0; at < events.size();) {
+    const size_t end = events.find('\n', at);
+    const std::string line = events.substr(at, end - at);
+    const size_t open = line.find('[');
+    if (line.find(what) != std::string::npos && open != std::string::npos) {
+      return std::atof(line.c_str() + open + 1);
+    }
+    if (end == std::string::npos) break;
+    at = end + 1;
+  }
+  return -1;
+}
+
+ReturnGapResult with_fault(const std::string& line) {
+  ReturnGapOptions o = trained("e1", "flip");
+  o.faults = {line};
+  ReturnGapResult r;
+  std::string error;
+  EXPECT_TRUE(compare_trained(o, &r, &error)) << error;
+  std::printf("fault '%s': body trips %llu, motors damped %.1f ms after its start, final %s\n",
+              line.c_str(), static_cast<unsigned long long>(r.body_trips),
+              static_cast<double>(r.damped_after_ns) * 1e-6, r.final_state.c_str());
+  return r;
+}
+
+// The fault starts 1 s into the run (bus time 2 s: the bus clock starts at 1 s). A silent motor is
+// damped after the profile's reply timeout (6 ms, measured below); the body state must be as fast.
+constexpr int64_t kSilentMotorBoundNs = 6000000;
+
+TEST(BodyFaults, ASilentMotorIsDampedAfterTheReplyTimeout) {
+  const ReturnGapResult r = with_fault("1000 silent bthigh");
+  const double t = event_time(r.events, "reply-timeout: bus damping");
+  ASSERT_GT(t, 0) << r.events;
+  EXPECT_NEAR(t - 2.0, 1e-9 * kSilentMotorBoundNs, 1e-6) << r.events;
+}
+
+TEST(BodyFaults, EveryDetectableNodeFaultDampsTheRobotWithinTheSilentMotorBound) {
+  struct Case {
+    const char* fault;
+    const char* event;  // what the bridge says
+  };
+  for (const Case& c : {Case{"1000 silent body", "body-state stale"},
+                        Case{"1000 stale-counter body", "body-state fault"},
+                        Case{"1000 bad-crc body", "body-state fault"},
+                        Case{"1000 torn body", "body-state fault"}}) {
+    SCOPED_TRACE(c.fault);
+    const ReturnGapResult r = with_fault(c.fault);
+    EXPECT_EQ(r.body_trips, 1u) << r.events;
+    EXPECT_NE(r.events.find(c.event), std::string::npos) << r.events;
+    ASSERT_GE(r.damped_after_ns, 0) << r.events;
+    EXPECT_LE(r.damped_after_ns, kSilentMotorBoundNs) << r.events;
+    EXPECT_EQ(r.violations, 0u);
+  }
+}
+
+TEST(BodyFaults, LosingHalfTheFramesTripsOnceTheCounterSkipsTooFar) {
+  // Single lost samples are within max_delta_counter (2) and tolerated, so the trip comes when
+  // the losses line up (at random: 2-14 ms in the runs measured), not within a fixed bound.
+  const ReturnGapResult r = with_fault("1000 drop body p=0.5");
+  EXPECT_EQ(r.body_trips, 1u) << r.events;
+  EXPECT_GE(r.damped_after_ns, 0) << r.events;
+  EXPECT_LT(r.damped_after_ns, 100000000) << r.events;
+}
+
+TEST(BodyFaults, TornSamplesAreNamedByTheBridge) {
+  const ReturnGapResult r = with_fault("1000 torn body");
+  EXPECT_NE(r.events.find("torn sample"), std::string::npos) << r.events;
+  EXPECT_GT(event_time(r.events, "torn sample"), 2.0);
+}
+
+TEST(BodyFaults, FrozenValuesWithALiveCounterPassTheProtocolChecks) {
+  // A node whose estimate stops while its counter and CRC stay valid: nothing in the protocol
+  // (counter, CRC, timeout) can see it, so the bridge does not trip; the motors are damped only
+  // by the e-stop at the episode's end (~3 s later). A plausibility check against the motors'
+  // motion is what would catch it.
+  const ReturnGapResult r = with_fault("1000 frozen body");
+  EXPECT_EQ(r.body_trips, 0u) << r.events;
+  EXPECT_GT(r.damped_after_ns, 1000000000) << r.events;
+}
+
+TEST(BodyFaults, ACleanNodeNeverTrips) {
+  ReturnGapOptions o = trained("e1", "flip");
+  o.faults = {"4500 silent body for=1"};  // after the episode's end: nothing happens in it
+  ReturnGapResult r;
+  std::string error;
+  ASSERT_TRUE(compare_trained(o, &r, &error)) << error;
+  EXPECT_EQ(r.body_trips, 0u) << r.events;
+  EXPECT_EQ(r.final_state, "estop");
+}
+
 }  // namespace
 }  // namespace dodont::simbus

@@ -63,6 +63,9 @@ int main(int argc, char** argv) {
   app.add_flag("--verbose", verbose, "print the live loop's bridge events");
   app.add_flag("--body-ideal", o.body_ideal,
                "body-state node without the profile's noise, bias and latency");
+  app.add_option("--fault", o.faults,
+                 "a simbus fault line (dodont-simbus --help), e.g. '1000 torn body'; repeatable: "
+                 "prints when the motors were damped instead of requiring a full episode");
   app.add_flag("--env-only", o.env_only, "trained: print the env side only (choosing skills)");
   app.add_flag("--widen-body-ranges", o.widen_body_ranges,
                "trained: widen body_state field ranges the runner finds narrower than the "
@@ -157,6 +160,15 @@ int main(int argc, char** argv) {
       static_cast<unsigned long long>(r.runner_steps), static_cast<unsigned long long>(r.frames),
       static_cast<unsigned long long>(r.violations),
       static_cast<unsigned long long>(r.fallback_steps));
+  if (!o.faults.empty()) {
+    std::fputs(r.events.c_str(), stdout);
+    std::printf(
+        "faults: live loop rc %d, final bridge state %s, body-state trips %llu, motors damped "
+        "%s%.1f ms after the first fault's start\n",
+        r.live_rc, r.final_state.c_str(), static_cast<unsigned long long>(r.body_trips),
+        r.damped_after_ns < 0 ? "never (" : "", static_cast<double>(r.damped_after_ns) * 1e-6);
+    return 0;
+  }
   std::printf("runner step us: live mean %.1f max %.1f, back to back mean %.1f\n",
               static_cast<double>(r.step_live_mean_ns) * 1e-3,
               static_cast<double>(r.step_live_max_ns) * 1e-3,

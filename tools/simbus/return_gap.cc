@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <memory>
@@ -329,6 +331,7 @@ class GapHost final : public runner::LiveHost {
   }
   int64_t sleep_until(int64_t deadline) override {
     sim_->service(now_);
+    watch_damping();
     if (sim_->physics_held()) {
       // The runner's first command went out on the last tick and the simbus has just stored it:
       // from here on it acts, starting from the state the runner observed.
@@ -348,6 +351,12 @@ class GapHost final : public runner::LiveHost {
   }
   bool estop_requested() override { return rewards_ >= wanted_ || !error_.empty(); }
 
+  // From bus time t on, notes the first cycle in which every motor holds a damping command
+  // (kp 0, kd > 0: the bridge's safe state; torque actions have kd 0, position actions kp > 0)
+  // or is limp.
+  void watch_damping_from(int64_t t) { watch_from_ = t; }
+  int64_t damped_at() const { return damped_at_; }
+
   double ret() const { return ret_; }
   int rewards() const { return rewards_; }
   double distance() const { return x_end_ - x0_; }
@@ -356,6 +365,17 @@ class GapHost final : public runner::LiveHost {
   void set_torque(bool torque) { torque_ = torque; }
 
  private:
+  void watch_damping() {
+    if (damped_at_ >= 0 || now_ < watch_from_) return;
+    for (int i = 0; i < sim_->profile().motor_count; ++i) {
+      const mit::Command& c = sim_->firmware(i).command();
+      // Damping, or limp: a motor the host cannot reach zeroes its command (watchdog).
+      const bool limp = c.kp == 0.0f && c.kd == 0.0f && c.t == 0.0f && c.v == 0.0f;
+      if (!(c.kp == 0.0f && c.kd > 0.0f) && !limp) return;
+    }
+    damped_at_ = now_;
+  }
+
   void collect_rewards() {
     const uint64_t steps = sim_->counters().physics_steps - start_steps_;
     while (rewards_ < wanted_ && steps >= static_cast<uint64_t>(rewards_ + 1) *
@@ -388,6 +408,7 @@ class GapHost final : public runner::LiveHost {
   int wanted_;
   int64_t now_;
   bool in_tick_ = false;
+  int64_t watch_from_ = INT64_MAX, damped_at_ = -1;
   std::chrono::steady_clock::time_point woke_;
   DataPtr scratch_;
   uint64_t start_steps_ = 0;
@@ -516,8 +537,18 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   so.lockstep = true;
   so.physics_dt_s = o.physics_dt_s;
   so.body_ideal = o.body_ideal;
+  std::vector<Fault> faults;
+  int64_t first_fault_ns = INT64_MAX;
+  for (const std::string& line : o.faults) {
+    Fault f;
+    bool is_fault = false;
+    if (!parse_fault_line(line, prof, &f, &is_fault, error)) return false;
+    if (!is_fault) continue;
+    first_fault_ns = std::min(first_fault_ns, f.start_ns);
+    faults.push_back(f);
+  }
   SimBus sim;
-  if (!sim.configure(s.rm->spec().name, prof, motors, so, {}, error)) return false;
+  if (!sim.configure(s.rm->spec().name, prof, motors, so, faults, error)) return false;
   const DataPtr reset = trainer_reset(*s.rm, o.reset_seed);
   for (int i = 0; i < n; ++i) {
     const profile::MotorProfile& mp = prof.motors[i];
@@ -553,14 +584,29 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   GapHost gh(&sim, set_bus_time, &run, s.rm.get(), es.task, s.steps_per_control, result->rewards,
              now);
   gh.set_torque(es.torque);
+  const int64_t start_ns = now;
+  if (!faults.empty()) gh.watch_damping_from(start_ns + first_fault_ns);
   runner::LiveOptions lo;
-  FILE* devnull = o.diag != nullptr ? nullptr : std::fopen("/dev/null", "w");
-  lo.diag = o.diag != nullptr ? o.diag : devnull;
+  // The event lines go to o.diag, or are kept for the result (faults) or dropped.
+  char* events = nullptr;
+  size_t events_len = 0;
+  FILE* sink = o.diag != nullptr ? nullptr
+               : faults.empty()  ? std::fopen("/dev/null", "w")
+                                 : open_memstream(&events, &events_len);
+  lo.diag = o.diag != nullptr ? o.diag : sink;
   runner::LoopStats stats;
   runner::LiveResult res;
   const int rc = runner::run_live(run, prof, host, gh, lo, &stats, &res, error);
-  if (devnull != nullptr) std::fclose(devnull);
+  if (sink != nullptr) std::fclose(sink);
+  if (events != nullptr) {
+    result->events.assign(events, events_len);
+    std::free(events);
+  }
   if (rc < 0) return false;
+  result->live_rc = rc;
+  result->final_state = bridge::state_name(res.final_state);
+  result->body_trips = res.bridge.body_trips;
+  if (gh.damped_at() >= 0) result->damped_after_ns = gh.damped_at() - (start_ns + first_fault_ns);
   for (const auto& sock : sockets) {
     if (sock->lost() > 0) {
       *error = std::string("bus episode: ") + std::to_string(sock->lost()) + " frame(s) sent on " +
@@ -574,6 +620,12 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
     *error = gh.error();
     return false;
   }
+  result->bus_return = gh.ret();
+  result->distance_bus = gh.distance();
+  result->runner_steps = res.steps;
+  result->violations = sim.violations();
+  result->fallback_steps = run.counters().fallback_steps;
+  if (!faults.empty()) return true;  // the episode may end early or damp: the caller judges
   if (rc != 0 || res.final_state != bridge::State::kEstop || gh.rewards() != result->rewards) {
     *error = "bus episode ended early: live loop rc " + std::to_string(rc) + ", " +
              std::to_string(gh.rewards()) + " of " + std::to_string(result->rewards) +
@@ -588,11 +640,6 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
                         : "position commands (kp > 0)");
     return false;
   }
-  result->bus_return = gh.ret();
-  result->distance_bus = gh.distance();
-  result->runner_steps = res.steps;
-  result->violations = sim.violations();
-  result->fallback_steps = run.counters().fallback_steps;
   result->step_live_mean_ns = stats.step.mean_ns();
   result->step_live_max_ns = stats.step.max_ns();
   // Back to back: the same runner on the last feedback it stepped on, nothing else in between.

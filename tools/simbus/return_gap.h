@@ -57,8 +57,11 @@ struct ReturnGapOptions {
   // in result.widened. The exporter quantises each graph input with one scale, so a field like
   // q:rootz (+-5 m) must then hold the widest element's range (qd: +-20 rad/s).
   bool widen_body_ranges = false;
-  std::string task =
-      "run";  // trained: the cheetah task whose reward is summed (run_backward, flip)
+  // Simbus fault lines (faults.h grammar, times from the bus start), e.g. "1000 torn body": the
+  // bus episode then may end early or damp; the result says when the motors were damped.
+  std::vector<std::string> faults;
+  // trained: the cheetah task whose reward is summed (run, run_backward, flip)
+  std::string task = "run";
 };
 
 struct ReturnGapResult {
@@ -79,6 +82,14 @@ struct ReturnGapResult {
   std::vector<double> skill;         // the z both sides ran
   bool has_safety = false;           // the deployable has a safety scorer (the monitor runs)
   std::vector<std::string> widened;  // "q:rootz +-5 -> +-20.9 m" (widen_body_ranges)
+  // With faults: the bridge's body-state trips, the bus time from the first fault's start to
+  // the first cycle in which every motor held a damping command (-1: never), the live loop's
+  // exit and final bridge state, and its event lines.
+  uint64_t body_trips = 0;
+  int64_t damped_after_ns = -1;
+  int live_rc = 0;
+  std::string final_state;
+  std::string events;
   int64_t step_live_mean_ns = 0, step_live_max_ns = 0;  // runner.step inside run_live, CPU time
   int64_t step_b2b_mean_ns = 0;                         // runner.step back to back
   double gap() const { return bus_return - env_return; }
