@@ -22,14 +22,13 @@ struct Decoded {
   body_state::Sample sample;
 };
 
-// Reads every node frame waiting on the node's bus (motor replies are ignored).
+// Reads every node frame waiting on the node's bus (motor replies are dropped).
 std::vector<Decoded> read_samples(Rig& r) {
   const profile::BodyStateNode& node = r.profile.body;
   const int per_sample = body_state::frame_count(node.layout);
   std::vector<Decoded> out;
-  for (const can::CanFrame& f : r.replies(node.bus)) {
+  for (const can::CanFrame& f : r.node_frames()) {
     const int k = body_state::frame_index(node.layout, f);
-    if (k < 0) continue;
     if (k == 0 || out.empty() || static_cast<int>(out.back().counters.size()) >= per_sample) {
       out.emplace_back();
     }

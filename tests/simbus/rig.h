@@ -11,6 +11,7 @@
 
 #include "can/inproc_bus.h"
 #include "profile/profile.h"
+#include "protocol/body_state/codec.h"
 #include "simbus.h"
 
 namespace dodont::simbus::test {
@@ -63,14 +64,27 @@ struct Rig {
     for (int k = 0; k < len; ++k) f.data[k] = data[k];
     host[profile.motors[i].bus]->send(f);
   }
-  // Pops every frame waiting at the host end of bus b.
+  // Pops every frame waiting at the host end of bus b; the body-state node's frames (when the
+  // profile has a node on b) are kept aside for node_frames().
   std::vector<can::CanFrame> replies(int b) {
     std::vector<can::CanFrame> out;
     can::CanFrame f;
     can::ErrorFrameInfo info;
-    while (host[b]->receive(&f, &info, 0) != can::ReceiveResult::kEmpty) out.push_back(f);
+    while (host[b]->receive(&f, &info, 0) != can::ReceiveResult::kEmpty) {
+      const bool node = profile.body.present && b == profile.body.bus &&
+                        body_state::frame_index(profile.body.layout, f) >= 0;
+      (node ? node_buffer : out).push_back(f);
+    }
     return out;
   }
+  // The body-state node's frames received so far (in order), then forgotten.
+  std::vector<can::CanFrame> node_frames() {
+    if (profile.body.present) replies(profile.body.bus);
+    std::vector<can::CanFrame> out;
+    out.swap(node_buffer);
+    return out;
+  }
+  std::vector<can::CanFrame> node_buffer;
 };
 
 }  // namespace dodont::simbus::test
