@@ -169,8 +169,9 @@ int main(int argc, char** argv) {
         r.damped_after_ns < 0 ? "never (" : "", static_cast<double>(r.damped_after_ns) * 1e-6);
     return 0;
   }
-  std::printf("runner step us: live mean %.1f max %.1f, back to back mean %.1f\n",
+  std::printf("runner step us: live mean %.1f median <= %lld max %.1f, back to back mean %.2f\n",
               static_cast<double>(r.step_live_mean_ns) * 1e-3,
+              static_cast<long long>(r.step_live_p50_us),
               static_cast<double>(r.step_live_max_ns) * 1e-3,
               static_cast<double>(r.step_b2b_mean_ns) * 1e-3);
   const double rel = r.env_return != 0 ? r.gap() / std::fabs(r.env_return) : INFINITY;

@@ -159,11 +159,13 @@ bool bind_env_joints(const mjModel* m, const profile::RobotProfile& p, std::vect
   return true;
 }
 
-// The trainer's reset for a seed, at the env's own timestep.
-DataPtr trainer_reset(const envs::RobotModel& rm, uint64_t seed) {
+// The trainer's reset for a seed, at the env's own timestep, the torso moved start_x along x
+// (the cheetah's rootx; the trainer starts at 0).
+DataPtr trainer_reset(const envs::RobotModel& rm, uint64_t seed, double start_x = 0) {
   DataPtr d(mj_makeData(rm.mj()));
   envs::Rng rng(seed);
   envs::sample_initial_state(rm, d.get(), rng);
+  d->qpos[0] += start_x;
   return d;
 }
 
@@ -183,6 +185,7 @@ struct EpisodeSpec {
   bool trainer_obs = false;
   bool clamp_torque = true;  // torque mode: clamp gear * a to the profile's torque_limit_nm
   std::vector<double> z;
+  double start_x = 0;  // torso x at the start (m)
 };
 
 // One episode in the trainer's model `m` (the env's, or a copy with another timestep) from the
@@ -195,7 +198,7 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
                        const std::vector<EnvJoint>& joints, const EpisodeSpec& es, uint64_t seed,
                        int steps, exporter::InputRows* rows, int obs_delay = 0) {
   const envs::RobotSpec& spec = rm.spec();
-  const DataPtr reset = trainer_reset(rm, seed);
+  const DataPtr reset = trainer_reset(rm, seed, es.start_x);
   DataPtr d(mj_makeData(m));
   mju_copy(d->qpos, reset->qpos, m->nq);
   mju_copy(d->qvel, reset->qvel, m->nv);
@@ -360,6 +363,11 @@ class GapHost final : public runner::LiveHost {
   double ret() const { return ret_; }
   int rewards() const { return rewards_; }
   double distance() const { return x_end_ - x0_; }
+  double x_start() const { return x0_; }
+  double x_end() const { return x_end_; }
+  double x_min() const { return x_min_; }
+  int64_t trip_step() const { return trip_step_; }  // runner step of the first fallback, or -1
+  double x_at_trip() const { return x_at_trip_; }
   const std::string& error() const { return error_; }
   uint64_t mode_mismatches() const { return mode_mismatches_; }
   void set_torque(bool torque) { torque_ = torque; }
@@ -396,6 +404,11 @@ class GapHost final : public runner::LiveHost {
       }
       ++rewards_;
       x_end_ = scratch_->qpos[0];
+      x_min_ = std::min(x_min_, x_end_);
+      if (trip_step_ < 0 && run_->mode() == runner::MonitorMode::kFallback) {
+        trip_step_ = static_cast<int64_t>(run_->counters().steps);
+        x_at_trip_ = x_end_;
+      }
     }
   }
 
@@ -409,6 +422,8 @@ class GapHost final : public runner::LiveHost {
   int64_t now_;
   bool in_tick_ = false;
   int64_t watch_from_ = INT64_MAX, damped_at_ = -1;
+  double x_min_ = INFINITY, x_at_trip_ = 0;
+  int64_t trip_step_ = -1;
   std::chrono::steady_clock::time_point woke_;
   DataPtr scratch_;
   uint64_t start_steps_ = 0;
@@ -549,7 +564,7 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   }
   SimBus sim;
   if (!sim.configure(s.rm->spec().name, prof, motors, so, faults, error)) return false;
-  const DataPtr reset = trainer_reset(*s.rm, o.reset_seed);
+  const DataPtr reset = trainer_reset(*s.rm, o.reset_seed, es.start_x);
   for (int i = 0; i < n; ++i) {
     const profile::MotorProfile& mp = prof.motors[i];
     const int j = mj_name2id(s.rm->mj(), mjOBJ_JOINT, mp.joint);
@@ -590,9 +605,7 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   // The event lines go to o.diag, or are kept for the result (faults) or dropped.
   char* events = nullptr;
   size_t events_len = 0;
-  FILE* sink = o.diag != nullptr ? nullptr
-               : faults.empty()  ? std::fopen("/dev/null", "w")
-                                 : open_memstream(&events, &events_len);
+  FILE* sink = o.diag != nullptr ? nullptr : open_memstream(&events, &events_len);
   lo.diag = o.diag != nullptr ? o.diag : sink;
   runner::LoopStats stats;
   runner::LiveResult res;
@@ -622,6 +635,11 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   }
   result->bus_return = gh.ret();
   result->distance_bus = gh.distance();
+  result->x_start_bus = gh.x_start();
+  result->x_end_bus = gh.x_end();
+  result->x_min_bus = gh.x_min();
+  result->trip_step = gh.trip_step();
+  result->x_at_trip = gh.x_at_trip();
   result->runner_steps = res.steps;
   result->violations = sim.violations();
   result->fallback_steps = run.counters().fallback_steps;
@@ -663,16 +681,21 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
         sim.body().true_value(k), prof.body.fields[static_cast<size_t>(k)].range);
   }
   std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
+  // Best of 5 batches: a batch the scheduler preempted (the machine is shared) does not count.
   constexpr int kBackToBack = 2000;
   const uint64_t damped = run.counters().body_missing;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int k = 0; k < kBackToBack; ++k) {
-    run.step(fb.data(), prof.body.present ? body.data() : nullptr, cmd.data());
+  int64_t best = INT64_MAX;
+  for (int batch = 0; batch < 5; ++batch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int k = 0; k < kBackToBack; ++k) {
+      run.step(fb.data(), prof.body.present ? body.data() : nullptr, cmd.data());
+    }
+    best = std::min<int64_t>(best, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                       std::chrono::steady_clock::now() - t0)
+                                       .count());
   }
-  result->step_b2b_mean_ns =
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
-          .count() /
-      kBackToBack;
+  result->step_b2b_mean_ns = best / kBackToBack;
+  result->step_live_p50_us = stats.step.quantile_us(500);
   result->has_safety = run.has_safety();
   if (run.counters().body_missing != damped) {
     *error = "back-to-back steps: the runner found no body state (it damped instead of stepping)";
@@ -923,6 +946,7 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   es.torque = true;
   es.trainer_obs = true;
   es.z = z;
+  es.start_x = o.start_x;
   if (!env_returns(s, policy, joints, es, o, result, error)) return false;
   result->skill = z;
   if (o.env_only) return true;

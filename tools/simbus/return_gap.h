@@ -60,6 +60,7 @@ struct ReturnGapOptions {
   // Simbus fault lines (faults.h grammar, times from the bus start), e.g. "1000 torn body": the
   // bus episode then may end early or damp; the result says when the motors were damped.
   std::vector<std::string> faults;
+  double start_x = 0;  // trained: torso x at the start (m), added to the trainer's reset (0)
   // trained: the cheetah task whose reward is summed (run, run_backward, flip)
   std::string task = "run";
 };
@@ -86,12 +87,17 @@ struct ReturnGapResult {
   // the first cycle in which every motor held a damping command (-1: never), the live loop's
   // exit and final bridge state, and its event lines.
   uint64_t body_trips = 0;
+  // Bus torso x (m): at the start, at the end, the least over the episode, and at the first
+  // control step the safety monitor ran in fallback (trip_step: its runner step, -1: never).
+  double x_start_bus = 0, x_end_bus = 0, x_min_bus = 0, x_at_trip = 0;
+  int64_t trip_step = -1;
   int64_t damped_after_ns = -1;
   int live_rc = 0;
   std::string final_state;
   std::string events;
   int64_t step_live_mean_ns = 0, step_live_max_ns = 0;  // runner.step inside run_live, CPU time
-  int64_t step_b2b_mean_ns = 0;                         // runner.step back to back
+  int64_t step_live_p50_us = 0;  // its median, upper edge of the 1 us histogram bin
+  int64_t step_b2b_mean_ns = 0;  // runner.step back to back (best of 5 batches of 2000)
   double gap() const { return bus_return - env_return; }
 };
 

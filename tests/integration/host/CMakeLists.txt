@@ -38,10 +38,28 @@ dodont_vm_test(NAME vm_host_bridge_simbus PAYLOAD host_payload.sh
                      ${PROJECT_SOURCE_DIR}/models/mjcf/cheetah.xml ${vm_policy}
                TIMEOUT 240)
 
-# The bus-vs-trainer return gap over vcan (dodont-simbus-compare --can), position and torque mode,
-# with the tolerance of simbus_return_gap_test. Lockstep on the episode's clock: cheetah.json as is.
+# A trained cheetah skill for the same comparison: the short-trained checkpoint of
+# tests/simbus/testdata exported with its named skills (3 % action budget: it misses the default
+# 2 %, see tests/simbus/trained_gap_test.cc), at build time.
+set(simbus_testdata ${PROJECT_SOURCE_DIR}/tests/simbus/testdata)
+set(vm_trained ${CMAKE_CURRENT_BINARY_DIR}/vm_trained.ddnt)
+add_custom_command(
+  OUTPUT ${vm_trained}
+  COMMAND dodont-export quantize ${simbus_testdata}/cheetah_metra_w64.dodont
+          --calib ${simbus_testdata}/cheetah_metra_w64.calib.dodont
+          --skills ${simbus_testdata}/skills.json --max-action-error 0.03 -o ${vm_trained}
+  DEPENDS dodont-export ${simbus_testdata}/cheetah_metra_w64.dodont
+          ${simbus_testdata}/cheetah_metra_w64.calib.dodont ${simbus_testdata}/skills.json
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} VERBATIM
+  COMMENT "exporting the VM test's trained cheetah skills")
+add_custom_target(vm_trained_policy ALL DEPENDS ${vm_trained})
+
+# The bus-vs-trainer return gap over vcan (dodont-simbus-compare --can), position and torque mode
+# with the tolerance of simbus_return_gap_test, and a trained skill through the body-state node.
+# Lockstep on the episode's clock: cheetah.json as is.
 dodont_vm_test(NAME vm_simbus_return_gap PAYLOAD return_gap_payload.sh
                BINARIES dodont-simbus-compare
                FILES ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json
                      ${PROJECT_SOURCE_DIR}/models/mjcf/cheetah.xml
+                     ${simbus_testdata}/cheetah_metra_w64.dodont ${vm_trained}
                TIMEOUT 400)

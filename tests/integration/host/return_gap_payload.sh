@@ -3,7 +3,8 @@
 # lockstep on the episode's clock (so the VM's slowness changes neither the physics nor the
 # watchdogs, and cheetah.json is used as it is). Position and torque mode, one 200-step episode
 # each, the tolerance of simbus_return_gap_test; the in-process bus in the same VM must give the
-# same bus return (the frames of every cycle are the same, only the transport differs).
+# same bus return (the frames of every cycle are the same, only the transport differs). Then one
+# trained skill, whose root joints come from the body-state node.
 rc=0
 ok() { echo "ok   $*"; }
 fail() { echo "FAIL $*"; rc=1; }
@@ -52,6 +53,34 @@ vcan=$(field /tmp/gap_position.txt 'bus (' return)
 if [ $s = 0 ] && [ -n "$inproc" ] && [ "$inproc" = "$vcan" ]; then
   ok "position: in-process bus return $inproc = SocketCAN bus return"; else
   fail "position: in-process bus return '$inproc' (exit $s) != SocketCAN '$vcan'"; fi
+
+# A trained skill (tests/simbus/testdata): its root state from the emulated body-state node on
+# bus 0, over vcan and in process; the bound of simbus_trained_gap_test.
+trained="--profile $PROF --model /payload/vm_trained.ddnt --checkpoint /payload/cheetah_metra_w64.dodont
+  --skill e1 --task flip --body-ideal --widen-body-ranges"
+timeout 300 dodont-simbus-compare $trained --can vcan0,vcan1 > /tmp/gap_trained.txt 2> /tmp/gap_trained.err
+s=$?
+cat /tmp/gap_trained.txt /tmp/gap_trained.err
+dodont-simbus-compare $trained > /tmp/gap_trained_inproc.txt 2> /tmp/gap_trained_inproc.err
+s2=$?
+if [ $s = 0 ] && [ $s2 = 0 ]; then
+  env=$(field /tmp/gap_trained.txt 'trainer env (float policy, 500 us physics):' return)
+  bus=$(field /tmp/gap_trained.txt 'bus (' return)
+  inproc=$(field /tmp/gap_trained_inproc.txt 'bus (' return)
+  echo "trained e1 (flip) over SocketCAN vcan0,vcan1: env return $env, bus return $bus"
+  if grep -q 'lockstep simbus, SocketCAN vcan0,vcan1): .* 0 limit violations, 0 fallback steps' \
+      /tmp/gap_trained.txt; then ok "trained: over SocketCAN, no violation, no fallback";
+  else fail "trained: bus line"; fi
+  if awk -v e="$env" -v b="$bus" 'BEGIN { d = b - e; if (d < 0) d = -d; a = e < 0 ? -e : e
+      exit !(e > 1 && d <= 0.05 * a + 0.05) }'; then
+    ok "trained: |bus $bus - env $env| <= 5% + 0.05"; else fail "trained: gap above the bound"; fi
+  if [ -n "$inproc" ] && [ "$inproc" = "$bus" ]; then
+    ok "trained: in-process bus return $inproc = SocketCAN"; else
+    fail "trained: in-process '$inproc' != SocketCAN '$bus'"; fi
+else
+  fail "trained: dodont-simbus-compare exit $s over vcan, $s2 in process"
+fi
+echo "time trained $(since $t_start) s"
 
 cp /tmp/gap_* "$VM_OUT/" 2>/dev/null
 echo "time total $(since $t_start) s"
