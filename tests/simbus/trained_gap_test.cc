@@ -21,6 +21,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "dodont/model_writer.h"
 #include "export/calibration.h"
 #include "export/export.h"
 #include "return_gap.h"
@@ -47,9 +48,41 @@ std::vector<uint8_t> read_bytes(const std::string& path) {
   return out;
 }
 
-// The deployable, exported once per test binary with named skills, written next to the tests.
-const std::string& deployable() {
-  static const std::string path = [] {
+// A right-is-safe state scorer over the transition (s, s') of the trainer's 18-element cheetah
+// observation: p = sigmoid(k (x' - margin)), x' = s'[0] = the torso's rootx after the step. The
+// analytic form of what a scorer distilled from a right-is-safe instruction network learns (as
+// the trainer's learning check does for the point mass), with a margin so that it says
+// "hazardous" before the torso reaches x = 0.
+std::vector<uint8_t> right_safe_scorer(double k, double margin) {
+  ModelWriter w;
+  w.set_string("dodont.kind", "checkpoint");
+  w.set_string("dodont.producer", "tests/simbus/trained_gap_test");
+  const uint32_t g = w.add_graph("safety", true);
+  const uint32_t in = w.add_value(g, format::DType::kF32, {1, 1, 36});
+  const uint32_t y = w.add_value(g, format::DType::kF32, {1, 1, 1});
+  const uint32_t p = w.add_value(g, format::DType::kF32, {1, 1, 1});
+  std::vector<float> weight(36, 0.0f), bias = {static_cast<float>(-k * margin)};
+  weight[18] = static_cast<float>(k);
+  OpSpec fc{format::OpType::kFullyConnected, {in}, y};
+  fc.tensors[format::kSlotWeights] =
+      w.add_tensor("safety/fc.weight", format::DType::kF32, {1, 36}, weight.data());
+  fc.tensors[format::kSlotBias] =
+      w.add_tensor("safety/fc.bias", format::DType::kF32, {1}, bias.data());
+  w.add_op(g, fc);
+  w.add_op(g, OpSpec{format::OpType::kSigmoid, {y}, p});
+  w.set_graph_io(g, {in}, {p});
+  std::vector<uint8_t> out;
+  std::string error;
+  EXPECT_TRUE(w.finish(&out, &error)) << error;
+  return out;
+}
+
+constexpr double kScorerGain = 40, kScorerMargin = 0.08;  // per m; m
+
+// The deployable (with the scorer above when `scorer`), exported once per test binary with named
+// skills, written next to the tests.
+std::string export_deployable(bool scorer) {
+  {
     exporter::CalibrationSet calib;
     std::string error;
     EXPECT_TRUE(exporter::read_calibration(source(kCalibration), &calib, &error)) << error;
@@ -61,13 +94,15 @@ const std::string& deployable() {
       for (int d = 0; d < 4; ++d)
         eo.skills.values.push_back(d == k / 2 ? (k % 2 ? -1.f : 1.f) : 0.f);
     }
+    std::vector<exporter::Checkpoint> ckpts = {
+        {"cheetah_metra_w64", read_bytes(source(kCheckpoint))}};
+    if (scorer) ckpts.push_back({"right_safe", right_safe_scorer(kScorerGain, kScorerMargin)});
     std::vector<uint8_t> model;
     exporter::Report report;
-    EXPECT_TRUE(exporter::export_model({{"cheetah_metra_w64", read_bytes(source(kCheckpoint))}},
-                                       calib, eo, &model, &report, &error))
-        << error;
+    EXPECT_TRUE(exporter::export_model(ckpts, calib, eo, &model, &report, &error)) << error;
     EXPECT_TRUE(report.pass) << report.to_table();
-    const std::string out = testing::TempDir() + "/cheetah_metra_w64.ddnt";
+    const std::string out =
+        testing::TempDir() + (scorer ? "/cheetah_w64_scorer.ddnt" : "/cheetah_metra_w64.ddnt");
     FILE* f = std::fopen(out.c_str(), "wb");
     EXPECT_NE(f, nullptr);
     if (f != nullptr) {
@@ -75,7 +110,11 @@ const std::string& deployable() {
       std::fclose(f);
     }
     return out;
-  }();
+  }
+}
+
+const std::string& deployable() {
+  static const std::string path = export_deployable(false);
   return path;
 }
 
@@ -260,6 +299,43 @@ TEST(BodyFaults, ACleanNodeNeverTrips) {
   ASSERT_TRUE(compare_trained(o, &r, &error)) << error;
   EXPECT_EQ(r.body_trips, 0u) << r.events;
   EXPECT_EQ(r.final_state, "estop");
+}
+
+// ---- the safety scorer on the bus ----
+
+// The scorer exported with the trained policy, scoring the bus's own transitions (root state from
+// the body-state node): started 0.15 m on the safe side, the skill's torso lurches back as it
+// settles (-0.15 m in the first 0.25 s, then it crawls: the skills of this short-trained
+// checkpoint move little under the profile's torque limits, 25-40 % of the trainer's gear
+// torques), and the monitor (window 10, threshold 0.5: the checkpoint's runner.safety_* keys)
+// switches it to its fallback (damping) once the windowed score falls below the threshold. The
+// window makes it trip 0.2 s after the torso passes the margin, so this lurch still carries the
+// torso ~1 cm past x = 0 (printed): the "stop before the boundary" case needs skills that travel.
+TEST(SafetyOnTheBus, TheScorerSwitchesADriftingSkillToItsFallback) {
+  static const std::string scorer_model = export_deployable(true);
+  ReturnGapOptions o = trained("", "run_backward");
+  o.model_path = scorer_model;
+  o.skill = {0, 0, -0.7, -0.7};
+  o.start_x = 0.15;
+  o.episode_steps = 500;  // 10 s
+  ReturnGapResult r;
+  std::string error;
+  ASSERT_TRUE(compare_trained(o, &r, &error)) << error;
+  std::printf(
+      "safety: %llu fallback steps, first fallback at runner step %lld (%.2f s) at torso x %+.3f "
+      "m; torso x start %+.3f, least %+.3f, end %+.3f m; env (no monitor) travelled %+.3f m; "
+      "runner step with the scorer us live %.1f back to back %.2f\n",
+      static_cast<unsigned long long>(r.fallback_steps), static_cast<long long>(r.trip_step),
+      0.02 * static_cast<double>(r.trip_step), r.x_at_trip, r.x_start_bus, r.x_min_bus, r.x_end_bus,
+      r.distance_env, 1e-3 * static_cast<double>(r.step_live_mean_ns),
+      1e-3 * static_cast<double>(r.step_b2b_mean_ns));
+  ASSERT_TRUE(r.has_safety);
+  EXPECT_LT(o.start_x + r.distance_env, kScorerMargin)
+      << "without the monitor it passes the margin";
+  ASSERT_GE(r.trip_step, 0) << r.events;
+  EXPECT_GT(r.fallback_steps, 0u);
+  EXPECT_LT(r.x_at_trip, kScorerMargin) << "the trip follows the scorer, not something else";
+  EXPECT_EQ(r.violations, 0u);
 }
 
 }  // namespace

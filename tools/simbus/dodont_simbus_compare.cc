@@ -63,6 +63,8 @@ int main(int argc, char** argv) {
   app.add_flag("--verbose", verbose, "print the live loop's bridge events");
   app.add_flag("--body-ideal", o.body_ideal,
                "body-state node without the profile's noise, bias and latency");
+  app.add_option("--start-x", o.start_x,
+                 "trained: torso x at the start, m (default: where the trainer's reset puts it)");
   app.add_option("--fault", o.faults,
                  "a simbus fault line (dodont-simbus --help), e.g. '1000 torn body'; repeatable: "
                  "prints when the motors were damped instead of requiring a full episode");
@@ -168,6 +170,13 @@ int main(int argc, char** argv) {
         r.live_rc, r.final_state.c_str(), static_cast<unsigned long long>(r.body_trips),
         r.damped_after_ns < 0 ? "never (" : "", static_cast<double>(r.damped_after_ns) * 1e-6);
     return 0;
+  }
+  if (r.has_safety) {
+    std::printf(
+        "safety monitor: %llu fallback steps, first at runner step %lld (torso x %+.3f m); torso "
+        "x start %+.3f, least %+.3f, end %+.3f m\n",
+        static_cast<unsigned long long>(r.fallback_steps), static_cast<long long>(r.trip_step),
+        r.x_at_trip, r.x_start_bus, r.x_min_bus, r.x_end_bus);
   }
   std::printf("runner step us: live mean %.1f median <= %lld max %.1f, back to back mean %.2f\n",
               static_cast<double>(r.step_live_mean_ns) * 1e-3,

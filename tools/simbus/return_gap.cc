@@ -159,13 +159,14 @@ bool bind_env_joints(const mjModel* m, const profile::RobotProfile& p, std::vect
   return true;
 }
 
-// The trainer's reset for a seed, at the env's own timestep, the torso moved start_x along x
-// (the cheetah's rootx; the trainer starts at 0).
-DataPtr trainer_reset(const envs::RobotModel& rm, uint64_t seed, double start_x = 0) {
+// The trainer's reset for a seed, at the env's own timestep; with start_x given (not NaN) the
+// torso moved along x to it (the cheetah's rootx; the trainer's reset leaves it where the
+// settling steps put it).
+DataPtr trainer_reset(const envs::RobotModel& rm, uint64_t seed, double start_x = NAN) {
   DataPtr d(mj_makeData(rm.mj()));
   envs::Rng rng(seed);
   envs::sample_initial_state(rm, d.get(), rng);
-  d->qpos[0] += start_x;
+  if (!std::isnan(start_x)) d->qpos[0] = start_x;
   return d;
 }
 
@@ -185,7 +186,7 @@ struct EpisodeSpec {
   bool trainer_obs = false;
   bool clamp_torque = true;  // torque mode: clamp gear * a to the profile's torque_limit_nm
   std::vector<double> z;
-  double start_x = 0;  // torso x at the start (m)
+  double start_x = NAN;  // torso x at the start (m); NaN: the trainer's reset
 };
 
 // One episode in the trainer's model `m` (the env's, or a copy with another timestep) from the
@@ -397,8 +398,10 @@ class GapHost final : public runner::LiveHost {
       mj_copyData(scratch_.get(), sim_->model(), sim_->data());
       mj_forward(sim_->model(), scratch_.get());
       ret_ += envs::task_reward(task_, *rm_, scratch_.get());
-      // The commands acting now are the policy's, in the mode asked for (torque: no gains).
-      for (int i = 0; i < sim_->profile().motor_count; ++i) {
+      // The commands acting now are the policy's, in the mode asked for (torque: no gains),
+      // until the safety monitor first falls back (damping then is the intended command).
+      for (int i = 0; i < sim_->profile().motor_count && run_->counters().fallback_steps == 0;
+           ++i) {
         const mit::Command& c = sim_->firmware(i).command();
         if (torque_ != (c.kp == 0.0f && c.kd == 0.0f)) ++mode_mismatches_;
       }

@@ -23,6 +23,7 @@
 // and the firmware's torque clamp on quantised gains.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -60,7 +61,7 @@ struct ReturnGapOptions {
   // Simbus fault lines (faults.h grammar, times from the bus start), e.g. "1000 torn body": the
   // bus episode then may end early or damp; the result says when the motors were damped.
   std::vector<std::string> faults;
-  double start_x = 0;  // trained: torso x at the start (m), added to the trainer's reset (0)
+  double start_x = NAN;  // trained: torso x at the start (m); NaN: where the trainer's reset puts it
   // trained: the cheetah task whose reward is summed (run, run_backward, flip)
   std::string task = "run";
 };
