@@ -91,15 +91,15 @@ void print_body(const body_state::ReceiverCounters& c, uint64_t trips, body_stat
       stderr,
       "dodont-run: body-state samples %llu frames %llu lost %llu faults %llu (crc %llu "
       "length %llu counter %llu index %llu padding %llu torn %llu repeated %llu "
-      "out-of-order %llu no-estimate %llu) damped %llu%s%s\n",
+      "out-of-order %llu no-estimate %llu stale-gaps %llu) damped %llu%s%s\n",
       static_cast<unsigned long long>(c.samples), static_cast<unsigned long long>(c.frames),
       static_cast<unsigned long long>(c.lost), static_cast<unsigned long long>(c.faults()),
       static_cast<unsigned long long>(c.crc), static_cast<unsigned long long>(c.length),
       static_cast<unsigned long long>(c.counter), static_cast<unsigned long long>(c.index),
       static_cast<unsigned long long>(c.padding), static_cast<unsigned long long>(c.torn),
       static_cast<unsigned long long>(c.repeated), static_cast<unsigned long long>(c.out_of_order),
-      static_cast<unsigned long long>(c.no_estimate), static_cast<unsigned long long>(trips),
-      first == body_state::Fault::kNone ? "" : ": ",
+      static_cast<unsigned long long>(c.no_estimate), static_cast<unsigned long long>(c.gaps),
+      static_cast<unsigned long long>(trips), first == body_state::Fault::kNone ? "" : ": ",
       first == body_state::Fault::kNone ? "" : body_state::fault_name(first));
 }
 
