@@ -9,11 +9,12 @@
 // exporter's mixed-precision layers; the other options, --headroom and --percentile, do not
 // bring it under 2.4 %).
 //
-// Bound: |bus - env| <= 5 % of the env return + 0.05 (the test file's measurements, in the
-// README: 0.1-2 % on the skills below with the ideal node). What differs on the bus: the 16x8
-// policy (max action error ~2 % of the range: torque actions feel it most, 0.02 x 120 N m
-// = 2.4 N m on bthigh before the 48 N m clamp), MIT and body-state field quantisation (rootx in
-// 6.1 mm codes), and the 2 ms between a reply and the command computed from it.
+// Bound: |bus - env| <= 5 % of the env return + 0.05 (measured +2.38 % and +0.16 % on the two
+// flip skills below with the ideal node; over 15 skills of three width-128 checkpoints 12 were
+// within 5 %, tools/simbus/README.md). What differs on the bus: the 16x8 policy (max action error
+// 2.5 % of the range: torque actions feel it most, 0.025 x 120 N m = 3 N m on bthigh before the
+// 48 N m clamp), MIT and body-state field quantisation (rootx in 6.1 mm codes), and the 2 ms
+// between a reply and the command computed from it.
 #include <gtest/gtest.h>
 
 #include <cmath>

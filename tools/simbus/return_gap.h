@@ -3,7 +3,8 @@
 // env's torque actuators) and (b) as deployed: exported to integers, run by dodont-run's live loop
 // (runner::run_live through the command bridge) against the simbus in lockstep over the
 // in-process bus. Both episodes start from the same trainer reset and sum the same task reward
-// over the same number of env steps.
+// over the same number of env steps. compare_trained does the same for a trained skill: a
+// checkpoint's float policy against the deployable exported from it (below).
 //
 // Semantics shared by both sides (position action mode, the runner's default layout):
 //   observation  q of every profile motor's joint, then qd (rad, rad/s), plus a fixed skill z;
@@ -61,7 +62,8 @@ struct ReturnGapOptions {
   // Simbus fault lines (faults.h grammar, times from the bus start), e.g. "1000 torn body": the
   // bus episode then may end early or damp; the result says when the motors were damped.
   std::vector<std::string> faults;
-  double start_x = NAN;  // trained: torso x at the start (m); NaN: where the trainer's reset puts it
+  double start_x =
+      NAN;  // trained: torso x at the start (m); NaN: where the trainer's reset puts it
   // trained: the cheetah task whose reward is summed (run, run_backward, flip)
   std::string task = "run";
 };
@@ -84,9 +86,9 @@ struct ReturnGapResult {
   std::vector<double> skill;         // the z both sides ran
   bool has_safety = false;           // the deployable has a safety scorer (the monitor runs)
   std::vector<std::string> widened;  // "q:rootz +-5 -> +-20.9 m" (widen_body_ranges)
-  // With faults: the bridge's body-state trips, the bus time from the first fault's start to
-  // the first cycle in which every motor held a damping command (-1: never), the live loop's
-  // exit and final bridge state, and its event lines.
+  // The bridge's body-state trips; with faults, the bus time from the first fault's start to
+  // the first cycle in which every motor held a damping command (-1: never); the live loop's
+  // exit and final bridge state, and its event lines (when no diag stream was given).
   uint64_t body_trips = 0;
   // Bus torso x (m): at the start, at the end, the least over the episode, and at the first
   // control step the safety monitor ran in fallback (trip_step: its runner step, -1: never).
