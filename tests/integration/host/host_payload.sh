@@ -73,9 +73,14 @@ sed -e 's/"period_us": 2000,/"period_us": 10000,/' \
     -e 's/"reply_timeout_us": 6000,/"reply_timeout_us": 200000,/' \
     -e 's/"bus_lost_us": 100000,/"bus_lost_us": 1000000,/' \
     -e 's/"enable_reply_timeout_us": 100000,/"enable_reply_timeout_us": 1000000,/' \
+    -e 's/"rate_hz": 500,/"rate_hz": 100,/' -e 's/"timeout_us": 6000,/"timeout_us": 100000,/' \
     /payload/cheetah.json > /tmp/vm.json
 PROF=/tmp/vm.json
 check "VM profile: 5 timing values scaled" [ "$(grep -Ec '"(period_us": 10000|setpoint_timeout_us": 100000|reply_timeout_us": 200000|bus_lost_us": 1000000|enable_reply_timeout_us": 1000000),' $PROF)" = 5 ]
+# The body-state node (dodont-simbus emulates it on vcan0) slowed alike: 100 Hz, timeout 100 ms
+# (under 15 sample periods, so its 4-bit counter cannot wrap unseen).
+check "VM profile: body-state node at 100 Hz, timeout 100 ms" \
+  [ "$(grep -Ec '"(rate_hz": 100|timeout_us": 100000),' $PROF)" = 2 ]
 sed 's/"enobufs_fault_cycles": 10$/"enobufs_fault_cycles": 10000/' $PROF > /tmp/tolerant.json
 check "tolerant profile written" grep -q '"enobufs_fault_cycles": 10000' /tmp/tolerant.json
 
@@ -223,8 +228,9 @@ sleep 3
 kill -TERM $rn 2>/dev/null; reap $rn 10
 cat /tmp/run.err
 check "dodont-run + SIGTERM: exit 3 (e-stop, as dodont-bridge), got $s" [ $s = 3 ]
+# Bridge events only: dodont-run's exit lines also count body-state frame faults.
 check "dodont-run: e-stop latched, no fault" \
-  sh -c "grep -q 'e-stop latched' /tmp/run.err && ! grep -q 'fault' /tmp/run.err"
+  sh -c "grep -q 'e-stop latched' /tmp/run.err && ! grep -q 'bridge: .*fault' /tmp/run.err"
 for ifc in vcan0 vcan1; do
   res=$(awk -v ifc=$ifc '$2 == ifc && $3 ~ /^00[123]#/ {
       id = substr($3, 1, 3); d = substr($3, 5); n[id]++; last[id] = d
