@@ -3,10 +3,15 @@
 // the frames. The runner's reaction to the same faults is in body_node_runner_test.cc.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "body_node.h"
+#include "envs/host_layout.h"
+#include "envs/observation.h"
+#include "envs/robot_model.h"
 #include "protocol/body_state/codec.h"
 #include "rig.h"
 
@@ -304,6 +309,42 @@ TEST(BodyNode, BodyFaultGrammarIsCheckedInOneLine) {
   Rig s;
   ASSERT_EQ(setup_node(s, true, {parse(r.profile, "0 silent all")}), "");
   EXPECT_EQ(run_for(s, 5).size(), 5u);
+}
+
+// Every field of both profiles' nodes reads what the trainer's observation holds under the same
+// element name (host_layout), from the same MuJoCo state, to half a code.
+TEST(BodyNode, FieldsEqualTheTrainersObservationElementsOfTheSameName) {
+  struct Robot {
+    const char* name;
+    envs::Robot robot;
+  };
+  for (const Robot& rb :
+       {Robot{"cheetah", envs::Robot::kCheetah}, Robot{"quadruped", envs::Robot::kQuadruped}}) {
+    SCOPED_TRACE(rb.name);
+    Rig r;
+    ASSERT_EQ(setup_node(r, true), "");
+    profile::RobotProfile p = test::load(rb.name);
+    ASSERT_TRUE(p.body.present);
+    const std::shared_ptr<const envs::RobotModel> rm = envs::load_robot(rb.robot);
+    const envs::HostLayout layout = envs::host_layout(*rm);
+    // The trainer's model and state (actuators on: the simbus's copy only disables them).
+    mjData* d = mj_makeData(rm->mj());
+    for (int k = 0; k < 50; ++k) mj_step(rm->mj(), d);  // falling and touching the ground
+    std::vector<float> obs(static_cast<size_t>(rm->spec().obs_dim));
+    envs::write_observation(*rm, d, obs);
+    BodyNode n;
+    std::string error;
+    ASSERT_TRUE(n.configure(rm->mj(), p.body, true, 1, &error)) << error;
+    n.reset(d);
+    for (int k = 0; k < p.body.field_count(); ++k) {
+      const profile::BodyField& f = p.body.fields[static_cast<size_t>(k)];
+      const auto it = std::find(layout.observation.begin(), layout.observation.end(), f.name);
+      ASSERT_NE(it, layout.observation.end()) << f.name << " is not a trainer observation element";
+      const float want = obs[static_cast<size_t>(it - layout.observation.begin())];
+      EXPECT_NEAR(n.true_value(k), want, 1e-5 * (1 + std::fabs(want))) << f.name;
+    }
+    mj_deleteData(d);
+  }
 }
 
 TEST(BodyNode, UnknownFieldIsOneClearError) {
