@@ -3,7 +3,8 @@
 // env's torque actuators) and (b) as deployed: exported to integers, run by dodont-run's live loop
 // (runner::run_live through the command bridge) against the simbus in lockstep over the
 // in-process bus. Both episodes start from the same trainer reset and sum the same task reward
-// over the same number of env steps.
+// over the same number of env steps. compare_trained does the same for a trained skill: a
+// checkpoint's float policy against the deployable exported from it (below).
 //
 // Semantics shared by both sides (position action mode, the runner's default layout):
 //   observation  q of every profile motor's joint, then qd (rad, rad/s), plus a fixed skill z;
@@ -23,6 +24,7 @@
 // and the firmware's torque clamp on quantised gains.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -46,6 +48,24 @@ struct ReturnGapOptions {
   // runner and the simbus each open their own socket on it, in the same lockstep.
   std::vector<std::string> can_interfaces;
   FILE* diag = nullptr;  // run_live's event lines; nullptr: quiet
+  // A trained skill (compare_trained): the deployable dodont-export made from the float
+  // checkpoint, both files; the skill is skill_name (one of the model's runner.skill_names) or,
+  // when that is empty, `skill` (a z of the policy's skill dimension).
+  std::string model_path, checkpoint_path, skill_name;
+  bool env_only = false;    // trained: stop after the env side (choosing skills that move)
+  bool body_ideal = false;  // the body-state node without the profile's noise, bias and latency
+  // trained: widen every body_state field range that is narrower than the deployable's graph
+  // input range for it (the runner refuses those), on both the node and the host, and list them
+  // in result.widened. The exporter quantises each graph input with one scale, so a field like
+  // q:rootz (+-5 m) must then hold the widest element's range (qd: +-20 rad/s).
+  bool widen_body_ranges = false;
+  // Simbus fault lines (faults.h grammar, times from the bus start), e.g. "1000 torn body": the
+  // bus episode then may end early or damp; the result says when the motors were damped.
+  std::vector<std::string> faults;
+  double start_x =
+      NAN;  // trained: torso x at the start (m); NaN: where the trainer's reset puts it
+  // trained: the cheetah task whose reward is summed (run, run_backward, flip)
+  std::string task = "run";
 };
 
 struct ReturnGapResult {
@@ -62,11 +82,36 @@ struct ReturnGapResult {
   double max_abs_action = 0;                  // over the env episode: how hard the policy drives
   double export_action_error = 0;             // exporter's held-out max |a_int - a_float|
   double distance_env = 0, distance_bus = 0;  // torso x travelled, m
+  double env_unclamped_return = 0;   // torque mode: the env without the profile's torque limits
+  std::vector<double> skill;         // the z both sides ran
+  bool has_safety = false;           // the deployable has a safety scorer (the monitor runs)
+  std::vector<std::string> widened;  // "q:rootz +-5 -> +-20.9 m" (widen_body_ranges)
+  // The bridge's body-state trips; with faults, the bus time from the first fault's start to
+  // the first cycle in which every motor held a damping command (-1: never); the live loop's
+  // exit and final bridge state, and its event lines (when no diag stream was given).
+  uint64_t body_trips = 0;
+  // Bus torso x (m): at the start, at the end, the least over the episode, and at the first
+  // control step the safety monitor ran in fallback (trip_step: its runner step, -1: never).
+  double x_start_bus = 0, x_end_bus = 0, x_min_bus = 0, x_at_trip = 0;
+  int64_t trip_step = -1;
+  int64_t damped_after_ns = -1;
+  int live_rc = 0;
+  std::string final_state;
+  std::string events;
+  int64_t step_live_mean_ns = 0, step_live_max_ns = 0;  // runner.step inside run_live, CPU time
+  int64_t step_live_p50_us = 0;  // its median, upper edge of the 1 us histogram bin
+  int64_t step_b2b_mean_ns = 0;  // runner.step back to back (best of 5 batches of 2000)
   double gap() const { return bus_return - env_return; }
 };
 
 // Runs both episodes. False with one line in *error (profile, model, export, enable failure or
-// a bus episode that ended early).
+// a bus episode that ended early). With model_path or checkpoint_path set: compare_trained.
 bool compare_returns(const ReturnGapOptions& options, ReturnGapResult* result, std::string* error);
+
+// A trained skill: the checkpoint's float policy on the trainer's observation (root joints
+// included) in the env, against the deployable under dodont-run's live loop on the simbus (the
+// body-state node supplies what no motor measures). Torque actions (t = gear * a), clamped to the
+// profile's torque limits on both sides; the env return without the clamp is reported too.
+bool compare_trained(const ReturnGapOptions& options, ReturnGapResult* result, std::string* error);
 
 }  // namespace dodont::simbus
