@@ -28,7 +28,12 @@ FullyConnectedParams fc_params(const Model& m, const OpView& o, const ValueView&
   FullyConnectedParams p{};
   p.input_elements = static_cast<uint32_t>(in.elements);
   p.output_elements = static_cast<uint32_t>(out.elements);
-  p.weights = tensor_data<int8_t>(m, o.tensors[kSlotWeights]);
+  const TensorView w = model_tensor(m, o.tensors[kSlotWeights]);
+  if (w.dtype == static_cast<uint32_t>(DType::kS16)) {
+    p.weights16 = static_cast<const int16_t*>(w.data);
+  } else {
+    p.weights = static_cast<const int8_t*>(w.data);
+  }
   p.bias = model_tensor(m, o.tensors[kSlotBias]).data;
   p.multiplier = tensor_data<int32_t>(m, o.tensors[kSlotMultiplier]);
   p.shift = tensor_data<int32_t>(m, o.tensors[kSlotShift]);
@@ -91,8 +96,9 @@ void run_op(const Model& m, State& s, const KernelSet& k, const OpView& o) {
   switch (static_cast<OpType>(o.op)) {
     case OpType::kFullyConnected:
       if (is16) {
-        k.fully_connected_16x8(fc_params(m, o, in, out), reinterpret_cast<const int16_t*>(x),
-                               reinterpret_cast<int16_t*>(y));
+        const FullyConnectedParams p = fc_params(m, o, in, out);
+        (p.weights16 ? k.fully_connected_16x16 : k.fully_connected_16x8)(
+            p, reinterpret_cast<const int16_t*>(x), reinterpret_cast<int16_t*>(y));
       } else {
         k.fully_connected_8x8(fc_params(m, o, in, out), reinterpret_cast<const int8_t*>(x),
                               reinterpret_cast<int8_t*>(y));

@@ -9,8 +9,9 @@ namespace dodont {
 struct FullyConnectedParams {
   uint32_t input_elements;    // K
   uint32_t output_elements;   // N
-  const int8_t* weights;      // row-major weights (N x K), in [-127, 127]
-  const void* bias;           // int64_t (16x8) or int32_t (8x8) (N x 1), input zero point folded in
+  const int8_t* weights;      // row-major weights (N x K), in [-127, 127] (16x8, 8x8)
+  const int16_t* weights16;   // row-major weights (N x K), in [-32767, 32767] (16x16)
+  const void* bias;           // int64_t (16x8, 16x16) or int32_t (8x8) (N x 1), input zp folded in
   const int32_t* multiplier;  // per-channel multiplier m in [2^30, 2^31) (N x 1)
   const int32_t* shift;       // per-channel right shift s in [30, 62] (N x 1)
   int32_t output_zero_point;

@@ -9,8 +9,13 @@ namespace dodont {
 namespace {
 
 constexpr KernelSet kKernelsReference = {
-    "reference",    ref::fully_connected_16x8, ref::fully_connected_8x8, ref::conv2d_8x8,
-    ref::lookup_s8, ref::lookup_s16,
+    "reference",
+    ref::fully_connected_16x8,
+    ref::fully_connected_16x16,
+    ref::fully_connected_8x8,
+    ref::conv2d_8x8,
+    ref::lookup_s8,
+    ref::lookup_s16,
 };
 
 #if defined(DODONT_KERNELS_AVX2)

@@ -65,10 +65,21 @@ Status check_requant(const Model& m, const GraphView& g, uint32_t oi, const OpVi
   return Status::kOk;
 }
 
-// Weighted layers (fully_connected, conv2d): weights in [-127, 127], bias dtype, accumulator bound.
+// |weight| of element k of a weight row: s8 rows in [-127, 127], s16 rows (16x16) in
+// [-32767, 32767]; -1 for the excluded most negative value (-128 or -32768).
+template <typename W>
+int64_t weight_magnitude(const W* row, uint64_t k) {
+  constexpr int64_t limit = sizeof(W) == 1 ? 127 : kWeightMax16x16;
+  const int64_t w = row[k];
+  return w < -limit ? -1 : (w < 0 ? -w : w);
+}
+
+// Weighted layers (fully_connected, conv2d): weights in [-127, 127] (s8) or [-32767, 32767] (s16,
+// 16x16 only), bias dtype, accumulator bound.
+template <typename W>
 Status check_weighted(const Model& m, const GraphView& g, uint32_t oi, const OpView& o,
                       uint32_t n, uint64_t taps, bool is16, Error* err) {
-  const int8_t* w = static_cast<const int8_t*>(model_tensor(m, o.tensors[kSlotWeights]).data);
+  const W* w = static_cast<const W*>(model_tensor(m, o.tensors[kSlotWeights]).data);
   const uint32_t bdims[1] = {n};
   const uint32_t bias_dtype = static_cast<uint32_t>(is16 ? DType::kS64 : DType::kS32);
   if (!tensor_is(m, o.tensors[kSlotBias], bias_dtype, 1, bdims)) {
@@ -82,19 +93,21 @@ Status check_weighted(const Model& m, const GraphView& g, uint32_t oi, const OpV
     const int64_t b = is16 ? static_cast<const int64_t*>(bias)[c]
                            : int64_t{static_cast<const int32_t*>(bias)[c]};
     // |b| + max|x| * sum|w|, stopping as soon as it reaches the bound (no overflow possible:
-    // each step adds at most 2^22 to a value below 2^47)
+    // each step adds at most 2^30 to a value below 2^47)
     if (b <= -bound || b >= bound) {
       return op_fail(err, Status::kAccumulatorOverflow, g, oi, o.op).s("channel ").u(c)
           .s(": bias ").i(b).s(" is outside the accumulator");
     }
     int64_t worst = b < 0 ? -b : b;
-    const int8_t* row = w + uint64_t{c} * taps;
+    const W* row = w + uint64_t{c} * taps;
     for (uint64_t k = 0; k < taps; ++k) {
-      if (row[k] == -128) {
+      const int64_t magnitude = weight_magnitude(row, k);
+      if (magnitude < 0) {
         return op_fail(err, Status::kBadQuantization, g, oi, o.op).s("weight [").u(c).s(", ")
-            .u(k).s("] is -128; weights must be in [-127, 127]");
+            .u(k).s("] is ").i(row[k]).s("; weights must be in ")
+            .s(sizeof(W) == 1 ? "[-127, 127]" : "[-32767, 32767]");
       }
-      worst += max_abs_x * (row[k] < 0 ? -row[k] : row[k]);
+      worst += max_abs_x * magnitude;
       if (worst >= bound) {
         return op_fail(err, Status::kAccumulatorOverflow, g, oi, o.op).s("channel ").u(c)
             .s(": worst-case |accumulator| reaches 2^").u(is16 ? 47 : 31);
@@ -145,14 +158,25 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
       const bool is16 = in.dtype == static_cast<uint32_t>(DType::kS16);
       if (in.dtype != out.dtype || (!is16 && in.dtype != static_cast<uint32_t>(DType::kS8))) {
         return op_fail(err, Status::kBadOp, g, oi, o.op)
-            .s("input and output must both be s16 (16x8) or both s8 (8x8)");
+            .s("input and output must both be s16 (16x8, 16x16) or both s8 (8x8)");
       }
-      if (!tensor_is(m, o.tensors[kSlotWeights], static_cast<uint32_t>(DType::kS8), 2, wdims) ||
+      const uint32_t s16 = static_cast<uint32_t>(DType::kS16);
+      const bool w16 = is16 && tensor_is(m, o.tensors[kSlotWeights], s16, 2, wdims);
+      if ((!w16 &&
+           !tensor_is(m, o.tensors[kSlotWeights], static_cast<uint32_t>(DType::kS8), 2, wdims)) ||
           !slots_empty(o, kSlotTable)) {
-        return op_fail(err, Status::kBadOp, g, oi, o.op).s("weights must be s8 [").u(n).s(", ")
-            .u(in.elements).s("]; no table or input offset");
+        return op_fail(err, Status::kBadOp, g, oi, o.op)
+            .s(is16 ? "weights must be s8 (16x8) or s16 (16x16) [" : "weights must be s8 [")
+            .u(n).s(", ").u(in.elements).s("]; no table or input offset");
       }
-      return check_weighted(m, g, oi, o, n, in.elements, is16, err);
+      // a 1.0 reader refuses s16 weights (above), so a file holding them must say 1.1
+      if (w16 && m.version_minor < kVersionMinor16x16) {
+        return op_fail(err, Status::kBadOp, g, oi, o.op)
+            .s("s16 weights (16x16) need format version 1.1, the file says 1.")
+            .u(m.version_minor);
+      }
+      return w16 ? check_weighted<int16_t>(m, g, oi, o, n, in.elements, true, err)
+                 : check_weighted<int8_t>(m, g, oi, o, n, in.elements, is16, err);
     }
     case OpType::kConv2d: {
       if (o.input_count != 1 || o.stride_h == 0 || o.stride_w == 0) {
@@ -190,8 +214,8 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
           !slots_empty(o, kSlotTable)) {
         return op_fail(err, Status::kBadOp, g, oi, o.op).s("is 8x8: s8 input and output");
       }
-      return check_weighted(m, g, oi, o, out.dims[2], uint64_t{wt.dims[1]} * wt.dims[2] * wt.dims[3],
-                            false, err);
+      return check_weighted<int8_t>(m, g, oi, o, out.dims[2],
+                                    uint64_t{wt.dims[1]} * wt.dims[2] * wt.dims[3], false, err);
     }
     case OpType::kRelu:
     case OpType::kTanh:

@@ -291,10 +291,21 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
   if (selftests && selftest_count) sections.push_back({SectionKind::kSelftest, &srecords, selftest_count});
   sections.push_back({SectionKind::kData, &data, 0});
 
+  // the lowest minor that holds the content (FORMAT.md §9): 1.1 only for 16x16 fully_connected
+  uint16_t minor = 0;
+  for (const Graph& g : graphs_) {
+    for (const OpSpec& o : g.ops) {
+      const uint32_t w = o.tensors[kSlotWeights];
+      if (!g.is_float && o.op == OpType::kFullyConnected && w != kNone && w < tensors.size() &&
+          tensors[w].dtype == DType::kS16) {
+        minor = kVersionMinor16x16;
+      }
+    }
+  }
   std::vector<uint8_t> file(kHeaderBytes, 0);
   std::memcpy(file.data(), kMagic, 4);
   store_u16(file.data() + header::kVersionMajor, kVersionMajor);
-  store_u16(file.data() + header::kVersionMinor, kVersionMinor);
+  store_u16(file.data() + header::kVersionMinor, minor);
   store_u32(file.data() + header::kHeaderBytes, kHeaderBytes);
   store_u32(file.data() + header::kSectionCount, static_cast<uint32_t>(sections.size()));
   store_u64(file.data() + header::kSectionTableOffset, kHeaderBytes);

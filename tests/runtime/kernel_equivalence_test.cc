@@ -20,6 +20,7 @@ using testing::Rng;
 
 struct FcCase {
   std::vector<int8_t> weights;
+  std::vector<int16_t> weights16;
   std::vector<int64_t> bias64;
   std::vector<int32_t> bias32, mult, shift;
   FullyConnectedParams p{};
@@ -53,6 +54,23 @@ FcCase make_fc(Rng& rng, uint32_t k, uint32_t n, bool is16, int extreme) {
   c.p.output_zero_point = is16 ? 0 : static_cast<int32_t>(rng.uniform(-128, 127));
   c.p.act_min = is16 ? -32768 : -128;
   c.p.act_max = is16 ? 32767 : 127;
+  return c;
+}
+
+// A 16x16 case: the 16x8 case's bias and requantisation with int16 weights in [-32767, 32767]
+// (extreme 1: all at -32767, so every vpmaddwd pair meets -32767 * -32768 twice: 2^31 - 2^16).
+// Biases are scaled down so that deep rows stay inside the loader's 2^47 accumulator bound.
+FcCase make_fc16x16(Rng& rng, uint32_t k, uint32_t n, int extreme) {
+  FcCase c = make_fc(rng, k, n, true, extreme);
+  c.weights16.resize(uint64_t{n} * k);
+  for (size_t i = 0; i < c.weights16.size(); ++i) {
+    c.weights16[i] = extreme == 1   ? int16_t{-32767}
+                     : extreme == 2 ? int16_t(i % 2 ? 32767 : -32767)
+                                    : int16_t(rng.uniform(-32767, 32767));
+  }
+  for (uint32_t i = 0; i < n; ++i) c.shift[i] = static_cast<int32_t>(rng.uniform(44, 58));
+  c.p.weights = nullptr;
+  c.p.weights16 = c.weights16.data();
   return c;
 }
 
@@ -90,6 +108,38 @@ TEST_P(KernelEquivalence, FullyConnected16x8) {
             << set().name << " k=" << k << " n=" << n << " extreme=" << extreme;
       }
     }
+  }
+}
+
+TEST_P(KernelEquivalence, FullyConnected16x16) {
+  Rng rng(600 + GetParam());
+  // odd K, K around and between the vector widths (8 NEON, 16 AVX2, 32 AVX-512), deep rows
+  const uint32_t ks[] = {1,  2,  3,  7,  8,  9,   15,  16,  17,  23,   31,   32,   33,
+                         47, 63, 64, 65, 85, 127, 255, 256, 257, 1031, 4099, 8192, 8193};
+  const uint32_t ns[] = {1, 2, 3, 4, 5, 12, 17, 64, 65};
+  for (uint32_t k : ks) {
+    for (uint32_t n : ns) {
+      for (int extreme = 0; extreme < 3; ++extreme) {
+        FcCase c = make_fc16x16(rng, k, n, extreme);
+        const std::vector<int16_t> x = random_input<int16_t>(rng, k, extreme);
+        std::vector<int16_t> want(n + 8, 0x5A5A), got(n + 8, 0x5A5A);
+        ref::fully_connected_16x16(c.p, x.data(), want.data());
+        set().fully_connected_16x16(c.p, x.data(), got.data());
+        ASSERT_EQ(std::memcmp(want.data(), got.data(), got.size() * 2), 0)
+            << set().name << " k=" << k << " n=" << n << " extreme=" << extreme;
+      }
+    }
+  }
+  // random shapes
+  for (int trial = 0; trial < 200; ++trial) {
+    const uint32_t k = static_cast<uint32_t>(rng.uniform(1, 700));
+    const uint32_t n = static_cast<uint32_t>(rng.uniform(1, 140));
+    FcCase c = make_fc16x16(rng, k, n, trial % 3);
+    const std::vector<int16_t> x = random_input<int16_t>(rng, k, trial % 3);
+    std::vector<int16_t> want(n, 0), got(n, 1);
+    ref::fully_connected_16x16(c.p, x.data(), want.data());
+    set().fully_connected_16x16(c.p, x.data(), got.data());
+    ASSERT_EQ(want, got) << set().name << " trial " << trial << " k=" << k << " n=" << n;
   }
 }
 

@@ -255,6 +255,105 @@ TEST_F(ModelFileTest, RejectsAnAccumulatorThatCouldOverflow) {
   EXPECT_EQ(damaged_u32(b8.file_offset, INT32_MAX - 10), Status::kAccumulatorOverflow);
 }
 
+// Format 1.1: 16x16 fully connected layers (int16 weights) in the mixed-precision golden policy.
+class Mixed16x16Test : public ::testing::Test {
+ protected:
+  void SetUp() override { golden_ = testing::golden_policy_mixed(); }
+  Status damaged(const char* tensor, uint64_t at, const void* bytes, size_t n,
+                 std::string* message = nullptr, uint16_t minor = 1) {
+    File f(golden_);
+    Model m;
+    EXPECT_EQ(f.load(&m), Status::kOk);
+    if (tensor) {
+      const uint32_t t = model_find_tensor(m, tensor);
+      EXPECT_NE(t, kNone) << tensor;
+      std::memcpy(f.bytes() + model_tensor(m, t).file_offset + at, bytes, n);
+    }
+    store_u16(f.bytes() + header::kVersionMinor, minor);
+    f.recrc();
+    Error err;
+    const Status s = f.load(&m, &err);
+    if (message) *message = err.message;
+    return s;
+  }
+  std::vector<uint8_t> golden_;
+};
+
+TEST_F(Mixed16x16Test, LoadsAsVersion11WithInt16Weights) {
+  File f(golden_);
+  Model m;
+  Error err;
+  ASSERT_EQ(f.load(&m, &err), Status::kOk) << err.message;
+  EXPECT_EQ(m.version_minor, 1);
+  EXPECT_EQ(model_tensor(m, model_find_tensor(m, "policy/fc0.weight")).dtype,
+            static_cast<uint32_t>(DType::kS16));
+  EXPECT_EQ(model_tensor(m, model_find_tensor(m, "policy/fc1.weight")).dtype,
+            static_cast<uint32_t>(DType::kS8));
+}
+
+TEST_F(Mixed16x16Test, RejectsAWeightOfMinus32768) {
+  std::string msg;
+  const uint8_t minus32768[2] = {0x00, 0x80};
+  EXPECT_EQ(damaged("policy/fc0.weight", 2 * 5, minus32768, 2, &msg), Status::kBadQuantization);
+  EXPECT_NE(msg.find("-32768"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("[-32767, 32767]"), std::string::npos) << msg;
+  const uint8_t minus32767[2] = {0x01, 0x80};  // the most negative allowed weight loads
+  EXPECT_EQ(damaged("policy/fc0.weight", 2 * 5, minus32767, 2), Status::kOk);
+}
+
+TEST_F(Mixed16x16Test, RejectsAnAccumulatorThatCouldOverflow) {
+  // 19 inputs of |x| <= 32768 with weights near 32767 add about 2^34 at most; a bias just below
+  // 2^47 leaves no room for them
+  std::string msg;
+  uint8_t big[8];
+  store_u64(big, (uint64_t{1} << 47) - (uint64_t{1} << 20));
+  EXPECT_EQ(damaged("policy/fc0.bias", 8 * 3, big, 8, &msg), Status::kAccumulatorOverflow);
+  EXPECT_NE(msg.find("2^47"), std::string::npos) << msg;
+  // the same row at full weights: |bias| + 32768 * sum|w| just under 2^47 still loads
+  File f(golden_);
+  Model m;
+  ASSERT_EQ(f.load(&m), Status::kOk);
+  const TensorView w = model_tensor(m, model_find_tensor(m, "policy/fc0.weight"));
+  int64_t sum_abs = 0;
+  for (uint32_t k = 0; k < w.dims[1]; ++k) {
+    const int64_t v = static_cast<const int16_t*>(w.data)[3 * w.dims[1] + k];
+    sum_abs += v < 0 ? -v : v;
+  }
+  store_u64(big, static_cast<uint64_t>((int64_t{1} << 47) - 1 - 32768 * sum_abs));
+  EXPECT_EQ(damaged("policy/fc0.bias", 8 * 3, big, 8), Status::kOk);
+  store_u64(big, static_cast<uint64_t>((int64_t{1} << 47) - 32768 * sum_abs));
+  EXPECT_EQ(damaged("policy/fc0.bias", 8 * 3, big, 8), Status::kAccumulatorOverflow);
+}
+
+TEST_F(Mixed16x16Test, RejectsInt16WeightsInAVersion10File) {
+  std::string msg;
+  EXPECT_EQ(damaged(nullptr, 0, nullptr, 0, &msg, 0), Status::kBadOp);
+  EXPECT_NE(msg.find("version 1.1"), std::string::npos) << msg;
+}
+
+TEST_F(Mixed16x16Test, RejectsInt16WeightsOnInt8Activations) {
+  // the 16x16 weights tensor named by an 8x8 layer: s16 weights need s16 activations
+  ModelWriter w;
+  const uint32_t g = w.add_graph("safety", false);
+  const uint32_t x = w.add_value(g, DType::kS8, {1, 1, 2});
+  const uint32_t y = w.add_value(g, DType::kS8, {1, 1, 1});
+  OpSpec op{OpType::kFullyConnected, {x}, y};
+  const int16_t wt[2] = {1, 2};
+  const int32_t bias = 0, mult = 1 << 30, shift = 30;
+  op.tensors[kSlotWeights] = w.add_tensor("safety/fc0.weight", DType::kS16, {1, 2}, wt);
+  op.tensors[kSlotBias] = w.add_tensor("safety/fc0.bias", DType::kS32, {1}, &bias);
+  op.tensors[kSlotMultiplier] = w.add_tensor("safety/fc0.multiplier", DType::kS32, {1}, &mult);
+  op.tensors[kSlotShift] = w.add_tensor("safety/fc0.shift", DType::kS32, {1}, &shift);
+  op.act_min = -128;
+  op.act_max = 127;
+  w.add_op(g, op);
+  w.set_graph_io(g, {x}, {y});
+  std::vector<uint8_t> bytes;
+  std::string error;
+  EXPECT_FALSE(w.finish(&bytes, &error));
+  EXPECT_NE(error.find("weights must be s8"), std::string::npos) << error;
+}
+
 TEST_F(ModelFileTest, RejectsBrokenGraphs) {
   const uint32_t g = model_find_graph(model_, "safety");
   const GraphView gv = model_graph(model_, g);

@@ -1,6 +1,7 @@
 // Seeded builders of small quantised models (see model_builders.h).
 #include "support/model_builders.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -43,16 +44,27 @@ void add_requant(ModelWriter& w, const std::string& prefix, uint32_t n, double a
   op.tensors[format::kSlotShift] = w.add_tensor(prefix + ".shift", DType::kS32, {n}, shift.data());
 }
 
-// Adds a fully connected layer (16x8 when s16, else 8x8) and returns its output value.
+// Adds a fully connected layer (16x8 when s16, 16x16 with w16 too, else 8x8) and returns its
+// output value.
 uint32_t add_fc(ModelWriter& w, uint32_t g, const std::string& prefix, uint32_t input, uint32_t k,
                 uint32_t n, DType dtype, double input_sd, double output_sd, bool relu,
-                int32_t out_zp, Rng& rng) {
+                int32_t out_zp, Rng& rng, bool w16 = false) {
   const bool is16 = dtype == DType::kS16;
   const uint32_t out = w.add_value(g, dtype, {1, 1, n}, out_zp);
   OpSpec op{OpType::kFullyConnected, {input}, out};
-  const std::vector<int8_t> weights = random_weights(rng, uint64_t{n} * k);
-  op.tensors[format::kSlotWeights] = w.add_tensor(prefix + ".weight", DType::kS8, {n, k}, weights.data());
-  const double acc_sd = std::sqrt(static_cast<double>(k)) * input_sd * 73.0;
+  double weight_sd = 73.0;  // uniform in [-127, 127]
+  if (w16) {
+    std::vector<int16_t> weights(uint64_t{n} * k);
+    for (int16_t& x : weights) x = static_cast<int16_t>(rng.uniform(-32767, 32767));
+    op.tensors[format::kSlotWeights] =
+        w.add_tensor(prefix + ".weight", DType::kS16, {n, k}, weights.data());
+    weight_sd = 18918.0;  // uniform in [-32767, 32767]
+  } else {
+    const std::vector<int8_t> weights = random_weights(rng, uint64_t{n} * k);
+    op.tensors[format::kSlotWeights] =
+        w.add_tensor(prefix + ".weight", DType::kS8, {n, k}, weights.data());
+  }
+  const double acc_sd = std::sqrt(static_cast<double>(k)) * input_sd * weight_sd;
   const int64_t bias_range = static_cast<int64_t>(acc_sd);
   const std::vector<uint8_t> bias =
       random_bytes(rng, is16 ? DType::kS64 : DType::kS32, n, -bias_range, bias_range);
@@ -94,14 +106,17 @@ void add_mlp_policy(ModelWriter& w, const MlpSpec& spec, uint64_t seed) {
   w.add_op(g, OpSpec{OpType::kConcat, {obs, skill}, x});
   uint32_t k = spec.obs + spec.skill;
   double sd = 9000;  // uniform inputs in [-16384, 16384]
+  const auto w16 = [&](size_t l) {
+    return std::find(spec.layers16.begin(), spec.layers16.end(), l) != spec.layers16.end();
+  };
   for (size_t l = 0; l < spec.hidden.size(); ++l) {
     x = add_fc(w, g, spec.graph + "/fc" + std::to_string(l), x, k, spec.hidden[l], DType::kS16, sd,
-               6000, true, 0, rng);
+               6000, true, 0, rng, w16(l));
     k = spec.hidden[l];
     sd = 4000;  // relu halves the spread
   }
   x = add_fc(w, g, spec.graph + "/fc" + std::to_string(spec.hidden.size()), x, k, spec.out,
-             DType::kS16, sd, 8000, false, 0, rng);
+             DType::kS16, sd, 8000, false, 0, rng, w16(spec.hidden.size()));
   // tanh of an input with scale 2^-12 (|x| < 8), output scale 2^-15
   const uint32_t action = add_table_op(w, g, spec.graph + "/tanh.table", OpType::kTanh,
                                        Activation::kTanh, x, DType::kS16, {1, 1, spec.out},
@@ -313,6 +328,18 @@ std::vector<uint8_t> golden_every_op() {
   spec.hidden = {8};
   spec.out = 3;
   add_mlp_policy(w, spec, 4);
+  return finish_or_die(w);
+}
+
+std::vector<uint8_t> golden_policy_mixed() {
+  ModelWriter w;
+  common_meta(w, "golden mixed-precision policy");
+  MlpSpec spec;
+  spec.obs = 17;  // odd K: ragged tails in every kernel set
+  spec.skill = 2;
+  spec.hidden = {48, 40};
+  spec.layers16 = {0, 2};
+  add_mlp_policy(w, spec, 5);
   return finish_or_die(w);
 }
 

@@ -36,6 +36,7 @@ struct MlpSpec {
   uint32_t out = 6;
   uint32_t selftest_vectors = 8;
   std::string graph = "policy";
+  std::vector<uint32_t> layers16;  // fully connected layers (0 = first) with int16 weights (16x16)
 };
 void add_mlp_policy(ModelWriter& w, const MlpSpec& spec, uint64_t seed);
 
@@ -57,5 +58,6 @@ void add_every_op(ModelWriter& w, uint64_t seed);
 std::vector<uint8_t> golden_policy_mlp();
 std::vector<uint8_t> golden_cnn_scorer();
 std::vector<uint8_t> golden_every_op();
+std::vector<uint8_t> golden_policy_mixed();  // format 1.1: 16x16 first and last layers
 
 }  // namespace dodont::testing

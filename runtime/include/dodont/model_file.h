@@ -9,8 +9,11 @@ namespace dodont::format {
 
 inline constexpr uint8_t kMagic[4] = {'D', 'D', 'N', 'T'};
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 0;
-inline constexpr uint32_t kNone = 0xFFFFFFFFu;  // absent index
+// The newest minor this reader knows; the writer writes the lowest minor that holds a file's
+// content (1.0 unless an op needs a later one, FORMAT.md §9).
+inline constexpr uint16_t kVersionMinor = 1;
+inline constexpr uint16_t kVersionMinor16x16 = 1;  // first minor with 16x16 fully_connected
+inline constexpr uint32_t kNone = 0xFFFFFFFFu;     // absent index
 
 inline constexpr size_t kHeaderBytes = 64;
 inline constexpr size_t kSectionEntryBytes = 32;
@@ -113,6 +116,9 @@ inline constexpr int32_t kShiftMin = 30;
 inline constexpr int32_t kShiftMax = 62;
 inline constexpr int64_t kAccBound16x8 = int64_t{1} << 47;  // |acc| must stay below
 inline constexpr int64_t kAccBound8x8 = int64_t{1} << 31;
+// 16x16 weights stop at +-32767 so that a pair of products (what vpmaddwd, vpdpwssd and two
+// vmlal_s16 add into one int32 lane) stays below 2^31: 2 * 32767 * 32768 = 2^31 - 2^16.
+inline constexpr int32_t kWeightMax16x16 = 32767;
 
 // Bytes per element, 0 for an unknown dtype.
 constexpr size_t dtype_size(uint32_t dtype) {

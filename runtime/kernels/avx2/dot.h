@@ -95,6 +95,42 @@ inline void dot_rows_16x8(const int8_t* w, uint64_t stride, const int16_t* x, ui
   }
 }
 
+// Sums of R rows of int16 weights (row r at w + r * stride) with x[0, k), exact in int64; k >= 16.
+// A vpmaddwd lane holds one pair of products, |pair| <= 2 * 32767 * 32768 = 2^31 - 2^16 (the
+// loader keeps the weights off -32768), so each pair is widened to int64 before any further sum.
+template <int R>
+inline void dot_rows_16x16(const int16_t* w, uint64_t stride, const int16_t* x, uint32_t k,
+                           __m256i xtail, int64_t* sums) {
+  const uint32_t full = k / 16;
+  __m256i acc[R];  // int64 lanes
+  for (int r = 0; r < R; ++r) acc[r] = _mm256_setzero_si256();
+  const auto add_pairs = [](__m256i a, __m256i pairs) {
+    const __m256i lo = _mm256_cvtepi32_epi64(_mm256_castsi256_si128(pairs));
+    const __m256i hi = _mm256_cvtepi32_epi64(_mm256_extracti128_si256(pairs, 1));
+    return _mm256_add_epi64(a, _mm256_add_epi64(lo, hi));
+  };
+  for (uint32_t c = 0; c < full; ++c) {
+    const __m256i xv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + 16 * c));
+    for (int r = 0; r < R; ++r) {
+      const __m256i wv =
+          _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + r * stride + 16 * c));
+      acc[r] = add_pairs(acc[r], _mm256_madd_epi16(wv, xv));
+    }
+  }
+  if (k % 16 != 0) {  // the overlapping tail chunk; xtail is zero where the full chunks were
+    for (int r = 0; r < R; ++r) {
+      const __m256i wv =
+          _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + r * stride + k - 16));
+      acc[r] = add_pairs(acc[r], _mm256_madd_epi16(wv, xtail));
+    }
+  }
+  for (int r = 0; r < R; ++r) {
+    const __m128i h =
+        _mm_add_epi64(_mm256_castsi256_si128(acc[r]), _mm256_extracti128_si256(acc[r], 1));
+    sums[r] = _mm_cvtsi128_si64(h) + _mm_extract_epi64(h, 1);
+  }
+}
+
 // Sums of R rows with int8 x[0, k), modulo 2^32 (the exact int32 accumulator once the bias is
 // added, since the loader bounds it); k >= 32 or the 32 bytes before x readable. Products use
 // |x| (u8, <= 128) times w * sign(x) (s8, |w| <= 127 never wraps), so a vpmaddubsw pair is at most

@@ -87,6 +87,38 @@ inline void dot_rows_16x8(const int8_t* w, uint64_t stride, const int16_t* x, ui
   }
 }
 
+// Sums of R rows of int16 weights with int16 x[0, k), exact in int64. A vpmaddwd lane holds one
+// pair of products, |pair| <= 2 * 32767 * 32768 = 2^31 - 2^16 (weights stop at 32767), so each pair
+// is widened to int64 before any further sum (vpdpwssd would add it to an int32 lane first).
+template <int R>
+inline void dot_rows_16x16(const int16_t* w, uint64_t stride, const int16_t* x, uint32_t k,
+                           int64_t* sums) {
+  const uint32_t full = k / 32;
+  __m512i acc[R];  // int64 lanes
+  for (int r = 0; r < R; ++r) acc[r] = _mm512_setzero_si512();
+  const auto add_pairs = [](__m512i a, __m512i pairs) {
+    const __m512i lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(pairs));
+    const __m512i hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(pairs, 1));
+    return _mm512_add_epi64(a, _mm512_add_epi64(lo, hi));
+  };
+  for (uint32_t c = 0; c < full; ++c) {
+    const __m512i xv = _mm512_loadu_si512(x + 32 * c);
+    for (int r = 0; r < R; ++r) {
+      acc[r] =
+          add_pairs(acc[r], _mm512_madd_epi16(_mm512_loadu_si512(w + r * stride + 32 * c), xv));
+    }
+  }
+  if (k % 32 != 0) {  // masked-off lanes load as zero in both operands
+    const __mmask32 tail = mask32(k % 32);
+    const __m512i xv = _mm512_maskz_loadu_epi16(tail, x + 32 * full);
+    for (int r = 0; r < R; ++r) {
+      const __m512i wv = _mm512_maskz_loadu_epi16(tail, w + r * stride + 32 * full);
+      acc[r] = add_pairs(acc[r], _mm512_madd_epi16(wv, xv));
+    }
+  }
+  for (int r = 0; r < R; ++r) sums[r] = _mm512_reduce_add_epi64(acc[r]);
+}
+
 // Sums of R rows with P int8 vectors x[p][0, k), modulo 2^32 (exact once the bias is added: the
 // loader bounds the accumulator to int32). vpdpbusd multiplies u8 by s8, so x is made unsigned,
 // x ^ 0x80 = x + 128, which adds 128 * sum(w) to every sum. With kCorrect that term is taken off

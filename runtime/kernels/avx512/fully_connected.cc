@@ -1,4 +1,5 @@
-// AVX-512 VNNI fully connected kernels (16x8 with vpdpwssd, 8x8 with vpdpbusd) and the
+// AVX-512 VNNI fully connected kernels (16x8 with vpdpwssd, 16x16 with vpmaddwd widened to int64,
+// 8x8 with vpdpbusd) and the
 // avx512vnni kernel set; bytes equal the reference.
 #include "kernels/avx512/dot.h"
 #include "kernels/avx512/lookup.h"
@@ -21,6 +22,22 @@ void fully_connected_16x8(const FullyConnectedParams& p, const int16_t* in, int1
     uint32_t r = 0;
     for (; r + 4 <= rows; r += 4) dot_rows_16x8<4>(w + uint64_t{r} * k, k, in, k, acc + r);
     for (; r < rows; ++r) dot_rows_16x8<1>(w + uint64_t{r} * k, k, in, k, acc + r);
+    for (r = 0; r < rows; ++r) acc[r] += bias[n0 + r];
+    requantize_store(acc, rows, p.multiplier + n0, p.shift + n0, p.output_zero_point, p.act_min,
+                     p.act_max, out + n0);
+  }
+}
+
+void fully_connected_16x16(const FullyConnectedParams& p, const int16_t* in, int16_t* out) {
+  const uint32_t k = p.input_elements;
+  const int64_t* bias = static_cast<const int64_t*>(p.bias);
+  int64_t acc[kRowBlock];
+  for (uint32_t n0 = 0; n0 < p.output_elements; n0 += kRowBlock) {
+    const uint32_t rows = p.output_elements - n0 < kRowBlock ? p.output_elements - n0 : kRowBlock;
+    const int16_t* w = p.weights16 + uint64_t{n0} * k;
+    uint32_t r = 0;
+    for (; r + 4 <= rows; r += 4) dot_rows_16x16<4>(w + uint64_t{r} * k, k, in, k, acc + r);
+    for (; r < rows; ++r) dot_rows_16x16<1>(w + uint64_t{r} * k, k, in, k, acc + r);
     for (r = 0; r < rows; ++r) acc[r] += bias[n0 + r];
     requantize_store(acc, rows, p.multiplier + n0, p.shift + n0, p.output_zero_point, p.act_min,
                      p.act_max, out + n0);
@@ -54,6 +71,7 @@ void fully_connected_8x8(const FullyConnectedParams& p, const int8_t* in, int8_t
 const KernelSet kKernelsAvx512Vnni = {
     "avx512vnni",
     avx512::fully_connected_16x8,
+    avx512::fully_connected_16x16,
     avx512::fully_connected_8x8,
     avx512::conv2d_8x8,
     avx512::lookup_s8,

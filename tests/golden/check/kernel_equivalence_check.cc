@@ -2,11 +2,11 @@
 // reference, byte for byte, without gtest, so tests/golden/bitexact.sh can run it on the ARM
 // cross builds under qemu-user. Covers random and ragged shapes, K from 1 to 8199 (every int32
 // widening boundary of the 16x8 kernels), the value extremes the loader allows (weights +-127,
-// inputs at the dtype limits), accumulators at the edge of their domain (2^47 for 16x8, 2^31 for
-// 8x8) and biases that cancel huge partial sums so a lane overflow shows in the output. Inputs and
-// weights end at an inaccessible page, so a kernel reading past a ragged tail faults (reported).
-// Exit status: 0 when every set equals the reference, 1 naming the first differing case, 2 on
-// bad arguments or a missing --require'd set.
+// 16x16 weights +-32767, inputs at the dtype limits), accumulators at the edge of their domain
+// (2^47 for 16x8, 2^31 for 8x8) and biases that cancel huge partial sums so a lane overflow shows
+// in the output. Inputs and weights end at an inaccessible page, so a kernel reading past a ragged
+// tail faults (reported). Exit status: 0 when every set equals the reference, 1 naming the first
+// differing case, 2 on bad arguments or a missing --require'd set.
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -108,6 +108,22 @@ int8_t pattern_weight(Rng& rng, int pattern, size_t i) {
   }
 }
 
+// The 16x16 weights follow the same patterns at +-32767 (a vpmaddwd pair then reaches 2^31 - 2^16).
+int16_t pattern_weight16(Rng& rng, int pattern, size_t i) {
+  switch (pattern) {
+    case 1:
+      return -32767;
+    case 2:
+      return 32767;
+    case 3:
+      return rng.chance(50) ? int16_t{32767} : int16_t{-32767};
+    case 4:
+      return i % 2 ? int16_t{32767} : int16_t{-32767};
+    default:
+      return static_cast<int16_t>(rng.uniform(-32767, 32767));
+  }
+}
+
 template <typename T>
 T pattern_input(Rng& rng, int pattern, size_t i) {
   const int64_t lo = sizeof(T) == 2 ? -32768 : -128, hi = sizeof(T) == 2 ? 32767 : 127;
@@ -195,9 +211,12 @@ struct Checker {
     return false;
   }
 
-  void fully_connected(uint32_t k, uint32_t n, bool is16, int pattern) {
-    Guarded<int8_t> w(size_t{n} * k);
+  // is16: int16 activations; w16 (with is16): int16 weights, the 16x16 kernel.
+  void fully_connected(uint32_t k, uint32_t n, bool is16, int pattern, bool w16 = false) {
+    Guarded<int8_t> w(w16 ? 0 : size_t{n} * k);
+    Guarded<int16_t> w2(w16 ? size_t{n} * k : 0);
     for (size_t i = 0; i < w.size(); ++i) w[i] = pattern_weight(rng, pattern, i % k);
+    for (size_t i = 0; i < w2.size(); ++i) w2[i] = pattern_weight16(rng, pattern, i % k);
     Guarded<int16_t> x16(is16 ? k : 0);
     Guarded<int8_t> x8(is16 ? 0 : k);
     for (uint32_t i = 0; i < k; ++i) {
@@ -212,7 +231,7 @@ struct Checker {
     for (uint32_t r = 0; r < n; ++r) {
       int64_t sum = 0, abs_w = 0;
       for (uint32_t i = 0; i < k; ++i) {
-        const int64_t wi = w[size_t{r} * k + i];
+        const int64_t wi = w16 ? int64_t{w2[size_t{r} * k + i]} : int64_t{w[size_t{r} * k + i]};
         sum += wi * (is16 ? int64_t{x16[i]} : int64_t{x8[i]});
         abs_w += wi < 0 ? -wi : wi;
       }
@@ -226,7 +245,8 @@ struct Checker {
     FullyConnectedParams p{};
     p.input_elements = k;
     p.output_elements = n;
-    p.weights = w.data();
+    p.weights = w16 ? nullptr : w.data();
+    p.weights16 = w16 ? w2.data() : nullptr;
     p.bias = is16 ? static_cast<const void*>(bias64.data()) : bias32.data();
     p.multiplier = mult.data();
     p.shift = shift.data();
@@ -235,9 +255,20 @@ struct Checker {
     p.act_min = static_cast<int32_t>(rng.chance(70) ? lo : rng.uniform(lo, 0));
     p.act_max = static_cast<int32_t>(rng.chance(70) ? hi : rng.uniform(p.act_min, hi));
     std::snprintf(g_case, sizeof g_case, "fully_connected_%s K=%u N=%u pattern=%d",
-                  is16 ? "16x8" : "8x8", k, n, pattern);
+                  w16    ? "16x16"
+                  : is16 ? "16x8"
+                         : "8x8",
+                  k, n, pattern);
     constexpr size_t kCanary = 16;
-    if (is16) {
+    if (w16) {
+      std::vector<int16_t> want(n + kCanary, 0x5A5A);
+      ref::fully_connected_16x16(p, x16.data(), want.data());
+      for (const KernelSet* s : sets) {
+        std::vector<int16_t> got(n + kCanary, 0x5A5A);
+        s->fully_connected_16x16(p, x16.data(), got.data());
+        if (!same(s->name, want, got, n)) return;
+      }
+    } else if (is16) {
       std::vector<int16_t> want(n + kCanary, 0x5A5A);
       ref::fully_connected_16x8(p, x16.data(), want.data());
       for (const KernelSet* s : sets) {
@@ -440,24 +471,26 @@ int main(int argc, char** argv) {
     ks.push_back(k);
   }
   const uint32_t ns[] = {1, 2, 3, 4, 5, 7, 8, 9, 13};
-  for (int is16 = 1; is16 >= 0 && !c.failed; --is16) {
+  // variant 2: 16x16, 1: 16x8, 0: 8x8
+  for (int variant = 2; variant >= 0 && !c.failed; --variant) {
+    const bool is16 = variant >= 1, w16 = variant == 2;
     for (uint32_t k : ks) {
       for (int pattern = 0; pattern < kPatterns && !c.failed; ++pattern) {
         // deep layers: fewer rows, still covering the 4-row blocks and the 1-row tail
         const uint32_t n = ns[c.rng.uniform(0, k > 1100 ? 5 : 8)];
-        c.fully_connected(k, n, is16 == 1, pattern);
+        c.fully_connected(k, n, is16, pattern, w16);
       }
     }
     // random shapes and patterns, every tenth one deep
     for (int trial = 0; trial < 300 && !c.failed; ++trial) {
       const uint32_t k = static_cast<uint32_t>(c.rng.uniform(1, trial % 10 ? 300 : 5000));
       const uint32_t n = static_cast<uint32_t>(c.rng.uniform(1, trial % 10 ? 40 : 6));
-      c.fully_connected(k, n, is16 == 1, static_cast<int>(c.rng.uniform(0, kPatterns - 1)));
+      c.fully_connected(k, n, is16, static_cast<int>(c.rng.uniform(0, kPatterns - 1)), w16);
     }
     // the policy MLP's layers (100 -> 1024, 1024 -> 1024 -> 20)
-    if (!c.failed) c.fully_connected(100, 1024, is16 == 1, 0);
-    if (!c.failed) c.fully_connected(1024, 1024, is16 == 1, 3);
-    if (!c.failed) c.fully_connected(1024, 20, is16 == 1, 0);
+    if (!c.failed) c.fully_connected(100, 1024, is16, 0, w16);
+    if (!c.failed) c.fully_connected(1024, 1024, is16, 3, w16);
+    if (!c.failed) c.fully_connected(1024, 20, is16, 0, w16);
   }
   // Conv2d: the CNN scorer's layers, then random geometry: ragged channel counts, strides,
   // padding wider than the kernel (windows entirely in the padding), 1-pixel images.
