@@ -17,6 +17,8 @@ namespace {
 
 using namespace format;
 
+constexpr float kFirstLayerPeak = 8.0f;  // PromotesExactlyTheLayerThatNeeds16x16
+
 struct Loaded {
   explicit Loaded(const std::vector<uint8_t>& b) : words(b.size() / 8 + 1) {
     std::memcpy(words.data(), b.data(), b.size());
@@ -47,9 +49,12 @@ Exported synth_and_export(const SynthSpec& spec, const ExportOptions& options = 
   return e;
 }
 
-// The checkpoint rebuilt with its graphs, tensors and metadata, plus what add() writes.
+// The checkpoint rebuilt with its graphs, tensors and metadata, plus what add() writes; edit(),
+// when given, may change the f32 data of each tensor (by name) on the way.
+using TensorEdit = std::function<void(const std::string& name, std::vector<float>& data)>;
 std::vector<uint8_t> with_metadata(const std::vector<uint8_t>& checkpoint,
-                                   const std::function<void(ModelWriter&)>& add) {
+                                   const std::function<void(ModelWriter&)>& add,
+                                   const TensorEdit& edit = nullptr) {
   Loaded ck(checkpoint);
   EXPECT_EQ(ck.status, Status::kOk);
   ModelWriter w;
@@ -61,8 +66,15 @@ std::vector<uint8_t> with_metadata(const std::vector<uint8_t>& checkpoint,
   std::vector<uint32_t> handle(ck.model.tensor_count);
   for (uint32_t t = 0; t < ck.model.tensor_count; ++t) {
     const TensorView tv = model_tensor(ck.model, t);
+    std::vector<float> data;
+    if (edit && tv.dtype == static_cast<uint32_t>(DType::kF32)) {
+      data.assign(static_cast<const float*>(tv.data),
+                  static_cast<const float*>(tv.data) + tv.elements);
+      edit(tv.name, data);
+    }
     handle[t] = w.add_tensor(tv.name, static_cast<DType>(tv.dtype),
-                             std::vector<uint32_t>(tv.dims, tv.dims + tv.rank), tv.data);
+                             std::vector<uint32_t>(tv.dims, tv.dims + tv.rank),
+                             data.empty() ? tv.data : data.data());
   }
   for (uint32_t gi = 0; gi < ck.model.graph_count; ++gi) {
     const GraphView g = model_graph(ck.model, gi);
@@ -558,6 +570,92 @@ TEST(Export, HeldOutRowsSpanTheRecording) {
     for (const auto& row : rows) most = std::max(most, std::fabs(row[0][k]));
     EXPECT_GE(scale[k] * 32767, most) << "input element " << k;
   }
+}
+
+}  // namespace
+}  // namespace dodont::exporter
+
+namespace dodont::exporter {
+namespace {
+
+// A policy whose first layer has, in every row, one weight far larger than the rest (as after a
+// normaliser folded into a layer): int8 per-row scales leave the small weights a level or two, so
+// 16x8 misses a 1 % budget; int16 weights give them ~250 times more. Exactly that layer must be
+// promoted, and the export must then meet the budget, measured independently of the report.
+TEST(Export, PromotesExactlyTheLayerThatNeeds16x16) {
+  SynthSpec spec;
+  spec.arch = "mlp:30-64-64-5";
+  spec.skill_dim = 3;
+  spec.calib_rows = 400;
+  spec.seed = 4;
+  Exported base;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &base.checkpoint, &base.calib, &error)) << error;
+  Exported e;
+  e.calib = base.calib;
+  e.checkpoint = with_metadata(
+      base.checkpoint, [](ModelWriter&) {},
+      [](const std::string& name, std::vector<float>& w) {
+        if (name != "policy/fc0.weight") return;
+        for (size_t r = 0; r < w.size() / 30; ++r) w[r * 30 + r % 27] *= kFirstLayerPeak;
+      });
+  ExportOptions options;
+  options.max_action_error = 0.01;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &e.model, &e.report, &error))
+      << error;
+  ASSERT_EQ(e.report.graphs.size(), 1u);
+  const GraphReport& g = e.report.graphs[0];
+  EXPECT_GT(g.action_error_all_16x8, 0.01) << e.report.to_table();
+  ASSERT_EQ(g.precision.size(), 3u);
+  EXPECT_EQ(g.precision[0].layer, "policy/fc0");
+  EXPECT_EQ(g.precision[0].precision, "16x16") << e.report.to_table();
+  EXPECT_EQ(g.precision[0].reason, "promoted");
+  EXPECT_NEAR(g.precision[0].error_before, g.action_error_all_16x8, 1e-12);
+  EXPECT_LE(g.precision[0].error_after, 0.01);
+  EXPECT_EQ(g.precision[1].precision, "16x8") << e.report.to_table();
+  EXPECT_EQ(g.precision[2].precision, "16x8") << e.report.to_table();
+  EXPECT_TRUE(g.pass);
+  EXPECT_EQ(g.mode, "16x8+16x16");
+  // the file: fc0's weights are s16, the others s8, and it says 1.1
+  Loaded dep(e.model);
+  ASSERT_EQ(dep.status, Status::kOk);
+  EXPECT_EQ(dep.model.version_minor, 1);
+  EXPECT_EQ(model_tensor(dep.model, model_find_tensor(dep.model, "policy/fc0.weight")).dtype,
+            static_cast<uint32_t>(DType::kS16));
+  EXPECT_EQ(model_tensor(dep.model, model_find_tensor(dep.model, "policy/fc1.weight")).dtype,
+            static_cast<uint32_t>(DType::kS8));
+  // independently of the report: within 1 % of the action range [-1, 1] on the calibration rows
+  // (the budget is checked on the held-out ones; allow the others a little more)
+  EXPECT_LE(max_output_error(e, "policy"), 0.015 * 2.0);
+  EXPECT_NE(e.report.to_table().find("policy/fc0               16x16"), std::string::npos)
+      << e.report.to_table();
+  EXPECT_NE(e.report.to_json().find("\"action_error_before\""), std::string::npos);
+
+  // forcing: the user's precision stands, and the search works around it
+  options.precision["policy/fc0"] = "16x8";
+  Report forced;
+  std::vector<uint8_t> model;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &model, &forced, &error));
+  EXPECT_EQ(forced.graphs[0].precision[0].precision, "16x8");
+  EXPECT_EQ(forced.graphs[0].precision[0].reason, "forced");
+  options.precision = {{"policy/fc9", "16x16"}};
+  EXPECT_FALSE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &model, &forced, &error));
+  EXPECT_NE(error.find("policy/fc9"), std::string::npos) << error;
+}
+
+// Without a need, nothing is promoted and the file stays 1.0.
+TEST(Export, AllLayersStay16x8WithinTheBudget) {
+  SynthSpec spec = policy_27_3_5();
+  const Exported e = synth_and_export(spec);
+  const GraphReport& g = e.report.graphs[0];
+  ASSERT_TRUE(g.pass);
+  for (const LayerPrecision& p : g.precision) {
+    EXPECT_EQ(p.precision, "16x8") << p.layer;
+    EXPECT_EQ(p.reason, "not needed") << p.layer;
+  }
+  EXPECT_EQ(g.mode, "16x8");
+  Loaded dep(e.model);
+  EXPECT_EQ(dep.model.version_minor, 0);
 }
 
 }  // namespace

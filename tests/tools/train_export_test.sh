@@ -26,5 +26,11 @@ echo '{"right": [1, 0]}' >short.json
 check "named skills of the wrong dimension: one clear error" "! '$bin/dodont-export' quantize run/checkpoint.dodont --calib run/calibration.dodont --skills short.json -o bad.ddnt 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'runner.skills has 2 values' err.txt && [ ! -e bad.ddnt ]"
 check "a checkpoint given twice: one clear error" "! '$bin/dodont-export' quantize run/checkpoint.dodont run/checkpoint.dodont --calib run/calibration.dodont -o bad.ddnt 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'is also in' err.txt"
 check "the same graph calibrated twice: one clear error" "! '$bin/dodont-export' quantize run/checkpoint.dodont --calib run/calibration.dodont --calib run/calibration.dodont -o bad.ddnt 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'calibrated by an earlier' err.txt"
-echo "$((11 - fails)) passed, $fails failed"
+"$bin/dodont-train" calibrate run/checkpoint.dodont --from run/calibration.dodont --rollouts 8 --rows 300 -o calib2.dodont >calibrate.txt 2>&1
+check "calibrate appends rollout rows to the run's" "grep -q 'calib2.dodont: 4300 rows (4000 from run/calibration.dodont, 300 from 8 rollouts, seed 3)' calibrate.txt"
+"$bin/dodont-export" quantize run/checkpoint.dodont --calib calib2.dodont -o rollouts.ddnt --report rollouts.json >export2.txt 2>&1
+check "dodont-export reads the rollout calibration (860 held-out rows of 4300)" "grep -q \"graph 'policy' (16x8[+16x]*, 860 held-out rows)\" export2.txt && grep -q 'wrote rollouts.ddnt' export2.txt"
+check "the report names each policy layer's precision" "python3 -c 'import json,sys; g=json.load(open(\"rollouts.json\"))[\"graphs\"][0]; sys.exit(not (g[\"graph\"] == \"policy\" and len(g[\"precision\"]) >= 2 and all(p[\"precision\"] in (\"16x8\", \"16x16\") for p in g[\"precision\"])))'"
+check "calibrate on a file that is no skills checkpoint: one clear error, nothing written" "! '$bin/dodont-train' calibrate safety.ckpt -o bad.dodont 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'not a skills checkpoint' err.txt && [ ! -e bad.dodont ]"
+echo "$((15 - fails)) passed, $fails failed"
 [ $fails -eq 0 ]

@@ -74,6 +74,11 @@ int main(int argc, char** argv) {
                    "safety score below which the host's monitor falls back (default: the "
                    "checkpoint's, else 0.5)")
       ->check(CLI::Range(0.0, 1.0));
+  std::vector<std::string> precision;
+  quantize->add_option("--precision", precision,
+                       "LAYER=16x8|16x16: fix a fully connected layer's weights (e.g. "
+                       "policy/fc0=16x16); policy and controller layers not given are chosen to "
+                       "meet --max-action-error with the fewest extra weight bytes");
   quantize->add_flag("--force", force, "write the model even when the accuracy check fails");
 
   SynthSpec spec;
@@ -110,6 +115,15 @@ int main(int argc, char** argv) {
     std::printf("wrote %s (%zu bytes)%s\n", out.c_str(), bytes.size(),
                 calib_out.empty() ? "" : (" and " + calib_out).c_str());
     return 0;
+  }
+  for (const std::string& p : precision) {
+    const size_t eq = p.find('=');
+    const std::string layer = p.substr(0, eq),
+                      value = eq == std::string::npos ? "" : p.substr(eq + 1);
+    if (eq == std::string::npos || layer.empty() || (value != "16x8" && value != "16x16")) {
+      return fail("--precision " + p + ": expected LAYER=16x8 or LAYER=16x16");
+    }
+    options.precision[layer] = value;
   }
   std::vector<Checkpoint> inputs;
   for (const std::string& path : checkpoints) {

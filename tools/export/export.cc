@@ -10,6 +10,7 @@
 #include <iomanip>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "export/runner_metadata.h"
@@ -78,6 +79,166 @@ std::string hex32(uint32_t v) {
   std::snprintf(b, sizeof b, "%08x", v);
   return b;
 }
+
+// The op that writes graph output 0.
+uint32_t output_producer(const FloatGraph& fg) {
+  const Model& m = fg.model();
+  const GraphView& g = fg.graph();
+  for (uint32_t k = 0; k < g.op_count; ++k) {
+    if (model_op(m, g.first_op + k).output == g.outputs[0]) return model_op(m, g.first_op + k).op;
+  }
+  return 0;
+}
+
+// The action range of a policy/controller: a tanh output spans [-1, 1]; otherwise the float
+// outputs' observed span [lo, hi].
+double action_range(const FloatGraph& fg, double lo, double hi) {
+  return output_producer(fg) == static_cast<uint32_t>(OpType::kTanh) ? 2.0
+                                                                     : std::max(hi - lo, 1e-12);
+}
+
+// Chooses the 16x16 layers of one policy/controller graph (export.h) and records why.
+class PrecisionSearch {
+ public:
+  PrecisionSearch(FloatGraph& fg, const InputRows& cal, const InputRows& held,
+                  const ExportOptions& options)
+      : fg_(fg), cal_(cal), held_(held), options_(options) {
+    double lo = 1e300, hi = -1e300;
+    for (const auto& row : held_) {
+      fg_.run(row);
+      float_out_.push_back(fg_.value(fg_.graph().outputs[0] - fg_.graph().first_value));
+      for (double y : float_out_.back()) lo = std::min(lo, y), hi = std::max(hi, y);
+    }
+    range_ = action_range(fg_, lo, hi);
+  }
+
+  // Fills `chosen` with the graph's 16x16 layers and `report` with one entry per layer.
+  bool run(std::set<std::string>* chosen, std::vector<LayerPrecision>* report, double* all_16x8,
+           std::string* error) {
+    const std::vector<std::string> layers = fc_layer_names(fg_);
+    std::map<std::string, uint64_t> weights;
+    for (uint32_t k = 0, l = 0; k < fg_.graph().op_count; ++k) {
+      const OpView o = model_op(fg_.model(), fg_.graph().first_op + k);
+      if (o.op == static_cast<uint32_t>(OpType::kFullyConnected)) {
+        weights[layers[l++]] = model_tensor(fg_.model(), o.tensors[kSlotWeights]).elements;
+      }
+    }
+    std::set<std::string> wide, fixed;
+    for (const std::string& l : layers) {
+      const auto it = options_.precision.find(l);
+      if (it == options_.precision.end()) continue;
+      fixed.insert(l);
+      if (it->second == "16x16") wide.insert(l);
+    }
+    std::map<std::string, LayerPrecision> entry;
+    for (const std::string& l : layers) {
+      entry[l] = {l,          wide.count(l) ? "16x16" : "16x8",
+                  weights[l], fixed.count(l) ? "forced" : "not needed",
+                  0,          0};
+    }
+    double err;
+    if (!error_of({}, all_16x8, error) || !error_of(wide, &err, error)) return false;
+    const double budget = options_.max_action_error;
+    std::vector<std::string> promoted;
+    while (err > budget) {
+      // the candidate that lowers the error most per added weight byte (one byte per weight);
+      // the search ends when no promotion lowers it (the error then lies elsewhere: activation
+      // ranges, tables) or every free layer is 16x16
+      std::string best;
+      double best_err = 0, best_gain = 0;
+      for (const std::string& l : layers) {
+        if (wide.count(l) || fixed.count(l)) continue;
+        std::set<std::string> trial = wide;
+        trial.insert(l);
+        double e;
+        if (!error_of(trial, &e, error)) return false;
+        const double gain = (err - e) / static_cast<double>(weights[l]);
+        if (gain > best_gain) {
+          best = l;
+          best_err = e;
+          best_gain = gain;
+        }
+      }
+      if (best.empty()) break;
+      entry[best] = {best, "16x16", weights[best], "promoted", err, best_err};
+      wide.insert(best);
+      promoted.push_back(best);
+      err = best_err;
+    }
+    if (err > budget) {  // over budget with every helpful promotion made
+      for (const std::string& l : layers) {
+        if (!wide.count(l) && !fixed.count(l)) entry[l].reason = "does not lower the error";
+      }
+    }
+    // a promotion that later ones made unnecessary goes back to 16x8 (latest first)
+    for (auto it = promoted.rbegin(); err <= budget && it != promoted.rend(); ++it) {
+      std::set<std::string> trial = wide;
+      trial.erase(*it);
+      double e;
+      if (!error_of(trial, &e, error)) return false;
+      if (e <= budget) {
+        wide = trial;
+        entry[*it] = {*it, "16x8", weights[*it], "not needed", 0, 0};
+        err = e;
+      }
+    }
+    *chosen = wide;
+    report->clear();
+    for (const std::string& l : layers) report->push_back(entry[l]);
+    return true;
+  }
+
+ private:
+  // Held-out max action error, as a fraction of the range, with `wide` at 16x16; the graph is
+  // quantised on its own into a scratch file.
+  bool error_of(const std::set<std::string>& wide, double* out, std::string* error) {
+    QuantizeOptions qo = options_.quantize;
+    qo.weights16 = wide;
+    qo.selftest_vectors = 0;
+    ModelWriter w;
+    QuantizedGraph q;
+    std::vector<uint8_t> bytes;
+    AlignedModel dep;
+    if (!quantize_graph(fg_, cal_, {}, qo, w, &q, error) || !w.finish(&bytes, error) ||
+        !dep.load(bytes, error, "trial model")) {
+      return false;
+    }
+    std::vector<uint64_t> arena_words(dep.model.arena_bytes / 8 + 16);
+    uint8_t* arena = reinterpret_cast<uint8_t*>(
+        (reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
+    State s;
+    Error err;
+    if (state_init(dep.model, arena, dep.model.arena_bytes, KernelChoice::kAuto, &s, &err) !=
+        Status::kOk) {
+      *error = err.message;
+      return false;
+    }
+    const GraphView& g = fg_.graph();
+    const ValueQuant& oq = q.quant[g.outputs[0] - g.first_value];
+    double worst = 0;
+    for (size_t r = 0; r < held_.size(); ++r) {
+      for (uint32_t i = 0; i < g.input_count; ++i) {
+        const std::vector<uint8_t> b = quantize_inputs(q, fg_, i, held_[r][i]);
+        std::memcpy(graph_input(dep.model, s, 0, i), b.data(), b.size());
+      }
+      graph_run(dep.model, s, 0);
+      const int16_t* y = static_cast<const int16_t*>(graph_output(dep.model, s, 0, 0));
+      for (size_t e = 0; e < float_out_[r].size(); ++e) {
+        const double real = (y[e] - oq.zero_point[e]) * oq.scale[e];
+        worst = std::max(worst, std::fabs(real - float_out_[r][e]));
+      }
+    }
+    *out = worst / range_;
+    return true;
+  }
+
+  FloatGraph& fg_;
+  const InputRows& cal_;
+  const InputRows& held_;
+  const ExportOptions& options_;
+  std::vector<std::vector<double>> float_out_;
+  double range_ = 1;
+};
 
 }  // namespace
 
@@ -170,9 +331,26 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     w.set_f32("runner.safety_threshold", static_cast<float>(threshold));
   }
 
+  // every --precision layer must exist
+  for (const auto& [layer, precision] : options.precision) {
+    bool found = false;
+    for (const auto& [c, g] : graphs) {
+      FloatGraph fg;
+      if (!fg.init(ckpts[c].model, g, error)) return false;
+      const std::vector<std::string> names = fc_layer_names(fg);
+      found = found || std::find(names.begin(), names.end(), layer) != names.end();
+    }
+    if (!found || (precision != "16x8" && precision != "16x16")) {
+      *error = "--precision " + layer + "=" + precision +
+               ": not a fully connected layer of a 16x8 graph, or not 16x8 / 16x16";
+      return false;
+    }
+  }
   std::vector<FloatGraph> fgs(graphs.size());
   std::vector<QuantizedGraph> qs(graphs.size());
   std::vector<InputRows> held(graphs.size());
+  std::vector<std::vector<LayerPrecision>> precision(graphs.size());
+  std::vector<double> all_16x8(graphs.size(), -1);
   for (size_t i = 0; i < graphs.size(); ++i) {
     if (!fgs[i].init(ckpts[graphs[i].first].model, graphs[i].second, error)) return false;
     const std::string name = fgs[i].graph().name;
@@ -191,7 +369,23 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     for (size_t r = 0; r < rows.size(); ++r) (r % k == k - 1 ? held[i] : cal).push_back(rows[r]);
     if (held[i].empty()) held[i].push_back(rows.back());  // fewer than k rows: check on the last
     if (cal.empty()) cal = rows;
-    if (!quantize_graph(fgs[i], cal, held[i], options.quantize, w, &qs[i], error)) return false;
+    QuantizeOptions qo = options.quantize;
+    for (const auto& [layer, p] : options.precision) {
+      if (p == "16x16") qo.weights16.insert(layer);
+    }
+    if ((name == "policy" || name == "controller") && !fc_layer_names(fgs[i]).empty()) {
+      PrecisionSearch search(fgs[i], cal, held[i], options);
+      if (!search.run(&qo.weights16, &precision[i], &all_16x8[i], error)) return false;
+    }
+    if (!quantize_graph(fgs[i], cal, held[i], qo, w, &qs[i], error)) return false;
+    if (precision[i].empty()) {  // other graphs: their layers as quantised (forced or 16x8)
+      for (uint32_t v = 0; v < qs[i].precision.size(); ++v) {
+        if (qs[i].precision[v].empty() || qs[i].precision[v] == "8x8") continue;
+        const bool forced = options.precision.count(qs[i].weighted_layer[v]) != 0;
+        precision[i].push_back({qs[i].weighted_layer[v], qs[i].precision[v], qs[i].weight_count[v],
+                                forced ? "forced" : "no action check", 0, 0});
+      }
+    }
     set_io_metadata(w, qs[i], fgs[i]);
   }
   if (!w.finish(model_bytes, error)) return false;
@@ -225,6 +419,11 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     GraphReport gr;
     gr.graph = q.name;
     gr.mode = q.is16 ? "16x8" : "8x8";
+    gr.precision = precision[i];
+    gr.action_error_all_16x8 = all_16x8[i];
+    for (const LayerPrecision& p : gr.precision) {
+      if (p.precision == "16x16") gr.mode = "16x8+16x16";
+    }
     gr.held_out_rows = static_cast<uint32_t>(held[i].size());
     std::vector<LayerAccuracy> acc(fgv.value_count);
     std::vector<double> sum_err(fgv.value_count, 0), count(fgv.value_count, 0);
@@ -282,18 +481,7 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
               });
     if (is_action) {
       gr.check = "action";
-      // a tanh output spans [-1, 1]; otherwise the float outputs' observed span
-      const uint32_t producer_op = [&] {
-        const Model& fm = fg.model();
-        for (uint32_t k = 0; k < fgv.op_count; ++k) {
-          if (model_op(fm, fgv.first_op + k).output == fgv.outputs[0])
-            return model_op(fm, fgv.first_op + k).op;
-        }
-        return 0u;
-      }();
-      gr.action_range = producer_op == static_cast<uint32_t>(OpType::kTanh)
-                            ? 2.0
-                            : std::max(out_hi - out_lo, 1e-12);
+      gr.action_range = action_range(fg, out_lo, out_hi);
       gr.pass = gr.action_max_error <= options.max_action_error * gr.action_range;
     } else if (is_decision) {
       gr.check = "decision";
@@ -315,6 +503,20 @@ std::string Report::to_json() const {
     jg["graph"] = g.graph;
     jg["mode"] = g.mode;
     jg["held_out_rows"] = g.held_out_rows;
+    if (!g.precision.empty()) {
+      jg["precision"] = nlohmann::ordered_json::array();
+      for (const LayerPrecision& p : g.precision) {
+        nlohmann::ordered_json jp = {{"layer", p.layer},
+                                     {"precision", p.precision},
+                                     {"weights", p.weights},
+                                     {"reason", p.reason}};
+        if (p.reason == "promoted") {
+          jp["action_error_before"] = p.error_before;
+          jp["action_error_after"] = p.error_after;
+        }
+        jg["precision"].push_back(jp);
+      }
+    }
     jg["layers"] = nlohmann::ordered_json::array();
     for (const LayerAccuracy& l : g.layers) {
       jg["layers"].push_back({{"layer", l.layer},
@@ -326,6 +528,9 @@ std::string Report::to_json() const {
       jg["action"] = {{"range", g.action_range},
                       {"max_abs_error", g.action_max_error},
                       {"max_error_fraction", g.action_max_error / g.action_range}};
+      if (g.action_error_all_16x8 >= 0) {
+        jg["action"]["max_error_fraction_all_16x8"] = g.action_error_all_16x8;
+      }
     } else if (g.check == "decision") {
       jg["decision"] = {{"threshold", g.threshold}, {"agreement", g.agreement}};
     }
@@ -347,6 +552,18 @@ std::string Report::to_table() const {
       o << "  " << std::left << std::setw(24) << l.layer << std::right << std::setw(12)
         << l.max_abs_error << std::setw(12) << l.mean_abs_error << std::setw(12) << l.float_abs_max
         << "\n";
+    }
+    for (const LayerPrecision& p : g.precision) {
+      o << "  " << std::left << std::setw(24) << p.layer << std::right << " " << p.precision << " ("
+        << p.weights << " weights): " << p.reason;
+      if (p.reason == "promoted") {
+        o << ", action error " << 100.0 * p.error_before << " % -> " << 100.0 * p.error_after
+          << " %";
+      }
+      o << "\n";
+    }
+    if (g.check == "action" && g.action_error_all_16x8 >= 0) {
+      o << "  action error with every layer 16x8: " << 100.0 * g.action_error_all_16x8 << " %\n";
     }
     if (g.check == "action") {
       o << "  action error: max " << g.action_max_error << " of range " << g.action_range << " = "

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,9 @@ struct ExportOptions {
   double safety_threshold = -1;    // >= 0: runner.safety_threshold (and the report's), else taken
                                    // from the checkpoints (default 0.5)
   NamedSkills skills;              // non-empty: runner.skill_names / runner.skills
+  // Fully connected layers whose precision the user fixes ("policy/fc0" -> "16x8" or "16x16");
+  // the exporter chooses the others of policy/controller graphs (see export_model).
+  std::map<std::string, std::string> precision;
 };
 
 // One input checkpoint; name (its file name) prefixes messages about it.
@@ -36,8 +40,20 @@ struct LayerAccuracy {
   double max_abs_error = 0, mean_abs_error = 0, float_abs_max = 0;
 };
 
+// The precision chosen for one fully connected layer of a 16x8 graph, and why.
+struct LayerPrecision {
+  std::string layer, precision;  // "policy/fc0", "16x8" or "16x16"
+  uint64_t weights = 0;
+  std::string reason;  // "promoted", "forced", "not needed", "does not lower the error" (over
+                       // budget all the same), "no action check" (not a policy or controller)
+  // promoted: the held-out max action error (fraction of the range) before and after
+  double error_before = 0, error_after = 0;
+};
+
 struct GraphReport {
   std::string graph, mode;
+  std::vector<LayerPrecision> precision;
+  double action_error_all_16x8 = -1;  // fraction of the range with every layer 16x8 (-1: not run)
   uint32_t held_out_rows = 0;
   std::vector<LayerAccuracy> layers;
   std::string check;  // "action" (policy, controller), "decision" (safety, instruction) or ""
@@ -58,6 +74,10 @@ struct Report {
 // agree; dodont.train.* is cut to provenance) and checking the runner.* keys against the graphs.
 // Returns false with one line when an input is bad; a model that fails the accuracy thresholds
 // is still returned (report.pass says so).
+// Precision: a policy/controller graph (16x8) starts with every fully connected layer at 16x8;
+// while its held-out max action error exceeds max_action_error, the layer whose 16x16 promotion
+// lowers that error most per added weight byte is promoted; promotions that turn out unneeded
+// once later ones are in are dropped again. options.precision fixes layers beforehand.
 bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationSet& calib,
                   const ExportOptions& options, std::vector<uint8_t>* model, Report* report,
                   std::string* error);

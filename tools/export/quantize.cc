@@ -88,6 +88,20 @@ bool add_requant_tensors(ModelWriter& w, const std::string& prefix, const std::v
 
 }  // namespace
 
+std::vector<std::string> fc_layer_names(const FloatGraph& fg) {
+  const Model& m = fg.model();
+  const GraphView& g = fg.graph();
+  std::vector<std::string> names;
+  for (uint32_t k = 0; k < g.op_count; ++k) {
+    const OpView o = model_op(m, g.first_op + k);
+    if (o.op == static_cast<uint32_t>(OpType::kConv2d)) return {};
+    if (o.op == static_cast<uint32_t>(OpType::kFullyConnected)) {
+      names.push_back(prefix_of(m, g, o, k));
+    }
+  }
+  return names;
+}
+
 std::vector<uint8_t> quantize_inputs(const QuantizedGraph& q, const FloatGraph& fg, uint32_t i,
                                      const std::vector<double>& x) {
   const uint32_t v = fg.graph().inputs[i] - fg.graph().first_value;
@@ -268,6 +282,9 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   q.layer_name.assign(nv, "input");
   q.compare_to.resize(nv);
   for (uint32_t v = 0; v < nv; ++v) q.compare_to[v] = v;
+  q.weighted_layer.assign(nv, "");
+  q.precision.assign(nv, "");
+  q.weight_count.assign(nv, 0);
   for (uint32_t v = 0; v < nv; ++v) {
     const ValueView val = model_value(m, g.first_value + v);
     q.int_value[v] = w.add_value(q.int_graph, act, {val.dims[0], val.dims[1], val.dims[2]},
@@ -320,7 +337,13 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
           return false;
         }
         const double s_out = out_q.scale[0];
-        std::vector<int8_t> wq(wt.elements);
+        const bool w16 = q.is16 && !conv && options.weights16.count(prefix) != 0;
+        const double w_levels = w16 ? kS16Max : 127.0;
+        q.weighted_layer[v] = prefix;
+        q.precision[v] = w16 ? "16x16" : q.is16 ? "16x8" : "8x8";
+        q.weight_count[v] = wt.elements;
+        std::vector<int8_t> wq(w16 ? 0 : wt.elements);
+        std::vector<int16_t> wq16(w16 ? wt.elements : 0);
         std::vector<double> M(n);
         std::vector<int64_t> bias64(n);
         std::vector<int32_t> bias32(n);
@@ -331,19 +354,31 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
             const double e = in_q.scale[conv ? 0 : t];
             wmax = std::max(wmax, std::fabs(W[r * taps + t] * e));
           }
-          double s_w = wmax > 0 ? wmax / 127.0 : s_out;
+          double s_w = wmax > 0 ? wmax / w_levels : s_out;
           s_w = std::clamp(s_w, s_out * std::ldexp(1.0, -31), s_out * 1.999);  // M in domain
           M[r] = s_w / s_out;
           int64_t wsum = 0, wabs = 0;
           for (uint64_t t = 0; t < taps; ++t) {
             const double e = in_q.scale[conv ? 0 : t];
-            const int64_t wv = std::clamp<int64_t>(round_half_away(W[r * taps + t] * e / s_w), -127, 127);
-            wq[r * taps + t] = static_cast<int8_t>(wv);
+            const int64_t limit = w16 ? kWeightMax16x16 : 127;
+            const int64_t wv =
+                std::clamp<int64_t>(round_half_away(W[r * taps + t] * e / s_w), -limit, limit);
+            if (w16) {
+              wq16[r * taps + t] = static_cast<int16_t>(wv);
+            } else {
+              wq[r * taps + t] = static_cast<int8_t>(wv);
+            }
             wsum += wv * (q.is16 ? 0 : in_q.zero_point[conv ? 0 : t]);
             wabs += wv < 0 ? -wv : wv;
           }
           const int64_t bq = round_half_away(b[r] / s_w) - wsum;  // 8x8: input zero point folded
           if (q.is16) {
+            if (std::llabs(bq) + 32768 * wabs >= kAccBound16x8) {
+              *error = prefix + ": channel " + std::to_string(r) +
+                       " needs a bias beyond the 2^47 accumulator bound (bias too large for its "
+                       "scale)";
+              return false;
+            }
             bias64[r] = bq;
           } else {
             if (std::llabs(bq) + 128 * wabs >= (int64_t{1} << 31)) {
@@ -355,7 +390,9 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
           }
         }
         std::vector<uint32_t> wdims(wt.dims, wt.dims + wt.rank);
-        op.tensors[kSlotWeights] = w.add_tensor(prefix + ".weight", DType::kS8, wdims, wq.data());
+        op.tensors[kSlotWeights] =
+            w16 ? w.add_tensor(prefix + ".weight", DType::kS16, wdims, wq16.data())
+                : w.add_tensor(prefix + ".weight", DType::kS8, wdims, wq.data());
         op.tensors[kSlotBias] =
             q.is16 ? w.add_tensor(prefix + ".bias", DType::kS64, {n}, bias64.data())
                    : w.add_tensor(prefix + ".bias", DType::kS32, {n}, bias32.data());

@@ -2,17 +2,23 @@
 // ARCHITECTURE §4): MLPs to 16x8, graphs with convolutions to 8x8.
 //
 //   16x8: int16 symmetric activations, one scale per value. (Per-element input scales folded into
-//         the next layer's weights look free but are not: with per-row weight scales, the columns of
-//         small-scale inputs get few weight levels while their integers use the full range, so the
-//         rounding of those weights dominates the error. 16 bits give small inputs enough levels.)
-//         Concat inputs share one scale: graph inputs take it directly, others are requantized.
-//   8x8:  int8 asymmetric activations, one (scale, zero point) per value; the input zero point is folded
+//         the next layer's weights look free but are not: with per-row weight scales, the columns
+//         of small-scale inputs get few weight levels while their integers use the full range, so
+//         the rounding of those weights dominates the error. 16 bits give small inputs enough
+//         levels.) Concat inputs share one scale: graph inputs take it directly, others are
+//         requantized.
+//   8x8:  int8 asymmetric activations, one (scale, zero point) per value; the input zero point is
+//   folded
 //         into the bias; concat inputs are requantized to the output's quantisation.
+//   16x16: a fully connected layer of a 16x8 graph may take int16 weights instead (symmetric per
+//         output channel, [-32767, 32767]), with the same activations and int64 accumulator:
+//         258 times finer weights for twice the weight bytes (export.h chooses which layers).
 // Weights: int8 symmetric per output channel. Scales come from calibration ranges: |x| max (or a
 // percentile of |x|) for 16x8, [min, max] with 0 included for 8x8.
 #pragma once
 
 #include <cstdint>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -29,6 +35,9 @@ struct QuantizeOptions {
   // calibration rollouts do not clip; 16 bits leave resolution to spare (8x8 uses the range as is)
   double headroom = 1.5;
   uint32_t selftest_vectors = 16;
+  // Fully connected layers of 16x8 graphs that take int16 weights (16x16), by layer name: the
+  // weight tensor's name without ".weight", e.g. "policy/fc0".
+  std::set<std::string> weights16;
 };
 
 // The quantisation of one value: real = (q - zero_point[e]) * scale[e] per element e.
@@ -47,7 +56,15 @@ struct QuantizedGraph {
   std::vector<std::string> layer_name;    // per float value: "op3 fully_connected"
   std::vector<uint32_t> compare_to;       // per float value: the float value its integer twin
                                           // equals (a relu's output when the relu is fused)
+  // Per float value written by a weighted op: its layer name ("policy/fc0"), its precision
+  // ("16x8", "16x16" or "8x8") and its weight count; empty / 0 for other values.
+  std::vector<std::string> weighted_layer, precision;
+  std::vector<uint64_t> weight_count;
 };
+
+// The weighted layers of float graph `fg` that could take 16x16 (fully connected layers of a
+// graph without convolutions), in op order, as the names QuantizeOptions::weights16 takes.
+std::vector<std::string> fc_layer_names(const FloatGraph& fg);
 
 // Quantises float graph `fg` into `w` using `calib` rows to fix the ranges. The first rows
 // (calibration) set the ranges; `selftest_rows` become the file's self-test vectors.

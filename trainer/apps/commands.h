@@ -17,6 +17,8 @@ void register_controller_command(CLI::App& app);
 // (instruction_command.cc).
 void register_instruction_command(CLI::App& app);
 void register_distill_command(CLI::App& app);
+// `calibrate`: calibration rows from rollouts of a skills checkpoint (calibrate_command.cc).
+void register_calibrate_command(CLI::App& app);
 
 // Set by SIGINT / SIGTERM; long jobs checkpoint and return when it becomes non-zero.
 extern volatile int g_stop;

@@ -19,7 +19,7 @@ void on_signal(int) {
 int main(int argc, char** argv) {
   CLI::App app{
       "dodont-train: train DoDont's networks (skills, eval, expert, controller, instruction, "
-      "distill)"};
+      "distill, calibrate)"};
   app.require_subcommand(1);
   dodont::apps::register_skills_command(app);
   dodont::apps::register_eval_command(app);
@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   dodont::apps::register_controller_command(app);
   dodont::apps::register_instruction_command(app);
   dodont::apps::register_distill_command(app);
+  dodont::apps::register_calibrate_command(app);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   try {

@@ -4,6 +4,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_library(dodont_dodont STATIC
   checkpoint_io.cc
   config_values.cc
+  calibration_rollouts.cc
   dodont.cc
   evaluate.cc
   expert.cc

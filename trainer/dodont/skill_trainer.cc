@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dodont/calibration_rollouts.h"
 #include "dodont/checkpoint_io.h"
 #include "dodont/config_values.h"
 #include "dodont/evaluate.h"
@@ -89,7 +90,12 @@ void apply_config_value(const std::string& key, const std::string& value, Skills
     c->eval_every = positive_int(key, value);
   else if (key == "calibration_rows")
     c->calibration_rows = positive_int(key, value);
-  else if (key == "threads") {
+  else if (key == "calibration_rollouts") {
+    const double v = parse_double(key, value);
+    if (v < 0 || v != std::floor(v) || v > 100000)
+      fail("calibration_rollouts: '" + value + "' is not a whole number in [0, 100000]");
+    c->calibration_rollouts = static_cast<int>(v);
+  } else if (key == "threads") {
     c->threads = positive_int(key, value);
     if (c->threads > 2) fail("threads: " + value + " (the NN library runs 1 or 2)");
   } else
@@ -134,7 +140,8 @@ std::string describe(const SkillsConfig& c) {
     << "\ntau = " << m.sac.tau << "\nalpha0 = " << m.sac.alpha0
     << "\ntarget_entropy_per_action_dim = " << m.sac.target_entropy_per_action_dim
     << "\nthreads = " << c.threads << "\ncheckpoint_every = " << c.checkpoint_every
-    << "\neval_every = " << c.eval_every << "\n";
+    << "\neval_every = " << c.eval_every << "\ncalibration_rows = " << c.calibration_rows
+    << "\ncalibration_rollouts = " << c.calibration_rollouts << "\n";
   return s.str();
 }
 
@@ -327,35 +334,35 @@ class Job {
 
   // Rows spread evenly over the buffer: concat(obs, z) for `policy`, obs for `phi`, and
   // concat(s, s') for a state `safety` scorer distilled for this robot (it scores the same
-  // transitions on the host).
+  // transitions on the host); then as many rows from deterministic rollouts of this policy
+  // (calibration_rollouts trajectories, the evaluation's skills first), so the exporter also
+  // calibrates on the states the trained skills reach.
   void write_calibration() {
     const int64_t n = std::min<int64_t>(c_.calibration_rows, buffer_.size());
     if (n == 0) return;
-    std::vector<float> pol, phi, safety;
-    pol.reserve(static_cast<size_t>(n * (obs_dim_ + d_)));
-    phi.reserve(static_cast<size_t>(n * obs_dim_));
-    safety.reserve(static_cast<size_t>(n * 2 * obs_dim_));
+    CalibrationRows rows;
+    rows.obs_dim = obs_dim_;
+    rows.skill_dim = d_;
+    rows.rows = n;
+    rows.policy.reserve(static_cast<size_t>(n * (obs_dim_ + d_)));
+    rows.phi.reserve(static_cast<size_t>(n * obs_dim_));
+    rows.safety.reserve(static_cast<size_t>(n * 2 * obs_dim_));
     for (int64_t r = 0; r < n; ++r) {
       const Index i = static_cast<Index>(r * buffer_.size() / n);
       for (int k = 0; k < obs_dim_; ++k) {
-        pol.push_back(buffer_.obs(k, i));
-        phi.push_back(buffer_.obs(k, i));
+        rows.policy.push_back(buffer_.obs(k, i));
+        rows.phi.push_back(buffer_.obs(k, i));
       }
-      for (int k = 0; k < d_; ++k) pol.push_back(buffer_.skill(k, i));
-      for (int k = 0; k < obs_dim_; ++k) safety.push_back(buffer_.obs(k, i));
-      for (int k = 0; k < obs_dim_; ++k) safety.push_back(buffer_.next_obs(k, i));
+      for (int k = 0; k < d_; ++k) rows.policy.push_back(buffer_.skill(k, i));
+      for (int k = 0; k < obs_dim_; ++k) rows.safety.push_back(buffer_.obs(k, i));
+      for (int k = 0; k < obs_dim_; ++k) rows.safety.push_back(buffer_.next_obs(k, i));
     }
-    ModelWriter w;
-    w.set_string("dodont.kind", "calibration");
-    w.set_string("dodont.producer", "dodont-train skills");
-    const auto rows = static_cast<uint32_t>(n);
-    w.add_tensor("calib/policy/in0", format::DType::kF32,
-                 {rows, static_cast<uint32_t>(obs_dim_ + d_)}, pol.data());
-    w.add_tensor("calib/phi/in0", format::DType::kF32, {rows, static_cast<uint32_t>(obs_dim_)},
-                 phi.data());
-    w.add_tensor("calib/safety/in0", format::DType::kF32,
-                 {rows, static_cast<uint32_t>(2 * obs_dim_)}, safety.data());
-    write_file(o_.out_dir + "/calibration.dodont", w);
+    if (c_.calibration_rollouts > 0) {
+      nn::Sequential policy = deploy_policy();
+      rows.append(rollout_calibration(c_.robot, policy, d_, c_.calibration_rollouts, c_.seed,
+                                      c_.calibration_rows));
+    }
+    write_calibration_file(o_.out_dir + "/calibration.dodont", rows, "dodont-train skills");
   }
 
   int64_t restore() {

@@ -5,7 +5,9 @@
 //   checkpoint.dodont   graphs `policy` (tanh of the mean) and `phi`, plus every network,
 //                       optimiser moment and scalar needed to resume as `train/...` tensors;
 //   replay.dodont       the replay buffer (tensors `train/replay/...`), written with it;
-//   calibration.dodont  `calib/policy/in0` rows concat(obs, z), `calib/phi/in0` rows obs;
+//   calibration.dodont  `calib/policy/in0` rows concat(obs, z), `calib/phi/in0` rows obs,
+//                       `calib/safety/in0` rows concat(s, s'): replay rows, then rows from
+//                       rollouts of the checkpoint's policy (dodont/calibration_rollouts.h);
 //   metrics.jsonl       one JSON object per epoch; every eval_every epochs it also holds
 //                       eval_coverage and eval_best_TASK (best zero-shot return) of 48
 //                       deterministic trajectories (dodont::evaluate_policy).
@@ -27,6 +29,9 @@ struct SkillsConfig {
   int threads = 1;
   int checkpoint_every = 50;    // epochs between checkpoints (and one at the end)
   int calibration_rows = 2000;  // transitions kept for the exporter's calibration file
+  // rollouts of the policy at each checkpoint whose states (calibration_rows of them) follow the
+  // replay rows in the calibration file; 0 = replay rows only
+  int calibration_rollouts = 96;
   int eval_every = 50;          // epochs between the 48-trajectory evaluations in the metrics
   std::string instruction;      // scorer checkpoint ("" = none: p_hat = 1)
   metra::MetraConfig metra;

@@ -2,9 +2,12 @@
 // calibration rows, evaluation coverage counting, METRA's observation normaliser.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 
+#include "dodont/calibration_rollouts.h"
 #include "dodont/checkpoint_io.h"
 #include "dodont/dodont.h"
 #include "dodont/evaluate.h"
@@ -116,14 +119,28 @@ TEST(Dodont, CheckpointResumeRoundTrip) {
   EXPECT_FALSE(fs::exists(root / "resumed" / "replay-2.dodont"));
   EXPECT_EQ(tensor((root / "resumed" / "replay-4.dodont").string(), "train/replay/done").size(),
             800u);
-  // Calibration: concat(obs, z) rows for the policy, obs rows for phi.
+  // Calibration: concat(obs, z) rows for the policy, obs rows for phi: 100 replay rows, then 100
+  // from rollouts of the final policy (the evaluation's skills first).
   LoadedFile cal;
   load_file((root / "resumed" / "calibration.dodont").string(), &cal);
   const TensorView pol = model_tensor(cal.model, model_find_tensor(cal.model, "calib/policy/in0"));
-  EXPECT_EQ(pol.dims[0], 100u);
+  EXPECT_EQ(pol.dims[0], 200u);
   EXPECT_EQ(pol.dims[1], 6u);
   const TensorView phi = model_tensor(cal.model, model_find_tensor(cal.model, "calib/phi/in0"));
   EXPECT_EQ(phi.dims[1], 4u);
+  {
+    LoadedFile ck;
+    load_file(b, &ck);
+    nn::Sequential policy;
+    std::string error;
+    ASSERT_TRUE(nn::read_sequential(ck.model, "policy", &policy, &error)) << error;
+    const CalibrationRows want =
+        rollout_calibration(c.robot, policy, 2, c.calibration_rollouts, c.seed, 100);
+    const std::vector<float> got =
+        tensor((root / "resumed" / "calibration.dodont").string(), "calib/policy/in0");
+    ASSERT_EQ(want.policy.size(), 600u);
+    EXPECT_EQ(std::vector<float>(got.begin() + 600, got.end()), want.policy);
+  }
   // The policy graph evaluates on the env.
   const EvalResult r = evaluate_checkpoint(b, HazardSide::kLeft, 4, 0);
   EXPECT_EQ(r.paths.size(), 4u);
@@ -196,6 +213,54 @@ TEST(Dodont, SkillsCheckpointCarriesTheNormaliserAndRawInputGraphs) {
   EXPECT_EQ(model_find_meta(f.model, "dodont.train.obs_scale"), format::kNone);
   EXPECT_EQ(tensor((root / "off" / "checkpoint.dodont").string(), "phi/fc0.weight"),
             tensor((root / "off" / "checkpoint.dodont").string(), "train/phi/p0"));
+}
+
+// Rollout calibration rows: the first 48 trajectories are the evaluation's (same reset states
+// and skills, so the same paths), rows are spread over every trajectory, and a file written with
+// them reads back the same.
+TEST(CalibrationRollouts, FollowTheEvaluationsSkillsAndSpanEveryTrajectory) {
+  nn::Sequential net;
+  auto& fc = net.emplace<nn::Linear>(6, 2);  // point mass: obs 4, skill 2, actions 2
+  nn::Rng rng(5);
+  for (nn::Index i = 0; i < fc.weight.size(); ++i) fc.weight.data()[i] = rng.uniform(-1, 1);
+  nn::add_activation(net, nn::Act::kTanh);
+  const envs::Robot robot = envs::Robot::kPointMass;
+  const int steps = envs::robot_spec(robot).episode_steps;
+  // every step kept: row t of trajectory i is its t-th observation
+  const CalibrationRows all = rollout_calibration(robot, net, 2, 50, 11, int64_t{1} << 30);
+  ASSERT_EQ(all.rows, int64_t{50} * steps);
+  const EvalResult eval = evaluate_policy(robot, net, 2, HazardSide::kNone, 48, 11);
+  for (int i = 0; i < 48; ++i) {
+    const float* row = all.policy.data() + static_cast<size_t>(i) * steps * 6;
+    EXPECT_EQ(std::vector<float>(row + 4, row + 6), eval.skills[static_cast<size_t>(i)]) << i;
+    // the point mass observes its position first: the path's start
+    EXPECT_NEAR(row[0], eval.paths[static_cast<size_t>(i)][0].x, 1e-5) << i;
+    EXPECT_NEAR(row[1], eval.paths[static_cast<size_t>(i)][0].y, 1e-5) << i;
+  }
+  // trajectories 48 and 49 go on with new random unit skills
+  const float* z48 = all.policy.data() + size_t{48} * steps * 6 + 4;
+  EXPECT_NEAR(std::hypot(z48[0], z48[1]), 1.0, 1e-5);
+  EXPECT_NE(std::vector<float>(z48, z48 + 2), eval.skills[47]);
+  // 120 rows out of 50 trajectories: every trajectory contributes
+  const CalibrationRows some = rollout_calibration(robot, net, 2, 50, 11, 120);
+  ASSERT_EQ(some.rows, 120);
+  std::set<std::vector<float>> skills;
+  for (int64_t r = 0; r < some.rows; ++r) {
+    skills.insert(
+        std::vector<float>(some.policy.begin() + r * 6 + 4, some.policy.begin() + r * 6 + 6));
+  }
+  EXPECT_EQ(skills.size(), 50u);
+  // safety rows are (s, s'): s' of one step is s of the next
+  EXPECT_EQ(std::vector<float>(all.safety.begin() + 4, all.safety.begin() + 8),
+            std::vector<float>(all.phi.begin() + 4, all.phi.begin() + 8));
+  const fs::path path = fs::temp_directory_path() / "dodont_rollout_calibration.dodont";
+  write_calibration_file(path.string(), some, "test");
+  const CalibrationRows back = read_calibration_file(path.string());
+  EXPECT_EQ(back.rows, 120);
+  EXPECT_EQ(back.policy, some.policy);
+  EXPECT_EQ(back.safety, some.safety);
+  EXPECT_THROW(read_calibration_file((fs::temp_directory_path() / "no_such.dodont").string()),
+               std::runtime_error);
 }
 
 TEST(Dodont, VariantWithoutScorerIsRefused) {
