@@ -19,7 +19,8 @@ add_executable(dodont-bench-runtime runtime_bench.cc bench_models.cc xnnpack_pee
 set_source_files_properties(packed_fc_prototype.cc PROPERTIES
   COMPILE_OPTIONS "-mavx2;-mavx512f;-mavx512bw;-mavx512vl;-mavx512vnni")
 target_include_directories(dodont-bench-runtime PRIVATE ${XNNPACK_INCLUDE_DIR}
-                                                        ${PROJECT_SOURCE_DIR}/runtime)
-target_link_libraries(dodont-bench-runtime PRIVATE dodont::model_writer dodont_bench_eigen
+                                                        ${PROJECT_SOURCE_DIR}/runtime
+                                                        ${PROJECT_SOURCE_DIR}/tools)
+target_link_libraries(dodont-bench-runtime PRIVATE dodont::model_writer dodont_export dodont_bench_eigen
                       ${XNNPACK_LIBRARY} ${PTHREADPOOL_LIBRARY})
 dodont_target_options(dodont-bench-runtime)

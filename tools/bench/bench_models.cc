@@ -2,6 +2,7 @@
 // per-channel requantisation scaled so that activations use their range without saturating.
 #include "bench_models.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -17,7 +18,8 @@ namespace {
 using format::DType;
 using format::OpType;
 
-constexpr double kWeightSd = 73.3;  // uniform in [-127, 127]
+constexpr double kWeightSd = 73.3;     // uniform in [-127, 127]
+constexpr double kWeightSd16 = 18918;  // uniform in [-32767, 32767] (16x16)
 
 struct Builder {
   ModelWriter w;
@@ -64,7 +66,8 @@ struct Builder {
 
 }  // namespace
 
-std::vector<uint8_t> build_mlp_16x8(const std::vector<uint32_t>& dims, uint64_t seed) {
+std::vector<uint8_t> build_mlp_16x8(const std::vector<uint32_t>& dims, uint64_t seed,
+                                    const std::vector<uint32_t>& layers16) {
   Builder b{{}, std::mt19937_64(seed)};
   b.g = b.w.add_graph("policy", false);
   const uint32_t input = b.w.add_value(b.g, DType::kS16, {1, 1, dims[0]});
@@ -76,10 +79,18 @@ std::vector<uint8_t> build_mlp_16x8(const std::vector<uint32_t>& dims, uint64_t 
     const std::string name = "policy/fc" + std::to_string(l);
     const uint32_t y = b.w.add_value(b.g, DType::kS16, {1, 1, n});
     OpSpec op{OpType::kFullyConnected, {x}, y};
-    const std::vector<int8_t> wt = b.weights(uint64_t{n} * k);
-    op.tensors[format::kSlotWeights] =
-        b.w.add_tensor(name + ".weight", DType::kS8, {n, k}, wt.data());
-    const double acc_sd = std::sqrt(static_cast<double>(k)) * sd * kWeightSd;
+    const bool w16 = std::find(layers16.begin(), layers16.end(), l) != layers16.end();
+    if (w16) {
+      std::vector<int16_t> wt(uint64_t{n} * k);
+      for (int16_t& v : wt) v = static_cast<int16_t>(b.uniform(-32767, 32767));
+      op.tensors[format::kSlotWeights] =
+          b.w.add_tensor(name + ".weight", DType::kS16, {n, k}, wt.data());
+    } else {
+      const std::vector<int8_t> wt = b.weights(uint64_t{n} * k);
+      op.tensors[format::kSlotWeights] =
+          b.w.add_tensor(name + ".weight", DType::kS8, {n, k}, wt.data());
+    }
+    const double acc_sd = std::sqrt(static_cast<double>(k)) * sd * (w16 ? kWeightSd16 : kWeightSd);
     std::vector<int64_t> bias(n);
     for (int64_t& v : bias)
       v = b.uniform(-static_cast<int64_t>(acc_sd), static_cast<int64_t>(acc_sd));

@@ -9,8 +9,10 @@
 
 namespace dodont::bench {
 
-// Graph "policy": s16 input of dims[0], fully connected + s16 tanh per hidden layer, linear output.
-std::vector<uint8_t> build_mlp_16x8(const std::vector<uint32_t>& dims, uint64_t seed);
+// Graph "policy": s16 input of dims[0], fully connected + s16 tanh per hidden layer, linear output;
+// the fully connected layers listed in layers16 (0 = first) take int16 weights (16x16).
+std::vector<uint8_t> build_mlp_16x8(const std::vector<uint32_t>& dims, uint64_t seed,
+                                    const std::vector<uint32_t>& layers16 = {});
 // Graph "scorer": s8 HWC image, conv + relu layers, fully connected + relu, a last fully connected
 // layer and an s8 sigmoid.
 std::vector<uint8_t> build_cnn_8x8(const CnnShape& shape, uint64_t seed);

@@ -1,6 +1,8 @@
 // dodont-bench-runtime: batch-1, one-core, warm-cache latency of our runtime (every kernel set this
 // CPU runs, on model files made by the writer, through graph_run) against Eigen fp32 and XNNPACK
-// fp32/qs8, for the policy MLPs and the CNN scorer. Prints medians, speed-ups and MACs per cycle.
+// fp32/qs8, for the policy MLPs and the CNN scorer. Prints medians, speed-ups and MACs per cycle,
+// and the policy step of mixed-precision (16x8 + 16x16) models against all-16x8: synthetic ones,
+// or with --checkpoint/--calib a trained policy exported both ways in the same run.
 #include <sched.h>
 
 #include <algorithm>
@@ -14,7 +16,9 @@
 #include <vector>
 
 #include "bench_models.h"
+#include "dodont/model_writer.h"
 #include "dodont/runtime.h"
+#include "export/export.h"
 #include "packed_fc_prototype.h"
 #include "peer.h"
 
@@ -178,8 +182,94 @@ void bench_cnn(const CnnShape& s) {
   breakdown(net, "CNN");
 }
 
+// Policy step (graph_run, auto kernels) of a mixed-precision model against its all-16x8 twin,
+// measured in alternation (five rounds, median of each) so machine load hits both alike.
+void step_ratio(RuntimeNet& all16x8, RuntimeNet& mixed, const std::string& what) {
+  all16x8.use(kernels_auto_name());
+  mixed.use(kernels_auto_name());
+  std::vector<double> a, b;
+  for (int round = 0; round < 5; ++round) {
+    a.push_back(median_us([&] { all16x8.run(); }));
+    b.push_back(median_us([&] { mixed.run(); }));
+  }
+  std::nth_element(a.begin(), a.begin() + 2, a.end());
+  std::nth_element(b.begin(), b.begin() + 2, b.end());
+  std::printf(
+      "  %s\n    all-16x8 %10.2f us\n    mixed    %10.2f us   %.2fx all-16x8 (%s kernels)\n",
+      what.c_str(), a[2], b[2], b[2] / a[2], kernels_auto_name());
+}
+
+void bench_mixed_mlp(const std::vector<uint32_t>& dims, const std::vector<uint32_t>& layers16) {
+  std::string title = "MLP";
+  for (size_t i = 0; i < dims.size(); ++i) {
+    title += i ? "-" : " ";
+    title += std::to_string(dims[i]);
+  }
+  title += ", 16x16 layers:";
+  for (uint32_t l : layers16) {
+    title += " fc";
+    title += std::to_string(l);
+  }
+  std::printf("\nmixed precision, policy step against all-16x8 of the same shape:\n");
+  RuntimeNet all(build_mlp_16x8(dims, 1), "policy"),
+      mixed(build_mlp_16x8(dims, 1, layers16), "policy");
+  step_ratio(all, mixed, title);
+}
+
+// A trained policy: exported as the exporter chooses (budget max_action_error) and with every
+// fully connected layer forced to 16x8, from the same checkpoint and calibration.
+int bench_checkpoint(const std::string& checkpoint, const std::string& calib_path,
+                     double max_action_error) {
+  using namespace dodont::exporter;
+  std::string error;
+  std::vector<uint64_t> storage;
+  size_t size = 0;
+  CalibrationSet calib;
+  if (!read_file_aligned(checkpoint, &storage, &size, &error) ||
+      !read_calibration(calib_path, &calib, &error)) {
+    std::fprintf(stderr, "dodont-bench-runtime: %s\n", error.c_str());
+    return 1;
+  }
+  const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
+  const std::vector<Checkpoint> in = {{checkpoint, std::vector<uint8_t>(p, p + size)}};
+  ExportOptions options;
+  options.max_action_error = max_action_error;
+  std::vector<uint8_t> mixed_bytes, all_bytes;
+  Report mixed_report, all_report;
+  if (!export_model(in, calib, options, &mixed_bytes, &mixed_report, &error)) {
+    std::fprintf(stderr, "dodont-bench-runtime: %s\n", error.c_str());
+    return 1;
+  }
+  const GraphReport* g = nullptr;
+  for (const GraphReport& r : mixed_report.graphs) g = r.graph == "policy" ? &r : g;
+  if (!g) {
+    std::fprintf(stderr, "dodont-bench-runtime: %s has no graph 'policy'\n", checkpoint.c_str());
+    return 1;
+  }
+  std::string wide;
+  for (const LayerPrecision& l : g->precision) {
+    options.precision[l.layer] = "16x8";
+    if (l.precision == "16x16") wide += " " + l.layer;
+  }
+  if (!export_model(in, calib, options, &all_bytes, &all_report, &error)) {
+    std::fprintf(stderr, "dodont-bench-runtime: %s\n", error.c_str());
+    return 1;
+  }
+  std::printf(
+      "\nmixed precision, policy step against all-16x8 of the same policy:\n  %s: 16x16 layers:%s; "
+      "held-out max action error %.3f %% (all-16x8 %.3f %%, budget %.3f %%)\n",
+      checkpoint.c_str(), wide.empty() ? " none" : wide.c_str(),
+      100.0 * g->action_max_error / g->action_range, 100.0 * g->action_error_all_16x8,
+      100.0 * max_action_error);
+  RuntimeNet all(all_bytes, "policy"), mixed(mixed_bytes, "policy");
+  step_ratio(all, mixed, "policy of " + checkpoint);
+  return 0;
+}
+
 int usage(const char* why) {
-  std::fprintf(stderr, "dodont-bench-runtime: %s (usage: dodont-bench-runtime [--seconds S])\n",
+  std::fprintf(stderr,
+               "dodont-bench-runtime: %s (usage: dodont-bench-runtime [--seconds S] "
+               "[--checkpoint CKPT --calib FILE [--max-action-error F]])\n",
                why);
   return 2;
 }
@@ -189,22 +279,39 @@ int usage(const char* why) {
 
 int main(int argc, char** argv) {
   using namespace dodont::bench;
+  std::string checkpoint, calib;
+  double max_action_error = 0.01;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) {
       char* end = nullptr;
       g_seconds = std::strtod(argv[++i], &end);
       if (*end != '\0' || !(g_seconds > 0 && g_seconds <= 60))
         return usage("--seconds takes 0 < S <= 60");
+    } else if (std::strcmp(argv[i], "--checkpoint") == 0 && i + 1 < argc) {
+      checkpoint = argv[++i];
+    } else if (std::strcmp(argv[i], "--calib") == 0 && i + 1 < argc) {
+      calib = argv[++i];
+    } else if (std::strcmp(argv[i], "--max-action-error") == 0 && i + 1 < argc) {
+      char* end = nullptr;
+      max_action_error = std::strtod(argv[++i], &end);
+      if (*end != '\0' || !(max_action_error > 0 && max_action_error < 1))
+        return usage("--max-action-error takes 0 < F < 1");
     } else {
       std::fprintf(stderr, "dodont-bench-runtime: unknown argument '%s'\n", argv[i]);
       return 2;
     }
   }
+  if (checkpoint.empty() != calib.empty()) return usage("--checkpoint and --calib go together");
   // one core: stay on the CPU we start on
   cpu_set_t cpus;
   CPU_ZERO(&cpus);
   CPU_SET(sched_getcpu(), &cpus);
   if (sched_setaffinity(0, sizeof cpus, &cpus) != 0) std::fprintf(stderr, "warning: not pinned\n");
+  if (!checkpoint.empty()) {  // only the trained policy's mixed-precision step
+    std::printf("dodont-bench-runtime: batch 1, one thread pinned to CPU %d, warm cache\n",
+                sched_getcpu());
+    return bench_checkpoint(checkpoint, calib, max_action_error);
+  }
   if (!xnnpack_init()) return 1;
   std::printf(
       "dodont-bench-runtime: batch 1, one thread pinned to CPU %d, warm cache, median of "
@@ -216,6 +323,9 @@ int main(int argc, char** argv) {
   std::printf(" (auto: %s)\n", dodont::kernels_auto_name());
   bench_mlp({85, 1024, 1024, 12});
   bench_mlp({85, 256, 256, 12});
+  bench_mixed_mlp({85, 256, 256, 12}, {0});
+  bench_mixed_mlp({85, 256, 256, 12}, {0, 2});
+  bench_mixed_mlp({85, 1024, 1024, 12}, {0});
   bench_cnn(CnnShape{64, 64, 6, {32, 64, 128, 256}, 4, 2, {256, 256, 1}});
   // what a pre-packed weight layout in the model file would give (a proposed format change)
   PackedFcResult r{};
