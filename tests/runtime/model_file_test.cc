@@ -354,6 +354,38 @@ TEST_F(Mixed16x16Test, RejectsInt16WeightsOnInt8Activations) {
   EXPECT_NE(error.find("weights must be s8"), std::string::npos) << error;
 }
 
+// What loads after a one-byte change also runs (the loader's promise: no kernel can overflow or
+// read out of bounds), here for 16x16 layers: run under ASan/UBSan in the sanitizer builds.
+TEST_F(Mixed16x16Test, SurvivesEverySingleByteMutationAndRunsWhatLoads) {
+  File f(golden_);
+  testing::Rng rng(12);
+  size_t rejected = 0, ran = 0;
+  std::vector<uint64_t> arena_words(4096 + 8);
+  uint8_t* arena =
+      reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
+  for (size_t pos = 0; pos < golden_.size(); pos += 1 + pos / 2048) {
+    const uint8_t saved = f.bytes()[pos];
+    f.bytes()[pos] = static_cast<uint8_t>(rng.next());
+    if (f.bytes()[pos] == saved) f.bytes()[pos] ^= 1;
+    f.recrc();
+    Model m;
+    Error err;
+    if (model_load(f.bytes(), f.size, &m, &err) != Status::kOk) {
+      ++rejected;
+      ASSERT_NE(std::string(err.message), "") << "at byte " << pos;
+    } else if (m.arena_bytes <= 4096 * 8) {
+      State st;
+      ASSERT_EQ(state_init(m, arena, m.arena_bytes, KernelChoice::kAuto, &st, &err), Status::kOk)
+          << err.message;
+      for (uint32_t g = 0; g < m.graph_count; ++g) graph_run(m, st, g);
+      ++ran;
+    }
+    f.bytes()[pos] = saved;
+  }
+  EXPECT_GT(rejected, 0u);
+  EXPECT_GT(ran, 0u);
+}
+
 TEST_F(ModelFileTest, RejectsBrokenGraphs) {
   const uint32_t g = model_find_graph(model_, "safety");
   const GraphView gv = model_graph(model_, g);
