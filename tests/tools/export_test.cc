@@ -643,6 +643,36 @@ TEST(Export, PromotesExactlyTheLayerThatNeeds16x16) {
   EXPECT_NE(error.find("policy/fc9"), std::string::npos) << error;
 }
 
+// Held-out states beyond the calibrated range clip at the default headroom whatever the weights;
+// the search then tries larger headrooms and keeps the first that meets the budget.
+TEST(Export, TriesALargerHeadroomWhenHeldOutStatesClip) {
+  SynthSpec spec = policy_27_3_5();
+  spec.calib_rows = 400;
+  Exported e;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &e.checkpoint, &e.calib, &error)) << error;
+  InputRows& rows = e.calib.graphs.at("policy");
+  for (size_t r = 4; r < rows.size(); r += 5) {  // the held-out rows: observations 3 times larger
+    for (double& x : rows[r][0]) x *= 3.0;
+  }
+  ExportOptions options;
+  options.max_action_error = 0.01;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &e.model, &e.report, &error))
+      << error;
+  const GraphReport& g = e.report.graphs[0];
+  // 1.5 and 2 clip the held-out observations (3 times the calibrated range), 3 does not
+  ASSERT_EQ(g.headroom_tried.size(), 3u) << e.report.to_table();
+  EXPECT_EQ(g.headroom_tried[0].first, 1.5);
+  EXPECT_EQ(g.headroom_tried[1].first, 2.0);
+  EXPECT_GT(g.headroom_tried[0].second, 0.01);
+  EXPECT_GT(g.headroom_tried[1].second, 0.01);
+  EXPECT_EQ(g.headroom, 3.0);
+  EXPECT_LE(g.headroom_tried[2].second, 0.01);
+  EXPECT_TRUE(g.pass) << e.report.to_table();
+  EXPECT_NE(e.report.to_table().find("activation headroom 3"), std::string::npos);
+  EXPECT_NE(e.report.to_json().find("\"headroom_tried\""), std::string::npos);
+}
+
 // Without a need, nothing is promoted and the file stays 1.0.
 TEST(Export, AllLayersStay16x8WithinTheBudget) {
   SynthSpec spec = policy_27_3_5();

@@ -101,8 +101,8 @@ double action_range(const FloatGraph& fg, double lo, double hi) {
 class PrecisionSearch {
  public:
   PrecisionSearch(FloatGraph& fg, const InputRows& cal, const InputRows& held,
-                  const ExportOptions& options)
-      : fg_(fg), cal_(cal), held_(held), options_(options) {
+                  const ExportOptions& options, double headroom)
+      : fg_(fg), cal_(cal), held_(held), options_(options), headroom_(headroom) {
     double lo = 1e300, hi = -1e300;
     for (const auto& row : held_) {
       fg_.run(row);
@@ -112,9 +112,10 @@ class PrecisionSearch {
     range_ = action_range(fg_, lo, hi);
   }
 
-  // Fills `chosen` with the graph's 16x16 layers and `report` with one entry per layer.
+  // Fills `chosen` with the graph's 16x16 layers, `report` with one entry per layer and `final`
+  // with the error they leave.
   bool run(std::set<std::string>* chosen, std::vector<LayerPrecision>* report, double* all_16x8,
-           std::string* error) {
+           double* final, std::string* error) {
     const std::vector<std::string> layers = fc_layer_names(fg_);
     std::map<std::string, uint64_t> weights;
     for (uint32_t k = 0, l = 0; k < fg_.graph().op_count; ++k) {
@@ -183,6 +184,7 @@ class PrecisionSearch {
       }
     }
     *chosen = wide;
+    *final = err;
     report->clear();
     for (const std::string& l : layers) report->push_back(entry[l]);
     return true;
@@ -193,6 +195,7 @@ class PrecisionSearch {
   // quantised on its own into a scratch file.
   bool error_of(const std::set<std::string>& wide, double* out, std::string* error) {
     QuantizeOptions qo = options_.quantize;
+    qo.headroom = headroom_;
     qo.weights16 = wide;
     qo.selftest_vectors = 0;
     ModelWriter w;
@@ -237,8 +240,20 @@ class PrecisionSearch {
   const InputRows& held_;
   const ExportOptions& options_;
   std::vector<std::vector<double>> float_out_;
+  double headroom_;
   double range_ = 1;
 };
+
+// Activation headrooms tried for a policy/controller, the user's first: when no choice of
+// precisions meets the budget, held-out states beyond the calibrated ranges are usually clipping
+// (a larger headroom trades int16 resolution, plentiful, for room).
+std::vector<double> headrooms_to_try(double user) {
+  std::vector<double> h = {user};
+  for (double f : {4.0 / 3.0, 2.0}) {
+    if (user * f <= 16.0) h.push_back(user * f);
+  }
+  return h;
+}
 
 }  // namespace
 
@@ -351,6 +366,8 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
   std::vector<InputRows> held(graphs.size());
   std::vector<std::vector<LayerPrecision>> precision(graphs.size());
   std::vector<double> all_16x8(graphs.size(), -1);
+  std::vector<double> headroom(graphs.size(), options.quantize.headroom);
+  std::vector<std::vector<std::pair<double, double>>> tried(graphs.size());
   for (size_t i = 0; i < graphs.size(); ++i) {
     if (!fgs[i].init(ckpts[graphs[i].first].model, graphs[i].second, error)) return false;
     const std::string name = fgs[i].graph().name;
@@ -374,9 +391,25 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
       if (p == "16x16") qo.weights16.insert(layer);
     }
     if ((name == "policy" || name == "controller") && !fc_layer_names(fgs[i]).empty()) {
-      PrecisionSearch search(fgs[i], cal, held[i], options);
-      if (!search.run(&qo.weights16, &precision[i], &all_16x8[i], error)) return false;
+      double best = 0;
+      for (double h : headrooms_to_try(options.quantize.headroom)) {
+        PrecisionSearch search(fgs[i], cal, held[i], options, h);
+        std::set<std::string> wide;
+        std::vector<LayerPrecision> layers;
+        double a16, err;
+        if (!search.run(&wide, &layers, &a16, &err, error)) return false;
+        tried[i].push_back({h, err});
+        if (tried[i].size() == 1 || err < best) {
+          best = err;
+          qo.headroom = h;
+          qo.weights16 = wide;
+          precision[i] = layers;
+          all_16x8[i] = a16;
+        }
+        if (err <= options.max_action_error) break;
+      }
     }
+    headroom[i] = qo.headroom;
     if (!quantize_graph(fgs[i], cal, held[i], qo, w, &qs[i], error)) return false;
     if (precision[i].empty()) {  // other graphs: their layers as quantised (forced or 16x8)
       for (uint32_t v = 0; v < qs[i].precision.size(); ++v) {
@@ -421,6 +454,8 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     gr.mode = q.is16 ? "16x8" : "8x8";
     gr.precision = precision[i];
     gr.action_error_all_16x8 = all_16x8[i];
+    gr.headroom = headroom[i];
+    gr.headroom_tried = tried[i];
     for (const LayerPrecision& p : gr.precision) {
       if (p.precision == "16x16") gr.mode = "16x8+16x16";
     }
@@ -530,6 +565,11 @@ std::string Report::to_json() const {
                       {"max_error_fraction", g.action_max_error / g.action_range}};
       if (g.action_error_all_16x8 >= 0) {
         jg["action"]["max_error_fraction_all_16x8"] = g.action_error_all_16x8;
+        jg["action"]["headroom"] = g.headroom;
+        jg["action"]["headroom_tried"] = nlohmann::ordered_json::array();
+        for (const auto& [h, e] : g.headroom_tried) {
+          jg["action"]["headroom_tried"].push_back({{"headroom", h}, {"max_error_fraction", e}});
+        }
       }
     } else if (g.check == "decision") {
       jg["decision"] = {{"threshold", g.threshold}, {"agreement", g.agreement}};
@@ -564,6 +604,11 @@ std::string Report::to_table() const {
     }
     if (g.check == "action" && g.action_error_all_16x8 >= 0) {
       o << "  action error with every layer 16x8: " << 100.0 * g.action_error_all_16x8 << " %\n";
+      if (g.headroom_tried.size() > 1) {
+        o << "  activation headroom " << g.headroom << " (best action error at headroom";
+        for (const auto& [h, e] : g.headroom_tried) o << " " << h << ": " << 100.0 * e << " %";
+        o << ")\n";
+      }
     }
     if (g.check == "action") {
       o << "  action error: max " << g.action_max_error << " of range " << g.action_range << " = "

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "export/quantize.h"
@@ -54,6 +55,8 @@ struct GraphReport {
   std::string graph, mode;
   std::vector<LayerPrecision> precision;
   double action_error_all_16x8 = -1;  // fraction of the range with every layer 16x8 (-1: not run)
+  double headroom = 0;                // the activation headroom used (QuantizeOptions::headroom)
+  std::vector<std::pair<double, double>> headroom_tried;  // (headroom, best error) in order
   uint32_t held_out_rows = 0;
   std::vector<LayerAccuracy> layers;
   std::string check;  // "action" (policy, controller), "decision" (safety, instruction) or ""
@@ -77,7 +80,10 @@ struct Report {
 // Precision: a policy/controller graph (16x8) starts with every fully connected layer at 16x8;
 // while its held-out max action error exceeds max_action_error, the layer whose 16x16 promotion
 // lowers that error most per added weight byte is promoted; promotions that turn out unneeded
-// once later ones are in are dropped again. options.precision fixes layers beforehand.
+// once later ones are in are dropped again. options.precision fixes layers beforehand. When no
+// choice meets the budget at options.quantize.headroom, the search is repeated at 4/3 and 2 times
+// that headroom (states beyond the calibrated ranges clip), and the first that meets it, else the
+// lowest error, is kept.
 bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationSet& calib,
                   const ExportOptions& options, std::vector<uint8_t>* model, Report* report,
                   std::string* error);
