@@ -2,6 +2,7 @@
 // architectures; self-tests pass; re-exports are byte-identical; bad inputs get one clear error.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -671,6 +672,72 @@ TEST(Export, TriesALargerHeadroomWhenHeldOutStatesClip) {
   EXPECT_TRUE(g.pass) << e.report.to_table();
   EXPECT_NE(e.report.to_table().find("activation headroom 3"), std::string::npos);
   EXPECT_NE(e.report.to_json().find("\"headroom_tried\""), std::string::npos);
+}
+
+// A graph input read only by a diagonal layer (the trainer's observation normaliser) gets one scale
+// per element, from that element's calibrated magnitude; other inputs keep one scale.
+TEST(Export, InputOfADiagonalLayerHasOneScalePerElement) {
+  SynthSpec spec;
+  spec.arch = "mlp:30-30-16-5";
+  spec.skill_dim = 3;
+  spec.calib_rows = 200;
+  Exported base;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &base.checkpoint, &base.calib, &error)) << error;
+  const auto input_scales = [](const Exported& e) {
+    Loaded dep(e.model);
+    std::vector<double> v;
+    std::string err;
+    EXPECT_TRUE(metadata::read_numbers(dep.model, "policy.input0.scale", &v, &err)) << err;
+    return v;
+  };
+  const Exported plain = [&] {
+    Exported e = base;
+    EXPECT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, {}, &e.model, &e.report, &error));
+    return e;
+  }();
+  // synth makes the policy's input concat(obs, z); its concat reads the graph inputs
+  const std::vector<double> one = input_scales(plain);
+  ASSERT_EQ(one.size(), 27u);
+  EXPECT_EQ(*std::min_element(one.begin(), one.end()), *std::max_element(one.begin(), one.end()));
+  // the same network behind a diagonal layer on one 30-element input (no concat)
+  ModelWriter w;
+  const uint32_t g = w.add_graph("policy", true);
+  const uint32_t x = w.add_value(g, DType::kF32, {1, 1, 30});
+  const uint32_t y = w.add_value(g, DType::kF32, {1, 1, 30});
+  const uint32_t h = w.add_value(g, DType::kF32, {1, 1, 5});
+  const uint32_t a = w.add_value(g, DType::kF32, {1, 1, 5});
+  std::vector<float> diag(900, 0.0f), zero(30, 0.0f), wo(150), bo(5, 0.0f);
+  for (int i = 0; i < 30; ++i)
+    diag[static_cast<size_t>(i) * 31] = 1.0f / (0.1f + 0.3f * static_cast<float>(i));
+  for (size_t i = 0; i < wo.size(); ++i) wo[i] = 0.05f * static_cast<float>(i % 7) - 0.15f;
+  OpSpec n{OpType::kFullyConnected, {x}, y};
+  n.tensors[kSlotWeights] = w.add_tensor("policy/fc0.weight", DType::kF32, {30, 30}, diag.data());
+  n.tensors[kSlotBias] = w.add_tensor("policy/fc0.bias", DType::kF32, {30}, zero.data());
+  w.add_op(g, n);
+  OpSpec o{OpType::kFullyConnected, {y}, h};
+  o.tensors[kSlotWeights] = w.add_tensor("policy/fc1.weight", DType::kF32, {5, 30}, wo.data());
+  o.tensors[kSlotBias] = w.add_tensor("policy/fc1.bias", DType::kF32, {5}, bo.data());
+  w.add_op(g, o);
+  w.add_op(g, OpSpec{OpType::kTanh, {h}, a});
+  w.set_graph_io(g, {x}, {a});
+  w.set_string("dodont.kind", "checkpoint");
+  Exported e;
+  ASSERT_TRUE(w.finish(&e.checkpoint, &error)) << error;
+  InputRows rows;
+  for (int r = 0; r < 200; ++r) {
+    std::vector<double> row(30);
+    for (int i = 0; i < 30; ++i) row[i] = (0.1 + 0.3 * i) * std::sin(0.7 * r + i);
+    rows.push_back({row});
+  }
+  e.calib.graphs["policy"] = rows;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, {}, &e.model, &e.report, &error))
+      << error;
+  const std::vector<double> per = input_scales(e);
+  ASSERT_EQ(per.size(), 30u);
+  EXPECT_GT(per[29] / per[0], 30.0);  // element magnitudes 0.1 ... 8.8
+  EXPECT_TRUE(e.report.pass) << e.report.to_table();
+  EXPECT_LT(max_output_error(e, "policy"), 0.001);
 }
 
 // Without a need, nothing is promoted and the file stays 1.0.

@@ -198,9 +198,33 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
 
   // 2. a quantisation for every value, in op order
   q.quant.resize(nv);
+  // A graph input read only by a diagonal fully connected layer (the observation normaliser)
+  // takes one scale per element: the layer's per-row weight scales absorb them exactly, and raw
+  // observations span orders of magnitude (a position of metres next to joint angles), so one
+  // common scale would leave the small elements a few levels before the normaliser magnifies them.
+  const auto read_by_diagonal = [&](uint32_t v) {
+    if (consumers[v].size() != 1 || is_output[v]) return false;
+    const OpView& o = ops[consumers[v][0]];
+    if (o.op != static_cast<uint32_t>(OpType::kFullyConnected)) return false;
+    const TensorView wt = model_tensor(m, o.tensors[kSlotWeights]);
+    const uint32_t n = wt.dims[0];
+    if (wt.rank != 2 || wt.dims[1] != n) return false;
+    const std::vector<double> W = tensor_as_double(m, o.tensors[kSlotWeights]);
+    for (uint32_t r = 0; r < n; ++r) {
+      for (uint32_t c = 0; c < n; ++c) {
+        if (r != c && W[uint64_t{r} * n + c] != 0.0) return false;
+      }
+    }
+    return true;
+  };
   for (uint32_t i = 0; i < g.input_count; ++i) {
     const uint32_t v = local(g.inputs[i]);
-    if (q.is16) {
+    if (q.is16 && options.percentile >= 100.0 && read_by_diagonal(v)) {
+      q.quant[v] = uniform_quant(stats[v].abs_max.size(), 0, 0);
+      for (size_t e = 0; e < q.quant[v].scale.size(); ++e) {
+        q.quant[v].scale[e] = s16_scale(options.headroom * stats[v].abs_max[e]);
+      }
+    } else if (q.is16) {
       q.quant[v] = uniform_quant(stats[v].abs_max.size(), s16_scale(options.headroom * magnitude(v)), 0);
     } else {
       double lo, hi;
