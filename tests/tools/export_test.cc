@@ -740,6 +740,37 @@ TEST(Export, InputOfADiagonalLayerHasOneScalePerElement) {
   EXPECT_LT(max_output_error(e, "policy"), 0.001);
 }
 
+// Pre-activations far beyond tanh's saturation: the range stops at +-6, so the s16 table's
+// segments stay narrow (without that, +-1.5 x 120 over 512 segments leaves an interpolation error
+// of ~0.05 in tanh's output); the report compares that layer with the float value clamped to +-6.
+TEST(Export, TanhInputRangeStopsAtSaturation) {
+  SynthSpec spec;
+  spec.arch = "mlp:12-32-4";
+  spec.calib_rows = 200;
+  Exported base;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &base.checkpoint, &base.calib, &error)) << error;
+  Exported e;
+  e.calib = base.calib;
+  e.checkpoint = with_metadata(
+      base.checkpoint, [](ModelWriter&) {},
+      [](const std::string& name, std::vector<float>& w) {
+        if (name == "policy/fc0.weight") {
+          for (float& x : w) x *= 40.0f;
+        }
+      });
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, {}, &e.model, &e.report, &error))
+      << error;
+  const GraphReport& g = e.report.graphs[0];
+  ASSERT_GE(g.layers.size(), 2u);
+  EXPECT_EQ(g.layers[0].layer, "op0 fully_connected");
+  EXPECT_GT(g.layers[0].float_abs_max, 30.0) << e.report.to_table();
+  EXPECT_LT(g.layers[0].max_abs_error, 0.05) << e.report.to_table();  // against clamp(x, +-6)
+  // tanh is 1-Lipschitz: its error is its input's plus the table's, which stays small
+  EXPECT_EQ(g.layers[1].layer, "op1 tanh");
+  EXPECT_LT(g.layers[1].max_abs_error, g.layers[0].max_abs_error + 1e-3) << e.report.to_table();
+}
+
 // Without a need, nothing is promoted and the file stays 1.0.
 TEST(Export, AllLayersStay16x8WithinTheBudget) {
   SynthSpec spec = policy_27_3_5();

@@ -487,7 +487,9 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
           const int32_t qv =
               q.is16 ? static_cast<const int16_t*>(data)[e] : static_cast<const int8_t*>(data)[e];
           const double real = (qv - vq.zero_point[e]) * vq.scale[e];
-          const double d = std::fabs(real - ref[e]);
+          // a range stopped at a tanh's saturation is compared with the float value clamped to it
+          const double want = q.clip[v] > 0 ? std::clamp(ref[e], -q.clip[v], q.clip[v]) : ref[e];
+          const double d = std::fabs(real - want);
           acc[v].max_abs_error = std::max(acc[v].max_abs_error, d);
           acc[v].float_abs_max = std::max(acc[v].float_abs_max, std::fabs(ref[e]));
           sum_err[v] += d;

@@ -14,6 +14,10 @@ using namespace format;
 namespace {
 
 constexpr double kS16Max = 32767.0;
+// 1 - tanh(6) = 1.2e-5 and 1 - sigmoid(12) = 6.1e-6: below half of the s16 tables' output step
+// (2^-15 for tanh's [-1, 1], 2^-16 for sigmoid's [0, 1] at scale 1/32768)
+constexpr double kTanhSaturation = 6.0;
+constexpr double kSigmoidSaturation = 12.0;
 constexpr size_t kMaxSamplesPerValue = 1 << 18;  // values kept for percentiles
 
 // Calibration statistics of one value.
@@ -232,6 +236,16 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
       q.quant[v] = s8_quant(stats[v].abs_max.size(), lo, hi);
     }
   }
+  // 16x8: the input magnitude beyond which the sole reader of v (a tanh or sigmoid) is within half
+  // an output step of its limit; 0 when v has other readers or is a graph output
+  const auto saturation_of_sole_reader = [&](uint32_t v) {
+    if (is_output[v] || consumers[v].size() != 1) return 0.0;
+    const uint32_t op = ops[consumers[v][0]].op;
+    if (op == static_cast<uint32_t>(OpType::kTanh)) return kTanhSaturation;
+    if (op == static_cast<uint32_t>(OpType::kSigmoid)) return kSigmoidSaturation;
+    return 0.0;
+  };
+  q.clip.assign(nv, 0.0);
   // 8x8: a weighted op whose only reader is a relu takes the relu's range (and clamps at its zero)
   const auto fused_relu = [&](uint32_t k) -> int {
     const uint32_t v = local(ops[k].output);
@@ -249,7 +263,16 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
       case OpType::kConv2d: {
         const int relu = fused_relu(k);
         if (q.is16) {
-          q.quant[v] = uniform_quant(n, s16_scale(options.headroom * magnitude(v)), 0);
+          // feeding only a tanh or sigmoid: beyond its saturation the table's output moves by less
+          // than half a step, so the range stops there and the table's 512 segments are spent
+          // where the curve bends (its interpolation error grows with the segment width squared)
+          double top = options.headroom * magnitude(v);
+          const double cap = saturation_of_sole_reader(v);
+          if (cap > 0 && top > cap) {
+            top = cap;
+            q.clip[v] = cap;
+          }
+          q.quant[v] = uniform_quant(n, s16_scale(top), 0);
         } else {
           range(relu >= 0 ? static_cast<uint32_t>(relu) : v, &lo, &hi);
           q.quant[v] = s8_quant(n, lo, hi);

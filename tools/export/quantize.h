@@ -60,6 +60,9 @@ struct QuantizedGraph {
   // ("16x8", "16x16" or "8x8") and its weight count; empty / 0 for other values.
   std::vector<std::string> weighted_layer, precision;
   std::vector<uint64_t> weight_count;
+  // Per float value: > 0 when its range stops at a tanh / sigmoid reader's saturation (its integer
+  // twin then equals the float value clamped to [-clip, clip]); 0 otherwise.
+  std::vector<double> clip;
 };
 
 // The weighted layers of float graph `fg` that could take 16x16 (fully connected layers of a
