@@ -13,6 +13,8 @@
 //   16x16: a fully connected layer of a 16x8 graph may take int16 weights instead (symmetric per
 //         output channel, [-32767, 32767]), with the same activations and int64 accumulator:
 //         258 times finer weights for twice the weight bytes (export.h chooses which layers).
+//   Ranges (16x8): a graph input read only by a diagonal layer (the observation normaliser) has one
+//         scale per element; a value read only by a tanh / sigmoid stops at its saturation.
 // Weights: int8 symmetric per output channel. Scales come from calibration ranges: |x| max (or a
 // percentile of |x|) for 16x8, [min, max] with 0 included for 8x8.
 #pragma once
