@@ -2,6 +2,7 @@
 // architectures; self-tests pass; re-exports are byte-identical; bad inputs get one clear error.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -16,6 +17,8 @@ namespace dodont::exporter {
 namespace {
 
 using namespace format;
+
+constexpr float kFirstLayerPeak = 8.0f;  // PromotesExactlyTheLayerThatNeeds16x16
 
 struct Loaded {
   explicit Loaded(const std::vector<uint8_t>& b) : words(b.size() / 8 + 1) {
@@ -47,9 +50,12 @@ Exported synth_and_export(const SynthSpec& spec, const ExportOptions& options = 
   return e;
 }
 
-// The checkpoint rebuilt with its graphs, tensors and metadata, plus what add() writes.
+// The checkpoint rebuilt with its graphs, tensors and metadata, plus what add() writes; edit(),
+// when given, may change the f32 data of each tensor (by name) on the way.
+using TensorEdit = std::function<void(const std::string& name, std::vector<float>& data)>;
 std::vector<uint8_t> with_metadata(const std::vector<uint8_t>& checkpoint,
-                                   const std::function<void(ModelWriter&)>& add) {
+                                   const std::function<void(ModelWriter&)>& add,
+                                   const TensorEdit& edit = nullptr) {
   Loaded ck(checkpoint);
   EXPECT_EQ(ck.status, Status::kOk);
   ModelWriter w;
@@ -61,8 +67,15 @@ std::vector<uint8_t> with_metadata(const std::vector<uint8_t>& checkpoint,
   std::vector<uint32_t> handle(ck.model.tensor_count);
   for (uint32_t t = 0; t < ck.model.tensor_count; ++t) {
     const TensorView tv = model_tensor(ck.model, t);
+    std::vector<float> data;
+    if (edit && tv.dtype == static_cast<uint32_t>(DType::kF32)) {
+      data.assign(static_cast<const float*>(tv.data),
+                  static_cast<const float*>(tv.data) + tv.elements);
+      edit(tv.name, data);
+    }
     handle[t] = w.add_tensor(tv.name, static_cast<DType>(tv.dtype),
-                             std::vector<uint32_t>(tv.dims, tv.dims + tv.rank), tv.data);
+                             std::vector<uint32_t>(tv.dims, tv.dims + tv.rank),
+                             data.empty() ? tv.data : data.data());
   }
   for (uint32_t gi = 0; gi < ck.model.graph_count; ++gi) {
     const GraphView g = model_graph(ck.model, gi);
@@ -558,6 +571,219 @@ TEST(Export, HeldOutRowsSpanTheRecording) {
     for (const auto& row : rows) most = std::max(most, std::fabs(row[0][k]));
     EXPECT_GE(scale[k] * 32767, most) << "input element " << k;
   }
+}
+
+}  // namespace
+}  // namespace dodont::exporter
+
+namespace dodont::exporter {
+namespace {
+
+// A policy whose first layer has, in every row, one weight far larger than the rest (as after a
+// normaliser folded into a layer): int8 per-row scales leave the small weights a level or two, so
+// 16x8 misses a 1 % budget; int16 weights give them ~250 times more. Exactly that layer must be
+// promoted, and the export must then meet the budget, measured independently of the report.
+TEST(Export, PromotesExactlyTheLayerThatNeeds16x16) {
+  SynthSpec spec;
+  spec.arch = "mlp:30-64-64-5";
+  spec.skill_dim = 3;
+  spec.calib_rows = 400;
+  spec.seed = 4;
+  Exported base;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &base.checkpoint, &base.calib, &error)) << error;
+  Exported e;
+  e.calib = base.calib;
+  e.checkpoint = with_metadata(
+      base.checkpoint, [](ModelWriter&) {},
+      [](const std::string& name, std::vector<float>& w) {
+        if (name != "policy/fc0.weight") return;
+        for (size_t r = 0; r < w.size() / 30; ++r) w[r * 30 + r % 27] *= kFirstLayerPeak;
+      });
+  ExportOptions options;
+  options.max_action_error = 0.01;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &e.model, &e.report, &error))
+      << error;
+  ASSERT_EQ(e.report.graphs.size(), 1u);
+  const GraphReport& g = e.report.graphs[0];
+  EXPECT_GT(g.action_error_all_16x8, 0.01) << e.report.to_table();
+  ASSERT_EQ(g.precision.size(), 3u);
+  EXPECT_EQ(g.precision[0].layer, "policy/fc0");
+  EXPECT_EQ(g.precision[0].precision, "16x16") << e.report.to_table();
+  EXPECT_EQ(g.precision[0].reason, "promoted");
+  EXPECT_NEAR(g.precision[0].error_before, g.action_error_all_16x8, 1e-12);
+  EXPECT_LE(g.precision[0].error_after, 0.01);
+  EXPECT_EQ(g.precision[1].precision, "16x8") << e.report.to_table();
+  EXPECT_EQ(g.precision[2].precision, "16x8") << e.report.to_table();
+  EXPECT_TRUE(g.pass);
+  EXPECT_EQ(g.mode, "16x8+16x16");
+  // the file: fc0's weights are s16, the others s8, and it says 1.1
+  Loaded dep(e.model);
+  ASSERT_EQ(dep.status, Status::kOk);
+  EXPECT_EQ(dep.model.version_minor, 1);
+  EXPECT_EQ(model_tensor(dep.model, model_find_tensor(dep.model, "policy/fc0.weight")).dtype,
+            static_cast<uint32_t>(DType::kS16));
+  EXPECT_EQ(model_tensor(dep.model, model_find_tensor(dep.model, "policy/fc1.weight")).dtype,
+            static_cast<uint32_t>(DType::kS8));
+  // independently of the report: within 1 % of the action range [-1, 1] on the calibration rows
+  // (the budget is checked on the held-out ones; allow the others a little more)
+  EXPECT_LE(max_output_error(e, "policy"), 0.015 * 2.0);
+  EXPECT_NE(e.report.to_table().find("policy/fc0               16x16"), std::string::npos)
+      << e.report.to_table();
+  EXPECT_NE(e.report.to_json().find("\"action_error_before\""), std::string::npos);
+
+  // forcing: the user's precision stands, and the search works around it
+  options.precision["policy/fc0"] = "16x8";
+  Report forced;
+  std::vector<uint8_t> model;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &model, &forced, &error));
+  EXPECT_EQ(forced.graphs[0].precision[0].precision, "16x8");
+  EXPECT_EQ(forced.graphs[0].precision[0].reason, "forced");
+  options.precision = {{"policy/fc9", "16x16"}};
+  EXPECT_FALSE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &model, &forced, &error));
+  EXPECT_NE(error.find("policy/fc9"), std::string::npos) << error;
+}
+
+// Held-out states beyond the calibrated range clip at the default headroom whatever the weights;
+// the search then tries larger headrooms and keeps the first that meets the budget.
+TEST(Export, TriesALargerHeadroomWhenHeldOutStatesClip) {
+  SynthSpec spec = policy_27_3_5();
+  spec.calib_rows = 400;
+  Exported e;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &e.checkpoint, &e.calib, &error)) << error;
+  InputRows& rows = e.calib.graphs.at("policy");
+  for (size_t r = 4; r < rows.size(); r += 5) {  // the held-out rows: observations 3 times larger
+    for (double& x : rows[r][0]) x *= 3.0;
+  }
+  ExportOptions options;
+  options.max_action_error = 0.01;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &e.model, &e.report, &error))
+      << error;
+  const GraphReport& g = e.report.graphs[0];
+  // 1.5 and 2 clip the held-out observations (3 times the calibrated range), 3 does not
+  ASSERT_EQ(g.headroom_tried.size(), 3u) << e.report.to_table();
+  EXPECT_EQ(g.headroom_tried[0].first, 1.5);
+  EXPECT_EQ(g.headroom_tried[1].first, 2.0);
+  EXPECT_GT(g.headroom_tried[0].second, 0.01);
+  EXPECT_GT(g.headroom_tried[1].second, 0.01);
+  EXPECT_EQ(g.headroom, 3.0);
+  EXPECT_LE(g.headroom_tried[2].second, 0.01);
+  EXPECT_TRUE(g.pass) << e.report.to_table();
+  EXPECT_NE(e.report.to_table().find("activation headroom 3"), std::string::npos);
+  EXPECT_NE(e.report.to_json().find("\"headroom_tried\""), std::string::npos);
+}
+
+// A graph input read only by a diagonal layer (the trainer's observation normaliser) gets one scale
+// per element, from that element's calibrated magnitude; other inputs keep one scale.
+TEST(Export, InputOfADiagonalLayerHasOneScalePerElement) {
+  SynthSpec spec;
+  spec.arch = "mlp:30-30-16-5";
+  spec.skill_dim = 3;
+  spec.calib_rows = 200;
+  Exported base;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &base.checkpoint, &base.calib, &error)) << error;
+  const auto input_scales = [](const Exported& e) {
+    Loaded dep(e.model);
+    std::vector<double> v;
+    std::string err;
+    EXPECT_TRUE(metadata::read_numbers(dep.model, "policy.input0.scale", &v, &err)) << err;
+    return v;
+  };
+  const Exported plain = [&] {
+    Exported e = base;
+    EXPECT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, {}, &e.model, &e.report, &error));
+    return e;
+  }();
+  // synth makes the policy's input concat(obs, z); its concat reads the graph inputs
+  const std::vector<double> one = input_scales(plain);
+  ASSERT_EQ(one.size(), 27u);
+  EXPECT_EQ(*std::min_element(one.begin(), one.end()), *std::max_element(one.begin(), one.end()));
+  // the same network behind a diagonal layer on one 30-element input (no concat)
+  ModelWriter w;
+  const uint32_t g = w.add_graph("policy", true);
+  const uint32_t x = w.add_value(g, DType::kF32, {1, 1, 30});
+  const uint32_t y = w.add_value(g, DType::kF32, {1, 1, 30});
+  const uint32_t h = w.add_value(g, DType::kF32, {1, 1, 5});
+  const uint32_t a = w.add_value(g, DType::kF32, {1, 1, 5});
+  std::vector<float> diag(900, 0.0f), zero(30, 0.0f), wo(150), bo(5, 0.0f);
+  for (int i = 0; i < 30; ++i)
+    diag[static_cast<size_t>(i) * 31] = 1.0f / (0.1f + 0.3f * static_cast<float>(i));
+  for (size_t i = 0; i < wo.size(); ++i) wo[i] = 0.05f * static_cast<float>(i % 7) - 0.15f;
+  OpSpec n{OpType::kFullyConnected, {x}, y};
+  n.tensors[kSlotWeights] = w.add_tensor("policy/fc0.weight", DType::kF32, {30, 30}, diag.data());
+  n.tensors[kSlotBias] = w.add_tensor("policy/fc0.bias", DType::kF32, {30}, zero.data());
+  w.add_op(g, n);
+  OpSpec o{OpType::kFullyConnected, {y}, h};
+  o.tensors[kSlotWeights] = w.add_tensor("policy/fc1.weight", DType::kF32, {5, 30}, wo.data());
+  o.tensors[kSlotBias] = w.add_tensor("policy/fc1.bias", DType::kF32, {5}, bo.data());
+  w.add_op(g, o);
+  w.add_op(g, OpSpec{OpType::kTanh, {h}, a});
+  w.set_graph_io(g, {x}, {a});
+  w.set_string("dodont.kind", "checkpoint");
+  Exported e;
+  ASSERT_TRUE(w.finish(&e.checkpoint, &error)) << error;
+  InputRows rows;
+  for (int r = 0; r < 200; ++r) {
+    std::vector<double> row(30);
+    for (int i = 0; i < 30; ++i) row[i] = (0.1 + 0.3 * i) * std::sin(0.7 * r + i);
+    rows.push_back({row});
+  }
+  e.calib.graphs["policy"] = rows;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, {}, &e.model, &e.report, &error))
+      << error;
+  const std::vector<double> per = input_scales(e);
+  ASSERT_EQ(per.size(), 30u);
+  EXPECT_GT(per[29] / per[0], 30.0);  // element magnitudes 0.1 ... 8.8
+  EXPECT_TRUE(e.report.pass) << e.report.to_table();
+  EXPECT_LT(max_output_error(e, "policy"), 0.001);
+}
+
+// Pre-activations far beyond tanh's saturation: the range stops at +-6, so the s16 table's
+// segments stay narrow (without that, +-1.5 x 120 over 512 segments leaves an interpolation error
+// of ~0.05 in tanh's output); the report compares that layer with the float value clamped to +-6.
+TEST(Export, TanhInputRangeStopsAtSaturation) {
+  SynthSpec spec;
+  spec.arch = "mlp:12-32-4";
+  spec.calib_rows = 200;
+  Exported base;
+  std::string error;
+  ASSERT_TRUE(synth_checkpoint(spec, &base.checkpoint, &base.calib, &error)) << error;
+  Exported e;
+  e.calib = base.calib;
+  e.checkpoint = with_metadata(
+      base.checkpoint, [](ModelWriter&) {},
+      [](const std::string& name, std::vector<float>& w) {
+        if (name == "policy/fc0.weight") {
+          for (float& x : w) x *= 40.0f;
+        }
+      });
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, {}, &e.model, &e.report, &error))
+      << error;
+  const GraphReport& g = e.report.graphs[0];
+  ASSERT_GE(g.layers.size(), 2u);
+  EXPECT_EQ(g.layers[0].layer, "op0 fully_connected");
+  EXPECT_GT(g.layers[0].float_abs_max, 30.0) << e.report.to_table();
+  EXPECT_LT(g.layers[0].max_abs_error, 0.05) << e.report.to_table();  // against clamp(x, +-6)
+  // tanh is 1-Lipschitz: its error is its input's plus the table's, which stays small
+  EXPECT_EQ(g.layers[1].layer, "op1 tanh");
+  EXPECT_LT(g.layers[1].max_abs_error, g.layers[0].max_abs_error + 1e-3) << e.report.to_table();
+}
+
+// Without a need, nothing is promoted and the file stays 1.0.
+TEST(Export, AllLayersStay16x8WithinTheBudget) {
+  SynthSpec spec = policy_27_3_5();
+  const Exported e = synth_and_export(spec);
+  const GraphReport& g = e.report.graphs[0];
+  ASSERT_TRUE(g.pass);
+  for (const LayerPrecision& p : g.precision) {
+    EXPECT_EQ(p.precision, "16x8") << p.layer;
+    EXPECT_EQ(p.reason, "not needed") << p.layer;
+  }
+  EXPECT_EQ(g.mode, "16x8");
+  Loaded dep(e.model);
+  EXPECT_EQ(dep.model.version_minor, 0);
 }
 
 }  // namespace

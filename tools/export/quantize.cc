@@ -14,6 +14,10 @@ using namespace format;
 namespace {
 
 constexpr double kS16Max = 32767.0;
+// 1 - tanh(6) = 1.2e-5 and 1 - sigmoid(12) = 6.1e-6: below half of the s16 tables' output step
+// (2^-15 for tanh's [-1, 1], 2^-16 for sigmoid's [0, 1] at scale 1/32768)
+constexpr double kTanhSaturation = 6.0;
+constexpr double kSigmoidSaturation = 12.0;
 constexpr size_t kMaxSamplesPerValue = 1 << 18;  // values kept for percentiles
 
 // Calibration statistics of one value.
@@ -87,6 +91,20 @@ bool add_requant_tensors(ModelWriter& w, const std::string& prefix, const std::v
 }
 
 }  // namespace
+
+std::vector<std::string> fc_layer_names(const FloatGraph& fg) {
+  const Model& m = fg.model();
+  const GraphView& g = fg.graph();
+  std::vector<std::string> names;
+  for (uint32_t k = 0; k < g.op_count; ++k) {
+    const OpView o = model_op(m, g.first_op + k);
+    if (o.op == static_cast<uint32_t>(OpType::kConv2d)) return {};
+    if (o.op == static_cast<uint32_t>(OpType::kFullyConnected)) {
+      names.push_back(prefix_of(m, g, o, k));
+    }
+  }
+  return names;
+}
 
 std::vector<uint8_t> quantize_inputs(const QuantizedGraph& q, const FloatGraph& fg, uint32_t i,
                                      const std::vector<double>& x) {
@@ -184,9 +202,33 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
 
   // 2. a quantisation for every value, in op order
   q.quant.resize(nv);
+  // A graph input read only by a diagonal fully connected layer (the observation normaliser)
+  // takes one scale per element: the layer's per-row weight scales absorb them exactly, and raw
+  // observations span orders of magnitude (a position of metres next to joint angles), so one
+  // common scale would leave the small elements a few levels before the normaliser magnifies them.
+  const auto read_by_diagonal = [&](uint32_t v) {
+    if (consumers[v].size() != 1 || is_output[v]) return false;
+    const OpView& o = ops[consumers[v][0]];
+    if (o.op != static_cast<uint32_t>(OpType::kFullyConnected)) return false;
+    const TensorView wt = model_tensor(m, o.tensors[kSlotWeights]);
+    const uint32_t n = wt.dims[0];
+    if (wt.rank != 2 || wt.dims[1] != n) return false;
+    const std::vector<double> W = tensor_as_double(m, o.tensors[kSlotWeights]);
+    for (uint32_t r = 0; r < n; ++r) {
+      for (uint32_t c = 0; c < n; ++c) {
+        if (r != c && W[uint64_t{r} * n + c] != 0.0) return false;
+      }
+    }
+    return true;
+  };
   for (uint32_t i = 0; i < g.input_count; ++i) {
     const uint32_t v = local(g.inputs[i]);
-    if (q.is16) {
+    if (q.is16 && options.percentile >= 100.0 && read_by_diagonal(v)) {
+      q.quant[v] = uniform_quant(stats[v].abs_max.size(), 0, 0);
+      for (size_t e = 0; e < q.quant[v].scale.size(); ++e) {
+        q.quant[v].scale[e] = s16_scale(options.headroom * stats[v].abs_max[e]);
+      }
+    } else if (q.is16) {
       q.quant[v] = uniform_quant(stats[v].abs_max.size(), s16_scale(options.headroom * magnitude(v)), 0);
     } else {
       double lo, hi;
@@ -194,6 +236,16 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
       q.quant[v] = s8_quant(stats[v].abs_max.size(), lo, hi);
     }
   }
+  // 16x8: the input magnitude beyond which the sole reader of v (a tanh or sigmoid) is within half
+  // an output step of its limit; 0 when v has other readers or is a graph output
+  const auto saturation_of_sole_reader = [&](uint32_t v) {
+    if (is_output[v] || consumers[v].size() != 1) return 0.0;
+    const uint32_t op = ops[consumers[v][0]].op;
+    if (op == static_cast<uint32_t>(OpType::kTanh)) return kTanhSaturation;
+    if (op == static_cast<uint32_t>(OpType::kSigmoid)) return kSigmoidSaturation;
+    return 0.0;
+  };
+  q.clip.assign(nv, 0.0);
   // 8x8: a weighted op whose only reader is a relu takes the relu's range (and clamps at its zero)
   const auto fused_relu = [&](uint32_t k) -> int {
     const uint32_t v = local(ops[k].output);
@@ -211,7 +263,16 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
       case OpType::kConv2d: {
         const int relu = fused_relu(k);
         if (q.is16) {
-          q.quant[v] = uniform_quant(n, s16_scale(options.headroom * magnitude(v)), 0);
+          // feeding only a tanh or sigmoid: beyond its saturation the table's output moves by less
+          // than half a step, so the range stops there and the table's 512 segments are spent
+          // where the curve bends (its interpolation error grows with the segment width squared)
+          double top = options.headroom * magnitude(v);
+          const double cap = saturation_of_sole_reader(v);
+          if (cap > 0 && top > cap) {
+            top = cap;
+            q.clip[v] = cap;
+          }
+          q.quant[v] = uniform_quant(n, s16_scale(top), 0);
         } else {
           range(relu >= 0 ? static_cast<uint32_t>(relu) : v, &lo, &hi);
           q.quant[v] = s8_quant(n, lo, hi);
@@ -268,6 +329,9 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   q.layer_name.assign(nv, "input");
   q.compare_to.resize(nv);
   for (uint32_t v = 0; v < nv; ++v) q.compare_to[v] = v;
+  q.weighted_layer.assign(nv, "");
+  q.precision.assign(nv, "");
+  q.weight_count.assign(nv, 0);
   for (uint32_t v = 0; v < nv; ++v) {
     const ValueView val = model_value(m, g.first_value + v);
     q.int_value[v] = w.add_value(q.int_graph, act, {val.dims[0], val.dims[1], val.dims[2]},
@@ -320,7 +384,13 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
           return false;
         }
         const double s_out = out_q.scale[0];
-        std::vector<int8_t> wq(wt.elements);
+        const bool w16 = q.is16 && !conv && options.weights16.count(prefix) != 0;
+        const double w_levels = w16 ? kS16Max : 127.0;
+        q.weighted_layer[v] = prefix;
+        q.precision[v] = w16 ? "16x16" : q.is16 ? "16x8" : "8x8";
+        q.weight_count[v] = wt.elements;
+        std::vector<int8_t> wq(w16 ? 0 : wt.elements);
+        std::vector<int16_t> wq16(w16 ? wt.elements : 0);
         std::vector<double> M(n);
         std::vector<int64_t> bias64(n);
         std::vector<int32_t> bias32(n);
@@ -331,19 +401,31 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
             const double e = in_q.scale[conv ? 0 : t];
             wmax = std::max(wmax, std::fabs(W[r * taps + t] * e));
           }
-          double s_w = wmax > 0 ? wmax / 127.0 : s_out;
+          double s_w = wmax > 0 ? wmax / w_levels : s_out;
           s_w = std::clamp(s_w, s_out * std::ldexp(1.0, -31), s_out * 1.999);  // M in domain
           M[r] = s_w / s_out;
           int64_t wsum = 0, wabs = 0;
           for (uint64_t t = 0; t < taps; ++t) {
             const double e = in_q.scale[conv ? 0 : t];
-            const int64_t wv = std::clamp<int64_t>(round_half_away(W[r * taps + t] * e / s_w), -127, 127);
-            wq[r * taps + t] = static_cast<int8_t>(wv);
+            const int64_t limit = w16 ? kWeightMax16x16 : 127;
+            const int64_t wv =
+                std::clamp<int64_t>(round_half_away(W[r * taps + t] * e / s_w), -limit, limit);
+            if (w16) {
+              wq16[r * taps + t] = static_cast<int16_t>(wv);
+            } else {
+              wq[r * taps + t] = static_cast<int8_t>(wv);
+            }
             wsum += wv * (q.is16 ? 0 : in_q.zero_point[conv ? 0 : t]);
             wabs += wv < 0 ? -wv : wv;
           }
           const int64_t bq = round_half_away(b[r] / s_w) - wsum;  // 8x8: input zero point folded
           if (q.is16) {
+            if (std::llabs(bq) + 32768 * wabs >= kAccBound16x8) {
+              *error = prefix + ": channel " + std::to_string(r) +
+                       " needs a bias beyond the 2^47 accumulator bound (bias too large for its "
+                       "scale)";
+              return false;
+            }
             bias64[r] = bq;
           } else {
             if (std::llabs(bq) + 128 * wabs >= (int64_t{1} << 31)) {
@@ -355,7 +437,9 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
           }
         }
         std::vector<uint32_t> wdims(wt.dims, wt.dims + wt.rank);
-        op.tensors[kSlotWeights] = w.add_tensor(prefix + ".weight", DType::kS8, wdims, wq.data());
+        op.tensors[kSlotWeights] =
+            w16 ? w.add_tensor(prefix + ".weight", DType::kS16, wdims, wq16.data())
+                : w.add_tensor(prefix + ".weight", DType::kS8, wdims, wq.data());
         op.tensors[kSlotBias] =
             q.is16 ? w.add_tensor(prefix + ".bias", DType::kS64, {n}, bias64.data())
                    : w.add_tensor(prefix + ".bias", DType::kS32, {n}, bias32.data());
