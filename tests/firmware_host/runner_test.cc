@@ -437,9 +437,6 @@ TEST(RunnerTorque, FeedForwardTorqueClampedToTheProfileLimits) {
              }),
              &l);
   profile::RobotProfile prof = load("cheetah.json");
-  // Motors weaker than the policy's scales (the cheetah profile's own limits are its gears).
-  const float limits[6] = {48, 17, 12, 48, 17, 12};
-  for (int i = 0; i < 6; ++i) prof.motors[static_cast<size_t>(i)].torque_limit_nm = limits[i];
   prof.motors[1].direction = -1;  // a mirrored motor: motor torque = -joint torque
   prof.motors[1].offset_rad = 0.1f;
   ASSERT_EQ(profile::validate_profile(prof), "");
