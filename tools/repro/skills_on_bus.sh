@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# skills_on_bus.sh: trained cheetah skills on the simulated CAN bus against the float policy
+# (issue "trained skills on the robot"). For each skills run folder: evaluate its 48 skills, pick
+# five that move (the two best forward runs, the two best backward runs, the best flip), add
+# calibration rows from rollouts of the final policy, export skills to one fixed-point file (the
+# exporter chooses 16x8 or 16x16 per layer for the action-error budget), then run each skill
+# through the body-state node, dodont-run's live loop, the bridge, the MIT codec and the lockstep
+# simbus, against the float policy in the trainer's env from the same reset state, and print the
+# return gap.
+#
+#   tools/repro/skills_on_bus.sh OUT RUN_DIR...     (a table in OUT/table.md)
+#
+# Environment: BIN (build/bin), PROFILE (models/profiles/cheetah.json).
+set -euo pipefail
+src=$(cd "$(dirname "$0")/../.." && pwd)
+bin=${BIN:-$src/build/bin}
+profile=${PROFILE:-$src/models/profiles/cheetah.json}
+[ $# -ge 2 ] || { echo "usage: skills_on_bus.sh OUT RUN_DIR..." >&2; exit 1; }
+out=$1
+shift
+mkdir -p "$out"
+table=$out/table.md
+{
+  echo "| run | skill | task | env return | bus return | gap | export: max action error, 16x16 layers |"
+  echo "|---|---|---|---|---|---|---|"
+} >"$table"
+for run in "$@"; do
+  name=$(basename "$run")
+  ckpt=$run/checkpoint.dodont
+  [ -f "$ckpt" ] || { echo "skills_on_bus: $ckpt: no checkpoint" >&2; exit 1; }
+  w=$out/$name
+  mkdir -p "$w"
+  if [ ! -f "$w/eval/skills.csv" ]; then
+    "$bin/dodont-train" eval "$ckpt" --goals 0 --out "$w/eval" >"$w/eval.json" 2>"$w/eval.log"
+  fi
+  # Five skills that move: columns trajectory,reset_seed,run_return,run_backward_return,flip_return,z...
+  python3 - "$w/eval/skills.csv" "$w/skills.json" "$w/skills.tsv" <<'PY'
+import csv, json, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+zs = lambda r: [float(r[k]) for k in r if k.startswith("z")]
+picked, names = [], {}
+for task, n in (("run", 2), ("run_backward", 2), ("flip", 1)):
+    best = sorted(rows, key=lambda r: -float(r[task + "_return"]))
+    for i, r in enumerate([r for r in best if r["trajectory"] not in picked][:n]):
+        picked.append(r["trajectory"])
+        names[f"{task}{i + 1}"] = (r, task)
+json.dump({k: zs(r) for k, (r, _) in names.items()}, open(sys.argv[2], "w"))
+with open(sys.argv[3], "w") as f:
+    for k, (r, task) in names.items():
+        f.write(f"{k}\t{task}\t{r['reset_seed']}\n")
+PY
+  if [ ! -f "$w/calibration.dodont" ]; then
+    "$bin/dodont-train" calibrate "$ckpt" --from "$run/calibration.dodont" -o "$w/calibration.dodont" \
+      >"$w/calibrate.log" 2>&1
+  fi
+  "$bin/dodont-export" quantize "$ckpt" --calib "$w/calibration.dodont" --skills "$w/skills.json" \
+    -o "$w/robot.ddnt" --report "$w/report.json" >"$w/export.log" 2>&1 ||
+    { echo "skills_on_bus: export of $ckpt failed:" >&2; tail -n 5 "$w/export.log" >&2; exit 1; }
+  export_summary=$(python3 - "$w/report.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+for g in r["graphs"]:
+    if g["graph"] == "policy":
+        wide = [l["layer"] for l in g.get("precision", []) if l.get("precision") == "16x16"]
+        print(f"{100 * g['action']['max_error_fraction']:.2f} %, {', '.join(map(str, wide)) or 'none'}")
+PY
+)
+  # Every skill starts from the tool's default reset state: the evaluation's reset states can
+  # leave a joint just past the profile's limits, where the bridge refuses to enable.
+  while IFS=$'\t' read -r skill task _; do
+    "$bin/dodont-simbus-compare" --profile "$profile" --model "$w/robot.ddnt" --checkpoint "$ckpt" \
+      --skill "$skill" --task "$task" >"$w/$skill.log" 2>&1 || true
+    ret() { sed -nE "s/^$1.*: return (-?[0-9.]+).*/\1/p" "$w/$skill.log" | head -n 1; }
+    env_ret=$(ret 'trainer env \(float policy, [0-9]+ us physics\)')
+    bus_ret=$(ret 'bus \(')
+    gap=$(sed -nE 's/^gap bus - env: ([^;]*);.*/\1/p' "$w/$skill.log")
+    echo "| $name | $skill | $task | ${env_ret:-?} | ${bus_ret:-?} | ${gap:-failed, see $w/$skill.log} | $export_summary |" |
+      tee -a "$table"
+  done <"$w/skills.tsv"
+done
+echo "skills_on_bus: table in $table"
