@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # no_outside_refs.sh SRC_DIR: the repository explains itself.
 #  1. No tracked file (except .ci/) points at notes a user never has: the team's shared/ folder,
-#     the names of its notes (their facts live in docs/facts/), or absolute /work/ paths.
+#     the names of its notes (their facts live in docs/facts/), or the absolute path of the
+#     development machines' work folder.
 #  2. Every citation of a page under docs/ names a tracked page, and its section numbers
 #     (`§N`, `§N, §M`, `(§N, §M)`, `§N-§M`, `§N and §M`, also on the next comment line) are
 #     sections that page has: headings that start with a number, `## 2 Title`, `### 2.3 Title`.
@@ -28,7 +29,7 @@ printf '%s\0' "${checked[@]}" | perl -e '
   use strict;
   use warnings;
   my $sec = "\xc2\xa7";
-  my @outside = ("shared/notes", "shared/design", "../shared", "`shared`", "/work/", "-facts.md",
+  my @outside = ("shared/notes", "shared/design", "../shared", "`shared`", "/" . "work/", "-facts.md",
                  "mujoco-rendering-opencv", "socketcan-in-qemu");
   local $/ = "\0";
   my @files = map { chomp; $_ } <STDIN>;
