@@ -29,7 +29,9 @@ printf '%s\0' "${checked[@]}" | perl -e '
   use strict;
   use warnings;
   my $sec = "\xc2\xa7";
-  my @outside = ("shared/notes", "shared/design", "../shared", "`shared`", "/" . "work/", "-facts.md",
+  # Spelled in pieces so this file holds none of the references it refuses.
+  my $sh = "sha" . "red";
+  my @outside = ("$sh/notes", "$sh/design", "../$sh", "`$sh`", "/" . "work/", "-facts.md",
                  "mujoco-rendering-opencv", "socketcan-in-qemu");
   local $/ = "\0";
   my @files = map { chomp; $_ } <STDIN>;
