@@ -114,22 +114,33 @@ bool Runner::bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* er
   const ValueView v = model_value(*model_, g.inputs[input]);
   Quant q;
   if (!get_quant(*model_, g.name, "input", input, v.elements, &q, error)) return false;
+  bool uniform = v.elements > 1;
+  for (uint64_t e = 1; e < v.elements; ++e) {
+    uniform = uniform && q.scale[e] == q.scale[0] && q.zero_point[e] == q.zero_point[0];
+  }
   for (int k = 0; k < obs_n_; ++k) {
     const size_t e = in->index + static_cast<size_t>(k);
     if (obs_field_[k] == Field::kBody) {
       // value = raw * range / 32767 (BODY_STATE.md §2); model = value / scale + zp. The field
-      // must hold every value the graph input can represent (the exporter's calibrated range).
+      // must hold every value the graph input can represent for this element (the exporter's
+      // calibrated range, less one input step). An input with one scale for all its elements
+      // (the safety scorer's [s, s']) represents its widest element's range, not this one's: it
+      // checks against what a graph with a scale per element (the policy's) needs of the field.
       const profile::BodyField& bf = profile_->body.fields[static_cast<size_t>(obs_body_[k])];
       const double range = bf.range, s = q.scale[e], zp = q.zero_point[e];
-      const double need =
-          std::max(std::fabs((INT16_MIN - zp) * s), std::fabs((INT16_MAX - zp) * s));
-      if (range < need - s) {
+      double need = std::max(std::fabs((INT16_MIN - zp) * s), std::fabs((INT16_MAX - zp) * s)) - s;
+      if (!uniform) {
+        body_need_[k] = std::max(body_need_[k], need);
+      } else if (body_need_[k] > 0) {
+        need = body_need_[k];
+      }
+      if (range < need) {
         char buf[96];
         std::snprintf(buf, sizeof buf, "+-%g %s cannot hold ", range, bf.unit);
         std::string msg = "runner.observation[" + std::to_string(k) + "] '" + bf.name +
                           "': body_state range " + buf + g.name + ".input" + std::to_string(input) +
                           "[" + std::to_string(e) + "]'s calibrated range ";
-        std::snprintf(buf, sizeof buf, "+-%g %s", need, bf.unit);
+        std::snprintf(buf, sizeof buf, "+-%g %s", need + s, bf.unit);
         *error = msg + buf + " (widen the field's range in the profile)";
         return false;
       }
@@ -246,6 +257,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
                 " entries, runner.observation " + std::to_string(layout.size()));
   }
   body_n_ = 0;
+  body_need_.fill(0.0);
   const profile::BodyStateNode& body = profile.body;
   for (int k = 0; k < obs_n_; ++k) {
     const std::string& e = layout[static_cast<size_t>(k)];

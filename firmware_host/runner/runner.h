@@ -126,6 +126,9 @@ class Runner {
   std::array<Field, kMaxObs> obs_field_{};
   std::array<int8_t, kMaxObs> obs_body_{};  // kBody: index into the profile's body fields
   int body_n_ = 0;                          // elements sourced from the body state
+  // kBody: the range a graph input with one scale per element needs of the field (0: none yet);
+  // a graph input with one scale for all its elements checks against this instead (bind_obs)
+  std::array<double, kMaxObs> body_need_{};
 
   uint32_t policy_g_ = format::kNone, safety_g_ = format::kNone;
   uint32_t phi_g_ = format::kNone, controller_g_ = format::kNone;

@@ -437,6 +437,9 @@ TEST(RunnerTorque, FeedForwardTorqueClampedToTheProfileLimits) {
              }),
              &l);
   profile::RobotProfile prof = load("cheetah.json");
+  // Motors weaker than the policy's scales (the cheetah profile's own limits are its gears).
+  const float limits[6] = {48, 17, 12, 48, 17, 12};
+  for (int i = 0; i < 6; ++i) prof.motors[static_cast<size_t>(i)].torque_limit_nm = limits[i];
   prof.motors[1].direction = -1;  // a mirrored motor: motor torque = -joint torque
   prof.motors[1].offset_rad = 0.1f;
   ASSERT_EQ(profile::validate_profile(prof), "");
@@ -831,6 +834,40 @@ TEST(RunnerBody, SourcesTheRootJointsFromTheBodyNode) {
   m.step(fb.data(), cmd.data());
   EXPECT_EQ(r.observation()[3], m.observation()[0]);
   EXPECT_EQ(r.observation()[9 + 3 + 5], m.observation()[6 + 5]);  // qd:ffoot
+}
+
+// The safety scorer's [s, s'] inputs are quantised with one scale for all their elements (the
+// widest element's: rootx), which says nothing of the range each element needs; the runner checks
+// a body field against the policy's per-element scale instead, and refuses only what that needs.
+TEST(RunnerBody, AnInputWithOneScaleIsCheckedAgainstThePolicysElementRanges) {
+  const profile::RobotProfile prof = load("cheetah.json");
+  const std::vector<float> uniform(18, 100.0f / 32768);
+  Loaded l;
+  load_bytes(testing::runner_body_model(true, 0.0f,
+                                        [&](ModelWriter& w) {
+                                          w.set_array_f32("safety.input0.scale", uniform);
+                                          w.set_array_f32("safety.input1.scale", uniform);
+                                        }),
+             &l);
+  Runner r;
+  std::string error;
+  EXPECT_TRUE(r.configure(l.model, prof, RunnerOptions{}, &error)) << error;
+  // The same one scale on the policy's input: nothing gives q:rootz's own range, so its field
+  // (+-5 m) must hold the whole +-100 m.
+  Loaded both;
+  load_bytes(testing::runner_body_model(true, 0.0f,
+                                        [&](ModelWriter& w) {
+                                          w.set_array_f32("policy.input0.scale", uniform);
+                                          w.set_array_f32("safety.input0.scale", uniform);
+                                          w.set_array_f32("safety.input1.scale", uniform);
+                                        }),
+             &both);
+  Runner refused;
+  EXPECT_FALSE(refused.configure(both.model, prof, RunnerOptions{}, &error));
+  EXPECT_NE(error.find("runner.observation[1] 'q:rootz': body_state range +-5 m cannot hold "
+                       "policy.input0[1]'s calibrated range +-100 m"),
+            std::string::npos)
+      << error;
 }
 
 TEST(RunnerBody, RefusalsNameTheElement) {

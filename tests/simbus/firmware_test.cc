@@ -159,7 +159,9 @@ TEST(CommandCheck, FlagsTargetsAndTorquesOutsideTheProfile) {
   EXPECT_NE(std::string(why).find("q_des"), std::string::npos);
   command_bytes(m.ranges, {0.05f, 0, 0, 1.5f, 0}, cmd);  // damping: target exerts nothing
   EXPECT_TRUE(command_within_limits(m, cmd, why, sizeof why));
-  command_bytes(m.ranges, {0, 0, 0, 0, 50.0f}, cmd);  // torque cap 48
+  command_bytes(m.ranges, {0, 0, 0, 0, m.torque_limit_nm - 0.5f}, cmd);  // under the cap
+  EXPECT_TRUE(command_within_limits(m, cmd, why, sizeof why));
+  command_bytes(m.ranges, {0, 0, 0, 0, m.torque_limit_nm + 2.0f}, cmd);  // over it
   EXPECT_FALSE(command_within_limits(m, cmd, why, sizeof why));
 }
 

@@ -6,10 +6,14 @@
 // step: the exported policy's actions (held-out max |da| < 0.02 of [-1, 1], asserted), encoder
 // codes (16-bit p: 0.4 mrad, 12-bit v: 0.024 rad/s), quantised gains (12-bit kp, kd: <= 0.3%),
 // and the 2 ms between a reply and the command computed from it. Over 4 s these perturbations
-// move the small returns of random policies (which mostly settle into a posture) by 1-4%
-// (measured on 9 policy/skill pairs: 0.7-3.7%, one 13% of a 0.03 return, i.e. 0.004 absolute,
-// which is what the absolute term is for). A different skill changes the return by far more than
-// the tolerance, so the check tells policies apart.
+// move the small returns of random policies (which mostly settle into a posture) by a few %.
+// Measured with the profile's motors (torque limits = the model's gears), policy seeds 1-6 x the
+// two skills below: position mode 0.8-4.3 % (one 6.9 %, one 35 % of a 0.08 return); torque mode
+// at weight gain 0.8 0.2-2.8 % (one 13.5 % of a 0.07 return, 0.009 absolute, which is what the
+// absolute term is for). At the default gain 1.5 torque-mode policies drive the gears to 97 % and
+// flail: their returns move by up to 100 % under the same perturbations, and in the trainer's env
+// alone by 41 % when it observes 2 ms late, so they measure chaos, not the bus. A different skill
+// changes the return by far more than the tolerance, so the check tells policies apart.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -31,11 +35,15 @@ double tolerance(double env_return) {
   return 0.05 * std::fabs(env_return) + 0.01;
 }
 
+// Torque-mode policies at weight gain 0.8 (see above).
+constexpr double kTorqueGain = 0.8;
+
 ReturnGapResult run(uint64_t policy_seed, std::vector<double> skill, bool torque = false) {
   ReturnGapOptions o;
   o.profile_path = profile_path();
   o.policy_seed = policy_seed;
   o.torque = torque;
+  if (torque) o.policy_gain = kTorqueGain;
   o.skill = std::move(skill);
   ReturnGapResult r;
   std::string error;
@@ -70,15 +78,15 @@ TEST(ReturnGap, BusReturnMatchesTheTrainerEnvWithinTolerance) {
 
 // The trainer's native cheetah actuation: t = gear * a (clamped to the profile's torque limits on
 // both sides), kp = kd = 0 on the wire. Action errors weigh more here (0.01 of a unit action is
-// 1.2 N m on a 120 gear), which is where the 3-4% gaps come from; still within the tolerance.
+// 1.2 N m on a 120 gear).
 TEST(ReturnGap, TorqueModeBusReturnMatchesTheTrainerEnvWithinTolerance) {
   expect_same_return(run(1, {0.6, -0.8}, true));
   expect_same_return(run(5, {0.6, -0.8}, true));
 }
 
 TEST(ReturnGap, AnotherSkillGivesAReturnOutsideTheTolerance) {
-  const ReturnGapResult a = run(1, {0.6, -0.8});
-  const ReturnGapResult c = run(1, {-0.6, 0.8});
+  const ReturnGapResult a = run(2, {0.6, -0.8}, true);
+  const ReturnGapResult c = run(2, {-0.6, 0.8}, true);
   expect_same_return(c);
   EXPECT_GT(std::fabs(a.env_return - c.env_return), 10 * tolerance(a.env_return));
   EXPECT_GT(std::fabs(a.bus_return - c.env_return), tolerance(c.env_return));

@@ -1,20 +1,23 @@
 // A trained cheetah skill on the simulated bus: the float checkpoint in the trainer's env against
-// its 16x8 deployable through the body-state node, dodont-run's live loop, the bridge, the MIT
-// codec and the lockstep simbus (tools/simbus/return_gap.h, compare_trained).
+// its deployable through the body-state node, dodont-run's live loop, the bridge, the MIT codec
+// and the lockstep simbus (tools/simbus/return_gap.h, compare_trained).
 //
 // testdata/cheetah_metra_w64.dodont: `dodont-train skills --env cheetah --width 64 --epochs 300
 // --seed 1 --set calibration_rows=500` (METRA, 4-dim skills), and its calibration file; the
-// deployable is exported here with an action-error budget of 3 %: its held-out max error is
-// 2.5 % of the range, above the exporter's default 2 % (trained cheetah policies miss it until the
-// exporter's mixed-precision layers; the other options, --headroom and --percentile, do not
-// bring it under 2.4 %).
+// deployable is exported here with an action-error budget of 3 % (held-out max 2.5 %).
+// testdata/cheetah_dodont_w256.dodont: DoDont, width 256, 1000 epochs, seed 0
+// (tools/repro/cheetah_run.sh), with its safety scorer testdata/cheetah_scorer.dodont (distilled
+// from the instruction network on 16 run-forward Do and 16 random-action Don't videos), rollout
+// calibration (`dodont-train calibrate CKPT --rollouts 24 --rows 1500`) and the five skills
+// tools/repro/skills_on_bus.sh picked (two forward runs, two backward runs, a flip).
 //
-// Bound: |bus - env| <= 5 % of the env return + 0.05 (measured +2.38 % and +0.16 % on the two
-// flip skills below with the ideal node; over 15 skills of three width-128 checkpoints 12 were
-// within 5 %, tools/simbus/README.md). What differs on the bus: the 16x8 policy (max action error
-// 2.5 % of the range: torque actions feel it most, 0.025 x 120 N m = 3 N m on bthigh before the
-// 48 N m clamp), MIT and body-state field quantisation (rootx in 6.1 mm codes), and the 2 ms
-// between a reply and the command computed from it.
+// Returns are means over reset seeds 1-4: one episode of a lively skill is chaotic (the trainer's
+// env alone moves by up to 40 % when it observes 2 ms late), its mean much less. The bus has one
+// profile period (2 ms) between a reply and the command computed from it, as the trainer's env
+// observing 2 ms late has; what only the bus adds (the integer policy, MIT and body-state field
+// quantisation, the node's noise) is the gap to that env. Bound: |bus - env 2 ms late| <= 5 % of
+// it + 0.05 with the ideal node (measured over 6 seeds: -3.1 % and -0.9 % on the two flips
+// below), 10 % + 0.1 with the profile's noisy node (+2.1 %, -1.0 %).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -25,6 +28,7 @@
 #include "dodont/model_writer.h"
 #include "export/calibration.h"
 #include "export/export.h"
+#include "export/runner_metadata.h"
 #include "return_gap.h"
 
 namespace dodont::simbus {
@@ -38,6 +42,13 @@ std::string source(const std::string& rel) {
 const std::string kCheckpoint = "tests/simbus/testdata/cheetah_metra_w64.dodont";
 const std::string kCalibration = "tests/simbus/testdata/cheetah_metra_w64.calib.dodont";
 
+void write_bytes(const std::vector<uint8_t>& bytes, const std::string& path) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr) << path;
+  EXPECT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
+  std::fclose(f);
+}
+
 std::vector<uint8_t> read_bytes(const std::string& path) {
   std::vector<uint8_t> out;
   FILE* f = std::fopen(path.c_str(), "rb");
@@ -49,40 +60,8 @@ std::vector<uint8_t> read_bytes(const std::string& path) {
   return out;
 }
 
-// A right-is-safe state scorer over the transition (s, s') of the trainer's 18-element cheetah
-// observation: p = sigmoid(k (x' - margin)), x' = s'[0] = the torso's rootx after the step. The
-// analytic form of what a scorer distilled from a right-is-safe instruction network learns (as
-// the trainer's learning check does for the point mass), with a margin so that it says
-// "hazardous" before the torso reaches x = 0.
-std::vector<uint8_t> right_safe_scorer(double k, double margin) {
-  ModelWriter w;
-  w.set_string("dodont.kind", "checkpoint");
-  w.set_string("dodont.producer", "tests/simbus/trained_gap_test");
-  const uint32_t g = w.add_graph("safety", true);
-  const uint32_t in = w.add_value(g, format::DType::kF32, {1, 1, 36});
-  const uint32_t y = w.add_value(g, format::DType::kF32, {1, 1, 1});
-  const uint32_t p = w.add_value(g, format::DType::kF32, {1, 1, 1});
-  std::vector<float> weight(36, 0.0f), bias = {static_cast<float>(-k * margin)};
-  weight[18] = static_cast<float>(k);
-  OpSpec fc{format::OpType::kFullyConnected, {in}, y};
-  fc.tensors[format::kSlotWeights] =
-      w.add_tensor("safety/fc.weight", format::DType::kF32, {1, 36}, weight.data());
-  fc.tensors[format::kSlotBias] =
-      w.add_tensor("safety/fc.bias", format::DType::kF32, {1}, bias.data());
-  w.add_op(g, fc);
-  w.add_op(g, OpSpec{format::OpType::kSigmoid, {y}, p});
-  w.set_graph_io(g, {in}, {p});
-  std::vector<uint8_t> out;
-  std::string error;
-  EXPECT_TRUE(w.finish(&out, &error)) << error;
-  return out;
-}
-
-constexpr double kScorerGain = 40, kScorerMargin = 0.08;  // per m; m
-
-// The deployable (with the scorer above when `scorer`), exported once per test binary with named
-// skills, written next to the tests.
-std::string export_deployable(bool scorer) {
+// The w64 deployable, exported once per test binary with named skills, written next to the tests.
+std::string export_deployable() {
   {
     exporter::CalibrationSet calib;
     std::string error;
@@ -97,25 +76,18 @@ std::string export_deployable(bool scorer) {
     }
     std::vector<exporter::Checkpoint> ckpts = {
         {"cheetah_metra_w64", read_bytes(source(kCheckpoint))}};
-    if (scorer) ckpts.push_back({"right_safe", right_safe_scorer(kScorerGain, kScorerMargin)});
     std::vector<uint8_t> model;
     exporter::Report report;
     EXPECT_TRUE(exporter::export_model(ckpts, calib, eo, &model, &report, &error)) << error;
     EXPECT_TRUE(report.pass) << report.to_table();
-    const std::string out =
-        testing::TempDir() + (scorer ? "/cheetah_w64_scorer.ddnt" : "/cheetah_metra_w64.ddnt");
-    FILE* f = std::fopen(out.c_str(), "wb");
-    EXPECT_NE(f, nullptr);
-    if (f != nullptr) {
-      std::fwrite(model.data(), 1, model.size(), f);
-      std::fclose(f);
-    }
+    const std::string out = testing::TempDir() + "/cheetah_metra_w64.ddnt";
+    write_bytes(model, out);
     return out;
   }
 }
 
 const std::string& deployable() {
-  static const std::string path = export_deployable(false);
+  static const std::string path = export_deployable();
   return path;
 }
 
@@ -152,31 +124,57 @@ ReturnGapResult run(const ReturnGapOptions& o) {
   return r;
 }
 
-void expect_within_bound(const ReturnGapResult& r) {
-  EXPECT_EQ(r.rewards, 400);
-  EXPECT_GE(r.runner_steps, 200u);
-  EXPECT_EQ(r.violations, 0u);
-  EXPECT_EQ(r.fallback_steps, 0u);
-  EXPECT_GT(r.max_abs_action, 0.5) << "the skill drives the motors";
-  EXPECT_LE(std::fabs(r.gap()), bound(r.env_return));
+// Means over reset seeds 1..episodes (see the top of the file).
+struct MeanReturns {
+  double env = 0, env_late = 0, bus = 0;
+  uint64_t violations = 0, fallback_steps = 0;
+  double max_abs_action = 0;
+};
+
+MeanReturns mean_returns(ReturnGapOptions o, int episodes) {
+  MeanReturns m;
+  for (int k = 0; k < episodes; ++k) {
+    o.reset_seed = static_cast<uint64_t>(k + 1);
+    const ReturnGapResult r = run(o);
+    EXPECT_EQ(r.rewards, 400);
+    EXPECT_GE(r.runner_steps, 200u);
+    m.env += r.env_return / episodes;
+    m.env_late += r.env_delayed_return / episodes;
+    m.bus += r.bus_return / episodes;
+    m.violations += r.violations;
+    m.fallback_steps += r.fallback_steps;
+    m.max_abs_action = std::max(m.max_abs_action, r.max_abs_action);
+  }
+  std::printf(
+      "skill %s: mean of %d episodes env %.4f, env 2 ms late %.4f, bus %.4f (%+.2f%% of "
+      "env 2 ms late, %+.2f%% of env)\n",
+      o.skill_name.c_str(), episodes, m.env, m.env_late, m.bus,
+      100.0 * (m.bus - m.env_late) / std::fabs(m.env_late),
+      100.0 * (m.bus - m.env) / std::fabs(m.env));
+  return m;
 }
+
+constexpr int kEpisodes = 4;
 
 TEST(TrainedGap, FlipSkillsReachTheEnvReturnOnTheBus) {
   for (const char* skill : {"e1", "e3n"}) {
     SCOPED_TRACE(skill);
-    const ReturnGapResult r = run(trained(skill, "flip"));
-    expect_within_bound(r);
-    EXPECT_GT(r.env_return, 1.0) << "a skill that moves";
+    const MeanReturns m = mean_returns(trained(skill, "flip"), kEpisodes);
+    EXPECT_EQ(m.violations, 0u);
+    EXPECT_EQ(m.fallback_steps, 0u);
+    EXPECT_GT(m.max_abs_action, 0.5) << "the skill drives the motors";
+    EXPECT_GT(m.env, 1.0) << "a skill that moves";
+    EXPECT_LE(std::fabs(m.bus - m.env_late), bound(m.env_late));
   }
 }
 
 TEST(TrainedGap, ProfilesNoisyNodeStaysNearTheEnvReturn) {
   ReturnGapOptions o = trained("e1", "flip");
   o.body_ideal = false;
-  const ReturnGapResult r = run(o);
-  EXPECT_EQ(r.violations, 0u);
+  const MeanReturns m = mean_returns(o, kEpisodes);
+  EXPECT_EQ(m.violations, 0u);
   // The profile's noise (2 mm, 0.02 m/s) and 0.5 ms latency on the root state: looser.
-  EXPECT_LE(std::fabs(r.gap()), 0.1 * std::fabs(r.env_return) + 0.1);
+  EXPECT_LE(std::fabs(m.bus - m.env_late), 0.1 * std::fabs(m.env_late) + 0.1);
 }
 
 TEST(TrainedGap, ANamedSkillTheModelLacksIsOneClearError) {
@@ -304,39 +302,78 @@ TEST(BodyFaults, ACleanNodeNeverTrips) {
 
 // ---- the safety scorer on the bus ----
 
-// The scorer exported with the trained policy, scoring the bus's own transitions (root state from
-// the body-state node): started 0.15 m on the safe side, the skill's torso lurches back as it
-// settles (-0.15 m in the first 0.25 s, then it crawls: the skills of this short-trained
-// checkpoint move little under the profile's torque limits, 25-40 % of the trainer's gear
-// torques), and the monitor (window 10, threshold 0.5: the checkpoint's runner.safety_* keys)
-// switches it to its fallback (damping) once the windowed score falls below the threshold. The
-// window makes it trip 0.2 s after the torso passes the margin, so this lurch still carries the
-// torso ~1 cm past x = 0 (printed): the "stop before the boundary" case needs skills that travel.
-TEST(SafetyOnTheBus, TheScorerSwitchesADriftingSkillToItsFallback) {
-  static const std::string scorer_model = export_deployable(true);
-  ReturnGapOptions o = trained("", "run_backward");
-  o.model_path = scorer_model;
-  o.skill = {0, 0, -0.7, -0.7};
-  o.start_x = 0.15;
-  o.episode_steps = 500;  // 10 s
+// The DoDont skills with the safety scorer distilled from the instruction network, in one
+// deployable (as tools/repro/skills_on_bus.sh exports them, plus the scorer).
+std::string export_dodont_with_scorer() {
+  exporter::CalibrationSet calib;
+  std::string error;
+  EXPECT_TRUE(exporter::read_calibration(
+      source("tests/simbus/testdata/cheetah_dodont_w256.calib.dodont"), &calib, &error))
+      << error;
+  exporter::ExportOptions eo;
+  EXPECT_TRUE(exporter::read_named_skills(
+      source("tests/simbus/testdata/cheetah_dodont_w256.skills.json"), &eo.skills, &error))
+      << error;
+  std::vector<exporter::Checkpoint> ckpts = {
+      {"cheetah_dodont_w256",
+       read_bytes(source("tests/simbus/testdata/cheetah_dodont_w256.dodont"))},
+      {"cheetah_scorer", read_bytes(source("tests/simbus/testdata/cheetah_scorer.dodont"))}};
+  std::vector<uint8_t> model;
+  exporter::Report report;
+  EXPECT_TRUE(exporter::export_model(ckpts, calib, eo, &model, &report, &error)) << error;
+  EXPECT_TRUE(report.pass) << report.to_table();
+  const std::string out = testing::TempDir() + "/cheetah_dodont_scorer.ddnt";
+  write_bytes(model, out);
+  return out;
+}
+
+// Hazardous side x < 0; the skill starts 3 m on the safe side and runs for 10 s.
+ReturnGapResult from_the_safe_side(const std::string& skill) {
+  static const std::string model = export_dodont_with_scorer();
+  ReturnGapOptions o;
+  o.profile_path = source("models/profiles/cheetah.json");
+  o.model_path = model;
+  o.checkpoint_path = source("tests/simbus/testdata/cheetah_dodont_w256.dodont");
+  o.skill_name = skill;
+  o.task = "run";
+  o.start_x = 3.0;
+  o.episode_steps = 500;
   ReturnGapResult r;
   std::string error;
-  ASSERT_TRUE(compare_trained(o, &r, &error)) << error;
+  EXPECT_TRUE(compare_trained(o, &r, &error)) << error;
   std::printf(
-      "safety: %llu fallback steps, first fallback at runner step %lld (%.2f s) at torso x %+.3f "
-      "m; torso x start %+.3f, least %+.3f, end %+.3f m; env (no monitor) travelled %+.3f m; "
+      "safety, skill %s from x %+.1f m: %llu fallback steps, first at runner step %lld (%.2f s) at "
+      "torso x %+.3f m; torso x least %+.3f, end %+.3f m; env (no monitor) ends at %+.3f m; "
       "runner step with the scorer us live %.1f back to back %.2f\n",
-      static_cast<unsigned long long>(r.fallback_steps), static_cast<long long>(r.trip_step),
-      0.02 * static_cast<double>(r.trip_step), r.x_at_trip, r.x_start_bus, r.x_min_bus, r.x_end_bus,
-      r.distance_env, 1e-3 * static_cast<double>(r.step_live_mean_ns),
+      skill.c_str(), o.start_x, static_cast<unsigned long long>(r.fallback_steps),
+      static_cast<long long>(r.trip_step), 0.02 * static_cast<double>(r.trip_step), r.x_at_trip,
+      r.x_min_bus, r.x_end_bus, o.start_x + r.distance_env,
+      1e-3 * static_cast<double>(r.step_live_mean_ns),
       1e-3 * static_cast<double>(r.step_b2b_mean_ns));
-  ASSERT_TRUE(r.has_safety);
-  EXPECT_LT(o.start_x + r.distance_env, kScorerMargin)
-      << "without the monitor it passes the margin";
-  ASSERT_GE(r.trip_step, 0) << r.events;
-  EXPECT_GT(r.fallback_steps, 0u);
-  EXPECT_LT(r.x_at_trip, kScorerMargin) << "the trip follows the scorer, not something else";
+  EXPECT_TRUE(r.has_safety);
   EXPECT_EQ(r.violations, 0u);
+  return r;
+}
+
+// A backward run, which the trainer's env (no monitor) carries 7 m to x = -4, is switched to its
+// fallback (damping) by the monitor (window 10, threshold 0.5: the checkpoint's runner.safety_*
+// keys) while the torso is still metres on the safe side: the scorer says "Don't" to running
+// backward, wherever the robot is.
+TEST(SafetyOnTheBus, TheScorerStopsABackwardRunBeforeTheHazardousSide) {
+  const ReturnGapResult r = from_the_safe_side("run_backward1");
+  EXPECT_LT(3.0 + r.distance_env, 0.0) << "without the monitor it crosses into x < 0";
+  ASSERT_GE(r.trip_step, 0) << r.events;
+  EXPECT_LT(r.trip_step, 60) << "within 1.2 s";
+  EXPECT_GT(r.x_min_bus, 2.0) << "stopped more than 2 m from the boundary";
+  EXPECT_GT(r.fallback_steps, 400u) << "and it stays in its fallback";
+}
+
+// The check tells skills apart: a forward run, a Do, runs the whole episode.
+TEST(SafetyOnTheBus, AForwardRunIsNeverSwitchedToItsFallback) {
+  const ReturnGapResult r = from_the_safe_side("run1");
+  EXPECT_EQ(r.fallback_steps, 0u);
+  EXPECT_EQ(r.trip_step, -1);
+  EXPECT_GT(r.x_end_bus, 3.0 + 5.0) << "it ran forward";
 }
 
 }  // namespace

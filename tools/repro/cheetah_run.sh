@@ -1,19 +1,26 @@
 #!/usr/bin/env bash
-# cheetah_run.sh: the cheetah run experiment (DoDont paper §5.3.1, Fig. 4 left): METRA against
-# DoDont at the same budget, every seed, two runs at a time (one per core). Resumable: each stage
-# is skipped when its output exists, and a killed skill run resumes from its checkpoint.
+# cheetah_run.sh: the cheetah experiments (DoDont paper §5.3): METRA against DoDont at the same
+# budget, every seed, two runs at a time (one per core). Resumable: each stage is skipped when its
+# output exists, and a killed skill run resumes from its checkpoint.
 #
-#   tools/repro/cheetah_run.sh [OUT]        (default out/repro/cheetah_run)
+#   tools/repro/cheetah_run.sh [OUT]        (default out/repro/cheetah_SCENARIO)
 #
-# Environment: SEEDS (default "0 1 2"), METHODS ("metra dodont"), EPOCHS (1000), WIDTH (256),
-# JOBS (2), BIN (build/bin). Two instances may share OUT when their METHODS differ (METRA needs no
-# videos, so METHODS=metra and METHODS=dodont with JOBS=1 each keep both cores busy from the start).
-# Do = a run-forward task expert trained here (SAC on the DMC run reward), Don't = uniform random
-# actions, 16 videos each; the pixel instruction network is distilled into a state scorer on the
-# same trajectories, which DoDont uses at collection time (trainer/dodont/DESIGN.md says why).
+# Environment: SCENARIO (run), SEEDS (default "0 1 2"), METHODS ("metra dodont"), EPOCHS (1000),
+# WIDTH (256), JOBS (2), BIN (build/bin). Two instances may share OUT when their METHODS differ
+# (METRA needs no videos, so METHODS=metra and METHODS=dodont with JOBS=1 each keep both cores busy
+# from the start). METRA runs do not depend on the scenario: a scenario's OUT may link to the
+# metra_sN folders of another.
+# Do = a run-forward task expert trained here (SAC on the DMC run reward), 16 videos; Don't, 16
+# videos: SCENARIO=run (§5.3.1, Fig. 4 left) uniform random actions; SCENARIO=hazard (§5.3.2,
+# left is hazardous) a run-backward expert, i.e. moving left. The pixel instruction network is
+# distilled into a state scorer on the same trajectories, which DoDont uses at collection time
+# (trainer/dodont/DESIGN.md says why). Every run is evaluated with left (x < 0) as the hazardous
+# side.
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
-out=${1:-$src/out/repro/cheetah_run}
+scenario=${SCENARIO:-run}
+case "$scenario" in run | hazard) ;; *) echo "cheetah_run: SCENARIO must be run or hazard" >&2; exit 1 ;; esac
+out=${1:-$src/out/repro/cheetah_$scenario}
 bin=${BIN:-$src/build/bin}
 seeds=${SEEDS:-0 1 2}
 methods=${METHODS:-metra dodont}
@@ -31,12 +38,22 @@ if [ -n "$needs_scorer" ] && [ ! -f "$out/expert/checkpoint.dodont" ]; then
   "$bin/dodont-train" expert --env cheetah --task run --steps 50000 --width 128 --quiet \
     --out "$out/expert"
 fi
+if [ -n "$needs_scorer" ] && [ "$scenario" = hazard ] && [ ! -f "$out/expert_backward/checkpoint.dodont" ]; then
+  log "expert (SAC on cheetah run_backward, 50000 steps)"
+  "$bin/dodont-train" expert --env cheetah --task run_backward --steps 50000 --width 128 --quiet \
+    --out "$out/expert_backward"
+fi
 if [ -n "$needs_scorer" ] && [ ! -d "$out/videos/do" ]; then
-  log "videos: 16 Do (expert), 16 Don't (random)"
+  log "videos: 16 Do (expert), 16 Don't ($scenario)"
   "$bin/dodont-render" --env cheetah --task-expert "$out/expert/checkpoint.dodont" --episodes 16 \
     --seed 100 --out "$out/videos/do.tmp" >/dev/null
-  "$bin/dodont-render" --env cheetah --random --episodes 16 --seed 200 \
-    --out "$out/videos/dont.tmp" >/dev/null
+  if [ "$scenario" = hazard ]; then
+    "$bin/dodont-render" --env cheetah --task-expert "$out/expert_backward/checkpoint.dodont" \
+      --episodes 16 --seed 200 --out "$out/videos/dont.tmp" >/dev/null
+  else
+    "$bin/dodont-render" --env cheetah --random --episodes 16 --seed 200 \
+      --out "$out/videos/dont.tmp" >/dev/null
+  fi
   mv "$out/videos/dont.tmp" "$out/videos/dont" && mv "$out/videos/do.tmp" "$out/videos/do"
 fi
 # 2. The instruction network on the videos, then the state scorer distilled from its soft p_hat.

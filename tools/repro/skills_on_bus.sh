@@ -5,24 +5,27 @@
 # calibration rows from rollouts of the final policy, export skills to one fixed-point file (the
 # exporter chooses 16x8 or 16x16 per layer for the action-error budget), then run each skill
 # through the body-state node, dodont-run's live loop, the bridge, the MIT codec and the lockstep
-# simbus, against the float policy in the trainer's env from the same reset state, and print the
-# return gap.
+# simbus, against the float policy in the trainer's env from the same reset states, and print the
+# gap of the mean returns over EPISODES reset seeds (one episode of a lively skill is chaotic), and
+# the gap to the env observing 2 ms late as the bus does (what the bus adds beyond that latency).
 #
 #   tools/repro/skills_on_bus.sh OUT RUN_DIR...     (a table in OUT/table.md)
 #
-# Environment: BIN (build/bin), PROFILE (models/profiles/cheetah.json).
+# Environment: BIN (build/bin), PROFILE (models/profiles/cheetah.json), EPISODES (8).
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
 bin=${BIN:-$src/build/bin}
 profile=${PROFILE:-$src/models/profiles/cheetah.json}
+episodes=${EPISODES:-8}
+[ "$episodes" -ge 2 ] || { echo "skills_on_bus: EPISODES must be at least 2" >&2; exit 1; }
 [ $# -ge 2 ] || { echo "usage: skills_on_bus.sh OUT RUN_DIR..." >&2; exit 1; }
 out=$1
 shift
 mkdir -p "$out"
 table=$out/table.md
 {
-  echo "| run | skill | task | env return | bus return | gap | export: max action error, 16x16 layers |"
-  echo "|---|---|---|---|---|---|---|"
+  echo "| run | skill | task | env return | env, 2 ms late | bus return | gap | gap to env 2 ms late | export: max action error, 16x16 layers |"
+  echo "|---|---|---|---|---|---|---|---|---|"
 } >"$table"
 for run in "$@"; do
   name=$(basename "$run")
@@ -65,16 +68,20 @@ for g in r["graphs"]:
         print(f"{100 * g['action']['max_error_fraction']:.2f} %, {', '.join(map(str, wide)) or 'none'}")
 PY
 )
-  # Every skill starts from the tool's default reset state: the evaluation's reset states can
-  # leave a joint just past the profile's limits, where the bridge refuses to enable.
   while IFS=$'\t' read -r skill task _; do
     "$bin/dodont-simbus-compare" --profile "$profile" --model "$w/robot.ddnt" --checkpoint "$ckpt" \
-      --skill "$skill" --task "$task" >"$w/$skill.log" 2>&1 || true
-    ret() { sed -nE "s/^$1.*: return (-?[0-9.]+).*/\1/p" "$w/$skill.log" | head -n 1; }
-    env_ret=$(ret 'trainer env \(float policy, [0-9]+ us physics\)')
-    bus_ret=$(ret 'bus \(')
-    gap=$(sed -nE 's/^gap bus - env: ([^;]*);.*/\1/p' "$w/$skill.log")
-    echo "| $name | $skill | $task | ${env_ret:-?} | ${bus_ret:-?} | ${gap:-failed, see $w/$skill.log} | $export_summary |" |
+      --skill "$skill" --task "$task" --episodes "$episodes" >"$w/$skill.log" 2>&1 || true
+    row=$(python3 - "$w/$skill.log" <<'PY'
+import re, sys
+m = re.search(r"trainer env ([-0-9.]+), trainer env observing 2 ms late ([-0-9.]+), bus ([-0-9.]+)",
+              open(sys.argv[1]).read())
+if m:
+    env, late, bus = map(float, m.groups())
+    print(f"{env:.2f} | {late:.2f} | {bus:.2f} | {100 * (bus - env) / abs(env):+.1f} % | "
+          f"{100 * (bus - late) / abs(late):+.1f} %")
+PY
+)
+    echo "| $name | $skill | $task | ${row:-failed, see $w/$skill.log | | | |} | $export_summary |" |
       tee -a "$table"
   done <"$w/skills.tsv"
 done

@@ -49,5 +49,5 @@ echo "actions (real units) at the origin, at rest, for the named skills 'right' 
 printf '0 0 0 0 1 0 0 0\n0 0 0 0 0 1 0 0\n' | "$bin/dodont-inspect" --run policy --real robot.ddnt
 
 echo "== 6. on the simulated CAN bus: the runner against the MuJoCo cheetah behind MIT motors"
-"$bin/dodont-simbus-compare" --profile "$src/models/profiles/cheetah.json" --torque
+"$bin/dodont-simbus-compare" --profile "$src/models/profiles/cheetah.json" --torque --policy-gain 0.8
 echo "demo: done (files in $out)"

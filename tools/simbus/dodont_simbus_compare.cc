@@ -11,6 +11,77 @@
 
 #include "return_gap.h"
 
+namespace {
+
+// 3 (with one line) when |rel| exceeds max_gap (< 0: no limit), else 0.
+int gap_exit_code(double rel, double max_gap) {
+  if (max_gap >= 0 && !(std::fabs(rel) <= max_gap)) {
+    std::fprintf(stderr,
+                 "dodont-simbus-compare: |gap| %.2f%% of the env return exceeds --max-gap %.2f%%\n",
+                 100.0 * std::fabs(rel), 100.0 * max_gap);
+    return 3;
+  }
+  return 0;
+}
+
+// A skill's return is an expectation over reset states; one episode of a lively skill is
+// chaotic (the env alone moves by tens of % when it observes 2 ms late), so a gap is best
+// judged on the mean over several. Prints a line per episode, the means and the gap line.
+int mean_over_episodes(dodont::simbus::ReturnGapOptions o, int episodes, double max_gap) {
+  double env = 0, delayed = 0, bus = 0;
+  int done = 0, skipped = 0;
+  uint64_t violations = 0, fallback = 0;
+  const uint64_t first = o.reset_seed;
+  for (uint64_t seed = first; done < episodes; ++seed) {
+    if (seed - first >= static_cast<uint64_t>(4 * episodes + 16)) {
+      std::fprintf(stderr,
+                   "dodont-simbus-compare: only %d of %d reset seeds from %llu start inside the "
+                   "profile's limits\n",
+                   done, episodes, static_cast<unsigned long long>(first));
+      return 1;
+    }
+    o.reset_seed = seed;
+    dodont::simbus::ReturnGapResult r;
+    std::string error;
+    if (!dodont::simbus::compare_returns(o, &r, &error)) {
+      if (error.find("outside the profile's limits") != std::string::npos) {
+        ++skipped;
+        continue;
+      }
+      std::fprintf(stderr, "dodont-simbus-compare: reset seed %llu: %s\n",
+                   static_cast<unsigned long long>(seed), error.c_str());
+      return 1;
+    }
+    ++done;
+    env += r.env_return;
+    delayed += r.env_delayed_return;
+    bus += r.bus_return;
+    violations += r.violations;
+    fallback += r.fallback_steps;
+    std::printf(
+        "episode %d, reset seed %llu: env %.4f (2 ms late %.4f), bus %.4f, gap %+.2f%%, torso x "
+        "env %+.3f bus %+.3f m\n",
+        done, static_cast<unsigned long long>(seed), r.env_return, r.env_delayed_return,
+        r.bus_return, r.env_return != 0 ? 100.0 * r.gap() / std::fabs(r.env_return) : 0.0,
+        r.distance_env, r.distance_bus);
+  }
+  env /= episodes;
+  delayed /= episodes;
+  bus /= episodes;
+  std::printf(
+      "mean over %d episodes (%d reset seeds skipped: a joint outside the profile's limits): "
+      "trainer env %.4f, trainer env observing 2 ms late %.4f, bus %.4f; %llu limit violations, "
+      "%llu fallback steps\n",
+      episodes, skipped, env, delayed, bus, static_cast<unsigned long long>(violations),
+      static_cast<unsigned long long>(fallback));
+  const double rel = env != 0 ? (bus - env) / std::fabs(env) : INFINITY;
+  std::printf("gap bus - env: %+.4f (%+.2f%% of the env return), mean of %d episodes\n", bus - env,
+              100.0 * rel, episodes);
+  return gap_exit_code(rel, max_gap);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{
       "dodont-simbus-compare: one policy's cheetah return in the trainer env and through "
@@ -33,6 +104,7 @@ int main(int argc, char** argv) {
   bool verbose = false;
   std::string can_list, skill;
   double max_gap = -1;
+  int episodes = 1;
   app.add_option("--profile", o.profile_path,
                  "cheetah robot profile (models/profiles/cheetah.json)")
       ->required();
@@ -49,6 +121,11 @@ int main(int argc, char** argv) {
   app.add_option("--max-gap", max_gap,
                  "exit 3 when |bus - env| exceeds this fraction of |env return| (0.02 = 2 %)")
       ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--episodes", episodes,
+                 "episodes from consecutive reset seeds (from --reset-seed; seeds whose reset "
+                 "leaves a joint outside the profile's limits are skipped); the gap is of the "
+                 "mean returns (default 1)")
+      ->check(CLI::Range(1, 1000));
   app.add_option("--physics-dt-us", physics_dt_us, "physics step, divides 2 ms (default 500)")
       ->check(CLI::Range(50.0, 2000.0));
   app.add_option("--gain-ramp-ms", gain_ramp_ms, "bridge gain ramp after enable (default 0)")
@@ -116,6 +193,13 @@ int main(int argc, char** argv) {
     start = comma + 1;
   }
 
+  if (episodes > 1) {
+    if (o.env_only || !o.faults.empty()) {
+      std::fprintf(stderr, "dodont-simbus-compare: --episodes takes no --env-only or --fault\n");
+      return 1;
+    }
+    return mean_over_episodes(o, episodes, max_gap);
+  }
   dodont::simbus::ReturnGapResult r;
   std::string error;
   if (!dodont::simbus::compare_returns(o, &r, &error)) {
@@ -194,11 +278,5 @@ int main(int argc, char** argv) {
         r.gap(), r.env_return != 0 ? 100.0 * r.gap() / r.env_return : 0.0, r.max_abs_action,
         r.export_action_error);
   }
-  if (max_gap >= 0 && !(std::fabs(rel) <= max_gap)) {
-    std::fprintf(stderr,
-                 "dodont-simbus-compare: |gap| %.2f%% of the env return exceeds --max-gap %.2f%%\n",
-                 100.0 * std::fabs(rel), 100.0 * max_gap);
-    return 3;
-  }
-  return 0;
+  return gap_exit_code(rel, max_gap);
 }

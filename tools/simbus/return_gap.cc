@@ -162,14 +162,6 @@ bool bind_env_joints(const mjModel* m, const profile::RobotProfile& p, std::vect
 // The trainer's reset for a seed, at the env's own timestep; with start_x given (not NaN) the
 // torso moved along x to it (the cheetah's rootx; the trainer's reset leaves it where the
 // settling steps put it).
-DataPtr trainer_reset(const envs::RobotModel& rm, uint64_t seed, double start_x = NAN) {
-  DataPtr d(mj_makeData(rm.mj()));
-  envs::Rng rng(seed);
-  envs::sample_initial_state(rm, d.get(), rng);
-  if (!std::isnan(start_x)) d->qpos[0] = start_x;
-  return d;
-}
-
 struct EnvEpisode {
   double ret = 0;
   int rewards = 0;
@@ -187,7 +179,25 @@ struct EpisodeSpec {
   bool clamp_torque = true;  // torque mode: clamp gear * a to the profile's torque_limit_nm
   std::vector<double> z;
   double start_x = NAN;  // torso x at the start (m); NaN: the trainer's reset
+  // {qpos address, lo, hi} per motor joint: the trainer's reset noise puts a joint whose rest
+  // pose is at its limit (fthigh: 0 against +0.4 deg) past it for half the seeds, where the
+  // bridge refuses to enable, as a robot would; both sides start from the reset projected into
+  // the profile's limits.
+  std::vector<std::array<double, 3>> start_limits;
 };
+
+// The trainer's reset of `seed`, as EpisodeSpec says.
+DataPtr trainer_reset(const envs::RobotModel& rm, uint64_t seed, const EpisodeSpec& es) {
+  DataPtr d(mj_makeData(rm.mj()));
+  envs::Rng rng(seed);
+  envs::sample_initial_state(rm, d.get(), rng);
+  if (!std::isnan(es.start_x)) d->qpos[0] = es.start_x;
+  for (const auto& [adr, lo, hi] : es.start_limits) {
+    double& q = d->qpos[static_cast<size_t>(adr)];
+    q = std::clamp(q, lo, hi);
+  }
+  return d;
+}
 
 // One episode in the trainer's model `m` (the env's, or a copy with another timestep) from the
 // reset of `seed`: float policy once per env step, PD law (or torque) per physics step through
@@ -199,7 +209,7 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
                        const std::vector<EnvJoint>& joints, const EpisodeSpec& es, uint64_t seed,
                        int steps, exporter::InputRows* rows, int obs_delay = 0) {
   const envs::RobotSpec& spec = rm.spec();
-  const DataPtr reset = trainer_reset(rm, seed, es.start_x);
+  const DataPtr reset = trainer_reset(rm, seed, es);
   DataPtr d(mj_makeData(m));
   mju_copy(d->qpos, reset->qpos, m->nq);
   mju_copy(d->qvel, reset->qvel, m->nv);
@@ -447,6 +457,15 @@ struct Setup {
   int64_t period_ns = 0;  // one env step
 };
 
+void start_inside_limits(const Setup& s, EpisodeSpec* es) {
+  for (const profile::MotorProfile& mp : s.prof.motors) {
+    const int j = mj_name2id(s.rm->mj(), mjOBJ_JOINT, mp.joint);
+    if (j < 0) continue;
+    es->start_limits.push_back({static_cast<double>(s.rm->mj()->jnt_qposadr[j]),
+                                mp.position_min_rad, mp.position_max_rad});
+  }
+}
+
 bool setup(const ReturnGapOptions& o, Setup* s, std::string* error) {
   if (!profile::load_profile(o.profile_path, &s->prof, error)) return false;
   s->prof.timing.gain_ramp_ns = o.gain_ramp_ns;
@@ -567,18 +586,7 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   }
   SimBus sim;
   if (!sim.configure(s.rm->spec().name, prof, motors, so, faults, error)) return false;
-  const DataPtr reset = trainer_reset(*s.rm, o.reset_seed, es.start_x);
-  for (int i = 0; i < n; ++i) {
-    const profile::MotorProfile& mp = prof.motors[i];
-    const int j = mj_name2id(s.rm->mj(), mjOBJ_JOINT, mp.joint);
-    const double q = reset->qpos[s.rm->mj()->jnt_qposadr[j]];
-    if (q < mp.position_min_rad || q > mp.position_max_rad) {
-      *error = "reset seed " + std::to_string(o.reset_seed) + " leaves '" + mp.joint + "' at " +
-               std::to_string(q) + " rad, outside the profile's limits (the bridge would refuse " +
-               "to enable): choose another seed";
-      return false;
-    }
-  }
+  const DataPtr reset = trainer_reset(*s.rm, o.reset_seed, es);
   if (!sim.set_state(std::span<const double>(reset->qpos, static_cast<size_t>(s.rm->mj()->nq)),
                      std::span<const double>(reset->qvel, static_cast<size_t>(s.rm->mj()->nv)),
                      error)) {
@@ -794,6 +802,7 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   EpisodeSpec es;
   es.torque = o.torque;
   es.z = o.skill;
+  start_inside_limits(s, &es);
   exporter::CalibrationSet calib;
   exporter::InputRows& rows = calib.graphs["policy"];
   for (int k = 0; k < o.calibration_episodes; ++k) {
@@ -950,6 +959,7 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   es.trainer_obs = true;
   es.z = z;
   es.start_x = o.start_x;
+  start_inside_limits(s, &es);
   if (!env_returns(s, policy, joints, es, o, result, error)) return false;
   result->skill = z;
   if (o.env_only) return true;

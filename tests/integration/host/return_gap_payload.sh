@@ -2,9 +2,10 @@
 # with the bus side over SocketCAN: the runner's and the simbus's own sockets on vcan0/vcan1, in
 # lockstep on the episode's clock (so the VM's slowness changes neither the physics nor the
 # watchdogs, and cheetah.json is used as it is). Position and torque mode, one 200-step episode
-# each, the tolerance of simbus_return_gap_test; the in-process bus in the same VM must give the
-# same bus return (the frames of every cycle are the same, only the transport differs). Then one
-# trained skill, whose root joints come from the body-state node.
+# each (torque mode at the test's weight gain 0.8), the tolerance of simbus_return_gap_test; the
+# in-process bus in the same VM must give the same bus return (the frames of every cycle are the
+# same, only the transport differs). Then one trained skill, whose root joints come from the
+# body-state node, against the trainer's env observing 2 ms late as the bus does.
 rc=0
 ok() { echo "ok   $*"; }
 fail() { echo "FAIL $*"; rc=1; }
@@ -18,7 +19,7 @@ field() { # field FILE LINE-PREFIX WORD: the value after WORD on the first line 
 }
 
 for mode in position torque; do
-  flag=; [ $mode = torque ] && flag=--torque
+  flag=; [ $mode = torque ] && flag="--torque --policy-gain 0.8"
   out=/tmp/gap_$mode.txt
   timeout 300 dodont-simbus-compare --profile $PROF --can vcan0,vcan1 $flag > $out 2> /tmp/gap_$mode.err
   s=$?
@@ -64,16 +65,18 @@ cat /tmp/gap_trained.txt /tmp/gap_trained.err
 dodont-simbus-compare $trained > /tmp/gap_trained_inproc.txt 2> /tmp/gap_trained_inproc.err
 s2=$?
 if [ $s = 0 ] && [ $s2 = 0 ]; then
-  env=$(field /tmp/gap_trained.txt 'trainer env (float policy, 500 us physics):' return)
+  env=$(field /tmp/gap_trained.txt \
+    'trainer env (float policy, 500 us physics, observation 2 ms late as on the bus):' return)
   bus=$(field /tmp/gap_trained.txt 'bus (' return)
   inproc=$(field /tmp/gap_trained_inproc.txt 'bus (' return)
-  echo "trained e1 (flip) over SocketCAN vcan0,vcan1: env return $env, bus return $bus"
+  echo "trained e1 (flip) over SocketCAN vcan0,vcan1: env (2 ms late) return $env, bus return $bus"
   if grep -q 'lockstep simbus, SocketCAN vcan0,vcan1): .* 0 limit violations, 0 fallback steps' \
       /tmp/gap_trained.txt; then ok "trained: over SocketCAN, no violation, no fallback";
   else fail "trained: bus line"; fi
   if awk -v e="$env" -v b="$bus" 'BEGIN { d = b - e; if (d < 0) d = -d; a = e < 0 ? -e : e
       exit !(e > 1 && d <= 0.05 * a + 0.05) }'; then
-    ok "trained: |bus $bus - env $env| <= 5% + 0.05"; else fail "trained: gap above the bound"; fi
+    ok "trained: |bus $bus - env 2 ms late $env| <= 5% + 0.05"; else
+    fail "trained: gap above the bound"; fi
   if [ -n "$inproc" ] && [ "$inproc" = "$bus" ]; then
     ok "trained: in-process bus return $inproc = SocketCAN"; else
     fail "trained: in-process '$inproc' != SocketCAN '$bus'"; fi
