@@ -6,17 +6,18 @@
 # exporter chooses 16x8 or 16x16 per layer for the action-error budget), then run each skill
 # through the body-state node, dodont-run's live loop, the bridge, the MIT codec and the lockstep
 # simbus, against the float policy in the trainer's env from the same reset states, and print the
-# gap of the mean returns over EPISODES reset seeds (one episode of a lively skill is chaotic), and
-# the gap to the env observing 2 ms late as the bus does (what the bus adds beyond that latency).
+# gap of the mean returns over EPISODES reset seeds with its 95 % interval (paired by seed: one
+# episode of a lively skill is chaotic), and the gap to the env observing 2 ms late as the bus
+# does (what the bus adds beyond that latency).
 #
 #   tools/repro/skills_on_bus.sh OUT RUN_DIR...     (a table in OUT/table.md)
 #
-# Environment: BIN (build/bin), PROFILE (models/profiles/cheetah.json), EPISODES (8).
+# Environment: BIN (build/bin), PROFILE (models/profiles/cheetah.json), EPISODES (16).
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
 bin=${BIN:-$src/build/bin}
 profile=${PROFILE:-$src/models/profiles/cheetah.json}
-episodes=${EPISODES:-8}
+episodes=${EPISODES:-16}
 [ "$episodes" -ge 2 ] || { echo "skills_on_bus: EPISODES must be at least 2" >&2; exit 1; }
 [ $# -ge 2 ] || { echo "usage: skills_on_bus.sh OUT RUN_DIR..." >&2; exit 1; }
 out=$1
@@ -24,7 +25,7 @@ shift
 mkdir -p "$out"
 table=$out/table.md
 {
-  echo "| run | skill | task | env return | env, 2 ms late | bus return | gap | gap to env 2 ms late | export: max action error, 16x16 layers |"
+  echo "| run | skill | task | env return | env, 2 ms late | bus return | gap (95 % interval) | gap to env 2 ms late (95 %) | export: max action error, 16x16 layers |"
   echo "|---|---|---|---|---|---|---|---|---|"
 } >"$table"
 for run in "$@"; do
@@ -73,12 +74,15 @@ PY
       --skill "$skill" --task "$task" --episodes "$episodes" >"$w/$skill.log" 2>&1 || true
     row=$(python3 - "$w/$skill.log" <<'PY'
 import re, sys
-m = re.search(r"trainer env ([-0-9.]+), trainer env observing 2 ms late ([-0-9.]+), bus ([-0-9.]+)",
-              open(sys.argv[1]).read())
-if m:
+text = open(sys.argv[1]).read()
+m = re.search(r"trainer env ([-0-9.]+), trainer env observing 2 ms late ([-0-9.]+), bus ([-0-9.]+)", text)
+ci = re.search(r"paired bus - env: .*?\(95 %, ([-+0-9.]+)% \+- ([0-9.]+)%\); "
+               r"bus - env 2 ms late: .*?\(([-+0-9.]+)% \+- ([0-9.]+)%\)", text)
+if m and ci:
     env, late, bus = map(float, m.groups())
-    print(f"{env:.2f} | {late:.2f} | {bus:.2f} | {100 * (bus - env) / abs(env):+.1f} % | "
-          f"{100 * (bus - late) / abs(late):+.1f} %")
+    g, gh, l, lh = ci.groups()
+    print(f"{env:.2f} | {late:.2f} | {bus:.2f} | {float(g):+.1f} % +- {float(gh):.1f} | "
+          f"{float(l):+.1f} % +- {float(lh):.1f}")
 PY
 )
     echo "| $name | $skill | $task | ${row:-failed, see $w/$skill.log | | | |} | $export_summary |" |

@@ -13,6 +13,23 @@
 
 namespace {
 
+// Half width of the 95 % confidence interval of the mean of v (Student's t, n - 1 degrees of
+// freedom; two-sided 0.975 quantiles for 1..30, then the normal's).
+double half_width_95(const std::vector<double>& v) {
+  static constexpr double kT[30] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306,
+                                    2.262,  2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120,
+                                    2.110,  2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+                                    2.060,  2.056, 2.052, 2.048, 2.045, 2.042};
+  const size_t n = v.size();
+  if (n < 2) return INFINITY;
+  double mean = 0, ss = 0;
+  for (double x : v) mean += x / static_cast<double>(n);
+  for (double x : v) ss += (x - mean) * (x - mean);
+  const double sd = std::sqrt(ss / static_cast<double>(n - 1));
+  const double t = n - 1 <= 30 ? kT[n - 2] : 1.96;
+  return t * sd / std::sqrt(static_cast<double>(n));
+}
+
 // 3 (with one line) when |rel| exceeds max_gap (< 0: no limit), else 0.
 int gap_exit_code(double rel, double max_gap) {
   if (max_gap >= 0 && !(std::fabs(rel) <= max_gap)) {
@@ -29,6 +46,7 @@ int gap_exit_code(double rel, double max_gap) {
 // judged on the mean over several. Prints a line per episode, the means and the gap line.
 int mean_over_episodes(dodont::simbus::ReturnGapOptions o, int episodes, double max_gap) {
   double env = 0, delayed = 0, bus = 0;
+  std::vector<double> d_env, d_late;  // per episode: bus - env, bus - env 2 ms late
   int done = 0, skipped = 0;
   uint64_t violations = 0, fallback = 0;
   const uint64_t first = o.reset_seed;
@@ -54,6 +72,8 @@ int mean_over_episodes(dodont::simbus::ReturnGapOptions o, int episodes, double 
     }
     ++done;
     env += r.env_return;
+    d_env.push_back(r.bus_return - r.env_return);
+    d_late.push_back(r.bus_return - r.env_delayed_return);
     delayed += r.env_delayed_return;
     bus += r.bus_return;
     violations += r.violations;
@@ -75,6 +95,15 @@ int mean_over_episodes(dodont::simbus::ReturnGapOptions o, int episodes, double 
       episodes, skipped, env, delayed, bus, static_cast<unsigned long long>(violations),
       static_cast<unsigned long long>(fallback));
   const double rel = env != 0 ? (bus - env) / std::fabs(env) : INFINITY;
+  // Paired by reset seed: the 95 % interval of the mean difference says whether the bus moves
+  // the return beyond what the episodes' spread can tell.
+  const double h_env = half_width_95(d_env), h_late = half_width_95(d_late);
+  std::printf(
+      "paired bus - env: %+.4f +- %.4f (95 %%, %+.2f%% +- %.2f%%); bus - env 2 ms late: %+.4f +- "
+      "%.4f (%+.2f%% +- %.2f%%)\n",
+      bus - env, h_env, 100.0 * (bus - env) / std::fabs(env), 100.0 * h_env / std::fabs(env),
+      bus - delayed, h_late, 100.0 * (bus - delayed) / std::fabs(delayed),
+      100.0 * h_late / std::fabs(delayed));
   std::printf("gap bus - env: %+.4f (%+.2f%% of the env return), mean of %d episodes\n", bus - env,
               100.0 * rel, episodes);
   return gap_exit_code(rel, max_gap);
