@@ -740,6 +740,62 @@ TEST(Export, InputOfADiagonalLayerHasOneScalePerElement) {
   EXPECT_LT(max_output_error(e, "policy"), 0.001);
 }
 
+// The normaliser's output feeding a 16x16 layer: one scale per element, which that layer folds into
+// its 16-bit weight columns. A trained cheetah's normaliser puts the torso's x (after long runs)
+// at ~80 next to joint angles of ~1; one common output scale gave those steps of 0.005 and
+// limited trained policies to ~1.8 % action error with every layer at 16x16.
+TEST(Export, NormaliserFeedingA16x16LayerHasOneOutputScalePerElement) {
+  ModelWriter w;
+  const uint32_t g = w.add_graph("policy", true);
+  const uint32_t x = w.add_value(g, DType::kF32, {1, 1, 30});
+  const uint32_t y = w.add_value(g, DType::kF32, {1, 1, 30});
+  const uint32_t h = w.add_value(g, DType::kF32, {1, 1, 16});
+  const uint32_t t = w.add_value(g, DType::kF32, {1, 1, 16});
+  const uint32_t o = w.add_value(g, DType::kF32, {1, 1, 4});
+  const uint32_t a = w.add_value(g, DType::kF32, {1, 1, 4});
+  std::vector<float> diag(900, 0.0f), zero(30, 0.0f), w1(16 * 30), b1(16, 0.0f), w2(4 * 16),
+      b2(4, 0.0f);
+  for (int i = 0; i < 30; ++i) diag[static_cast<size_t>(i) * 31] = 1.0f;
+  for (size_t i = 0; i < w1.size(); ++i) {
+    // the large element weighs little, the small ones a lot (as a position next to joint angles)
+    w1[i] = (i % 30 == 0 ? 0.002f : 0.25f) * (static_cast<float>((i * 7) % 11) - 5.0f) / 5.0f;
+  }
+  for (size_t i = 0; i < w2.size(); ++i) w2[i] = 0.1f * static_cast<float>(i % 5) - 0.2f;
+  const auto fc = [&](uint32_t in, uint32_t out, const char* name, std::vector<uint32_t> dims,
+                      const std::vector<float>& wt, const std::vector<float>& b) {
+    OpSpec op{OpType::kFullyConnected, {in}, out};
+    op.tensors[kSlotWeights] =
+        w.add_tensor(std::string(name) + ".weight", DType::kF32, dims, wt.data());
+    op.tensors[kSlotBias] =
+        w.add_tensor(std::string(name) + ".bias", DType::kF32, {dims[0]}, b.data());
+    w.add_op(g, op);
+  };
+  fc(x, y, "policy/fc0", {30, 30}, diag, zero);
+  fc(y, h, "policy/fc1", {16, 30}, w1, b1);
+  w.add_op(g, OpSpec{OpType::kTanh, {h}, t});
+  fc(t, o, "policy/fc2", {4, 16}, w2, b2);
+  w.add_op(g, OpSpec{OpType::kTanh, {o}, a});
+  w.set_graph_io(g, {x}, {a});
+  w.set_string("dodont.kind", "checkpoint");
+  Exported e;
+  std::string error;
+  ASSERT_TRUE(w.finish(&e.checkpoint, &error)) << error;
+  InputRows rows;
+  for (int r = 0; r < 300; ++r) {
+    std::vector<double> row(30);
+    for (int i = 0; i < 30; ++i) row[i] = (i == 0 ? 80.0 : 0.5) * std::sin(0.37 * r + 1.3 * i);
+    rows.push_back({row});
+  }
+  e.calib.graphs["policy"] = rows;
+  ExportOptions options;
+  options.precision = {{"policy/fc1", "16x16"}, {"policy/fc2", "16x16"}};
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, options, &e.model, &e.report, &error))
+      << error;
+  EXPECT_TRUE(e.report.pass) << e.report.to_table();
+  // measured 3.3e-5; with one common scale for the normaliser's output 1.3e-3
+  EXPECT_LT(max_output_error(e, "policy"), 2e-4) << e.report.to_table();
+}
+
 // Pre-activations far beyond tanh's saturation: the range stops at +-6, so the s16 table's
 // segments stay narrow (without that, +-1.5 x 120 over 512 segments leaves an interpolation error
 // of ~0.05 in tanh's output); the report compares that layer with the float value clamped to +-6.

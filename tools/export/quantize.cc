@@ -42,7 +42,8 @@ double percentile_of(std::vector<double> v, double p) {
 
 bool uniform(const ValueQuant& q) {
   return std::all_of(q.scale.begin(), q.scale.end(), [&](double s) { return s == q.scale[0]; }) &&
-         std::all_of(q.zero_point.begin(), q.zero_point.end(), [&](int32_t z) { return z == q.zero_point[0]; });
+         std::all_of(q.zero_point.begin(), q.zero_point.end(),
+                     [&](int32_t z) { return z == q.zero_point[0]; });
 }
 
 ValueQuant uniform_quant(size_t n, double scale, int32_t zp) {
@@ -50,7 +51,9 @@ ValueQuant uniform_quant(size_t n, double scale, int32_t zp) {
 }
 
 // Symmetric int16 scale of a magnitude (never 0).
-double s16_scale(double abs_max) { return (abs_max > 0 ? abs_max : 1.0) / kS16Max; }
+double s16_scale(double abs_max) {
+  return (abs_max > 0 ? abs_max : 1.0) / kS16Max;
+}
 
 // Asymmetric int8 quantisation of [lo, hi] with 0 exactly representable.
 ValueQuant s8_quant(size_t n, double lo, double hi) {
@@ -66,7 +69,8 @@ std::string prefix_of(const Model& m, const GraphView& g, const OpView& o, uint3
   if (o.tensors[kSlotWeights] != kNone) {
     const std::string name = model_tensor(m, o.tensors[kSlotWeights]).name;
     const std::string suffix = ".weight";
-    if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    if (name.size() > suffix.size() &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
       return name.substr(0, name.size() - suffix.size());
     }
   }
@@ -79,8 +83,8 @@ bool add_requant_tensors(ModelWriter& w, const std::string& prefix, const std::v
   std::vector<int32_t> mult(M.size()), shift(M.size());
   for (size_t c = 0; c < M.size(); ++c) {
     if (!quantize_multiplier(M[c], &mult[c], &shift[c])) {
-      *error = prefix + ": channel " + std::to_string(c) + " needs multiplier " + std::to_string(M[c]) +
-               ", outside [2^-32, 2)";
+      *error = prefix + ": channel " + std::to_string(c) + " needs multiplier " +
+               std::to_string(M[c]) + ", outside [2^-32, 2)";
       return false;
     }
   }
@@ -138,7 +142,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   for (uint32_t k = 0; k < g.op_count; ++k) {
     ops[k] = model_op(m, g.first_op + k);
     producer[local(ops[k].output)] = static_cast<int>(k);
-    for (uint32_t i = 0; i < ops[k].input_count; ++i) consumers[local(ops[k].inputs[i])].push_back(k);
+    for (uint32_t i = 0; i < ops[k].input_count; ++i)
+      consumers[local(ops[k].inputs[i])].push_back(k);
     if (ops[k].op == static_cast<uint32_t>(OpType::kConv2d)) q.is16 = false;
   }
   std::vector<bool> is_output(nv, false);
@@ -153,14 +158,14 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   for (uint32_t v = 0; v < nv; ++v) stats[v].abs_max.assign(fg.value(v).size(), 0.0);
   for (const auto& row : calib) {
     if (row.size() != g.input_count) {
-      *error = std::string("graph '") + g.name + "': calibration rows have " + std::to_string(row.size()) +
-               " inputs, the graph " + std::to_string(g.input_count);
+      *error = std::string("graph '") + g.name + "': calibration rows have " +
+               std::to_string(row.size()) + " inputs, the graph " + std::to_string(g.input_count);
       return false;
     }
     for (uint32_t i = 0; i < g.input_count; ++i) {
       if (row[i].size() != fg.value(local(g.inputs[i])).size()) {
-        *error = std::string("graph '") + g.name + "': calibration input " + std::to_string(i) + " has " +
-                 std::to_string(row[i].size()) + " elements, the graph wants " +
+        *error = std::string("graph '") + g.name + "': calibration input " + std::to_string(i) +
+                 " has " + std::to_string(row[i].size()) + " elements, the graph wants " +
                  std::to_string(fg.value(local(g.inputs[i])).size());
         return false;
       }
@@ -186,7 +191,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   }
   // the range a value's quantisation must cover
   const auto magnitude = [&](uint32_t v) {
-    if (options.percentile >= 100.0) return *std::max_element(stats[v].abs_max.begin(), stats[v].abs_max.end());
+    if (options.percentile >= 100.0)
+      return *std::max_element(stats[v].abs_max.begin(), stats[v].abs_max.end());
     std::vector<double> a = stats[v].samples;
     for (double& x : a) x = std::fabs(x);
     return percentile_of(a, options.percentile);
@@ -206,9 +212,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   // takes one scale per element: the layer's per-row weight scales absorb them exactly, and raw
   // observations span orders of magnitude (a position of metres next to joint angles), so one
   // common scale would leave the small elements a few levels before the normaliser magnifies them.
-  const auto read_by_diagonal = [&](uint32_t v) {
-    if (consumers[v].size() != 1 || is_output[v]) return false;
-    const OpView& o = ops[consumers[v][0]];
+  // a fully connected op with a square, diagonal weight matrix (the trainer's normaliser)
+  const auto is_diagonal = [&](const OpView& o) {
     if (o.op != static_cast<uint32_t>(OpType::kFullyConnected)) return false;
     const TensorView wt = model_tensor(m, o.tensors[kSlotWeights]);
     const uint32_t n = wt.dims[0];
@@ -221,6 +226,9 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
     }
     return true;
   };
+  const auto read_by_diagonal = [&](uint32_t v) {
+    return consumers[v].size() == 1 && !is_output[v] && is_diagonal(ops[consumers[v][0]]);
+  };
   for (uint32_t i = 0; i < g.input_count; ++i) {
     const uint32_t v = local(g.inputs[i]);
     if (q.is16 && options.percentile >= 100.0 && read_by_diagonal(v)) {
@@ -229,7 +237,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
         q.quant[v].scale[e] = s16_scale(options.headroom * stats[v].abs_max[e]);
       }
     } else if (q.is16) {
-      q.quant[v] = uniform_quant(stats[v].abs_max.size(), s16_scale(options.headroom * magnitude(v)), 0);
+      q.quant[v] =
+          uniform_quant(stats[v].abs_max.size(), s16_scale(options.headroom * magnitude(v)), 0);
     } else {
       double lo, hi;
       range(v, &lo, &hi);
@@ -251,7 +260,18 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
     const uint32_t v = local(ops[k].output);
     if (q.is16 || is_output[v] || consumers[v].size() != 1) return -1;
     const uint32_t c = consumers[v][0];
-    return ops[c].op == static_cast<uint32_t>(OpType::kRelu) ? static_cast<int>(local(ops[c].output)) : -1;
+    return ops[c].op == static_cast<uint32_t>(OpType::kRelu)
+               ? static_cast<int>(local(ops[c].output))
+               : -1;
+  };
+  // A diagonal fully connected op (the trainer's observation normaliser) whose output only a
+  // 16x16 fully connected layer reads.
+  const auto diagonal_into_16x16 = [&](uint32_t k) {
+    const uint32_t v = local(ops[k].output);
+    if (!is_diagonal(ops[k]) || is_output[v] || consumers[v].size() != 1) return false;
+    const OpView& c = ops[consumers[v][0]];
+    return c.op == static_cast<uint32_t>(OpType::kFullyConnected) &&
+           options.weights16.count(prefix_of(m, g, c, consumers[v][0])) != 0;
   };
   for (uint32_t k = 0; k < g.op_count; ++k) {
     const OpView& o = ops[k];
@@ -273,13 +293,23 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
             q.clip[v] = cap;
           }
           q.quant[v] = uniform_quant(n, s16_scale(top), 0);
+          if (cap == 0 && diagonal_into_16x16(k)) {
+            // the observation normaliser feeding a 16x16 layer: one scale per element, which that
+            // layer folds into its weight columns with 16-bit precision to spare (one common scale
+            // gave the small elements steps of 0.005 next to a position normalised to 80)
+            for (size_t e = 0; e < n; ++e) {
+              q.quant[v].scale[e] = s16_scale(options.headroom * stats[v].abs_max[e]);
+            }
+          }
         } else {
           range(relu >= 0 ? static_cast<uint32_t>(relu) : v, &lo, &hi);
           q.quant[v] = s8_quant(n, lo, hi);
         }
         break;
       }
-      case OpType::kRelu: q.quant[v] = q.quant[x]; break;
+      case OpType::kRelu:
+        q.quant[v] = q.quant[x];
+        break;
       case OpType::kTanh:
         q.quant[v] = q.is16 ? uniform_quant(n, 1.0 / 32768, 0) : uniform_quant(n, 1.0 / 128, 0);
         break;
@@ -341,7 +371,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   const auto add_requantize = [&](uint32_t xf, const ValueQuant& to, const std::string& prefix,
                                   uint32_t* result) -> bool {
     const ValueView val = model_value(m, g.first_value + xf);
-    const uint32_t y = w.add_value(q.int_graph, act, {val.dims[0], val.dims[1], val.dims[2]}, to.zero_point[0]);
+    const uint32_t y =
+        w.add_value(q.int_graph, act, {val.dims[0], val.dims[1], val.dims[2]}, to.zero_point[0]);
     OpSpec op{OpType::kRequantize, {q.int_value[xf]}, y};
     const ValueQuant& from = q.quant[xf];
     std::vector<double> M(from.scale.size());
@@ -366,7 +397,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
     const std::string prefix = prefix_of(m, g, o, k);
     q.layer_name[v] = "op" + std::to_string(k) + " " + op_name(o.op);
     OpSpec op{static_cast<OpType>(o.op), {}, q.int_value[v]};
-    for (uint32_t i = 0; i < o.input_count; ++i) op.inputs.push_back(q.int_value[local(o.inputs[i])]);
+    for (uint32_t i = 0; i < o.input_count; ++i)
+      op.inputs.push_back(q.int_value[local(o.inputs[i])]);
     const ValueQuant& out_q = q.quant[v];
     switch (static_cast<OpType>(o.op)) {
       case OpType::kFullyConnected:
@@ -383,7 +415,6 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
           *error = prefix + ": conv2d input needs one quantisation";
           return false;
         }
-        const double s_out = out_q.scale[0];
         const bool w16 = q.is16 && !conv && options.weights16.count(prefix) != 0;
         const double w_levels = w16 ? kS16Max : 127.0;
         q.weighted_layer[v] = prefix;
@@ -395,6 +426,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
         std::vector<int64_t> bias64(n);
         std::vector<int32_t> bias32(n);
         for (uint32_t r = 0; r < n; ++r) {
+          // one output scale, or one per row (a normaliser feeding a 16x16 layer)
+          const double s_out = uniform(out_q) ? out_q.scale[0] : out_q.scale[r];
           // W'[r,k] = W[r,k] * input scale of element k (conv: one scale)
           double wmax = 0;
           for (uint64_t t = 0; t < taps; ++t) {
@@ -456,7 +489,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
         }
         break;
       }
-      case OpType::kRelu: break;
+      case OpType::kRelu:
+        break;
       case OpType::kTanh:
       case OpType::kSigmoid:
       case OpType::kElu: {
@@ -472,30 +506,32 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
         const Activation a = table_activation(o.op);
         if (q.is16) {
           const std::vector<int16_t> t = make_table_s16(a, in_q.scale[0], out_q.scale[0]);
-          op.tensors[kSlotTable] = w.add_tensor(prefix + ".table", DType::kS16, {kTableEntriesS16}, t.data());
+          op.tensors[kSlotTable] =
+              w.add_tensor(prefix + ".table", DType::kS16, {kTableEntriesS16}, t.data());
         } else {
-          const std::vector<int8_t> t =
-              make_table_s8(a, in_q.scale[0], in_q.zero_point[0], out_q.scale[0], out_q.zero_point[0]);
-          op.tensors[kSlotTable] = w.add_tensor(prefix + ".table", DType::kS8, {kTableEntriesS8}, t.data());
+          const std::vector<int8_t> t = make_table_s8(a, in_q.scale[0], in_q.zero_point[0],
+                                                      out_q.scale[0], out_q.zero_point[0]);
+          op.tensors[kSlotTable] =
+              w.add_tensor(prefix + ".table", DType::kS8, {kTableEntriesS8}, t.data());
         }
         break;
       }
-      case OpType::kConcat:
-        {
-          for (uint32_t i = 0; i < o.input_count; ++i) {
-            const uint32_t x = local(o.inputs[i]);
-            if (uniform(q.quant[x]) && q.quant[x].scale[0] == out_q.scale[0] &&
-                q.quant[x].zero_point[0] == out_q.zero_point[0]) {
-              continue;
-            }
-            if (!add_requantize(x, uniform_quant(q.quant[x].scale.size(), out_q.scale[0], out_q.zero_point[0]),
-                                prefix + ".in" + std::to_string(i), &op.inputs[i])) {
-              return false;
-            }
+      case OpType::kConcat: {
+        for (uint32_t i = 0; i < o.input_count; ++i) {
+          const uint32_t x = local(o.inputs[i]);
+          if (uniform(q.quant[x]) && q.quant[x].scale[0] == out_q.scale[0] &&
+              q.quant[x].zero_point[0] == out_q.zero_point[0]) {
+            continue;
+          }
+          if (!add_requantize(
+                  x, uniform_quant(q.quant[x].scale.size(), out_q.scale[0], out_q.zero_point[0]),
+                  prefix + ".in" + std::to_string(i), &op.inputs[i])) {
+            return false;
           }
         }
+      } break;
+      case OpType::kRequantize:
         break;
-      case OpType::kRequantize: break;
     }
     w.add_op(q.int_graph, op);
   }
@@ -505,7 +541,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   w.set_graph_io(q.int_graph, ins, outs);
 
   // 4. self-test vectors: the held-out rows, quantised
-  const uint32_t vectors = static_cast<uint32_t>(std::min<size_t>(selftest_rows.size(), options.selftest_vectors));
+  const uint32_t vectors =
+      static_cast<uint32_t>(std::min<size_t>(selftest_rows.size(), options.selftest_vectors));
   if (vectors) {
     std::vector<std::vector<uint8_t>> inputs(g.input_count);
     for (uint32_t r = 0; r < vectors; ++r) {

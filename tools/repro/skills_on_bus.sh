@@ -12,12 +12,14 @@
 #
 #   tools/repro/skills_on_bus.sh OUT RUN_DIR...     (a table in OUT/table.md)
 #
-# Environment: BIN (build/bin), PROFILE (models/profiles/cheetah.json), EPISODES (16).
+# Environment: BIN (build/bin), PROFILE (models/profiles/cheetah.json), EPISODES (16), BUDGET
+# (the export's action-error budget, 0.01).
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
 bin=${BIN:-$src/build/bin}
 profile=${PROFILE:-$src/models/profiles/cheetah.json}
 episodes=${EPISODES:-16}
+budget=${BUDGET:-0.01}
 [ "$episodes" -ge 2 ] || { echo "skills_on_bus: EPISODES must be at least 2" >&2; exit 1; }
 [ $# -ge 2 ] || { echo "usage: skills_on_bus.sh OUT RUN_DIR..." >&2; exit 1; }
 out=$1
@@ -58,7 +60,7 @@ PY
       >"$w/calibrate.log" 2>&1
   fi
   "$bin/dodont-export" quantize "$ckpt" --calib "$w/calibration.dodont" --skills "$w/skills.json" \
-    -o "$w/robot.ddnt" --report "$w/report.json" >"$w/export.log" 2>&1 ||
+    --max-action-error "$budget" -o "$w/robot.ddnt" --report "$w/report.json" >"$w/export.log" 2>&1 ||
     { echo "skills_on_bus: export of $ckpt failed:" >&2; tail -n 5 "$w/export.log" >&2; exit 1; }
   export_summary=$(python3 - "$w/report.json" <<'PY'
 import json, sys
