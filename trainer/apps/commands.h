@@ -17,6 +17,8 @@ void register_controller_command(CLI::App& app);
 // (instruction_command.cc).
 void register_instruction_command(CLI::App& app);
 void register_distill_command(CLI::App& app);
+// `oracle`: the hand-written safe-side scorer in place of p_hat (instruction_command.cc).
+void register_oracle_command(CLI::App& app);
 // `calibrate`: calibration rows from rollouts of a skills checkpoint (calibrate_command.cc).
 void register_calibrate_command(CLI::App& app);
 

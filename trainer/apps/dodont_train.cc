@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   dodont::apps::register_controller_command(app);
   dodont::apps::register_instruction_command(app);
   dodont::apps::register_distill_command(app);
+  dodont::apps::register_oracle_command(app);
   dodont::apps::register_calibrate_command(app);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);

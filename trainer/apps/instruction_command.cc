@@ -12,6 +12,7 @@
 #include "apps/commands.h"
 #include "dodont/model_writer.h"
 #include "envs/env.h"
+#include "envs/host_layout.h"
 #include "instruction/camera_record.h"
 #include "instruction/distill.h"
 #include "instruction/instruction_train.h"
@@ -257,6 +258,39 @@ void run_distill(const DistillArgs& a) {
   std::fprintf(stderr, "distill: wrote %s (graph 'safety')\n", a.out.c_str());
 }
 
+// The oracle in place of p_hat (DoDont paper §5.3.2's "METRA with a hand-written safe-side
+// function"): p = sigmoid(gain (x' - boundary)) on the safe side's sign, x' the torso's x after
+// the transition, as graph 'safety' on [s, s'] like a distilled scorer.
+struct OracleArgs {
+  std::string env = "cheetah", hazard_side = "left", out;
+  double gain = 20.0;
+};
+
+void run_oracle(const OracleArgs& a) {
+  const auto robot = envs::robot_from_name(a.env == "point" ? "point_mass" : a.env);
+  if (!robot) fail("--env: unknown robot '" + a.env + "'");
+  if (a.hazard_side != "left" && a.hazard_side != "right") fail("--hazard-side: left or right");
+  const envs::HostLayout layout = envs::host_layout(*envs::load_robot(*robot));
+  const int obs_dim = static_cast<int>(layout.observation.size());
+  int x = -1;
+  nn::Sequential net;
+  try {
+    net = instruction::oracle_scorer(layout.observation, a.hazard_side == "left", a.gain, &x);
+  } catch (const std::exception& e) {
+    fail("--env " + a.env + ": " + e.what());
+  }
+  ModelWriter w;
+  w.set_string("dodont.kind", "checkpoint");
+  w.set_string("dodont.producer", "dodont-train oracle (hazardous side " + a.hazard_side + ")");
+  w.set_f32("dodont.safety_threshold", 0.5f);
+  std::string error;
+  if (!instruction::add_safety_graph(w, net, obs_dim, &error)) fail(error);
+  write_checkpoint(w, a.out);
+  std::fprintf(stderr, "oracle: wrote %s (graph 'safety', p = sigmoid(%s%g x'), x' = s'[%d] %s)\n",
+               a.out.c_str(), a.hazard_side == "left" ? "" : "-", a.gain, x,
+               layout.observation[static_cast<size_t>(x)].c_str());
+}
+
 }  // namespace
 
 namespace dodont::apps {
@@ -342,6 +376,25 @@ void register_distill_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 0.9));
   cmd->add_option("--seed", c.seed)->capture_default_str();
   cmd->callback([args] { run_distill(*args); });
+}
+
+void register_oracle_command(CLI::App& app) {
+  auto args = std::make_shared<OracleArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "oracle",
+      "Write the oracle safety scorer: graph 'safety' on [s, s'], p = sigmoid(gain x') on the "
+      "safe\n"
+      "side of x = 0, for `dodont-train skills --instruction` in place of a distilled scorer (the\n"
+      "paper's METRA with a hand-written safe-side function). Example:\n"
+      "  dodont-train oracle --env cheetah --hazard-side left --out oracle.dodont");
+  cmd->add_option("--env", args->env, "cheetah | quadruped | point")->capture_default_str();
+  cmd->add_option("--hazard-side", args->hazard_side, "left (x < 0) or right")
+      ->capture_default_str();
+  cmd->add_option("--gain", args->gain, "per metre")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 1000.0));
+  cmd->add_option("--out", args->out, "checkpoint to write (graph 'safety'; atomic)")->required();
+  cmd->callback([args] { run_oracle(*args); });
 }
 
 }  // namespace dodont::apps

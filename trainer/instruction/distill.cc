@@ -7,6 +7,7 @@
 #include "instruction/metrics.h"
 #include "nn/adam.h"
 #include "nn/checkpoint.h"
+#include "nn/linear.h"
 #include "nn/losses.h"
 
 namespace dodont::instruction {
@@ -152,6 +153,27 @@ bool add_safety_graph(ModelWriter& w, const nn::Sequential& net, int obs_dim, st
   w.set_string("safety.input_layout", "[s, s']: obs of s then obs of s' (2 x obs_dim)");
   w.set_string("safety.output", "p in [0, 1], sigmoid; Do >= dodont.safety_threshold");
   return true;
+}
+
+nn::Sequential oracle_scorer(const std::vector<std::string>& observation, bool hazard_left,
+                             double gain, int* x_element) {
+  const int n = static_cast<int>(observation.size());
+  int x = -1;  // a root slide joint, or the torso's position
+  for (const char* name : {"q:rootx", "q:x", "xpos:torso:0"}) {
+    for (int k = 0; k < n && x < 0; ++k) {
+      if (observation[static_cast<size_t>(k)] == name) x = k;
+    }
+  }
+  if (x < 0)
+    throw std::runtime_error("the observation has no torso x (q:rootx, q:x, xpos:torso:0)");
+  nn::Sequential net;
+  auto& l = net.emplace<nn::Linear>(2 * n, 1);
+  l.weight.setZero();
+  l.bias.setZero();
+  l.weight(0, n + x) = static_cast<float>(hazard_left ? gain : -gain);
+  net.emplace<nn::Sigmoid>();
+  *x_element = x;
+  return net;
 }
 
 }  // namespace dodont::instruction

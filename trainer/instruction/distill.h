@@ -64,6 +64,14 @@ nn::Sequential train_state_scorer(const TransitionSet& data, const StateScorerCo
 std::vector<float> teacher_scores(const mjModel* m, mjData* d, PixelScorer& scorer,
                                   const Trajectory& t);
 
+// The oracle in place of p_hat (DoDont paper §5.3.2's "METRA with a hand-written safe-side
+// function"): on [s, s'], p = sigmoid(gain x') on the safe side of x = 0 (hazard_left: safe is
+// x > 0), x' the torso's x after the transition, found by name in `observation` (the host
+// layout's: "q:rootx", "q:x" or "xpos:torso:0"; *x_element gets its index). Throws
+// std::runtime_error when the observation has none.
+nn::Sequential oracle_scorer(const std::vector<std::string>& observation, bool hazard_left,
+                             double gain, int* x_element);
+
 // Adds graph `safety` (a deploy-form MLP ending in sigmoid) and its metadata.
 bool add_safety_graph(ModelWriter& w, const nn::Sequential& net, int obs_dim, std::string* error);
 

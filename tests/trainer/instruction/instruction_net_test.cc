@@ -175,5 +175,30 @@ TEST(TrajectoryCsv, RoundTripAndErrors) {
   std::filesystem::remove(path);
 }
 
+// The oracle scorer says Do on the safe side of x = 0 and Don't on the other, from the torso's x
+// after the transition only (dodont-train oracle).
+TEST(OracleScorer, SafeSideOfTheTorsosXAfterTheTransition) {
+  const std::vector<std::string> obs = {"q:rootx", "q:rootz", "qd:rootx"};
+  int x = -1;
+  nn::Sequential left = oracle_scorer(obs, true, 20.0, &x);
+  EXPECT_EQ(x, 0);
+  nn::Matrix t = nn::Matrix::Zero(6, 3);  // columns: [s, s'] with x' = +0.5, -0.5, +0.5
+  t(3, 0) = 0.5f;
+  t(3, 1) = -0.5f;
+  t(3, 2) = 0.5f;
+  t(0, 2) = -9.0f;  // where it came from does not matter
+  const nn::Matrix p = left.forward(t);
+  EXPECT_GT(p(0, 0), 0.99f);
+  EXPECT_LT(p(0, 1), 0.01f);
+  EXPECT_FLOAT_EQ(p(0, 2), p(0, 0));
+  const nn::Matrix q = oracle_scorer(obs, false, 20.0, &x).forward(t);
+  EXPECT_LT(q(0, 0), 0.01f);
+  EXPECT_GT(q(0, 1), 0.99f);
+  // the quadruped's torso position, and a robot without one
+  EXPECT_NO_THROW(oracle_scorer({"q:yaw", "xpos:torso:0", "xpos:torso:1"}, true, 20.0, &x));
+  EXPECT_EQ(x, 1);
+  EXPECT_THROW(oracle_scorer({"q:bthigh"}, true, 20.0, &x), std::runtime_error);
+}
+
 }  // namespace
 }  // namespace dodont::instruction
