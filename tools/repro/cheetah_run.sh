@@ -5,7 +5,8 @@
 #
 #   tools/repro/cheetah_run.sh [OUT]        (default out/repro/cheetah_SCENARIO)
 #
-# Environment: SCENARIO (run), SEEDS (default "0 1 2"), METHODS ("metra dodont"), EPOCHS (1000),
+# Environment: SCENARIO (run), SEEDS (default "0 1 2"), METHODS ("metra dodont"; hazard: "metra
+# dodont oracle", oracle = METRA with the hand-written safe-side scorer), EPOCHS (1000),
 # WIDTH (256), JOBS (2), BIN (build/bin). Two instances may share OUT when their METHODS differ
 # (METRA needs no videos, so METHODS=metra and METHODS=dodont with JOBS=1 each keep both cores busy
 # from the start). METRA runs do not depend on the scenario: a scenario's OUT may link to the
@@ -23,7 +24,9 @@ case "$scenario" in run | hazard) ;; *) echo "cheetah_run: SCENARIO must be run 
 out=${1:-$src/out/repro/cheetah_$scenario}
 bin=${BIN:-$src/build/bin}
 seeds=${SEEDS:-0 1 2}
-methods=${METHODS:-metra dodont}
+default_methods="metra dodont"
+[ "$scenario" = hazard ] && default_methods="metra dodont oracle"
+methods=${METHODS:-$default_methods}
 epochs=${EPOCHS:-1000}
 width=${WIDTH:-256}
 jobs=${JOBS:-2}
@@ -71,11 +74,17 @@ if [ -n "$needs_scorer" ] && [ ! -f "$out/scorer.dodont" ]; then
   tail -n 2 "$out/distill.log"
 fi
 
-# 3. Skill runs: METRA and DoDont per seed, JOBS at a time; then eval of each.
+case " $methods " in *" oracle "*)
+  [ -f "$out/oracle.dodont" ] ||
+    "$bin/dodont-train" oracle --env cheetah --hazard-side left --out "$out/oracle.dodont" ;;
+esac
+
+# 3. Skill runs: each method per seed, JOBS at a time; then eval of each.
 run_one() {  # method seed
   local method=$1 seed=$2 dir="$out/$1_s$2"
   local extra=()
   [ "$method" = dodont ] && extra=(--instruction "$out/scorer.dodont")
+  [ "$method" = oracle ] && extra=(--instruction "$out/oracle.dodont")
   if [ ! -f "$dir/done" ]; then
     local resume=()
     [ -f "$dir/checkpoint.dodont" ] && resume=(--resume)
