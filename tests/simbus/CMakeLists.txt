@@ -18,3 +18,10 @@ dodont_test(simbus_body_node_test SOURCES body_node_test.cc LIBS dodont::simbus
             LABELS unit simbus)
 dodont_test(simbus_trained_gap_test SOURCES trained_gap_test.cc LIBS dodont_simbus_compare
             LABELS integration simbus)
+if(TARGET dodont-simbus-compare)
+  add_test(NAME simbus_compare_cli_test
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/compare_cli_test.sh
+                   $<TARGET_FILE:dodont-simbus-compare>
+                   ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json)
+  set_tests_properties(simbus_compare_cli_test PROPERTIES LABELS "integration;simbus" TIMEOUT 120)
+endif()

@@ -47,30 +47,17 @@ int gap_exit_code(double rel, double max_gap) {
 int mean_over_episodes(dodont::simbus::ReturnGapOptions o, int episodes, double max_gap) {
   double env = 0, delayed = 0, bus = 0;
   std::vector<double> d_env, d_late;  // per episode: bus - env, bus - env 2 ms late
-  int done = 0, skipped = 0;
   uint64_t violations = 0, fallback = 0;
-  const uint64_t first = o.reset_seed;
-  for (uint64_t seed = first; done < episodes; ++seed) {
-    if (seed - first >= static_cast<uint64_t>(4 * episodes + 16)) {
-      std::fprintf(stderr,
-                   "dodont-simbus-compare: only %d of %d reset seeds from %llu start inside the "
-                   "profile's limits\n",
-                   done, episodes, static_cast<unsigned long long>(first));
-      return 1;
-    }
-    o.reset_seed = seed;
+  for (int done = 1; done <= episodes; ++done) {
+    const uint64_t seed = o.reset_seed;
     dodont::simbus::ReturnGapResult r;
     std::string error;
     if (!dodont::simbus::compare_returns(o, &r, &error)) {
-      if (error.find("outside the profile's limits") != std::string::npos) {
-        ++skipped;
-        continue;
-      }
       std::fprintf(stderr, "dodont-simbus-compare: reset seed %llu: %s\n",
                    static_cast<unsigned long long>(seed), error.c_str());
       return 1;
     }
-    ++done;
+    ++o.reset_seed;
     env += r.env_return;
     d_env.push_back(r.bus_return - r.env_return);
     d_late.push_back(r.bus_return - r.env_delayed_return);
@@ -89,10 +76,10 @@ int mean_over_episodes(dodont::simbus::ReturnGapOptions o, int episodes, double 
   delayed /= episodes;
   bus /= episodes;
   std::printf(
-      "mean over %d episodes (%d reset seeds skipped: a joint outside the profile's limits): "
-      "trainer env %.4f, trainer env observing 2 ms late %.4f, bus %.4f; %llu limit violations, "
+      "mean over %d episodes: trainer env %.4f, trainer env observing 2 ms late %.4f, bus %.4f; "
+      "%llu limit violations, "
       "%llu fallback steps\n",
-      episodes, skipped, env, delayed, bus, static_cast<unsigned long long>(violations),
+      episodes, env, delayed, bus, static_cast<unsigned long long>(violations),
       static_cast<unsigned long long>(fallback));
   const double rel = env != 0 ? (bus - env) / std::fabs(env) : INFINITY;
   // Paired by reset seed: the 95 % interval of the mean difference says whether the bus moves
@@ -151,9 +138,8 @@ int main(int argc, char** argv) {
                  "exit 3 when |bus - env| exceeds this fraction of |env return| (0.02 = 2 %)")
       ->check(CLI::Range(0.0, 100.0));
   app.add_option("--episodes", episodes,
-                 "episodes from consecutive reset seeds (from --reset-seed; seeds whose reset "
-                 "leaves a joint outside the profile's limits are skipped); the gap is of the "
-                 "mean returns (default 1)")
+                 "episodes from consecutive reset seeds (from --reset-seed); the gap is of the "
+                 "mean returns, with its 95 % interval (default 1)")
       ->check(CLI::Range(1, 1000));
   app.add_option("--physics-dt-us", physics_dt_us, "physics step, divides 2 ms (default 500)")
       ->check(CLI::Range(50.0, 2000.0));

@@ -29,6 +29,15 @@ using namespace dodont;
   std::exit(1);
 }
 
+// A checkpoint for a scorer (instruction network or safety graph): Do at p >= 0.5.
+ModelWriter scorer_checkpoint(const std::string& producer) {
+  ModelWriter w;
+  w.set_string("dodont.kind", "checkpoint");
+  w.set_string("dodont.producer", producer);
+  w.set_f32("dodont.safety_threshold", 0.5f);
+  return w;
+}
+
 void write_checkpoint(ModelWriter& w, const std::string& out) {
   std::vector<uint8_t> bytes;
   std::string error;
@@ -160,10 +169,7 @@ void run_instruction(const InstructionArgs& a) {
   }
   if (metrics != nullptr) std::fclose(metrics);
 
-  ModelWriter w;
-  w.set_string("dodont.kind", "checkpoint");
-  w.set_string("dodont.producer", "dodont-train instruction");
-  w.set_f32("dodont.safety_threshold", 0.5f);
+  ModelWriter w = scorer_checkpoint("dodont-train instruction");
   std::string error;
   if (!instruction::add_instruction_graph(w, instruction::to_deploy_form(net), c.height, c.width,
                                           camera ? &*camera : nullptr, &error)) {
@@ -246,11 +252,8 @@ void run_distill(const DistillArgs& a) {
   } catch (const std::exception& e) {
     fail(e.what());
   }
-  ModelWriter w;
-  w.set_string("dodont.kind", "checkpoint");
-  w.set_string("dodont.producer", from_teacher ? "dodont-train distill (from instruction)"
-                                               : "dodont-train distill (from Do/Don't states)");
-  w.set_f32("dodont.safety_threshold", 0.5f);
+  ModelWriter w = scorer_checkpoint(from_teacher ? "dodont-train distill (from instruction)"
+                                                 : "dodont-train distill (from Do/Don't states)");
   if (!epochs.empty()) w.set_f64("safety.val_agreement", epochs.back().val_agreement);
   std::string error;
   if (!instruction::add_safety_graph(w, net, set.obs_dim, &error)) fail(error);
@@ -279,10 +282,7 @@ void run_oracle(const OracleArgs& a) {
   } catch (const std::exception& e) {
     fail("--env " + a.env + ": " + e.what());
   }
-  ModelWriter w;
-  w.set_string("dodont.kind", "checkpoint");
-  w.set_string("dodont.producer", "dodont-train oracle (hazardous side " + a.hazard_side + ")");
-  w.set_f32("dodont.safety_threshold", 0.5f);
+  ModelWriter w = scorer_checkpoint("dodont-train oracle (hazardous side " + a.hazard_side + ")");
   std::string error;
   if (!instruction::add_safety_graph(w, net, obs_dim, &error)) fail(error);
   write_checkpoint(w, a.out);
@@ -382,10 +382,9 @@ void register_oracle_command(CLI::App& app) {
   auto args = std::make_shared<OracleArgs>();
   CLI::App* cmd = app.add_subcommand(
       "oracle",
-      "Write the oracle safety scorer: graph 'safety' on [s, s'], p = sigmoid(gain x') on the "
-      "safe\n"
-      "side of x = 0, for `dodont-train skills --instruction` in place of a distilled scorer (the\n"
-      "paper's METRA with a hand-written safe-side function). Example:\n"
+      "Write the oracle safety scorer: graph 'safety' on [s, s'], p = sigmoid(gain x') on the\n"
+      "safe side of x = 0, for `dodont-train skills --instruction` in place of a distilled\n"
+      "scorer (the paper's METRA with a hand-written safe-side function). Example:\n"
       "  dodont-train oracle --env cheetah --hazard-side left --out oracle.dodont");
   cmd->add_option("--env", args->env, "cheetah | quadruped | point")->capture_default_str();
   cmd->add_option("--hazard-side", args->hazard_side, "left (x < 0) or right")
