@@ -438,7 +438,7 @@ int main(int argc, char** argv) {
     br.write(now);
     if (done) break;
     // Absolute-time sleep to the next period: no drift, no busy wait.
-    next.tv_nsec += period;
+    next.tv_nsec += static_cast<decltype(next.tv_nsec)>(period);  // period < 1 s (profile check)
     while (next.tv_nsec >= 1000000000) {
       next.tv_nsec -= 1000000000;
       ++next.tv_sec;

@@ -93,7 +93,7 @@ bool load_model_file(const std::string& path, std::vector<uint64_t>* storage, Mo
   }
   storage->assign((static_cast<size_t>(size) + 7) / 8, 0);
   in.seekg(0);
-  in.read(reinterpret_cast<char*>(storage->data()), size);
+  in.read(reinterpret_cast<char*>(storage->data()), static_cast<std::streamsize>(size));
   if (!in) {
     *error = path + ": read failed";
     return false;
@@ -116,7 +116,8 @@ bool Runner::bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* er
   if (!get_quant(*model_, g.name, "input", input, v.elements, &q, error)) return false;
   bool uniform = v.elements > 1;
   for (uint64_t e = 1; e < v.elements; ++e) {
-    uniform = uniform && q.scale[e] == q.scale[0] && q.zero_point[e] == q.zero_point[0];
+    const size_t i = static_cast<size_t>(e);
+    uniform = uniform && q.scale[i] == q.scale[0] && q.zero_point[i] == q.zero_point[0];
   }
   for (int k = 0; k < obs_n_; ++k) {
     const size_t e = in->index + static_cast<size_t>(k);

@@ -2,3 +2,8 @@
 add_test(NAME docs_no_outside_refs_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/no_outside_refs.sh
          ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs_no_outside_refs_test PROPERTIES LABELS "unit")
+# The demo's report.html in headless Chromium: every image and video loads from file://.
+add_test(NAME docs_report_html_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/report_html_test.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(docs_report_html_test PROPERTIES LABELS "unit")

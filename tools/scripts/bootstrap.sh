@@ -18,6 +18,8 @@ packages=(
   python3-torch libopenblas0-pthread
   # real SocketCAN inside a QEMU VM (tests/integration/vm) and can-utils as protocol peers
   qemu-system-x86 xz-utils binutils libc6-dev can-utils
+  # the demo's report.html, checked in a headless browser (tests/docs/report_html_test.sh)
+  chromium
 )
 
 missing=()
