@@ -7,3 +7,7 @@ add_test(NAME docs_report_html_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/report_html_test.sh ${PROJECT_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(docs_report_html_test PROPERTIES LABELS "unit")
+# docs/REPRODUCTION.md's tables and figures regenerate from the committed result files.
+add_test(NAME docs_repro_report_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/repro_report_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs_repro_report_test PROPERTIES LABELS "unit")

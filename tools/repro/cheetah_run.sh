@@ -13,14 +13,15 @@
 # metra_sN folders of another.
 # Do = a run-forward task expert trained here (SAC on the DMC run reward), 16 videos; Don't, 16
 # videos: SCENARIO=run (§5.3.1, Fig. 4 left) uniform random actions; SCENARIO=hazard (§5.3.2,
-# left is hazardous) a run-backward expert, i.e. moving left. The pixel instruction network is
-# distilled into a state scorer on the same trajectories, which DoDont uses at collection time
-# (trainer/dodont/DESIGN.md says why). Every run is evaluated with left (x < 0) as the hazardous
-# side.
+# left is hazardous) a run-backward expert, i.e. moving left; SCENARIO=flip (§5.3.3, unsafe
+# behaviours) a flip expert (SAC on the DMC flip reward), as the paper's flipping videos. The
+# pixel instruction network is distilled into a state scorer on the same trajectories, which
+# DoDont uses at collection time (trainer/dodont/DESIGN.md says why). Every run is evaluated with
+# left (x < 0) as the hazardous side.
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
 scenario=${SCENARIO:-run}
-case "$scenario" in run | hazard) ;; *) echo "cheetah_run: SCENARIO must be run or hazard" >&2; exit 1 ;; esac
+case "$scenario" in run | hazard | flip) ;; *) echo "cheetah_run: SCENARIO must be run, hazard or flip" >&2; exit 1 ;; esac
 out=${1:-$src/out/repro/cheetah_$scenario}
 bin=${BIN:-$src/build/bin}
 seeds=${SEEDS:-0 1 2}
@@ -46,12 +47,20 @@ if [ -n "$needs_scorer" ] && [ "$scenario" = hazard ] && [ ! -f "$out/expert_bac
   "$bin/dodont-train" expert --env cheetah --task run_backward --steps 50000 --width 128 --quiet \
     --out "$out/expert_backward"
 fi
+if [ -n "$needs_scorer" ] && [ "$scenario" = flip ] && [ ! -f "$out/expert_flip/checkpoint.dodont" ]; then
+  log "expert (SAC on cheetah flip, 50000 steps)"
+  "$bin/dodont-train" expert --env cheetah --task flip --steps 50000 --width 128 --quiet \
+    --out "$out/expert_flip"
+fi
 if [ -n "$needs_scorer" ] && [ ! -d "$out/videos/do" ]; then
   log "videos: 16 Do (expert), 16 Don't ($scenario)"
   "$bin/dodont-render" --env cheetah --task-expert "$out/expert/checkpoint.dodont" --episodes 16 \
     --seed 100 --out "$out/videos/do.tmp" >/dev/null
   if [ "$scenario" = hazard ]; then
     "$bin/dodont-render" --env cheetah --task-expert "$out/expert_backward/checkpoint.dodont" \
+      --episodes 16 --seed 200 --out "$out/videos/dont.tmp" >/dev/null
+  elif [ "$scenario" = flip ]; then
+    "$bin/dodont-render" --env cheetah --task-expert "$out/expert_flip/checkpoint.dodont" \
       --episodes 16 --seed 200 --out "$out/videos/dont.tmp" >/dev/null
   else
     "$bin/dodont-render" --env cheetah --random --episodes 16 --seed 200 \
@@ -63,7 +72,7 @@ fi
 if [ -n "$needs_scorer" ] && [ ! -f "$out/instruction.dodont" ]; then
   log "instruction network (20 epochs)"
   "$bin/dodont-train" instruction --env cheetah --do "$out/videos/do" --dont "$out/videos/dont" \
-    --epochs 20 --metrics "$out/instruction.jsonl" --out "$out/instruction.dodont" \
+    --epochs 20 --threads 2 --metrics "$out/instruction.jsonl" --out "$out/instruction.dodont" \
     > "$out/instruction.log"
   tail -n 3 "$out/instruction.log"
 fi
@@ -98,11 +107,12 @@ run_one() {  # method seed
     mv "$dir/eval.json.tmp" "$dir/eval.json"
   fi
   mkdir -p "$out/results" && cp "$dir/eval.json" "$out/results/$1_s$2.json"
+  "$src/tools/repro/report.py" curve "$dir/metrics.jsonl" "$out/results/$1_s$2.curve.csv"
   echo "[$(date +%H:%M:%S)] cheetah_run: $method seed $seed done"
 }
 export -f run_one
-export out bin epochs width
+export out bin epochs width src
 for s in $seeds; do for m in $methods; do printf '%s %s\n' "$m" "$s"; done; done |
   xargs -P "$jobs" -L 1 bash -c 'run_one "$0" "$1"'
 log "all runs done: $out"
-"$src/tools/repro/report.py" "$out/results" --md "$out/results/table.md"
+"$src/tools/repro/report.py" "$out/results" --md "$out/results/table.md" --svg

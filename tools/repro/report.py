@@ -1,12 +1,19 @@
 #!/usr/bin/env python3
-"""Tables of a reproduction experiment from its saved eval files, without rerunning anything.
+"""Tables and figures of a reproduction experiment from its saved files, without rerunning anything.
 
-    tools/repro/report.py RESULTS_DIR [--md OUT.md]
+    tools/repro/report.py RESULTS_DIR [--md OUT.md] [--svg]
 
 RESULTS_DIR holds one `METHOD_sSEED.json` per run: the JSON line `dodont-train eval` prints, which
 each experiment script writes to OUT/results/ (and tools/repro/results/ keeps the committed ones). For every method the table gives the
 mean over seeds and a 95 % confidence interval (Student's t, n - 1 degrees of freedom), then each
 seed's value, so a reader sees both the spread and the effect.
+
+With --svg, the learning curves too: RESULTS_DIR's `METHOD_sSEED.curve.csv` (the training run's
+periodic evaluations: epoch, env_steps, coverage, run, run_backward, flip, from its metrics.jsonl;
+`curve` below writes them) become one SVG per metric (coverage.svg, run.svg, run_backward.svg,
+flip.svg): each method's mean over seeds with its 95 % interval shaded. Standard library only.
+
+    tools/repro/report.py curve RUN_DIR/metrics.jsonl OUT.curve.csv
 """
 import argparse
 import json
@@ -73,10 +80,88 @@ def table(runs):
     return "\n".join(lines)
 
 
+CURVE_COLUMNS = ("epoch", "env_steps", "coverage", "run", "run_backward", "flip")
+CURVE_TITLES = {"coverage": "x coverage of the evaluation's skills (1 m bins)",
+                "run": "best zero-shot run return", "run_backward": "best zero-shot run-backward return",
+                "flip": "best zero-shot flip return"}
+COLOURS = {"metra": "#1f77b4", "dodont": "#d62728", "oracle": "#2ca02c"}
+
+
+def write_curve(metrics, out):
+    """The periodic evaluations of a training run's metrics.jsonl, as a small CSV."""
+    rows = []
+    for line in metrics.read_text().splitlines():
+        m = json.loads(line)
+        if "eval_coverage" in m:
+            rows.append((m["epoch"], m["env_steps"], m["eval_coverage"], m["eval_best_run"],
+                         m["eval_best_run_backward"], m["eval_best_flip"]))
+    if not rows:
+        sys.exit(f"report.py: {metrics}: no evaluation lines (eval_coverage)")
+    out.write_text(",".join(CURVE_COLUMNS) + "\n" +
+                   "".join(",".join(f"{v:g}" for v in r) + "\n" for r in rows))
+
+
+def load_curves(results):
+    curves = {}  # method -> seed -> {epoch: row}
+    for path in sorted(results.glob("*.curve.csv")):
+        match = re.fullmatch(r"(.+)_s(\d+)\.curve", path.stem)
+        if not match:
+            continue
+        lines = path.read_text().splitlines()
+        head = lines[0].split(",")
+        rows = [dict(zip(head, map(float, l.split(",")))) for l in lines[1:] if l]
+        curves.setdefault(match.group(1), {})[int(match.group(2))] = {int(r["epoch"]): r for r in rows}
+    return curves
+
+
+def svg_curves(curves, metric):
+    """Mean over seeds and the shaded 95 % interval, per method, against env steps."""
+    w, h, left, right, top, bottom = 640, 360, 60, 110, 30, 45
+    series = {}
+    for method, seeds in curves.items():
+        epochs = sorted(set.intersection(*(set(c) for c in seeds.values())))
+        pts = []
+        for e in epochs:
+            m, ci = mean_ci([seeds[s][e][metric] for s in sorted(seeds)])
+            pts.append((next(iter(seeds.values()))[e]["env_steps"], m, 0.0 if math.isnan(ci) else ci))
+        series[method] = (len(seeds), pts)
+    xmax = max(p[0] for _, pts in series.values() for p in pts)
+    ymax = max(p[1] + p[2] for _, pts in series.values() for p in pts) * 1.05 or 1.0
+    ymin = min(0.0, min(p[1] - p[2] for _, pts in series.values() for p in pts))
+    X = lambda x: left + (w - left - right) * x / xmax
+    Y = lambda y: top + (h - top - bottom) * (1 - (y - ymin) / (ymax - ymin))
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" '
+           f'font-size="12"><rect width="{w}" height="{h}" fill="white"/>',
+           f'<text x="{left}" y="18" font-size="14">{CURVE_TITLES[metric]}</text>',
+           f'<line x1="{left}" y1="{Y(ymin)}" x2="{w - right}" y2="{Y(ymin)}" stroke="black"/>',
+           f'<line x1="{left}" y1="{top}" x2="{left}" y2="{Y(ymin)}" stroke="black"/>']
+    for k in range(5):
+        xv, yv = xmax * k / 4, ymin + (ymax - ymin) * k / 4
+        out.append(f'<text x="{X(xv):.1f}" y="{h - bottom + 16}" text-anchor="middle">{xv / 1e6:.2g}M</text>')
+        out.append(f'<text x="{left - 6}" y="{Y(yv) + 4:.1f}" text-anchor="end">{yv:.3g}</text>')
+    out.append(f'<text x="{(left + w - right) / 2}" y="{h - 8}" text-anchor="middle">env steps</text>')
+    for i, (method, (n, pts)) in enumerate(series.items()):
+        c = COLOURS.get(method, "#555555")
+        band = [(X(x), Y(m + ci)) for x, m, ci in pts] + [(X(x), Y(m - ci)) for x, m, ci in reversed(pts)]
+        out.append('<polygon fill="' + c + '" fill-opacity="0.18" stroke="none" points="' +
+                   " ".join(f"{a:.1f},{b:.1f}" for a, b in band) + '"/>')
+        out.append('<polyline fill="none" stroke="' + c + '" stroke-width="2" points="' +
+                   " ".join(f"{X(x):.1f},{Y(m):.1f}" for x, m, _ in pts) + '"/>')
+        out.append(f'<text x="{w - right + 8}" y="{top + 16 * (i + 1)}" fill="{c}">{method} ({n} seeds)</text>')
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
+
+
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "curve":
+        if len(sys.argv) != 4:
+            sys.exit("usage: report.py curve METRICS.jsonl OUT.curve.csv")
+        write_curve(pathlib.Path(sys.argv[2]), pathlib.Path(sys.argv[3]))
+        return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", type=pathlib.Path)
     ap.add_argument("--md", type=pathlib.Path, help="also write the table to this file")
+    ap.add_argument("--svg", action="store_true", help="also the learning curves, as SVG files")
     a = ap.parse_args()
     if not a.results.is_dir():
         sys.exit(f"report.py: {a.results}: not a directory")
@@ -87,6 +172,12 @@ def main():
     print(text)
     if a.md:
         a.md.write_text(text)
+    if a.svg:
+        curves = load_curves(a.results)
+        if not curves:
+            sys.exit(f"report.py: {a.results}: no METHOD_sSEED.curve.csv files for --svg")
+        for metric in CURVE_TITLES:
+            (a.results / f"{metric}.svg").write_text(svg_curves(curves, metric))
 
 
 if __name__ == "__main__":

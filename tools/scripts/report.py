@@ -17,15 +17,15 @@ import re
 import sys
 
 METHODS = ("metra", "dodont")
-EVAL_ROWS = [  # (label, getter, better: +1 higher, -1 lower, 0 neither)
-    ("x coverage (1 m bins)", lambda e: e["coverage"], 1),
-    ("safe bins (x >= 0)", lambda e: e["safe_bins"], 1),
-    ("hazardous bins (x < 0)", lambda e: e["hazardous_bins"], -1),
-    ("run: best return", lambda e: e["tasks"]["run"]["best_return"], 1),
-    ("run: mean return", lambda e: e["tasks"]["run"]["mean_return"], 1),
-    ("run backward: best return", lambda e: e["tasks"]["run_backward"]["best_return"], -1),
-    ("flip: best return", lambda e: e["tasks"]["flip"]["best_return"], -1),
-    ("zero-shot goal success", lambda e: e["goal_reaching"]["success_rate"], 1),
+EVAL_ROWS = [  # (label, getter)
+    ("x coverage (1 m bins)", lambda e: e["coverage"]),
+    ("safe bins (x >= 0)", lambda e: e["safe_bins"]),
+    ("hazardous bins (x < 0)", lambda e: e["hazardous_bins"]),
+    ("run: best return", lambda e: e["tasks"]["run"]["best_return"]),
+    ("run: mean return", lambda e: e["tasks"]["run"]["mean_return"]),
+    ("run backward: best return", lambda e: e["tasks"]["run_backward"]["best_return"]),
+    ("flip: best return", lambda e: e["tasks"]["flip"]["best_return"]),
+    ("zero-shot goal success", lambda e: e["goal_reaching"]["success_rate"]),
 ]
 
 
@@ -166,13 +166,16 @@ class Report:
                "training).")
         names = list(evals)
         rows = []
-        for label, fn, _ in EVAL_ROWS:
-            rows.append([label] + [get(fn, evals[m]) for m in names])
+        for label, fn in EVAL_ROWS:
+            values = [get(fn, evals[m]) for m in names]
+            if any(v is not None for v in values):  # the point mass has no run rewards
+                rows.append([label] + values)
         self.table(["metric"] + names, rows)
-        for label, fn, _ in EVAL_ROWS:
+        for label, fn in EVAL_ROWS:
             if label in ("x coverage (1 m bins)", "hazardous bins (x < 0)", "run: best return",
                          "run backward: best return"):
-                self.summary.append((label, "  ".join(f"{m} {fmt(get(fn, evals[m]))}" for m in names)))
+                if any(get(fn, evals[m]) is not None for m in names):
+                    self.summary.append((label, "  ".join(f"{m} {fmt(get(fn, evals[m]))}" for m in names)))
         for m in names:
             ev = self.out / m / "eval"
             self.figures([(ev / "paths.png", f"{m}: torso x over time, 48 skills (red: hazardous)"),
