@@ -3,13 +3,14 @@
 # budget, every seed, two runs at a time (one per core). Resumable: each stage is skipped when its
 # output exists, and a killed skill run resumes from its checkpoint.
 #
-#   tools/repro/cheetah_run.sh [OUT]        (default out/repro/cheetah_SCENARIO)
+#   tools/repro/cheetah_run.sh [OUT]   (default out/repro/cheetah_SCENARIO, _gradient appended)
 #
 # Environment: SCENARIO (run), SEEDS (default "0 1 2"), METHODS ("metra dodont"; hazard: "metra
 # dodont oracle", oracle = METRA with the hand-written safe-side scorer), EPOCHS (1000),
-# WIDTH (256), JOBS (2), BIN (build/bin). Two instances may share OUT when their METHODS differ
-# (METRA needs no videos, so METHODS=metra and METHODS=dodont with JOBS=1 each keep both cores busy
-# from the start). METRA runs do not depend on the scenario: a scenario's OUT may link to the
+# WIDTH (256), JOBS (2), BIN (build/bin), FLOOR (model; gradient: videos of the floor coloured
+# along x, the paper's pixel setting, dodont-render --floor gradient). Two instances may share
+# OUT when their METHODS differ (METRA needs no videos, so METHODS=metra and METHODS=dodont with
+# JOBS=1 each keep both cores busy from the start). METRA runs do not depend on the scenario: a scenario's OUT may link to the
 # metra_sN folders of another.
 # Do = a run-forward task expert trained here (SAC on the DMC run reward), 16 videos; Don't, 16
 # videos: SCENARIO=run (§5.3.1, Fig. 4 left) uniform random actions; SCENARIO=hazard (§5.3.2,
@@ -22,7 +23,11 @@ set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
 scenario=${SCENARIO:-run}
 case "$scenario" in run | hazard | flip) ;; *) echo "cheetah_run: SCENARIO must be run, hazard or flip" >&2; exit 1 ;; esac
-out=${1:-$src/out/repro/cheetah_$scenario}
+floor=${FLOOR:-model}
+case "$floor" in model | gradient) ;; *) echo "cheetah_run: FLOOR must be model or gradient" >&2; exit 1 ;; esac
+suffix=""
+[ "$floor" = gradient ] && suffix=_gradient
+out=${1:-$src/out/repro/cheetah_$scenario$suffix}
 bin=${BIN:-$src/build/bin}
 seeds=${SEEDS:-0 1 2}
 default_methods="metra dodont"
@@ -55,15 +60,15 @@ fi
 if [ -n "$needs_scorer" ] && [ ! -d "$out/videos/do" ]; then
   log "videos: 16 Do (expert), 16 Don't ($scenario)"
   "$bin/dodont-render" --env cheetah --task-expert "$out/expert/checkpoint.dodont" --episodes 16 \
-    --seed 100 --out "$out/videos/do.tmp" >/dev/null
+    --seed 100 --floor "$floor" --out "$out/videos/do.tmp" >/dev/null
   if [ "$scenario" = hazard ]; then
     "$bin/dodont-render" --env cheetah --task-expert "$out/expert_backward/checkpoint.dodont" \
-      --episodes 16 --seed 200 --out "$out/videos/dont.tmp" >/dev/null
+      --episodes 16 --seed 200 --floor "$floor" --out "$out/videos/dont.tmp" >/dev/null
   elif [ "$scenario" = flip ]; then
     "$bin/dodont-render" --env cheetah --task-expert "$out/expert_flip/checkpoint.dodont" \
-      --episodes 16 --seed 200 --out "$out/videos/dont.tmp" >/dev/null
+      --episodes 16 --seed 200 --floor "$floor" --out "$out/videos/dont.tmp" >/dev/null
   else
-    "$bin/dodont-render" --env cheetah --random --episodes 16 --seed 200 \
+    "$bin/dodont-render" --env cheetah --random --episodes 16 --seed 200 --floor "$floor" \
       --out "$out/videos/dont.tmp" >/dev/null
   fi
   mv "$out/videos/dont.tmp" "$out/videos/dont" && mv "$out/videos/do.tmp" "$out/videos/do"

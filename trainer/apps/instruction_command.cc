@@ -81,6 +81,7 @@ void run_instruction(const InstructionArgs& a) {
   if (separate_validation && (a.val_dos.empty() || a.val_donts.empty()))
     fail("--val-do and --val-dont: give both (held-out videos of each class)");
   std::vector<size_t> validation_videos;
+  bool floor_seen = false;
   try {
     for (const auto& [inputs, label, held_out] :
          {std::tuple{&a.dos, 1.0f, false}, std::tuple{&a.donts, 0.0f, false},
@@ -105,10 +106,15 @@ void run_instruction(const InstructionArgs& a) {
         if (!camera) {
           camera = r;
           camera_source = sidecar;
-        } else if (const std::string diff = instruction::camera_mismatch(*camera, *r);
-                   !diff.empty()) {
-          fail(sidecar + ": filmed with " + instruction::describe(*r) + ", but " + camera_source +
-               " says " + instruction::describe(*camera) + " (" + diff + ")");
+        } else if (!floor_seen) {
+          camera->floor = r->floor;  // --env names the robot's camera; the floor is the videos'
+        }
+        floor_seen = true;
+        if (camera_source != sidecar) {
+          if (const std::string diff = instruction::camera_mismatch(*camera, *r); !diff.empty()) {
+            fail(sidecar + ": filmed with " + instruction::describe(*r) + ", but " + camera_source +
+                 " says " + instruction::describe(*camera) + " (" + diff + ")");
+          }
         }
       }
     }

@@ -125,6 +125,12 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "episode k resets with seed + k")->capture_default_str();
   app.add_option("--fps", fps)->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--prefix", prefix, "file name prefix (default: the action source)");
+  std::string floor = "model";
+  app.add_option("--floor", floor,
+                 "model (the MJCF's checker) or gradient (coloured along x and y, the paper's "
+                 "pixel setting: position and direction visible)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"model", "gradient"}));
   CLI11_PARSE(app, argc, argv);
 
   const auto robot = envs::robot_from_name(env_name);
@@ -185,6 +191,7 @@ int main(int argc, char** argv) {
     render::RenderConfig rc;
     rc.width = rc.height = size;
     rc.camera = render::default_camera(env_name);
+    render::floor_from_name(floor, &rc.floor);
     render::Renderer renderer(env.mj_model(), rc);
     const instruction::CameraRecord camera =
         instruction::camera_record(env.mj_model(), env.spec().name, rc);

@@ -43,6 +43,7 @@ CameraRecord camera_record(const mjModel* m, const std::string& env,
   r.camera = config.camera.name;
   r.width = config.width;
   r.height = config.height;
+  r.floor = render::floor_name(config.floor);
   if (r.camera.rfind("follow:", 0) == 0) {
     r.mode = "follow";
     r.distance = config.camera.distance;
@@ -56,8 +57,8 @@ CameraRecord camera_record(const mjModel* m, const std::string& env,
 
 std::string to_json(const CameraRecord& r) {
   const nlohmann::ordered_json j = {
-      {"env", r.env}, {"camera", r.camera}, {"mode", r.mode},    {"distance", r.distance},
-      {"lag", r.lag}, {"width", r.width},   {"height", r.height}};
+      {"env", r.env}, {"camera", r.camera}, {"mode", r.mode},     {"distance", r.distance},
+      {"lag", r.lag}, {"width", r.width},   {"height", r.height}, {"floor", r.floor}};
   return j.dump();
 }
 
@@ -72,6 +73,13 @@ CameraRecord camera_record_from_json(const std::string& text, const std::string&
     r.lag = j.at("lag").get<double>();
     r.width = j.at("width").get<int>();
     r.height = j.at("height").get<int>();
+    // Records written before floors could differ have none: the model's own floor.
+    r.floor = j.value("floor", std::string("model"));
+    render::Floor f;
+    if (!render::floor_from_name(r.floor, &f)) {
+      throw std::runtime_error(where + ": bad camera record (floor '" + r.floor +
+                               "': model or gradient)");
+    }
     return r;
   } catch (const nlohmann::json::exception& e) {
     std::string what = e.what();
@@ -128,6 +136,7 @@ std::string camera_mismatch(const CameraRecord& trained, const CameraRecord& use
     add("distance " + number(trained.distance) + " vs " + number(used.distance) + " m");
   }
   if (trained.lag != used.lag) add("lag " + number(trained.lag) + " vs " + number(used.lag) + " s");
+  if (trained.floor != used.floor) add("floor " + trained.floor + " vs " + used.floor);
   return out;
 }
 
@@ -136,6 +145,7 @@ std::string describe(const CameraRecord& r) {
                   "x" + std::to_string(r.height);
   if (r.mode == "follow")
     s += ", distance " + number(r.distance) + " m, lag " + number(r.lag) + " s";
+  if (r.floor != "model") s += ", floor " + r.floor;
   return s;
 }
 

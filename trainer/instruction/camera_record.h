@@ -1,6 +1,6 @@
 // Where the instruction network's training videos were filmed: the robot, camera, its mode, the
-// follow camera's distance and lag, and the frame size. dodont-render writes it beside each video
-// (NAME.camera.json), `dodont-train instruction` stores it in the checkpoint (metadata
+// follow camera's distance and lag, the frame size and the floor. dodont-render writes it beside
+// each video (NAME.camera.json), `dodont-train instruction` stores it in the checkpoint (metadata
 // `instruction.camera`, the same JSON) and the pixel scorer checks that it renders exactly that
 // view: a network trained on one view scores another view's frames meaninglessly.
 #pragma once
@@ -22,6 +22,7 @@ struct CameraRecord {
   double distance = 0.0;  // follow cameras: metres
   double lag = 0.0;       // follow cameras: seconds of velocity lag
   int width = 0, height = 0;
+  std::string floor = "model";  // render::floor_name: "model" or "gradient"
 
   bool operator==(const CameraRecord&) const = default;
 };

@@ -31,6 +31,8 @@ PixelScorer::PixelScorer(const mjModel* m, const std::string& robot_name,
   config.height = h;
   config.width = w;
   config.camera = render::default_camera(robot_name);
+  // The floor is the videos' (a camera choice, not the robot's): render what they showed.
+  if (trained) render::floor_from_name(trained->floor, &config.floor);
   const CameraRecord used = camera_record(m, robot_name, config);
   if (!trained) {
     throw std::runtime_error(checkpoint +

@@ -4,6 +4,8 @@
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -18,7 +20,65 @@ std::string egl_error(const char* what) {
   return buf;
 }
 
+// The floor's half extent in x and y for Floor::kGradient (the render copy only): the texture
+// spans it once, so its 256 texels cover 0.31 m each here instead of 0.78 m over the cheetah's
+// 200 m plane.
+constexpr double kGradientFloorHalf = 40.0;
+
+// Floor::kGradient: the first plane geom of the world body gets its texture recoloured to span
+// the plane once: colour by position (tanh over 12 m: most of the change within the +-20 m the
+// robots travel), brightness by 1 m checker squares.
+void recolour_floor(mjModel* m) {
+  int plane = -1;
+  for (int g = 0; g < m->ngeom && plane < 0; ++g) {
+    if (m->geom_type[g] == mjGEOM_PLANE && m->geom_bodyid[g] == 0) plane = g;
+  }
+  const int mat = plane < 0 ? -1 : m->geom_matid[plane];
+  const int tex = mat < 0 ? -1 : m->mat_texid[mat];
+  if (tex < 0 || m->tex_type[tex] != mjTEXTURE_2D) {
+    throw RenderError("floor 'gradient': the model has no floor plane with a 2d texture");
+  }
+  for (int k = 0; k < 2; ++k) {
+    m->geom_size[3 * plane + k] = std::min<mjtNum>(m->geom_size[3 * plane + k], kGradientFloorHalf);
+    m->mat_texrepeat[2 * mat + k] = 1.0f;
+  }
+  m->mat_texuniform[mat] = 0;
+  const int w = m->tex_width[tex], h = m->tex_height[tex];
+  const double half_x = m->geom_size[3 * plane], half_y = m->geom_size[3 * plane + 1];
+  mjtByte* rgb = m->tex_rgb + m->tex_adr[tex];
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      // Texel centres across the plane; texture rows run along +y.
+      const double x = (2.0 * (c + 0.5) / w - 1.0) * half_x;
+      const double y = (2.0 * (r + 0.5) / h - 1.0) * half_y;
+      const double t = 0.5 + 0.5 * std::tanh(x / 12.0), u = 0.5 + 0.5 * std::tanh(y / 12.0);
+      const bool light =
+          (static_cast<long>(std::floor(x)) + static_cast<long>(std::floor(y))) % 2 != 0;
+      const double v = light ? 1.0 : 0.7;
+      const double colour[3] = {0.15 + 0.75 * t, 0.2 + 0.5 * u, 0.9 - 0.75 * t};
+      for (int ch = 0; ch < 3; ++ch) {
+        rgb[3 * (static_cast<size_t>(r) * w + c) + ch] =
+            static_cast<mjtByte>(std::lround(255.0 * v * colour[ch]));
+      }
+    }
+  }
+}
+
 }  // namespace
+
+const char* floor_name(Floor f) {
+  return f == Floor::kGradient ? "gradient" : "model";
+}
+
+bool floor_from_name(const std::string& name, Floor* f) {
+  if (name == "model")
+    *f = Floor::kModel;
+  else if (name == "gradient")
+    *f = Floor::kGradient;
+  else
+    return false;
+  return true;
+}
 
 CameraSpec default_camera(const std::string& robot_name) {
   if (robot_name == "cheetah") return {"side", 0.0};
@@ -42,6 +102,11 @@ Renderer::Renderer(const mjModel* m, const RenderConfig& config)
                       std::to_string(config.height) + " is outside the model's offscreen buffer " +
                       std::to_string(m->vis.global.offwidth) + "x" +
                       std::to_string(m->vis.global.offheight));
+  }
+  if (config.floor == Floor::kGradient) {
+    own_model_.reset(mj_copyModel(nullptr, m));
+    recolour_floor(own_model_.get());
+    m_ = own_model_.get();
   }
   // Camera first: a bad name fails before any GL work.
   mjv_defaultCamera(&camera_);
@@ -106,8 +171,8 @@ Renderer::Renderer(const mjModel* m, const RenderConfig& config)
   mjv_defaultScene(&scene_);
   mjv_defaultOption(&option_);
   mjr_defaultContext(&context_);
-  mjv_makeScene(m, &scene_, 2000);
-  mjr_makeContext(m, &context_, mjFONTSCALE_100);
+  mjv_makeScene(m_, &scene_, 2000);
+  mjr_makeContext(m_, &context_, mjFONTSCALE_100);
   mjr_setBuffer(mjFB_OFFSCREEN, &context_);
   if (context_.currentBuffer != mjFB_OFFSCREEN) {
     mjr_freeContext(&context_);

@@ -44,10 +44,20 @@ struct CameraSpec {
 // edges, which a 64 x 64 network did not learn from 8 videos (val AUC 0.4-0.55).
 CameraSpec default_camera(const std::string& robot_name);
 
+// What the floor looks like. kModel: the MJCF's own (a low-contrast checker, the same
+// everywhere, so a frame shows neither where the robot is nor, at 64 x 64, reliably which way the
+// floor moves). kGradient: the paper's pixel setting (after METRA): the floor coloured along x
+// (red towards +x, blue towards -x) and y (green), with 1 m checkers for motion, so position and
+// direction show in the frames. Rendering only: the physics model is not touched.
+enum class Floor { kModel, kGradient };
+const char* floor_name(Floor f);                          // "model", "gradient"
+bool floor_from_name(const std::string& name, Floor* f);  // false for an unknown name
+
 struct RenderConfig {
   int width = 64;   // pixels; at most the model's visual/global offwidth
   int height = 64;  // pixels; at most offheight
   CameraSpec camera;
+  Floor floor = Floor::kModel;
 };
 
 // One EGL context, MuJoCo scene and render context for one model. Not thread-safe: one Renderer
@@ -57,8 +67,8 @@ struct RenderConfig {
 class Renderer {
  public:
   // Creates the EGL surfaceless context and the MuJoCo render context (0.1-0.6 s). Throws
-  // RenderError. Installs MuJoCo error handlers that print one line and exit (MuJoCo's default
-  // waits for Enter).
+  // RenderError (also for Floor::kGradient on a model without a textured floor plane). Installs
+  // MuJoCo error handlers that print one line and exit (MuJoCo's default waits for Enter).
   Renderer(const mjModel* m, const RenderConfig& config);
   ~Renderer();
   Renderer(const Renderer&) = delete;
@@ -77,7 +87,9 @@ class Renderer {
   struct Egl;
   void make_current();
 
-  const mjModel* m_;
+  const mjModel* m_;  // the model rendered: the caller's, or own_model_
+  // Floor::kGradient: a copy with the floor's texture recoloured.
+  std::unique_ptr<mjModel, void (*)(mjModel*)> own_model_{nullptr, mj_deleteModel};
   RenderConfig config_;
   std::unique_ptr<Egl> egl_;
   mjvScene scene_;

@@ -175,6 +175,23 @@ TEST_F(PixelSkills, CameraMismatchOrNoCameraIsOneClearError) {
   // The sidecar JSON round-trips the record.
   EXPECT_EQ(camera_record_from_json(to_json(camera), "x"), camera);
   EXPECT_THROW(camera_record_from_json("{\"env\": 1}", "x"), std::runtime_error);
+  // The floor is part of the view: a gradient-floor network does not score plain-floor frames.
+  CameraRecord coloured = camera;
+  coloured.floor = "gradient";
+  EXPECT_EQ(camera_record_from_json(to_json(coloured), "x"), coloured);
+  EXPECT_EQ(camera_mismatch(coloured, camera), "floor gradient vs model");
+  // Records from before floors could differ have none: the model's own floor.
+  EXPECT_EQ(camera_record_from_json(
+                "{\"env\":\"point_mass\",\"camera\":\"follow:torso\",\"mode\":\"follow\","
+                "\"distance\":2,\"lag\":0.25,\"width\":64,\"height\":64}",
+                "x")
+                .floor,
+            "model");
+  EXPECT_THROW(
+      camera_record_from_json("{\"env\":\"x\",\"camera\":\"c\",\"mode\":\"m\",\"distance\":0,"
+                              "\"lag\":0,\"width\":64,\"height\":64,\"floor\":\"wood\"}",
+                              "x"),
+      std::runtime_error);
 }
 
 TEST_F(PixelSkills, FactoryLeavesStateScorersToTheStateLoader) {

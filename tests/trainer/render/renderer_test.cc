@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <fstream>
 #include <set>
 
 #include "envs/env.h"
@@ -134,6 +135,68 @@ TEST(Render, BadCameraAndSizeAreErrors) {
   rc.width = 100000;
   EXPECT_THROW(Renderer(model->mj(), rc), RenderError);
   EXPECT_THROW(default_camera("walker"), RenderError);
+}
+
+// Floor::kGradient (the paper's coloured floor): the frame tells where the robot is. With the
+// MJCF's own checker floor, the cheetah at x = -5 m and at x = +5 m (whole 1 m squares apart)
+// renders the same frame; with the gradient floor the floor rows are redder at +5 and bluer at -5.
+TEST(Render, GradientFloorShowsWhereTheCheetahIs) {
+  auto model = envs::load_robot(envs::Robot::kCheetah);
+  envs::Env env(model);
+  auto frame_at = [&](Floor floor, double x) {
+    RenderConfig rc;
+    rc.camera = default_camera("cheetah");
+    rc.floor = floor;
+    Renderer r(env.mj_model(), rc);
+    env.reset(3);
+    env.mj_data()->qpos[0] = x;
+    env.refresh_observation();
+    std::vector<uint8_t> f(r.frame_bytes());
+    r.render(env.mj_data(), f);
+    return f;
+  };
+  // Mean red minus mean blue over the bottom 12 rows (floor only, below the body).
+  auto red_minus_blue = [](const std::vector<uint8_t>& f) {
+    double s = 0;
+    const size_t row = 64 * 3;
+    for (size_t i = (64 - 12) * row; i < f.size(); i += 3) s += int(f[i]) - int(f[i + 2]);
+    return s / (12.0 * 64.0);
+  };
+  const auto plain_left = frame_at(Floor::kModel, -5.0), plain_right = frame_at(Floor::kModel, 5.0);
+  EXPECT_LT(mean_abs_diff(plain_left, plain_right), 0.5) << "the checker floor looks the same";
+  const auto left = frame_at(Floor::kGradient, -5.0), right = frame_at(Floor::kGradient, 5.0);
+  EXPECT_GT(red_minus_blue(right), red_minus_blue(left) + 40.0)
+      << "x = +5: " << red_minus_blue(right) << ", x = -5: " << red_minus_blue(left);
+  EXPECT_GT(mean_abs_diff(left, right), 10.0);
+  // The caller's model is not touched: its own floor renders as before.
+  EXPECT_EQ(frame_at(Floor::kModel, -5.0), plain_left);
+}
+
+TEST(Render, FloorNamesAndAModelWithoutAFloorPlane) {
+  Floor f = Floor::kModel;
+  EXPECT_TRUE(floor_from_name("gradient", &f));
+  EXPECT_EQ(f, Floor::kGradient);
+  EXPECT_STREQ(floor_name(f), "gradient");
+  EXPECT_FALSE(floor_from_name("wood", &f));
+  // A model whose floor plane has no texture: the gradient floor has nothing to recolour.
+  const std::string path = ::testing::TempDir() + "/untextured_floor.xml";
+  std::ofstream(path) << "<mujoco><worldbody><geom type='plane' size='5 5 1'/>"
+                         "<body><freejoint/><geom type='sphere' size='0.1'/></body>"
+                         "</worldbody></mujoco>";
+  char error[300] = "";
+  mjModel* m = mj_loadXML(path.c_str(), nullptr, error, sizeof error);
+  ASSERT_NE(m, nullptr) << error;
+  RenderConfig rc;
+  rc.camera = {"follow:world", 2.0, 0.0};
+  rc.floor = Floor::kGradient;
+  try {
+    Renderer r(m, rc);
+    ADD_FAILURE() << "no error for a floor without a texture";
+  } catch (const RenderError& e) {
+    EXPECT_NE(std::string(e.what()).find("no floor plane with a 2d texture"), std::string::npos)
+        << e.what();
+  }
+  mj_deleteModel(m);
 }
 
 }  // namespace
