@@ -9,7 +9,7 @@
 # The cheetah:
 #   1. Do's and Don'ts: task experts trained here (SAC on the DMC run, run-backward and flip
 #      rewards); Do = running forward, Don't = running backward and flipping; videos rendered in
-#      MuJoCo, with separately rendered held-out videos,
+#      MuJoCo over a floor coloured along x, with separately rendered held-out videos,
 #   2. the instruction network on their frame pairs (held-out accuracy and AUC),
 #   3. the camera-free safety scorer distilled from it (the trainer and the robot use it),
 #   4. METRA and DoDont skills at the same budget, one per core, then the evaluation of both,
@@ -96,9 +96,12 @@ for t in run run_backward flip; do
   printf '  expert %-12s %s\n' "$t" "$(tail -n 1 expert_$t/metrics.jsonl | cut -c1-160)"
 done
 # Do: 8 forward runs; Don't: 4 backward runs + 4 flips; held out: half as many, other seeds.
+# The floor is coloured along x (the paper's pixel setting): over the model's plain checker the
+# network tells the experts' gaits apart but not their directions, and DoDont did not avoid the
+# backward side (docs/REPRODUCTION.md, hazard avoidance).
 render() {  # expert seed episodes dir
   "$bin/dodont-render" --env cheetah --task-expert "expert_$1/checkpoint.dodont" --seed "$2" \
-    --episodes "$3" --prefix "$1" --out "$4" | tail -n 1
+    --episodes "$3" --floor gradient --prefix "$1" --out "$4" | tail -n 1
 }
 render run 100 8 do
 render run_backward 200 4 dont
@@ -111,7 +114,7 @@ render flip 600 2 val/dont
 for e in "run do 100" "run_backward dont 200" "flip dont 300"; do
   set -- $e
   "$bin/dodont-render" --env cheetah --task-expert "expert_$1/checkpoint.dodont" --seed "$3" \
-    --episodes 1 --format mp4 --size 128 --prefix "$2_$1" --out media >/dev/null
+    --episodes 1 --floor gradient --format mp4 --size 128 --prefix "$2_$1" --out media >/dev/null
 done
 
 stage "2. instruction network on the frame pairs (held-out videos only validate)"
@@ -138,7 +141,7 @@ run_skills() {  # method
     z=$(python3 -c 'import json, sys; print(",".join(map(str, json.load(open(sys.argv[1]))[sys.argv[2]])))' \
       "$1/eval/skills.json" "$task")
     "$bin/dodont-render" --env cheetah --policy "$1/checkpoint.dodont" --skill="$z" --seed 1 \
-      --format mp4 --size 128 --prefix "$1_$task" --out media >/dev/null
+      --floor gradient --format mp4 --size 128 --prefix "$1_$task" --out media >/dev/null
   done
   echo "  $1: skills trained and evaluated ($1/eval.json)"
 }
