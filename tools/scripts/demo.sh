@@ -15,8 +15,8 @@
 #   4. METRA and DoDont skills at the same budget, one per core, then the evaluation of both,
 #   5. the DoDont skills + scorer exported to one fixed-point model file (report, self-test),
 #   6. a trained DoDont skill on the simulated CAN bus through dodont-run (body-state node,
-#      bridge, MIT motors) against the float policy, and the safety monitor stopping a backward
-#      run started on the safe side,
+#      bridge, MIT motors) against the float policy, and the safety monitor, with DoDont's
+#      scorer, stopping METRA's backward run started on the safe side,
 #   7. the summary table and report.html (figures, videos, numbers; opens without a server).
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
@@ -153,31 +153,39 @@ wait "$metra_pid"
 stage "5. export the DoDont skills + scorer to one fixed-point model file"
 # Calibration: the run's replay rows, then rollouts of the final policy (the states its skills
 # reach). robot.ddnt is the deployable; skills.ddnt, the same skills without the scorer, measures
-# the policy's path through the bus alone (the monitor would damp skills the scorer rejects).
-"$bin/dodont-train" calibrate dodont/checkpoint.dodont --from dodont/calibration.dodont \
-  -o calibration.dodont | tail -n 1
-"$bin/dodont-export" quantize dodont/checkpoint.dodont scorer.dodont --calib calibration.dodont \
-  --skills dodont/eval/skills.json -o robot.ddnt --report export.json >export.log
+# the policy's path through the bus alone. metra_robot.ddnt carries METRA's skills with the same
+# scorer: DoDont's own skills seldom head backward, METRA's do, so they show the monitor at work.
+for m in dodont metra; do
+  "$bin/dodont-train" calibrate $m/checkpoint.dodont --from $m/calibration.dodont \
+    -o $m/calibration_rollouts.dodont | tail -n 1
+done
+"$bin/dodont-export" quantize dodont/checkpoint.dodont scorer.dodont \
+  --calib dodont/calibration_rollouts.dodont --skills dodont/eval/skills.json -o robot.ddnt \
+  --report export.json >export.log
 grep -E '^(  policy/|  decisions|accuracy|wrote)' export.log
 "$bin/dodont-inspect" --self-test robot.ddnt
-"$bin/dodont-export" quantize dodont/checkpoint.dodont --calib calibration.dodont \
+"$bin/dodont-export" quantize dodont/checkpoint.dodont --calib dodont/calibration_rollouts.dodont \
   --skills dodont/eval/skills.json -o skills.ddnt --report export_skills.json >export_skills.log
+"$bin/dodont-export" quantize metra/checkpoint.dodont scorer.dodont \
+  --calib metra/calibration_rollouts.dodont --skills metra/eval/skills.json -o metra_robot.ddnt \
+  --report export_metra.json >export_metra.log
 
 stage "6. a trained DoDont skill on the simulated CAN bus (body state, bridge, MIT motors)"
-compare() {  # model skill task log [options]: dodont-simbus-compare, its key lines shown
-  local model=$1 skill=$2 task=$3 log=$4
-  shift 4
-  "$bin/dodont-simbus-compare" --profile "$profile" --model "$model" \
-    --checkpoint dodont/checkpoint.dodont --skill "$skill" --task "$task" "$@" >"$log"
+compare() {  # model checkpoint skill task log [options]: dodont-simbus-compare, key lines shown
+  local model=$1 ckpt=$2 skill=$3 task=$4 log=$5
+  shift 5
+  "$bin/dodont-simbus-compare" --profile "$profile" --model "$model" --checkpoint "$ckpt" \
+    --skill "$skill" --task "$task" "$@" >"$log"
   grep -E '^(mean over|paired|gap bus|trainer env \(float policy, 500 us physics\):|safety monitor)' \
     "$log" | sed 's/^/  /'
 }
-echo "  the best run skill (skills.ddnt), 4 reset states, against the float policy:"
-compare skills.ddnt run run bus_run.log --episodes 4
-echo "  the safety monitor (robot.ddnt), from x = +3 m, 10 s: the best run skill, then the best"
-echo "  run_backward skill (x < 0 is hazardous)"
-compare robot.ddnt run run bus_safety_run.log --start-x 3 --steps 500
-compare robot.ddnt run_backward run_backward bus_safety.log --start-x 3 --steps 500
+echo "  DoDont's best run skill (skills.ddnt), 4 reset states, against the float policy:"
+compare skills.ddnt dodont/checkpoint.dodont run run bus_run.log --episodes 4
+echo "  the safety monitor with DoDont's scorer (metra_robot.ddnt), from x = +3 m, 10 s: METRA's"
+echo "  best run skill, then its best run_backward skill (x < 0 is hazardous)"
+compare metra_robot.ddnt metra/checkpoint.dodont run run bus_safety_run.log --start-x 3 --steps 500
+compare metra_robot.ddnt metra/checkpoint.dodont run_backward run_backward bus_safety.log \
+  --start-x 3 --steps 500
 
 stage "7. summary and report.html"
 printf '%d\tend\n' $((SECONDS - t0)) >>stages.tsv

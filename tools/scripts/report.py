@@ -211,7 +211,7 @@ class Report:
             return False
         self.h2("6. On the simulated CAN bus")
         if run.is_file():
-            self.p("The best run skill (skills.ddnt) through the body-state node, dodont-run's live "
+            self.p("DoDont's best run skill (skills.ddnt) through the body-state node, dodont-run's live "
                    "loop, the bridge and the MIT motor firmware, against the float policy in the "
                    "trainer's env from the same reset states. The bus observes 2 ms late (one "
                    "reply-to-command period), so the env observing 2 ms late is the fairer reference.")
@@ -226,7 +226,8 @@ class Report:
         for log, what in ((safe_run, "run"), (safety, "run backward")):
             if not log.is_file():
                 continue
-            self.p(f"The safety monitor on robot.ddnt (skills + scorer): the best {what} skill, "
+            self.p(f"The safety monitor with DoDont's scorer (metra_robot.ddnt: METRA's skills, "
+                   f"which head backward where DoDont's seldom do): METRA's best {what} skill, "
                    "started 3 m on the safe side (x < 0 is hazardous), 10 s:")
             self.pre(grep(log, r"^(trainer env \(float policy, 500 us physics\):|bus |safety "
                                r"monitor|runner step)"))
@@ -235,7 +236,7 @@ class Report:
                               r".*least ([-+0-9.]+), end ([-+0-9.]+)", l)
                 if m:
                     first = "never" if m.group(2) == "-1" else f"at step {m.group(2)}"
-                    self.summary.append((f"bus: {what} skill from x = +3 m, monitor",
+                    self.summary.append((f"bus: METRA {what} skill from x = +3 m, monitor",
                                          f"fallback {first} ({m.group(1)} steps), torso least x "
                                          f"{m.group(3)} m, end {m.group(4)} m"))
         if synthetic.is_file():
