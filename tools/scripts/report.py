@@ -27,6 +27,8 @@ EVAL_ROWS = [  # (label, getter)
     ("flip: best return", lambda e: e["tasks"]["flip"]["best_return"]),
     ("zero-shot goal success", lambda e: e["goal_reaching"]["success_rate"]),
 ]
+SUMMARY_ROWS = {"x coverage (1 m bins)", "hazardous bins (x < 0)", "run: best return",
+                "run backward: best return"}  # the eval rows the terminal summary repeats
 
 
 def read_json(path):
@@ -168,14 +170,12 @@ class Report:
         rows = []
         for label, fn in EVAL_ROWS:
             values = [get(fn, evals[m]) for m in names]
-            if any(v is not None for v in values):  # the point mass has no run rewards
-                rows.append([label] + values)
+            if all(v is None for v in values):  # the point mass has no run rewards
+                continue
+            rows.append([label] + values)
+            if label in SUMMARY_ROWS:
+                self.summary.append((label, "  ".join(f"{m} {fmt(v)}" for m, v in zip(names, values))))
         self.table(["metric"] + names, rows)
-        for label, fn in EVAL_ROWS:
-            if label in ("x coverage (1 m bins)", "hazardous bins (x < 0)", "run: best return",
-                         "run backward: best return"):
-                if any(get(fn, evals[m]) is not None for m in names):
-                    self.summary.append((label, "  ".join(f"{m} {fmt(get(fn, evals[m]))}" for m in names)))
         for m in names:
             ev = self.out / m / "eval"
             self.figures([(ev / "paths.png", f"{m}: torso x over time, 48 skills (red: hazardous)"),
