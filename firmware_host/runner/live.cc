@@ -97,6 +97,8 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
         ++result->steps;
         DecisionRecord d;
         while (runner.pop_decision(&d)) print_decision(opt.diag, runner, d, host.wall_ns());
+      } else if (runner.has_servo()) {
+        runner.servo_tick(decoder.latest(), cmd.data());  // servo torques every bridge period
       }
       ++active_ticks;
       br.set_setpoints_raw(std::span<const mit::CommandRaw>(cmd.data(), n), wake);

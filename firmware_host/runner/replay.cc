@@ -1,6 +1,7 @@
 // Replay of a candump -l feedback log through the runner (no bus, log time as the clock).
 #include "runner/replay.h"
 
+#include <algorithm>
 #include <ctime>
 #include <fstream>
 
@@ -93,7 +94,12 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
     body.configure(profile.body.layout, profile.body.max_delta_counter, profile.body.timeout_ns);
   }
   std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
-  const int64_t period = runner.period_ns();
+  // Servo action mode: ticks every profile period, the runner steps every `every` of them and the
+  // servos command the periods in between, as in the live loop.
+  const bool servo = runner.has_servo();
+  const int64_t period = servo ? profile.timing.period_ns : runner.period_ns();
+  const int64_t every = servo ? std::max<int64_t>(1, runner.period_ns() / period) : 1;
+  int64_t ready_ticks = 0;
   bool damped = false;
 
   auto tick = [&](int64_t t) {
@@ -122,9 +128,14 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
       return;
     }
     const int64_t t0 = mono_now();
-    runner.step(decoder.latest(), need_body ? body.latest().value.data() : nullptr, cmd.data());
-    if (stats != nullptr) stats->compute.add(mono_now() - t0);
-    ++result->steps;
+    if (ready_ticks++ % every != 0) {
+      runner.servo_tick(decoder.latest(), cmd.data());
+      if (stats != nullptr) stats->compute.add(mono_now() - t0);
+    } else {
+      runner.step(decoder.latest(), need_body ? body.latest().value.data() : nullptr, cmd.data());
+      if (stats != nullptr) stats->compute.add(mono_now() - t0);
+      ++result->steps;
+    }
     DecisionRecord d;
     while (runner.pop_decision(&d)) print_decision(diag, runner, d, t);
     for (int i = 0; i < profile.motor_count; ++i) {

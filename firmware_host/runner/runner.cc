@@ -121,6 +121,16 @@ bool Runner::bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* er
   }
   for (int k = 0; k < obs_n_; ++k) {
     const size_t e = in->index + static_cast<size_t>(k);
+    if (obs_field_[k] == Field::kAct) {
+      // act (Q20) >> 4 = Q16 -> model = act / scale + zp
+      if (!make_affine(1.0 / 65536.0 / q.scale[e], q.zero_point[e], INT16_MIN, INT16_MAX,
+                       &in->map[static_cast<size_t>(k)])) {
+        *error = std::string(g.name) + ".input" + std::to_string(input) + "[" + std::to_string(e) +
+                 "]: scale " + std::to_string(q.scale[e]) + " gives no integer map";
+        return false;
+      }
+      continue;
+    }
     if (obs_field_[k] == Field::kBody) {
       // value = raw * range / 32767 (BODY_STATE.md §2); model = value / scale + zp. The field
       // must hold every value the graph input can represent for this element (the exporter's
@@ -157,6 +167,7 @@ bool Runner::bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* er
     const double d = mp.direction;
     double range = 0, bits = 0, offset = 0;
     switch (obs_field_[k]) {
+      case Field::kAct:
       case Field::kBody:
       case Field::kQ:
         range = mp.ranges.p_max;
@@ -184,6 +195,103 @@ bool Runner::bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* er
   }
   in->graph = graph;
   in->index = input;
+  return true;
+}
+
+// Position and torque modes: one action per motor, an affine map onto its p or t field.
+bool Runner::configure_actions(const std::vector<std::string>& action_joints,
+                               const std::vector<double>& scale, const std::vector<double>& zps,
+                               std::string* error) {
+  const Model& model = *model_;
+  const profile::RobotProfile& profile = *profile_;
+  auto fail = [&](const std::string& msg) {
+    *error = msg;
+    return false;
+  };
+  const bool torque = action_mode_ == ActionMode::kTorque;
+  // The other mode's keys mean the writer and the mode disagree: refuse rather than guess.
+  const char* unit = torque ? "nm" : "rad";
+  for (const char* key : {"runner.action_offset_rad", "runner.action_scale_rad",
+                          "runner.action_offset_nm", "runner.action_scale_nm"}) {
+    const bool own = std::string(key).ends_with(unit);
+    if (!own && model_find_meta(model, key) != format::kNone) {
+      return fail(std::string(key) + " belongs to action mode '" +
+                  (torque ? "position" : "torque") + "', the model's runner.action_mode is '" +
+                  (torque ? "torque" : "position") + "'");
+    }
+  }
+  const std::string off_key = std::string("runner.action_offset_") + unit;
+  const std::string scale_key = std::string("runner.action_scale_") + unit;
+  std::vector<double> act_off, act_scale;
+  const bool has_off = metadata::read_numbers(model, off_key, &act_off, error);
+  if (!error->empty()) return false;
+  const bool has_scale = metadata::read_numbers(model, scale_key, &act_scale, error);
+  if (!error->empty()) return false;
+  if (torque && !has_scale) {
+    return fail("runner.action_mode 'torque' needs runner.action_scale_nm (N m per unit action, " +
+                std::to_string(action_n_) + " entries)");
+  }
+  if ((has_off && act_off.size() != static_cast<size_t>(action_n_)) ||
+      (has_scale && act_scale.size() != static_cast<size_t>(action_n_))) {
+    return fail(off_key + " / " + scale_key + " have " +
+                std::to_string(has_off ? act_off.size() : 0) + " / " +
+                std::to_string(has_scale ? act_scale.size() : 0) +
+                " entries, need one per action (" + std::to_string(action_n_) + ")");
+  }
+  for (double v : act_off) {
+    if (!std::isfinite(v)) return fail(off_key + " has a non-finite entry");
+  }
+  for (double v : act_scale) {
+    if (!std::isfinite(v)) return fail(scale_key + " has a non-finite entry");
+  }
+  std::array<bool, profile::kMaxMotors> used{};
+  for (int k = 0; k < action_n_; ++k) {
+    const int i = profile.find_joint(action_joints[static_cast<size_t>(k)]);
+    if (i < 0 || used[static_cast<size_t>(i)]) {
+      return fail("runner.action[" + std::to_string(k) + "] '" +
+                  action_joints[static_cast<size_t>(k)] + "': unknown or repeated joint");
+    }
+    used[static_cast<size_t>(i)] = true;
+    action_motor_[k] = static_cast<int8_t>(i);
+    const profile::MotorProfile& mp = profile.motors[static_cast<size_t>(i)];
+    const mit::Ranges& r = mp.ranges;
+    const bridge::JointLimits lim = bridge::joint_limits(mp);
+    // The position codes were bounded with the limiter's lowest target (configure()).
+    bridge::JointCommand lo_c{lim.q_min, 0, mp.default_kp, mp.default_kd, 0};
+    bridge::enforce(lim, &lo_c);
+    const int32_t rlo = p_lo_[static_cast<size_t>(i)], rhi = p_hi_[static_cast<size_t>(i)];
+
+    const double s = scale[static_cast<size_t>(k)], zp = zps[static_cast<size_t>(k)];
+    const double d = mp.direction;
+    const double off = has_off ? act_off[static_cast<size_t>(k)] : 0.0;
+    if (torque) {
+      // t_ff = off + scale * a (joint, N m) -> t = d t_ff (motor) -> raw, clamped to the
+      // bridge limiter's torque codes (|t| <= torque_limit_nm); kp = kd = 0, v = 0.
+      hold_[static_cast<size_t>(i)] = damp_[static_cast<size_t>(i)];
+      hold_[static_cast<size_t>(i)].kd = 0;
+      const bridge::RawLimits rl = bridge::raw_limits(mp);
+      const double sc = act_scale[static_cast<size_t>(k)];
+      const double per_nm = (std::ldexp(1.0, mit::kTorqueBits) - 1) / (2.0 * r.t_max);
+      const double a = d * sc * s * per_nm;
+      const double b = (d * (off - sc * s * zp) + r.t_max) * per_nm;
+      if (!make_affine(a, b, rl.t_lo, rl.t_hi, &action_map_[k])) {
+        return fail("action " + std::to_string(k) + ": no integer map for its torque scale");
+      }
+      continue;
+    }
+    hold_[static_cast<size_t>(i)] = mit::quantize(r, bridge::to_motor(mp, lo_c));
+    // action a (real) -> q_des = off + scale * a (joint) -> p = d (q_des - offset) -> raw
+    const double off_q = has_off ? off : 0.5 * (double{lim.q_min} + lim.q_max);
+    const double sc =
+        has_scale ? act_scale[static_cast<size_t>(k)] : 0.5 * (double{lim.q_max} - lim.q_min);
+    const double per_rad = (std::ldexp(1.0, mit::kPositionBits) - 1) / (2.0 * r.p_max);
+    const double a = d * sc * s * per_rad;
+    const double b = (d * (off_q - sc * s * zp - mp.offset_rad) + r.p_max) * per_rad;
+    if (!make_affine(a, b, rlo, rhi, &action_map_[k])) {
+      return fail("action " + std::to_string(k) + ": no integer map for its scale");
+    }
+  }
+
   return true;
 }
 
@@ -240,6 +348,30 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   }
   period_ns_ = period;
 
+  // The action mode first: in servo mode runner.action names the servos, whose activations the
+  // observation may hold ("act:NAME").
+  std::vector<std::string> mode_meta;
+  action_mode_ = ActionMode::kPosition;
+  if (metadata::read_strings(model, "runner.action_mode", &mode_meta, error)) {
+    if (mode_meta.size() != 1 ||
+        (mode_meta[0] != "position" && mode_meta[0] != "torque" && mode_meta[0] != "servo")) {
+      return fail("runner.action_mode '" + (mode_meta.empty() ? std::string() : mode_meta[0]) +
+                  "': expected 'position', 'torque' or 'servo'");
+    }
+    if (mode_meta[0] == "torque") action_mode_ = ActionMode::kTorque;
+    if (mode_meta[0] == "servo") action_mode_ = ActionMode::kServo;
+  } else if (!error->empty()) {
+    return false;
+  }
+  std::vector<std::string> action_joints;
+  if (!metadata::read_strings(model, "runner.action", &action_joints, error)) {
+    if (!error->empty()) return false;
+    if (action_mode_ == ActionMode::kServo)
+      return fail("runner.action_mode 'servo' needs runner.action (the servos' names)");
+    for (int i = 0; i < motors; ++i) action_joints.push_back(profile.motors[i].joint);
+  }
+  const bool servo = action_mode_ == ActionMode::kServo;
+
   // ---- observation layout ----
   std::vector<std::string> layout;
   if (!metadata::read_strings(model, "runner.observation", &layout, error)) {
@@ -278,10 +410,20 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
       }
       continue;
     }
+    if (servo && f == "act") {
+      const auto it = std::find(action_joints.begin(), action_joints.end(), joint);
+      if (it == action_joints.end())
+        return fail(where + ": no servo of that name in runner.action");
+      obs_field_[k] = Field::kAct;
+      obs_servo_[k] = static_cast<int8_t>(it - action_joints.begin());
+      obs_motor_[k] = 0;
+      continue;
+    }
     const int bi = body.present ? body.find_field(e) : -1;
     if (bi < 0) {
       return fail(where + ": neither a motor's feedback (q, qd, tau of profile '" + profile.name +
-                  "''s motors) nor a field of its body_state node" +
+                  "''s motors)" + (servo ? ", a servo's act (runner.action)" : "") +
+                  " nor a field of its body_state node" +
                   (body.present ? "" : " (the profile has none)") +
                   ", so the runner cannot source it");
     }
@@ -402,81 +544,13 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   // ---- actions -> commands ----
   const ValueView av = model_value(model, pg.outputs[0]);
   action_n_ = static_cast<int>(av.elements);
-  std::vector<std::string> action_joints;
-  if (!metadata::read_strings(model, "runner.action", &action_joints, error)) {
-    if (!error->empty()) return false;
-    for (int i = 0; i < motors; ++i) action_joints.push_back(profile.motors[i].joint);
-  }
-  if (action_n_ != motors || action_joints.size() != static_cast<size_t>(motors)) {
-    return fail("policy.output0 has " + std::to_string(action_n_) + " actions but profile '" +
-                profile.name + "' has " + std::to_string(motors) + " motors" +
-                (action_joints.size() != static_cast<size_t>(motors)
-                     ? " (runner.action lists " + std::to_string(action_joints.size()) + ")"
-                     : ""));
-  }
   Quant aq;
   if (!get_quant(model, "policy", "output", 0, av.elements, &aq, error)) return false;
-  std::vector<std::string> mode_meta;
-  action_mode_ = ActionMode::kPosition;
-  if (metadata::read_strings(model, "runner.action_mode", &mode_meta, error)) {
-    if (mode_meta.size() != 1 || (mode_meta[0] != "position" && mode_meta[0] != "torque")) {
-      return fail("runner.action_mode '" + (mode_meta.empty() ? std::string() : mode_meta[0]) +
-                  "': expected 'position' or 'torque'");
-    }
-    if (mode_meta[0] == "torque") action_mode_ = ActionMode::kTorque;
-  } else if (!error->empty()) {
-    return false;
-  }
-  const bool torque = action_mode_ == ActionMode::kTorque;
-  // The other mode's keys mean the writer and the mode disagree: refuse rather than guess.
-  const char* unit = torque ? "nm" : "rad";
-  for (const char* key : {"runner.action_offset_rad", "runner.action_scale_rad",
-                          "runner.action_offset_nm", "runner.action_scale_nm"}) {
-    const bool own = std::string(key).ends_with(unit);
-    if (!own && model_find_meta(model, key) != format::kNone) {
-      return fail(std::string(key) + " belongs to action mode '" +
-                  (torque ? "position" : "torque") + "', the model's runner.action_mode is '" +
-                  (torque ? "torque" : "position") + "'");
-    }
-  }
-  const std::string off_key = std::string("runner.action_offset_") + unit;
-  const std::string scale_key = std::string("runner.action_scale_") + unit;
-  std::vector<double> act_off, act_scale;
-  const bool has_off = metadata::read_numbers(model, off_key, &act_off, error);
-  if (!error->empty()) return false;
-  const bool has_scale = metadata::read_numbers(model, scale_key, &act_scale, error);
-  if (!error->empty()) return false;
-  if (torque && !has_scale) {
-    return fail("runner.action_mode 'torque' needs runner.action_scale_nm (N m per unit action, " +
-                std::to_string(action_n_) + " entries)");
-  }
-  if ((has_off && act_off.size() != static_cast<size_t>(action_n_)) ||
-      (has_scale && act_scale.size() != static_cast<size_t>(action_n_))) {
-    return fail(off_key + " / " + scale_key + " have " +
-                std::to_string(has_off ? act_off.size() : 0) + " / " +
-                std::to_string(has_scale ? act_scale.size() : 0) +
-                " entries, need one per action (" + std::to_string(action_n_) + ")");
-  }
-  for (double v : act_off) {
-    if (!std::isfinite(v)) return fail(off_key + " has a non-finite entry");
-  }
-  for (double v : act_scale) {
-    if (!std::isfinite(v)) return fail(scale_key + " has a non-finite entry");
-  }
-  std::array<bool, profile::kMaxMotors> used{};
-  for (int k = 0; k < action_n_; ++k) {
-    const int i = profile.find_joint(action_joints[static_cast<size_t>(k)]);
-    if (i < 0 || used[static_cast<size_t>(i)]) {
-      return fail("runner.action[" + std::to_string(k) + "] '" +
-                  action_joints[static_cast<size_t>(k)] + "': unknown or repeated joint");
-    }
-    used[static_cast<size_t>(i)] = true;
-    action_motor_[k] = static_cast<int8_t>(i);
+  // Every motor's damping and position codes, through the bridge's limiter (configure only).
+  for (int i = 0; i < motors; ++i) {
     const profile::MotorProfile& mp = profile.motors[static_cast<size_t>(i)];
     const mit::Ranges& r = mp.ranges;
     const bridge::JointLimits lim = bridge::joint_limits(mp);
-
-    // Limits through the bridge's limiter, then into raw fields (configure time only).
     bridge::JointCommand lo_c{lim.q_min, 0, mp.default_kp, mp.default_kd, 0};
     bridge::JointCommand hi_c{lim.q_max, 0, mp.default_kp, mp.default_kd, 0};
     bridge::enforce(lim, &lo_c);
@@ -493,37 +567,38 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     bridge::JointCommand dc{0.5f * (lim.q_min + lim.q_max), 0, 0, mp.damping_kd, 0};
     bridge::enforce(lim, &dc);
     damp_[static_cast<size_t>(i)] = mit::quantize(r, bridge::to_motor(mp, dc));
-
-    const double s = aq.scale[static_cast<size_t>(k)], zp = aq.zero_point[static_cast<size_t>(k)];
-    const double d = mp.direction;
-    const double off = has_off ? act_off[static_cast<size_t>(k)] : 0.0;
-    if (torque) {
-      // t_ff = off + scale * a (joint, N m) -> t = d t_ff (motor) -> raw, clamped to the
-      // bridge limiter's torque codes (|t| <= torque_limit_nm); kp = kd = 0, v = 0.
-      hold_[static_cast<size_t>(i)] = damp_[static_cast<size_t>(i)];
-      hold_[static_cast<size_t>(i)].kd = 0;
-      const bridge::RawLimits rl = bridge::raw_limits(mp);
-      const double sc = act_scale[static_cast<size_t>(k)];
-      const double per_nm = (std::ldexp(1.0, mit::kTorqueBits) - 1) / (2.0 * r.t_max);
-      const double a = d * sc * s * per_nm;
-      const double b = (d * (off - sc * s * zp) + r.t_max) * per_nm;
-      if (!make_affine(a, b, rl.t_lo, rl.t_hi, &action_map_[k])) {
-        return fail("action " + std::to_string(k) + ": no integer map for its torque scale");
-      }
-      continue;
+  }
+  if (servo) {
+    for (const char* key : {"runner.action_offset_rad", "runner.action_scale_rad",
+                            "runner.action_offset_nm", "runner.action_scale_nm"}) {
+      if (model_find_meta(model, key) != format::kNone)
+        return fail(std::string(key) + " does not apply to runner.action_mode 'servo'");
     }
-    hold_[static_cast<size_t>(i)] = mit::quantize(r, bridge::to_motor(mp, lo_c));
-    // action a (real) -> q_des = off + scale * a (joint) -> p = d (q_des - offset) -> raw
-    const double off_q = has_off ? off : 0.5 * (double{lim.q_min} + lim.q_max);
-    const double sc =
-        has_scale ? act_scale[static_cast<size_t>(k)] : 0.5 * (double{lim.q_max} - lim.q_min);
-    const double per_rad = (std::ldexp(1.0, mit::kPositionBits) - 1) / (2.0 * r.p_max);
-    const double a = d * sc * s * per_rad;
-    const double b = (d * (off_q - sc * s * zp - mp.offset_rad) + r.p_max) * per_rad;
-    if (!make_affine(a, b, static_cast<int32_t>(rlo), static_cast<int32_t>(rhi), &action_map_[k])) {
-      return fail("action " + std::to_string(k) + ": no integer map for its scale");
+    if (action_joints.size() != static_cast<size_t>(action_n_)) {
+      return fail("policy.output0 has " + std::to_string(action_n_) + " actions, runner.action " +
+                  std::to_string(action_joints.size()) + " servos");
+    }
+    if (period_ns_ % profile.timing.period_ns != 0) {
+      return fail("runner.period_ns " + std::to_string(period_ns_) +
+                  " is not a multiple of the profile period " +
+                  std::to_string(profile.timing.period_ns) +
+                  " (servos are computed every bridge period)");
+    }
+    if (!servo_.configure(model, profile, action_joints, aq.scale, aq.zero_point,
+                          profile.timing.period_ns, error)) {
+      return false;
     }
   }
+  if (servo) {
+    // no per-motor action maps: the servos command every motor
+  } else if (action_n_ != motors || action_joints.size() != static_cast<size_t>(motors)) {
+    return fail("policy.output0 has " + std::to_string(action_n_) + " actions but profile '" +
+                profile.name + "' has " + std::to_string(motors) + " motors" +
+                (action_joints.size() != static_cast<size_t>(motors)
+                     ? " (runner.action lists " + std::to_string(action_joints.size()) + ")"
+                     : ""));
+  }
+  if (!servo && !configure_actions(action_joints, aq.scale, aq.zero_point, error)) return false;
 
   // ---- safety ----
   monitor_.configure({});
@@ -692,15 +767,19 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
 
   counters_ = {};
   have_prev_ = false;
+  servo_damp_ = false;
+  prev_act_.fill(0);
   decision_count_ = decision_head_ = 0;
   return true;
 }
 
-void Runner::map_obs(const mit::ReplyRaw* fb, const int16_t* body, const Input& in,
-                     int16_t* out) const {
+void Runner::map_obs(const mit::ReplyRaw* fb, const int16_t* body, const int32_t* act,
+                     const Input& in, int16_t* out) const {
   for (int k = 0; k < obs_n_; ++k) {
     int32_t u = 0;
-    if (obs_field_[k] == Field::kBody) {
+    if (obs_field_[k] == Field::kAct) {
+      u = act[obs_servo_[k]] >> (kActFracBits - 16);
+    } else if (obs_field_[k] == Field::kBody) {
       u = body[obs_body_[k]];
     } else {
       const mit::ReplyRaw& r = fb[obs_motor_[k]];
@@ -734,13 +813,13 @@ void Runner::run_policy(const int16_t* z) {
 void Runner::select_goal_skill() {
   std::array<int32_t, kMaxSkill> phi_s{};
   auto* in = static_cast<int16_t*>(graph_input(*model_, state_, phi_g_, 0));
-  map_obs(prev_.data(), prev_body_.data(), phi_s_,
+  map_obs(prev_.data(), prev_body_.data(), prev_act_.data(), phi_s_,
           in);  // prev_ holds this step's feedback (see step())
   graph_run(*model_, state_, phi_g_);
   for (int k = 0; k < phi_n_; ++k)
     phi_s[k] = read_out(*model_, state_, phi_g_, static_cast<uint32_t>(k));
   in = static_cast<int16_t*>(graph_input(*model_, state_, phi_g_, 0));
-  map_obs(prev_.data(), prev_body_.data(), phi_s_, in);
+  map_obs(prev_.data(), prev_body_.data(), prev_act_.data(), phi_s_, in);
   for (int k = 0; k < goal_n_; ++k) in[goal_index_[k]] = goal_q_[k];
   graph_run(*model_, state_, phi_g_);
   // z = normalise(phi(g) - phi(s)) with the output scales folded in as weights
@@ -763,7 +842,7 @@ void Runner::select_goal_skill() {
 
 void Runner::select_controller_skill() {
   auto* in = static_cast<int16_t*>(graph_input(*model_, state_, controller_g_, 0));
-  map_obs(prev_.data(), prev_body_.data(), controller_s_, in);
+  map_obs(prev_.data(), prev_body_.data(), prev_act_.data(), controller_s_, in);
   for (int k = 0; k < controller_goal_n_; ++k) in[obs_n_ + k] = controller_goal_q_[k];
   graph_run(*model_, state_, controller_g_);
   for (int k = 0; k < skill_n_; ++k) {
@@ -803,19 +882,21 @@ void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::Comma
     for (int i = 0; i < motors; ++i) out[i] = damping(i, feedback[i]);
     ++counters_.body_missing;
     ++counters_.steps;
+    servo_damp_ = true;
     return;
   }
-  // 1. feedback and body state -> observation
-  map_obs(feedback, body, policy_obs_, obs_.data());
+  const int32_t* act = servo_.act();
+  // 1. feedback, body state and servo activations -> observation
+  map_obs(feedback, body, act, policy_obs_, obs_.data());
 
   // 2. safety score of the last transition (s, s'), then the monitor
   if (safety_g_ != format::kNone && have_prev_) {
     auto* s = static_cast<int16_t*>(graph_input(*model_, state_, safety_g_, 0));
-    map_obs(prev_.data(), prev_body_.data(), safety_s_, s);
+    map_obs(prev_.data(), prev_body_.data(), prev_act_.data(), safety_s_, s);
     int16_t* s2 = safety_concat_
                       ? s + obs_n_
                       : static_cast<int16_t*>(graph_input(*model_, state_, safety_g_, 1));
-    map_obs(feedback, body, safety_s2_, s2);
+    map_obs(feedback, body, act, safety_s2_, s2);
     graph_run(*model_, state_, safety_g_);
     score_ = read_out(*model_, state_, safety_g_, 0);
     if (monitor_.update(score_)) {
@@ -825,6 +906,7 @@ void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::Comma
   }
   std::copy(feedback, feedback + motors, prev_.begin());
   if (body_n_ > 0) std::copy(body, body + profile_->body.field_count(), prev_body_.begin());
+  std::copy(act, act + servo_.count(), prev_act_.begin());
   have_prev_ = true;
 
   // 3. skill selection (or the fallback)
@@ -834,6 +916,7 @@ void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::Comma
     if (fallback_damp_) {
       for (int i = 0; i < motors; ++i) out[i] = damping(i, feedback[i]);
       ++counters_.steps;
+      servo_damp_ = true;
       return;
     }
   } else if (mode_ == SkillMode::kGoal) {
@@ -847,6 +930,14 @@ void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::Comma
 
   // 4. policy, 5. actions -> limited command fields
   run_policy(fallback ? z_fallback_.data() : z_.data());
+  servo_damp_ = false;
+  if (action_mode_ == ActionMode::kServo) {
+    counters_.clamped += static_cast<uint64_t>(servo_.set_ctrl(action_.data()));
+    counters_.clamped +=
+        static_cast<uint64_t>(servo_.tick(feedback, p_lo_.data(), p_hi_.data(), out));
+    ++counters_.steps;
+    return;
+  }
   const bool torque = action_mode_ == ActionMode::kTorque;
   for (int k = 0; k < action_n_; ++k) {
     const int i = action_motor_[k];
@@ -866,6 +957,19 @@ void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::Comma
   ++counters_.steps;
 }
 
+void Runner::servo_tick(const mit::ReplyRaw* feedback, mit::CommandRaw* out) {
+  if (action_mode_ != ActionMode::kServo) return;
+  if (servo_damp_) {
+    // act keeps following the last ctrl: it is the servos' state, not a command
+    mit::CommandRaw unused[profile::kMaxMotors];
+    servo_.tick(feedback, p_lo_.data(), p_hi_.data(), unused);
+    for (int i = 0; i < profile_->motor_count; ++i) out[i] = damping(i, feedback[i]);
+    return;
+  }
+  counters_.clamped +=
+      static_cast<uint64_t>(servo_.tick(feedback, p_lo_.data(), p_hi_.data(), out));
+}
+
 std::string Runner::describe() const {
   char buf[512];
   const char* mode =
@@ -875,7 +979,9 @@ std::string Runner::describe() const {
   std::snprintf(buf, sizeof buf,
                 "period %lld us, observation %d%s, skill %d (%s), actions %d (%s), safety %s",
                 static_cast<long long>(period_ns_ / 1000), obs_n_, body, skill_n_, mode, action_n_,
-                action_mode_ == ActionMode::kTorque ? "torque" : "position",
+                action_mode_ == ActionMode::kTorque
+                    ? "torque"
+                    : (action_mode_ == ActionMode::kServo ? "servo" : "position"),
                 safety_g_ == format::kNone ? "none" : "");
   std::string s = buf;
   if (safety_g_ != format::kNone) {

@@ -17,6 +17,7 @@
 #include "protocol/mit/codec.h"
 #include "runner/affine.h"
 #include "runner/safety_monitor.h"
+#include "runner/servo_model.h"
 
 namespace dodont::runner {
 
@@ -56,12 +57,14 @@ struct StepCounters {
   uint64_t body_missing = 0;    // steps without a body-state sample although the policy needs one
 };
 
-// Observation source of one element: a motor's reply field, or a field of the body-state node.
-enum class Field : uint8_t { kQ, kQd, kTau, kBody };
+// Observation source of one element: a motor's reply field, a field of the body-state node, or
+// the activation of a host-side servo (servo action mode).
+enum class Field : uint8_t { kQ, kQd, kTau, kBody, kAct };
 
 // What a policy action commands (runner.action_mode): a position target with the profile's
-// gains, or a feed-forward torque with kp = kd = 0.
-enum class ActionMode : uint8_t { kPosition, kTorque };
+// gains, a feed-forward torque with kp = kd = 0, or the ctrl of a host-side position servo
+// (servo_model.h) whose torques are recomputed every bridge period.
+enum class ActionMode : uint8_t { kPosition, kTorque, kServo };
 
 class Runner {
  public:
@@ -77,6 +80,11 @@ class Runner {
   // the observation needs, damping (counted in body_missing). Integer only; allocates nothing.
   void step(const mit::ReplyRaw* feedback, const int16_t* body, mit::CommandRaw* out);
   void step(const mit::ReplyRaw* feedback, mit::CommandRaw* out) { step(feedback, nullptr, out); }
+  // Servo action mode: one bridge period between two steps. The servo torques from the latest
+  // feedback and the last decision; damping while the monitor's fallback is damping. A step()
+  // computes its own period's commands, so the loop calls this on the other ticks only.
+  void servo_tick(const mit::ReplyRaw* feedback, mit::CommandRaw* out);
+  bool has_servo() const { return action_mode_ == ActionMode::kServo; }
   // True when some observation element comes from the body-state node.
   bool needs_body() const { return body_n_ > 0; }
 
@@ -108,7 +116,11 @@ class Runner {
     std::array<AffineMap, kMaxObs> map{};
   };
   bool bind_obs(uint32_t graph, uint32_t input, Input* in, std::string* error);
-  void map_obs(const mit::ReplyRaw* fb, const int16_t* body, const Input& in, int16_t* out) const;
+  bool configure_actions(const std::vector<std::string>& action_joints,
+                         const std::vector<double>& scale, const std::vector<double>& zps,
+                         std::string* error);
+  void map_obs(const mit::ReplyRaw* fb, const int16_t* body, const int32_t* act, const Input& in,
+               int16_t* out) const;
   void run_policy(const int16_t* z);
   void select_goal_skill();
   void select_controller_skill();
@@ -125,6 +137,7 @@ class Runner {
   std::array<int8_t, kMaxObs> obs_motor_{};
   std::array<Field, kMaxObs> obs_field_{};
   std::array<int8_t, kMaxObs> obs_body_{};  // kBody: index into the profile's body fields
+  std::array<int8_t, kMaxObs> obs_servo_{};  // kAct: index of the servo
   int body_n_ = 0;                          // elements sourced from the body state
   // kBody: the range a graph input with one scale per element needs of the field (0: none yet);
   // a graph input with one scale for all its elements checks against this instead (bind_obs)
@@ -173,6 +186,9 @@ class Runner {
   bool have_prev_ = false;
   std::array<mit::ReplyRaw, profile::kMaxMotors> prev_{};
   std::array<int16_t, body_state::kMaxFields> prev_body_{};
+  std::array<int32_t, kMaxServos> prev_act_{};
+  ServoModel servo_;
+  bool servo_damp_ = false;  // the last step damped (fallback damp, no body state)
   double score_scale_ = 0, score_zp_ = 0, trip_real_ = 0, recover_real_ = 0;
 
   std::array<int16_t, kMaxObs> obs_{};

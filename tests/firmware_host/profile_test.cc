@@ -40,7 +40,7 @@ std::map<std::string, std::pair<double, double>> mjcf_joints(const std::string& 
 
 TEST(Profile, ExamplesLoadAndMatchTheirMjcf) {
   for (const auto& [name, motors, buses] :
-       {std::tuple{"cheetah", 6, 2}, std::tuple{"quadruped", 12, 5}}) {
+       {std::tuple{"cheetah", 6, 2}, std::tuple{"quadruped", 16, 5}}) {
     RobotProfile p;
     std::string error;
     const std::string path = source_dir() + "/models/profiles/" + name + ".json";

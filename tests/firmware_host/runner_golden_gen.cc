@@ -5,6 +5,8 @@
 // runner_body_model) and runner_body_feedback.log, the same replies plus the body-state node's
 // two classic frames per 2 ms sample on can0 (cheetah.json's layout), starting late (the
 // replay waits), one lost sample (tolerated), then a repeated sample (damping from there on).
+// With `servo`: runner_servo_golden.ddnt only (runner_servo_model, servo action mode), replayed
+// over runner_feedback.log.
 #include <cstdio>
 #include <string>
 
@@ -15,11 +17,18 @@
 
 int main(int argc, char** argv) {
   const bool body = argc == 3 && std::string(argv[2]) == "body";
-  if (argc != 2 && !body) {
-    std::fprintf(stderr, "usage: runner_golden_gen OUT_DIR [body]\n");
+  const bool servo = argc == 3 && std::string(argv[2]) == "servo";
+  if (argc != 2 && !body && !servo) {
+    std::fprintf(stderr, "usage: runner_golden_gen OUT_DIR [body|servo]\n");
     return 2;
   }
   const std::string dir = argv[1];
+  if (servo) {
+    const std::vector<uint8_t> m = dodont::testing::runner_servo_model();
+    std::FILE* sf = std::fopen((dir + "/runner_servo_golden.ddnt").c_str(), "wb");
+    if (sf == nullptr || std::fwrite(m.data(), 1, m.size(), sf) != m.size()) return 1;
+    return std::fclose(sf) == 0 ? 0 : 1;
+  }
   const std::vector<uint8_t> model = body ? dodont::testing::runner_body_model(true, 0.0f)
                                           : dodont::testing::runner_test_model(true, 0.0f);
   const std::string prefix = body ? "/runner_body_" : "/runner_";

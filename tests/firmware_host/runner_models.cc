@@ -145,4 +145,31 @@ std::vector<uint8_t> runner_body_model(bool safety, float threshold,
   });
 }
 
+const std::vector<std::string> kServoJoints = {"bthigh", "bshin", "bfoot",
+                                               "fthigh", "fshin", "ffoot"};
+const std::vector<float> kServoT = {1, 0, 0, 0, 0, 0, 0, 0.5f, -0.5f, 0, 0, 0,
+                                    0, 0, 0, 1, 1, 0, 0, 0,    0,     0, 0, 1};
+const std::vector<float> kServoKp = {100, 200, 50, 80}, kServoTau = {0.1f, 0.05f, 0, 0.02f};
+const std::vector<float> kServoOff = {0, 0.1f, 0, 0}, kServoScale = {0.5f, 0.4f, 0.3f, 0.2f};
+
+std::vector<uint8_t> runner_servo_model(const std::function<void(ModelWriter&)>& extra) {
+  std::vector<std::string> obs;
+  for (const auto& j : kServoJoints) obs.push_back("q:" + j);
+  for (const auto& j : kServoJoints) obs.push_back("qd:" + j);
+  for (const char* a : {"act:s_bthigh", "act:s_back", "act:s_front", "act:s_ffoot"})
+    obs.push_back(a);
+  return runner_test_model(false, 0.0f, 16, 4, 10000000, [&](ModelWriter& w) {
+    w.set_array_string("runner.observation", obs);
+    w.set_string("runner.action_mode", "servo");
+    w.set_array_string("runner.action", {"s_bthigh", "s_back", "s_front", "s_ffoot"});
+    w.set_array_string("runner.servo_joints", kServoJoints);
+    w.set_array_f32("runner.servo_transmission", kServoT);
+    w.set_array_f32("runner.servo_kp", kServoKp);
+    w.set_array_f32("runner.servo_tau_s", kServoTau);
+    w.set_array_f32("runner.servo_ctrl_offset", kServoOff);
+    w.set_array_f32("runner.servo_ctrl_scale", kServoScale);
+    if (extra) extra(w);
+  });
+}
+
 }  // namespace dodont::testing

@@ -35,6 +35,14 @@ std::vector<uint8_t> runner_body_model(bool safety, float threshold,
 std::vector<float> runner_body_obs_scale();
 std::vector<std::string> runner_body_observation();
 
+// A servo-mode model (runner.action_mode servo) on the cheetah's six motors: four servos, one a
+// tendon of two joints and one a sum: length_a = sum_j T_aj q_j, force = kp (act - length),
+// act' = (ctrl - act) / tau, ctrl = off + scale * a. Observation: q, qd of the motors, then act of
+// the four servos (16); 4 actions; runner period 10 ms.
+extern const std::vector<std::string> kServoJoints;
+extern const std::vector<float> kServoT, kServoKp, kServoTau, kServoOff, kServoScale;
+std::vector<uint8_t> runner_servo_model(const std::function<void(ModelWriter&)>& extra = {});
+
 // The observation scales runner_test_model uses: q at 2^-13 (first half), qd at 2^-9.
 std::vector<float> runner_obs_scale(uint32_t obs);
 

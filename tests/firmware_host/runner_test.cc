@@ -69,6 +69,18 @@ void load_bytes(const std::vector<uint8_t>& bytes, Loaded* l) {
       << err.message;
 }
 
+// Configuring the model `bytes` on `prof` fails with one line that contains `want`.
+void expect_refused(const std::vector<uint8_t>& bytes, const profile::RobotProfile& prof,
+                    const std::string& want) {
+  Loaded l;
+  load_bytes(bytes, &l);
+  Runner r;
+  std::string error;
+  EXPECT_FALSE(r.configure(l.model, prof, RunnerOptions{}, &error)) << want;
+  EXPECT_NE(error.find(want), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+}
+
 // Feedback with every field moving, deterministic.
 void feedback(int step, int motors, mit::ReplyRaw* fb) {
   for (int i = 0; i < motors; ++i) {
@@ -94,6 +106,24 @@ TEST(RunnerReplay, BitexactGoldenLog) {
     EXPECT_TRUE(slurp(out) == want)
         << "command frames differ from the golden log (" << kernels << ")";
   }
+}
+
+// Servo action mode: the runner steps every 5th tick and the servos command every 2 ms tick in
+// between, from the replies received up to it; the integer servo arithmetic gives the same
+// frames on every platform (cross_host_test replays the same pair under qemu).
+TEST(RunnerReplay, ServoModeGoldenLog) {
+  const std::string dir = source_dir() + "/tests/firmware_host/testdata/";
+  const std::string out = ::testing::TempDir() + "runner_servo_out.log";
+  const std::string cmd =
+      binary_dir() + "/bin/dodont-run --model " + dir + "runner_servo_golden.ddnt --profile " +
+      source_dir() + "/models/profiles/cheetah.json --replay " + dir +
+      "runner_feedback.log --can can0,can1 --skill forward -q -o " + out + " 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const std::string want = slurp(dir + "runner_servo_commands.log");
+  ASSERT_FALSE(want.empty());
+  EXPECT_TRUE(slurp(out) == want) << "servo command frames differ from the golden log";
+  // one command per motor every 2 ms: 400 ticks x 6 motors
+  EXPECT_EQ(std::count(want.begin(), want.end(), '\n'), 2400);
 }
 
 TEST(Runner, StepAllocatesNothing) {
@@ -150,17 +180,17 @@ TEST(Runner, CommandsStayInsideTheLimiterBounds) {
 TEST(Runner, ProfileThatDoesNotFitIsOneClearError) {
   Loaded l;
   load_bytes(testing::runner_test_model(false, 0.0f), &l);
-  const profile::RobotProfile quad = load("quadruped.json");  // 12 motors, 24 observations
+  const profile::RobotProfile quad = load("quadruped.json");  // 16 motors, 32 observations
   Runner r;
   std::string error;
   EXPECT_FALSE(r.configure(l.model, quad, RunnerOptions{}, &error));
   EXPECT_NE(error.find("policy.input0 has 12 elements"), std::string::npos) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos);
 
-  Loaded l2;  // observation fits (24), actions do not (6 vs 12)
-  load_bytes(testing::runner_test_model(false, 0.0f, 24, 6), &l2);
+  Loaded l2;  // observation fits (32), actions do not (6 vs 16)
+  load_bytes(testing::runner_test_model(false, 0.0f, 32, 6), &l2);
   EXPECT_FALSE(r.configure(l2.model, quad, RunnerOptions{}, &error));
-  EXPECT_NE(error.find("6 actions but profile 'quadruped' has 12 motors"), std::string::npos)
+  EXPECT_NE(error.find("6 actions but profile 'quadruped' has 16 motors"), std::string::npos)
       << error;
 
   RunnerOptions bad;
@@ -493,7 +523,7 @@ TEST(RunnerTorque, RefusalsAreOneClearLine) {
   const std::vector<float> six(6, 10.0f);
   const std::vector<Case> cases = {
       {[](ModelWriter& w) { w.set_string("runner.action_mode", "velocity"); },
-       "runner.action_mode 'velocity': expected 'position' or 'torque'"},
+       "runner.action_mode 'velocity': expected 'position', 'torque' or 'servo'"},
       {[](ModelWriter& w) { w.set_string("runner.action_mode", "torque"); },
        "runner.action_mode 'torque' needs runner.action_scale_nm"},
       {[](ModelWriter& w) {
@@ -549,15 +579,7 @@ TEST(RunnerTorque, RefusalsAreOneClearLine) {
       {[](ModelWriter& w) { w.set_array_string("runner.observation_unit", {"rad"}); },
        "runner.observation_unit has 1 entries, runner.observation 12"},
   };
-  for (const Case& c : cases) {
-    Loaded l;
-    load_bytes(torque_model(c.meta), &l);
-    Runner r;
-    std::string error;
-    EXPECT_FALSE(r.configure(l.model, prof, RunnerOptions{}, &error)) << c.want;
-    EXPECT_NE(error.find(c.want), std::string::npos) << error;
-    EXPECT_EQ(error.find('\n'), std::string::npos) << error;
-  }
+  for (const Case& c : cases) expect_refused(torque_model(c.meta), prof, c.want);
   // The explicit default and a complete, unit-annotated layout configure.
   Loaded ok;
   load_bytes(torque_model([](ModelWriter& w) {
@@ -936,20 +958,21 @@ TEST(RunnerBody, RefusalsNameTheElement) {
   EXPECT_FALSE(std::ifstream(out).good());
 }
 
-// The quadruped's torso position comes from its body node; its passive ankle (no motor, not in
-// the node) is the first element the runner cannot source, and the refusal names it.
+// The quadruped's torso position comes from its body node and its hinges from their motors; a
+// servo activation in a model that has no servos (position actions) is the first element the
+// runner cannot source, and the refusal names it.
 TEST(RunnerBody, QuadrupedRefusalNamesTheFirstUnsourceableElement) {
   const profile::RobotProfile quad = load("quadruped.json");
-  std::vector<std::string> names = {"xpos:torso:0",      "xpos:torso:1",       "xpos:torso:2",
-                                    "q:yaw_front_left",  "q:pitch_front_left", "q:knee_front_left",
-                                    "q:ankle_front_left"};
-  std::vector<std::string> units = {"m", "m", "m", "rad", "rad", "rad", "rad"};
+  std::vector<std::string> names = {"xpos:torso:0",       "xpos:torso:1",       "xpos:torso:2",
+                                    "q:yaw_front_left",   "q:pitch_front_left", "q:knee_front_left",
+                                    "q:ankle_front_left", "act:yaw_front_left"};
+  std::vector<std::string> units = {"m", "m", "m", "rad", "rad", "rad", "rad", "rad"};
   while (names.size() < 81) {
     names.push_back("upright:torso");
     units.push_back("1");
   }
   Loaded l;
-  load_bytes(testing::runner_test_model(false, 0.0f, 81, 12, 10000000,
+  load_bytes(testing::runner_test_model(false, 0.0f, 81, 16, 10000000,
                                         [&](ModelWriter& w) {
                                           w.set_array_string("runner.observation", names);
                                           w.set_array_string("runner.observation_unit", units);
@@ -959,7 +982,7 @@ TEST(RunnerBody, QuadrupedRefusalNamesTheFirstUnsourceableElement) {
   std::string error;
   EXPECT_FALSE(r.configure(l.model, quad, RunnerOptions{}, &error));
   EXPECT_EQ(error,
-            "runner.observation[6] 'q:ankle_front_left': neither a motor's feedback (q, qd, tau of "
+            "runner.observation[7] 'act:yaw_front_left': neither a motor's feedback (q, qd, tau of "
             "profile 'quadruped''s motors) nor a field of its body_state node, so the runner "
             "cannot source it");
 }
@@ -1032,6 +1055,133 @@ TEST(RunnerReplay, BodyStateGoldenLog) {
     EXPECT_NE(text.find("body-state samples 393 frames 788 lost 1 faults 1"), std::string::npos)
         << text;
   }
+}
+
+// ---- servo action mode (runner/servo_model.h): the host computes position servos ----
+
+namespace servo_case {
+using testing::kServoJoints, testing::kServoT, testing::kServoKp, testing::kServoTau,
+    testing::kServoOff, testing::kServoScale;
+const std::vector<std::string>& kJoints = kServoJoints;
+const std::vector<float>&kT = kServoT, &kKp = kServoKp, &kTau = kServoTau, &kOff = kServoOff,
+      &kScale = kServoScale;
+std::vector<uint8_t> model(const std::function<void(ModelWriter&)>& more = {}) {
+  return testing::runner_servo_model(more);
+}
+}  // namespace servo_case
+
+// One runner step then four servo ticks (one 10 ms runner period at the 2 ms bridge period): every
+// motor's torque is the servos' (recomputed in double from the feedback and the filtered act),
+// in torque commands (kp = kd = 0), the observation's act elements are the host's state, and
+// nothing is allocated.
+TEST(RunnerServo, HingeTorquesAreTheServosForcesThroughTheTransmission) {
+  using namespace servo_case;
+  Loaded l;
+  load_bytes(model(), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  RunnerOptions o;
+  o.skill_name = "forward";
+  std::string error;
+  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  ASSERT_TRUE(r.has_servo());
+  std::array<mit::ReplyRaw, 6> fb{};
+  feedback_in_limits(3, prof, fb.data());
+  std::vector<double> q(6);
+  for (int i = 0; i < 6; ++i) {
+    const profile::MotorProfile& m = prof.motors[static_cast<size_t>(i)];
+    // a fifth of a pose inside the limits keeps every servo torque inside the profile's limits
+    q[static_cast<size_t>(i)] =
+        0.2 * (m.direction * mit::uint_to_float(fb[static_cast<size_t>(i)].p, -m.ranges.p_max,
+                                                m.ranges.p_max, 16) +
+               m.offset_rad);
+    fb[static_cast<size_t>(i)].p = static_cast<uint16_t>(mit::float_to_uint(
+        static_cast<float>(m.direction * (q[static_cast<size_t>(i)] - m.offset_rad)),
+        -m.ranges.p_max, m.ranges.p_max, 16));
+    q[static_cast<size_t>(i)] =
+        m.direction *
+            mit::uint_to_float(fb[static_cast<size_t>(i)].p, -m.ranges.p_max, m.ranges.p_max, 16) +
+        m.offset_rad;
+  }
+  std::array<mit::CommandRaw, 6> cmd{};
+#if defined(DODONT_COUNT_ALLOCATIONS)
+  const long before = dodont::testing::heap_allocations();
+#endif
+  r.step(fb.data(), cmd.data());
+  for (int t = 0; t < 4; ++t) r.servo_tick(fb.data(), cmd.data());
+#if defined(DODONT_COUNT_ALLOCATIONS)
+  EXPECT_EQ(dodont::testing::heap_allocations() - before, 0);
+#endif
+  // the act the last tick's torques used: three Euler steps of h = 2 ms from 0 (tau 0: ctrl)
+  const double h = 0.002;
+  std::vector<double> act(4);
+  for (int a = 0; a < 4; ++a) {
+    const double u = std::clamp(r.action()[a] / 32768.0, -1.0, 1.0);
+    const double ctrl = kOff[static_cast<size_t>(a)] + kScale[static_cast<size_t>(a)] * u;
+    double x = 0;
+    for (int k = 0; k < 4; ++k)
+      x = kTau[static_cast<size_t>(a)] > 0 ? x + h * (ctrl - x) / kTau[static_cast<size_t>(a)]
+                                           : ctrl;
+    act[static_cast<size_t>(a)] = x;
+  }
+  for (int j = 0; j < 6; ++j) {
+    double tau = 0;
+    for (int a = 0; a < 4; ++a) {
+      double len = 0;
+      for (int k = 0; k < 6; ++k)
+        len += kT[static_cast<size_t>(a * 6 + k)] * q[static_cast<size_t>(k)];
+      tau += kT[static_cast<size_t>(a * 6 + j)] * kKp[static_cast<size_t>(a)] *
+             (act[static_cast<size_t>(a)] - len);
+    }
+    const profile::MotorProfile& m = prof.motors[static_cast<size_t>(j)];
+    const mit::CommandRaw& c = cmd[static_cast<size_t>(j)];
+    EXPECT_EQ(c.kp, 0);
+    EXPECT_EQ(c.kd, 0);
+    ASSERT_LT(std::fabs(tau), m.torque_limit_nm) << j;
+    const double got =
+        m.direction * mit::uint_to_float(c.t, -m.ranges.t_max, m.ranges.t_max, mit::kTorqueBits);
+    EXPECT_NEAR(got, tau, 2 * m.ranges.t_max / 4095.0 + 1e-3) << kJoints[static_cast<size_t>(j)];
+  }
+  EXPECT_EQ(r.counters().steps, 1u);
+}
+
+TEST(RunnerServo, ServoMetadataThatDoesNotFitIsOneLine) {
+  using namespace servo_case;
+  const profile::RobotProfile prof = load("cheetah.json");
+  struct Case {
+    std::function<void(ModelWriter&)> edit;
+    const char* want;
+  };
+  const std::vector<Case> cases = {
+      {[](ModelWriter& w) {
+         w.set_array_f32("runner.servo_kp", {1, 2, 3});
+       },
+       "runner.servo_kp has 3 entries, runner.action 4"},
+      {[](ModelWriter& w) {
+         w.set_array_string("runner.servo_joints",
+                            {"bthigh", "bshin", "bfoot", "fthigh", "fshin", "tail"});
+       },
+       "runner.servo_joints[5] 'tail': not a motor of profile 'cheetah'"},
+      {[](ModelWriter& w) {
+         w.set_array_string("runner.servo_joints", {"bthigh", "bshin", "bfoot", "fthigh", "fshin"});
+         w.set_array_f32("runner.servo_transmission", std::vector<float>(20, 0.5f));
+       },
+       "motor 'ffoot' is in no servo's transmission"},
+      {[](ModelWriter& w) {
+         w.set_array_f32("runner.action_scale_rad", {1, 1, 1, 1});
+       },
+       "runner.action_scale_rad does not apply to runner.action_mode 'servo'"},
+      {[](ModelWriter& w) { w.set_u32("runner.period_ns", 3000000); },
+       "runner.period_ns 3000000 is not a multiple of the profile period 2000000"},
+      {[](ModelWriter& w) {
+         w.set_array_string("runner.observation",
+                            {"q:bthigh", "q:bshin", "q:bfoot", "q:fthigh", "q:fshin", "q:ffoot",
+                             "qd:bthigh", "qd:bshin", "qd:bfoot", "qd:fthigh", "qd:fshin",
+                             "qd:ffoot", "act:s_bthigh", "act:s_back", "act:s_front", "act:nope"});
+       },
+       "runner.observation[15] 'act:nope': no servo of that name in runner.action"},
+  };
+  for (const Case& c : cases) expect_refused(model(c.edit), prof, c.want);
 }
 
 }  // namespace

@@ -34,6 +34,14 @@ for v in "aarch64-linux-gnu|qemu-aarch64" "arm-linux-gnueabihf|qemu-arm"; do
       echo "[$triple] replay ($kernels kernels): command frames DIFFER from the golden log"; failed=1
     fi
   done
+  out=$work/$triple-servo.log
+  if "${emu[@]}" "$dir/bin/dodont-run" --model "$data/runner_servo_golden.ddnt" --profile "$profile" \
+    --replay "$data/runner_feedback.log" --can can0,can1 --skill forward -q -o "$out" \
+    2>>"$work/$triple-replay.err" && cmp -s "$out" "$data/runner_servo_commands.log"; then
+    echo "[$triple] servo-mode replay: command frames equal the golden log"
+  else
+    echo "[$triple] servo-mode replay: failed or DIFFERS from the golden log"; failed=1
+  fi
   for b in dodont-run dodont-bridge; do
     "${emu[@]}" "$dir/bin/$b" --help >/dev/null || { echo "[$triple] $b --help failed"; failed=1; }
   done

@@ -25,3 +25,10 @@ if(TARGET dodont-simbus-compare)
                    ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json)
   set_tests_properties(simbus_compare_cli_test PROPERTIES LABELS "integration;simbus" TIMEOUT 120)
 endif()
+# The host-side servos (runner.action_mode servo) against MuJoCo's actuators.
+dodont_test(simbus_servo_model_test SOURCES servo_model_test.cc
+            LIBS dodont_simbus_compare dodont::runner dodont::dodont LABELS unit simbus)
+if(NOT DODONT_SANITIZE)  # the sanitizers replace malloc themselves
+  target_compile_definitions(simbus_servo_model_test PRIVATE DODONT_COUNT_ALLOCATIONS)
+  target_link_libraries(simbus_servo_model_test PRIVATE dodont_allocation_counter)
+endif()

@@ -206,6 +206,101 @@ TEST(TrainedGap, ADeployableGivenAsTheCheckpointIsRefused) {
   EXPECT_EQ(error.find('\n'), std::string::npos);
 }
 
+// ---- the quadruped on motors: 16 hinges, its servos computed on the host ----
+//
+// testdata/quadruped_metra_w64.dodont: `dodont-train skills --env quadruped --width 64 --epochs
+// 300 --seed 1 --set calibration_rows=500` (METRA), its rollout calibration (`dodont-train
+// calibrate CKPT --rollouts 24 --rows 400`) and the skills `dodont-train eval` found best for
+// walk and run. Its actions are the MJCF's 12 filtered position servos (yaw on its hinge, lift
+// and extend on tendons of pitch, knee and ankle): the env runs MuJoCo's actuators, the bus side
+// runner.action_mode servo, a torque to each hinge every 2 ms from the latest replies.
+
+const std::string kQuadCheckpoint = "tests/simbus/testdata/quadruped_metra_w64.dodont";
+
+std::string export_quadruped() {
+  exporter::CalibrationSet calib;
+  std::string error;
+  EXPECT_TRUE(exporter::read_calibration(
+      source("tests/simbus/testdata/quadruped_metra_w64.calib.dodont"), &calib, &error))
+      << error;
+  exporter::ExportOptions eo;
+  eo.max_action_error = 0.01;  // issue goal: <= 1 % of the action range on held-out rows
+  eo.skills.dim = 4;
+  eo.skills.names = {"walk", "run"};
+  eo.skills.values = {-0.985150695f, 0.119022831f,  -0.115796335f, 0.0436219908f,
+                      -0.786220253f, -0.341551811f, -0.463757426f, -0.223895356f};
+  std::vector<exporter::Checkpoint> ckpts = {
+      {"quadruped_metra_w64", read_bytes(source(kQuadCheckpoint))}};
+  std::vector<uint8_t> model;
+  exporter::Report report;
+  EXPECT_TRUE(exporter::export_model(ckpts, calib, eo, &model, &report, &error)) << error;
+  EXPECT_TRUE(report.pass) << report.to_table();
+  for (const exporter::GraphReport& g : report.graphs) {
+    if (g.graph == "policy") {
+      EXPECT_LE(g.action_max_error, 0.01 * g.action_range) << report.to_table();
+    }
+  }
+  const std::string out = testing::TempDir() + "/quadruped_metra_w64.ddnt";
+  write_bytes(model, out);
+  return out;
+}
+
+ReturnGapOptions quadruped(const std::string& skill, const std::string& task) {
+  static const std::string path = export_quadruped();
+  ReturnGapOptions o;
+  o.profile_path = source("models/profiles/quadruped.json");
+  o.model_path = path;
+  o.checkpoint_path = source(kQuadCheckpoint);
+  o.skill_name = skill;
+  o.task = task;
+  o.body_ideal = true;
+  return o;
+}
+
+// Measured (4 episodes, ideal node): bus +1.4 % of the env observing 2 ms late, +6.0 % of the env
+// (which alone moves +4.5 % when it observes 2 ms late): the bus's reply-to-command period, as on
+// the cheetah.
+TEST(QuadrupedOnMotors, AWalkSkillReachesTheEnvReturnThroughTheHostsServos) {
+  const ReturnGapOptions o = quadruped("walk", "walk");
+  ReturnGapResult one;
+  std::string error;
+  ASSERT_TRUE(compare_trained(o, &one, &error)) << error;
+  EXPECT_EQ(one.robot, "quadruped");
+  EXPECT_TRUE(one.servo);
+  EXPECT_GT(one.max_servo_torque, 50.0) << "the servos hold the robot up";
+  EXPECT_LT(one.max_servo_torque, one.servo_t_max) << "the profile's torque range holds them";
+  const MeanReturns m = mean_returns(o, kEpisodes);
+  EXPECT_EQ(m.violations, 0u);
+  EXPECT_EQ(m.fallback_steps, 0u);
+  EXPECT_GT(m.max_abs_action, 0.5) << "the skill drives the servos";
+  EXPECT_LE(std::fabs(m.bus - m.env_late), bound(m.env_late));
+}
+
+TEST(QuadrupedOnMotors, TheCheetahsProfileIsRefusedInOneLine) {
+  ReturnGapOptions o = quadruped("walk", "walk");
+  o.profile_path = source("models/profiles/cheetah.json");
+  ReturnGapResult r;
+  std::string error;
+  EXPECT_FALSE(compare_trained(o, &r, &error));
+  EXPECT_NE(error.find("profile 'cheetah' is not the quadruped's"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+// A hinge motor that goes silent mid-walk: its bus damps after the profile's reply timeout, as on
+// the cheetah (the host's servos do not keep a leg driven on stale feedback).
+double event_time(const std::string& events, const std::string& what);
+
+TEST(QuadrupedOnMotors, ASilentHingeMotorIsDampedAfterTheReplyTimeout) {
+  ReturnGapOptions o = quadruped("walk", "walk");
+  o.faults = {"1000 silent ankle_back_left"};
+  ReturnGapResult r;
+  std::string error;
+  ASSERT_TRUE(compare_trained(o, &r, &error)) << error;
+  const double t = event_time(r.events, "reply-timeout: bus damping");
+  ASSERT_GT(t, 0) << r.events;
+  EXPECT_NEAR(t - 2.0, 0.006, 1e-6) << r.events;  // fault at bus time 2 s, timeout 6 ms
+}
+
 // ---- body-state node faults on the bus: the runner's bridge must damp the robot ----
 
 // Bus time (s) of the first bridge event line containing `what`, or -1.

@@ -138,8 +138,31 @@ bool check_runner_metadata(const Model& m, std::string* error) {
   std::string mode = "position";
   if (c.strings("runner.action_mode", &mode_v)) mode = mode_v.empty() ? "" : mode_v[0];
   if (!error->empty()) return false;
-  if (mode != "position" && mode != "torque") {
-    return c.fail("runner.action_mode '" + mode + "': expected position or torque");
+  if (mode != "position" && mode != "torque" && mode != "servo") {
+    return c.fail("runner.action_mode '" + mode + "': expected position, torque or servo");
+  }
+  if (mode == "servo") {
+    // Host-side servos (firmware_host/runner/servo_model.h): one entry per actuator, and the
+    // transmission over the named hinges.
+    std::vector<std::string> joints;
+    if (!c.strings("runner.servo_joints", &joints) || joints.empty())
+      return error->empty() ? c.fail("runner.action_mode servo needs runner.servo_joints") : false;
+    const uint64_t n = has_action ? action.size() : actions;
+    for (const char* key : {"runner.servo_kp", "runner.servo_tau_s", "runner.servo_ctrl_offset",
+                            "runner.servo_ctrl_scale", "runner.servo_transmission"}) {
+      std::vector<double> v;
+      if (!c.numbers(key, &v))
+        return error->empty() ? c.fail(std::string("runner.action_mode servo needs ") + key)
+                              : false;
+      const uint64_t want = std::string(key) == "runner.servo_transmission" ? n * joints.size() : n;
+      if (v.size() != want) {
+        return c.fail(std::string(key) + " has " + num(v.size()) + " entries, " + num(want) +
+                      " expected");
+      }
+      for (double x : v) {
+        if (!std::isfinite(x)) return c.fail(std::string(key) + " has a non-finite entry");
+      }
+    }
   }
   const std::string unit = mode == "torque" ? "_nm" : "_rad",
                     other = mode == "torque" ? "_rad" : "_nm";

@@ -100,7 +100,8 @@ int mean_over_episodes(dodont::simbus::ReturnGapOptions o, int episodes, double 
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "dodont-simbus-compare: one policy's cheetah return in the trainer env and through "
+      "dodont-simbus-compare: one policy's return in the trainer env (cheetah; quadruped for a "
+      "trained skill) and through "
       "dodont-run's live loop on the lockstep simbus (a synthetic policy, or a trained skill: "
       "--model ROBOT.ddnt --checkpoint CKPT --skill NAME|z1,z2,...)"};
   app.footer(
@@ -113,7 +114,10 @@ int main(int argc, char** argv) {
       "Trained skill (--model and --checkpoint): the checkpoint's float policy on the trainer's\n"
       "observation (root joints included) and torque actions t = gear * a, clamped to the\n"
       "profile's torque limits, against the deployable on the bus, whose root state comes from\n"
-      "the emulated body-state node. Exit 0 after printing, 1 on bad input or a failed run, 3\n"
+      "the emulated body-state node. A quadruped checkpoint (runner.action_mode servo) runs the\n"
+      "MJCF's filtered position servos in the env and computes them on the host on the bus\n"
+      "(a torque to each of the 16 hinges every 2 ms); --task walk, run or upright.\n"
+      "Exit 0 after printing, 1 on bad input or a failed run, 3\n"
       "when |gap| exceeds --max-gap.");
   dodont::simbus::ReturnGapOptions o;
   double physics_dt_us = 500, gain_ramp_ms = 0;
@@ -122,7 +126,7 @@ int main(int argc, char** argv) {
   double max_gap = -1;
   int episodes = 1;
   app.add_option("--profile", o.profile_path,
-                 "cheetah robot profile (models/profiles/cheetah.json)")
+                 "robot profile (models/profiles/cheetah.json, quadruped.json)")
       ->required();
   app.add_option("--policy-seed", o.policy_seed, "seed of the random policy weights (default 1)");
   app.add_option("--policy-gain", o.policy_gain, "weight scale of the random policy (default 1.5)")
@@ -225,17 +229,24 @@ int main(int argc, char** argv) {
   for (double v : r.skill) z_text += (z_text.empty() ? "" : ",") + std::to_string(v);
   if (trained) {
     std::printf(
-        "episode: %d env steps, %d control-step rewards (cheetah %s), torque actions, trained "
+        "episode: %d env steps, %d control-step rewards (%s %s), %s actions, trained "
         "skill %s (z %s), reset seed %llu, physics %.0f us%s\n",
-        r.episode_steps, r.rewards, o.task.c_str(),
+        r.episode_steps, r.rewards, r.robot.c_str(), o.task.c_str(),
+        r.servo ? "servo (the MJCF's position servos, computed on the host: a torque per hinge)"
+                : "torque",
         o.skill_name.empty() ? "given" : o.skill_name.c_str(), z_text.c_str(),
         static_cast<unsigned long long>(o.reset_seed), physics_dt_us,
         r.has_safety ? ", safety scorer on the monitor" : "");
     for (const std::string& w : r.widened) {
       std::printf("body_state range widened for the model's input range: %s\n", w.c_str());
     }
-    std::printf("trainer env without the profile's torque limits (as trained): return %.4f\n",
-                r.env_unclamped_return);
+    if (r.servo) {
+      std::printf("trainer env: largest hinge torque of the servos %.1f N m (profile t_max %.0f)\n",
+                  r.max_servo_torque, r.servo_t_max);
+    } else {
+      std::printf("trainer env without the profile's torque limits (as trained): return %.4f\n",
+                  r.env_unclamped_return);
+    }
   } else {
     std::printf(
         "episode: %d env steps, %d control-step rewards (cheetah run), %s actions, policy seed "
@@ -251,7 +262,7 @@ int main(int argc, char** argv) {
       "trainer env (float policy, %.0f us physics, observation 2 ms late as on the bus): "
       "return %.4f\n",
       physics_dt_us, r.env_delayed_return);
-  std::printf("trainer env (float policy, native 10 ms physics): return %.4f\n",
+  std::printf("trainer env (float policy, native %g ms physics): return %.4f\n", r.native_dt_ms,
               r.env_native_return);
   std::printf(
       "bus (%s policy, dodont-run live loop, lockstep simbus, %s %s): return %.4f, torso x "

@@ -167,12 +167,16 @@ struct EnvEpisode {
   int rewards = 0;
   double max_abs_action = 0;
   double distance = 0;
+  double max_actuator_torque = 0;  // servo: the largest |hinge torque| the actuators applied
 };
 
 // What both sides of one comparison run: the reward, the action mode and the policy's inputs.
 struct EpisodeSpec {
   envs::Task task = envs::Task::kCheetahRun;
   bool torque = false;
+  // servo (runner.action_mode servo, the quadruped): the trainer's own actuators, ctrl =
+  // centre + half range * a as the env maps actions; the bus side computes them on the host.
+  bool servo = false;
   // true: the trainer's observation (write_observation) then z as the policy's one input (a
   // trained checkpoint); false: (q then qd of the profile's motors, z) as two inputs.
   bool trainer_obs = false;
@@ -252,9 +256,17 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
       q_des[i] = joints[i].q_off + joints[i].q_scale * ai;
       a_step[i] = ai;
     }
+    if (es.servo) {
+      for (int i = 0; i < m->nu; ++i) {
+        const double lo = m->actuator_ctrlrange[2 * i], hi = m->actuator_ctrlrange[2 * i + 1];
+        const double ai = std::clamp(a[static_cast<size_t>(i)], -1.0, 1.0);
+        ep.max_abs_action = std::max(ep.max_abs_action, std::fabs(ai));
+        d->ctrl[i] = lo + 0.5 * (ai + 1.0) * (hi - lo);
+      }
+    }
     for (int r = 0; r < spec.action_repeat; ++r) {
       for (int k = 0; k < substeps; ++k) {
-        for (size_t i = 0; i < n; ++i) {
+        for (size_t i = 0; i < n && !es.servo; ++i) {
           const EnvJoint& j = joints[i];
           const double limit = es.clamp_torque ? j.torque_limit : INFINITY;
           const double tau =
@@ -265,6 +277,11 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
         }
         mj_step2(m, d.get());
         mj_step1(m, d.get());
+        if (es.servo) {
+          for (int j = 0; j < m->nv; ++j)
+            ep.max_actuator_torque =
+                std::max(ep.max_actuator_torque, std::fabs(d->qfrc_actuator[j]));
+        }
         if (r * substeps + k + 1 == per_step - std::min(obs_delay, per_step - 1)) observe();
       }
       ep.ret += envs::task_reward(es.task, rm, d.get());
@@ -466,7 +483,8 @@ void start_inside_limits(const Setup& s, EpisodeSpec* es) {
   }
 }
 
-bool setup(const ReturnGapOptions& o, Setup* s, std::string* error) {
+bool setup(const ReturnGapOptions& o, Setup* s, std::string* error,
+           envs::Robot robot = envs::Robot::kCheetah) {
   if (!profile::load_profile(o.profile_path, &s->prof, error)) return false;
   s->prof.timing.gain_ramp_ns = o.gain_ramp_ns;
   if (!o.can_interfaces.empty() && static_cast<int>(o.can_interfaces.size()) != s->prof.bus_count) {
@@ -475,7 +493,7 @@ bool setup(const ReturnGapOptions& o, Setup* s, std::string* error) {
     return false;
   }
   try {
-    s->rm = envs::load_robot(envs::Robot::kCheetah);
+    s->rm = envs::load_robot(robot);
   } catch (const std::exception& e) {
     *error = e.what();
     return false;
@@ -488,7 +506,8 @@ bool setup(const ReturnGapOptions& o, Setup* s, std::string* error) {
   if (s->steps_per_control < 1 ||
       std::fabs(s->steps_per_control * o.physics_dt_s - control_s) > 1e-12 ||
       s->prof.timing.period_ns % std::llround(o.physics_dt_s * 1e9) != 0) {
-    *error = "physics step must divide the control step (10 ms) and the profile period";
+    *error = "physics step must divide the control step (" +
+             std::to_string(std::lround(control_s * 1e3)) + " ms) and the profile period";
     return false;
   }
   s->steps_per_period =
@@ -506,7 +525,7 @@ bool env_returns(const Setup& s, exporter::FloatGraph& policy, const std::vector
   const EnvEpisode env =
       env_episode(*s.rm, s.fine.get(), policy, joints, es, o.reset_seed, s.steps, nullptr);
   std::vector<EnvJoint> native_joints;
-  if (!bind_env_joints(s.rm->mj(), s.prof, &native_joints, error)) return false;
+  if (!es.servo && !bind_env_joints(s.rm->mj(), s.prof, &native_joints, error)) return false;
   std::vector<EnvJoint> native_ordered(joints.size());
   for (size_t k = 0; k < joints.size(); ++k) {
     for (size_t i = 0; i < native_joints.size(); ++i) {
@@ -521,10 +540,17 @@ bool env_returns(const Setup& s, exporter::FloatGraph& policy, const std::vector
   result->env_native_return = native.ret;
   result->env_delayed_return = delayed.ret;
   result->max_abs_action = env.max_abs_action;
+  result->max_servo_torque = env.max_actuator_torque;
+  result->robot = s.rm->spec().name;
+  result->servo = es.servo;
+  result->native_dt_ms = s.rm->spec().physics_timestep * 1e3;
+  result->servo_t_max = INFINITY;
+  for (int i = 0; i < s.prof.motor_count; ++i)
+    result->servo_t_max = std::min<double>(result->servo_t_max, s.prof.motors[i].ranges.t_max);
   result->distance_env = env.distance;
   result->episode_steps = s.steps;
   result->rewards = env.rewards;
-  if (es.torque) {
+  if (es.torque && !es.servo) {
     EpisodeSpec unclamped = es;
     unclamped.clamp_torque = false;
     result->env_unclamped_return =
@@ -598,9 +624,10 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
 
   runner::Runner run;
   if (!run.configure(dep, prof, ro, error)) return false;
-  if ((run.action_mode() == runner::ActionMode::kTorque) != es.torque) {
-    *error = std::string("the runner's action mode is ") + (es.torque ? "position" : "torque") +
-             ", the env side's " + (es.torque ? "torque" : "position");
+  if ((run.action_mode() == runner::ActionMode::kTorque) != (es.torque && !es.servo) ||
+      run.has_servo() != es.servo) {
+    *error = "the runner's action mode is not the env side's (" +
+             std::string(es.servo ? "servo" : (es.torque ? "torque" : "position")) + ")";
     return false;
   }
   const auto set_bus_time = [&](int64_t t) {
@@ -838,13 +865,6 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
         "checkpoint it was exported from)";
     return false;
   }
-  Setup s;
-  if (!setup(o, &s, error)) return false;
-  const std::optional<envs::Task> task = envs::task_from_name(envs::Robot::kCheetah, o.task);
-  if (!task) {
-    *error = "--task '" + o.task + "': the cheetah's tasks are run, run_backward and flip";
-    return false;
-  }
   LoadedModel ckpt, dep;
   if (!load_file(o.checkpoint_path, "checkpoint", &ckpt, error) ||
       !load_file(o.model_path, "model", &dep, error)) {
@@ -853,6 +873,30 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   const uint32_t pg = model_find_graph(ckpt.model, "policy");
   if (pg == format::kNone || (model_graph(ckpt.model, pg).flags & 1u) == 0) {
     *error = "checkpoint " + o.checkpoint_path + ": no float 'policy' graph";
+    return false;
+  }
+  std::vector<std::string> env_name;
+  std::string e2;
+  const std::optional<envs::Robot> robot =
+      metadata::read_strings(ckpt.model, "dodont.train.env", &env_name, &e2) && env_name.size() == 1
+          ? envs::robot_from_name(env_name[0])
+          : std::nullopt;
+  if (!robot || *robot == envs::Robot::kPointMass) {
+    *error = "checkpoint " + o.checkpoint_path + ": not trained on the cheetah or the quadruped";
+    return false;
+  }
+  Setup s;
+  if (!setup(o, &s, error, *robot)) return false;
+  if (s.prof.name != env_name[0]) {
+    *error = "profile '" + s.prof.name + "' is not the " + env_name[0] + "'s, which checkpoint " +
+             o.checkpoint_path + " was trained on";
+    return false;
+  }
+  const std::optional<envs::Task> task = envs::task_from_name(*robot, o.task);
+  if (!task) {
+    *error =
+        "--task '" + o.task + "': the " + env_name[0] + "'s tasks are " +
+        (*robot == envs::Robot::kCheetah ? "run, run_backward and flip" : "walk, run and upright");
     return false;
   }
   // The deployable must come from this checkpoint: the training provenance the exporter keeps
@@ -873,47 +917,47 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
       return false;
     }
   }
-  std::vector<std::string> env_name;
-  std::string e2;
-  if (!metadata::read_strings(ckpt.model, "dodont.train.env", &env_name, &e2) ||
-      env_name.size() != 1 || env_name[0] != "cheetah") {
-    *error = "checkpoint " + o.checkpoint_path + ": not trained on the cheetah";
-    return false;
-  }
   std::vector<std::string> mode;
   if (!metadata::read_strings(ckpt.model, "runner.action_mode", &mode, &e2) || mode.size() != 1 ||
-      mode[0] != "torque") {
+      (mode[0] != "torque" && mode[0] != "servo")) {
     *error = "checkpoint " + o.checkpoint_path +
-             ": runner.action_mode is not 'torque' (the cheetah trainer's actuation)";
+             ": runner.action_mode is neither 'torque' (the cheetah's motors) nor 'servo' (the "
+             "quadruped's position servos)";
     return false;
   }
+  const bool servo = mode[0] == "servo";
 
-  // The env's joints in action order, with the checkpoint's torque map (t = scale * a).
+  // Torque mode: the env's joints in action order, with the checkpoint's torque map (t = scale *
+  // a). Servo mode: the env's own actuators (the runner's servos are checked against them).
+  std::vector<EnvJoint> joints;
   std::vector<std::string> action;
-  std::vector<double> scale, offset;
-  if (!metadata::read_strings(ckpt.model, "runner.action", &action, &e2) ||
-      !metadata::read_numbers(ckpt.model, "runner.action_scale_nm", &scale, &e2) ||
-      scale.size() != action.size()) {
-    *error = "checkpoint " + o.checkpoint_path + ": runner.action / runner.action_scale_nm missing";
-    return false;
-  }
-  metadata::read_numbers(ckpt.model, "runner.action_offset_nm", &offset, &e2);
-  std::vector<EnvJoint> by_motor, joints;
-  if (!bind_env_joints(s.fine.get(), s.prof, &by_motor, error)) return false;
-  for (size_t k = 0; k < action.size(); ++k) {
-    const int i = s.prof.find_joint(action[k]);
-    if (i < 0) {
-      *error = "runner.action[" + std::to_string(k) + "] '" + action[k] +
-               "' is not a motor of profile '" + s.prof.name + "'";
+  if (!servo) {
+    std::vector<double> scale, offset;
+    if (!metadata::read_strings(ckpt.model, "runner.action", &action, &e2) ||
+        !metadata::read_numbers(ckpt.model, "runner.action_scale_nm", &scale, &e2) ||
+        scale.size() != action.size()) {
+      *error =
+          "checkpoint " + o.checkpoint_path + ": runner.action / runner.action_scale_nm missing";
       return false;
     }
-    EnvJoint j = by_motor[static_cast<size_t>(i)];
-    if (std::fabs(scale[k] - j.gear) > 1e-3 * j.gear || (k < offset.size() && offset[k] != 0.0)) {
-      *error = "runner.action_scale_nm / offset_nm of '" + action[k] +
-               "' is not the trainer's gear * a (the env side applies ctrl = a)";
-      return false;
+    metadata::read_numbers(ckpt.model, "runner.action_offset_nm", &offset, &e2);
+    std::vector<EnvJoint> by_motor;
+    if (!bind_env_joints(s.fine.get(), s.prof, &by_motor, error)) return false;
+    for (size_t k = 0; k < action.size(); ++k) {
+      const int i = s.prof.find_joint(action[k]);
+      if (i < 0) {
+        *error = "runner.action[" + std::to_string(k) + "] '" + action[k] +
+                 "' is not a motor of profile '" + s.prof.name + "'";
+        return false;
+      }
+      EnvJoint j = by_motor[static_cast<size_t>(i)];
+      if (std::fabs(scale[k] - j.gear) > 1e-3 * j.gear || (k < offset.size() && offset[k] != 0.0)) {
+        *error = "runner.action_scale_nm / offset_nm of '" + action[k] +
+                 "' is not the trainer's gear * a (the env side applies ctrl = a)";
+        return false;
+      }
+      joints.push_back(j);
     }
-    joints.push_back(j);
   }
 
   // The skill: a named one from the deployable, or a z of the policy's skill dimension.
@@ -956,6 +1000,7 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   EpisodeSpec es;
   es.task = *task;
   es.torque = true;
+  es.servo = servo;
   es.trainer_obs = true;
   es.z = z;
   es.start_x = o.start_x;

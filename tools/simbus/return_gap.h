@@ -64,7 +64,8 @@ struct ReturnGapOptions {
   std::vector<std::string> faults;
   double start_x =
       NAN;  // trained: torso x at the start (m); NaN: where the trainer's reset puts it
-  // trained: the cheetah task whose reward is summed (run, run_backward, flip)
+  // trained: the task whose reward is summed (cheetah: run, run_backward, flip; quadruped: walk,
+  // run, upright)
   std::string task = "run";
 };
 
@@ -80,6 +81,11 @@ struct ReturnGapResult {
   uint64_t fallback_steps = 0;
   uint64_t frames = 0;                        // frames the two sides exchanged on the bus
   double max_abs_action = 0;                  // over the env episode: how hard the policy drives
+  std::string robot = "cheetah";              // the trainer env both sides ran
+  bool servo = false;           // runner.action_mode servo (host-side position servos)
+  double native_dt_ms = 10;     // the env's own physics step
+  double servo_t_max = 0;       // servo mode: the profile's smallest motor t_max (N m)
+  double max_servo_torque = 0;  // servo mode: the env's largest |hinge torque| (N m), vs t_max
   double export_action_error = 0;             // exporter's held-out max |a_int - a_float|
   double distance_env = 0, distance_bus = 0;  // torso x travelled, m
   double env_unclamped_return = 0;   // torque mode: the env without the profile's torque limits

@@ -216,9 +216,18 @@ void add_runner_metadata(ModelWriter& w, const envs::HostLayout& h, int skill_di
   w.set_array_string("runner.observation_unit", h.observation_unit);
   w.set_array_string("runner.action", h.action);
   w.set_string("runner.action_mode", h.action_mode);
-  const std::string unit = h.action_mode == "torque" ? "_nm" : "_rad";
-  w.set_array_f32("runner.action_offset" + unit, h.action_offset);
-  w.set_array_f32("runner.action_scale" + unit, h.action_scale);
+  if (h.action_mode == "servo") {
+    w.set_array_f32("runner.servo_ctrl_offset", h.action_offset);
+    w.set_array_f32("runner.servo_ctrl_scale", h.action_scale);
+    w.set_array_string("runner.servo_joints", h.servo_joints);
+    w.set_array_f32("runner.servo_transmission", h.servo_transmission);
+    w.set_array_f32("runner.servo_kp", h.servo_kp);
+    w.set_array_f32("runner.servo_tau_s", h.servo_tau_s);
+  } else {
+    const std::string unit = h.action_mode == "torque" ? "_nm" : "_rad";
+    w.set_array_f32("runner.action_offset" + unit, h.action_offset);
+    w.set_array_f32("runner.action_scale" + unit, h.action_scale);
+  }
   w.set_i64("runner.period_ns", h.period_ns);
   w.set_u32("runner.skill_dim", static_cast<uint32_t>(skill_dim));
   // The monitor's defaults, written out so the host never has to guess them (DESIGN.md).

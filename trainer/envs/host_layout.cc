@@ -107,22 +107,49 @@ HostLayout host_layout(const RobotModel& model) {
   }
 
   // Actions: the env maps a in [-1, 1] to ctrl = centre + a * half range (env.cc).
+  std::vector<int> hinge_column(static_cast<size_t>(m->njnt), -1);
+  std::vector<std::vector<double>> rows;  // servo: transmission per actuator over all joints
   for (int a = 0; a < m->nu; ++a) {
     const std::string actuator = name_of(m, mjOBJ_ACTUATOR, a);
     bool angular = false;
-    h.action.push_back(target_of(m, a, &angular));
+    const std::string target = target_of(m, a, &angular);
     const double lo = m->actuator_ctrlrange[2 * a], hi = m->actuator_ctrlrange[2 * a + 1];
     const double centre = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
     const double gain = m->actuator_gainprm[mjNGAIN * a];
+    const double gear = m->actuator_gear[6 * a];
     std::string mode;
     double unit = 1;  // real units per ctrl unit
-    if (m->actuator_biastype[a] == mjBIAS_NONE && m->actuator_gaintype[a] == mjGAIN_FIXED) {
+    if (m->actuator_biastype[a] == mjBIAS_NONE && m->actuator_gaintype[a] == mjGAIN_FIXED &&
+        m->actuator_dyntype[a] == mjDYN_NONE) {
       mode = "torque";  // force = gain * ctrl, joint torque = gear * force
-      unit = gain * m->actuator_gear[6 * a];
+      unit = gain * gear;
     } else if (m->actuator_biastype[a] == mjBIAS_AFFINE && m->actuator_biasprm[mjNBIAS * a] == 0 &&
                std::fabs(m->actuator_biasprm[mjNBIAS * a + 1] + gain) <= 1e-9 * std::fabs(gain) &&
-               m->actuator_gear[6 * a] == 1) {
-      mode = "position";  // force = kp * (ctrl - length): the target is ctrl itself
+               m->actuator_gaintype[a] == mjGAIN_FIXED &&
+               (m->actuator_dyntype[a] == mjDYN_NONE || m->actuator_dyntype[a] == mjDYN_FILTER)) {
+      // force = kp (act - length): a position servo, computed by the host from joint feedback
+      mode = "servo";
+      std::vector<double> row(static_cast<size_t>(m->njnt), 0.0);
+      const int id = m->actuator_trnid[2 * a];
+      if (m->actuator_trntype[a] == mjTRN_JOINT) {
+        row[static_cast<size_t>(id)] = gear;
+      } else {
+        for (int w = m->tendon_adr[id]; w < m->tendon_adr[id] + m->tendon_num[id]; ++w) {
+          if (m->wrap_type[w] != mjWRAP_JOINT || !is_hinge(m, m->wrap_objid[w])) {
+            throw EnvError("actuator " + actuator + ": tendon " + target +
+                           " is not a fixed tendon of hinges");
+          }
+          row[static_cast<size_t>(m->wrap_objid[w])] += gear * m->wrap_prm[w];
+        }
+      }
+      for (int j = 0; j < m->njnt; ++j) {
+        if (row[static_cast<size_t>(j)] != 0) hinge_column[static_cast<size_t>(j)] = 0;
+      }
+      rows.push_back(row);
+      h.servo_kp.push_back(static_cast<float>(gain));
+      h.servo_tau_s.push_back(m->actuator_dyntype[a] == mjDYN_FILTER
+                                  ? static_cast<float>(m->actuator_dynprm[mjNDYN * a])
+                                  : 0.0f);
     } else {
       throw EnvError("actuator " + actuator +
                      ": neither a motor nor a position servo (kp * (ctrl - length))");
@@ -132,8 +159,21 @@ HostLayout host_layout(const RobotModel& model) {
       throw EnvError("actuator " + actuator + " is a " + mode + " actuator, earlier ones are " +
                      h.action_mode + ": one action mode per robot");
     }
+    h.action.push_back(mode == "servo" ? actuator : target);
     h.action_offset.push_back(static_cast<float>(centre * unit));
     h.action_scale.push_back(static_cast<float>(half * unit));
+  }
+  if (h.action_mode == "servo") {
+    std::vector<int> cols;
+    for (int j = 0; j < m->njnt; ++j) {
+      if (hinge_column[static_cast<size_t>(j)] < 0) continue;
+      cols.push_back(j);
+      h.servo_joints.push_back(name_of(m, mjOBJ_JOINT, j));
+    }
+    for (const auto& row : rows) {
+      for (int j : cols)
+        h.servo_transmission.push_back(static_cast<float>(row[static_cast<size_t>(j)]));
+    }
   }
   h.period_ns = std::llround(spec.env_step_seconds() * 1e9);
   return h;

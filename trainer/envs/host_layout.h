@@ -21,15 +21,21 @@ struct HostLayout {
   // Per action element: the joint (or tendon) its actuator drives.
   std::vector<std::string> action;
   // "torque": actuator force = offset + scale * a (N m; DMC motors, gear * ctrl);
-  // "position": target = offset + scale * a (rad or m; position servos).
+  // "servo": ctrl = offset + scale * a of a (filtered) position servo the host computes from
+  // joint feedback (firmware_host/runner/servo_model.h; DMC quadruped). Per action, action names
+  // the actuator.
   std::string action_mode;
   std::vector<float> action_offset, action_scale;
+  // servo: the hinges the transmissions span, length_a = sum_j transmission[a][j] q_j (row-major,
+  // actions x servo_joints), force = kp (act - length), act' = (ctrl - act) / tau (0: act = ctrl).
+  std::vector<std::string> servo_joints;
+  std::vector<float> servo_transmission, servo_kp, servo_tau_s;
   int64_t period_ns = 0;  // simulated time per env step (one policy decision)
 };
 
 // Reads the layout off the loaded model (names from the MJCF, ranges from the actuators).
-// Throws EnvError for an actuator that is neither a plain motor nor a position servo, or an
-// action layout that mixes the two.
+// Throws EnvError for an actuator that is neither a plain motor nor a position servo (with or
+// without filter dynamics, on a joint or a fixed tendon of joints), or a layout mixing the two.
 HostLayout host_layout(const RobotModel& model);
 
 }  // namespace dodont::envs

@@ -53,6 +53,20 @@ add_custom_command(
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} VERBATIM
   COMMENT "exporting the VM test's trained cheetah skills")
 add_custom_target(vm_trained_policy ALL DEPENDS ${vm_trained})
+# The trained quadruped (16 hinge motors, servo actions) for the same payload, at the 1 % budget.
+set(vm_quadruped ${CMAKE_CURRENT_BINARY_DIR}/vm_quadruped.ddnt)
+add_custom_command(
+  OUTPUT ${vm_quadruped}
+  COMMAND dodont-export quantize ${simbus_testdata}/quadruped_metra_w64.dodont
+          --calib ${simbus_testdata}/quadruped_metra_w64.calib.dodont
+          --skills ${simbus_testdata}/quadruped_metra_w64.skills.json --max-action-error 0.01
+          -o ${vm_quadruped}
+  DEPENDS dodont-export ${simbus_testdata}/quadruped_metra_w64.dodont
+          ${simbus_testdata}/quadruped_metra_w64.calib.dodont
+          ${simbus_testdata}/quadruped_metra_w64.skills.json
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} VERBATIM
+  COMMENT "exporting the VM test's trained quadruped skills")
+add_custom_target(vm_quadruped_policy ALL DEPENDS ${vm_quadruped})
 
 # The bus-vs-trainer return gap over vcan (dodont-simbus-compare --can), position and torque mode
 # with the tolerance of simbus_return_gap_test, and a trained skill through the body-state node.
@@ -62,4 +76,7 @@ dodont_vm_test(NAME vm_simbus_return_gap PAYLOAD return_gap_payload.sh
                FILES ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json
                      ${PROJECT_SOURCE_DIR}/models/mjcf/cheetah.xml
                      ${simbus_testdata}/cheetah_metra_w64.dodont ${vm_trained}
-               TIMEOUT 400)
+                     ${PROJECT_SOURCE_DIR}/models/profiles/quadruped.json
+                     ${PROJECT_SOURCE_DIR}/models/mjcf/quadruped.xml
+                     ${simbus_testdata}/quadruped_metra_w64.dodont ${vm_quadruped}
+               TIMEOUT 600)

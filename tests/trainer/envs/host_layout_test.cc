@@ -78,9 +78,20 @@ TEST(HostLayout, CheetahIsTorqueControlledWithTheDmcGears) {
 
 TEST(HostLayout, QuadrupedServosTargetJointsAndTendons) {
   const HostLayout h = host_layout(*load_robot(Robot::kQuadruped));
-  EXPECT_EQ(h.action_mode, "position");
+  EXPECT_EQ(h.action_mode, "servo");  // position servos the host computes
   EXPECT_EQ(h.action[0], "yaw_front_left");
-  EXPECT_EQ(h.action[1], "lift_front_left");   // a tendon
+  EXPECT_EQ(h.action[1], "lift_front_left");  // a tendon's servo
+  // the 16 hinges, and extend_front_left = .25 pitch - .5 knee + .25 ankle
+  ASSERT_EQ(h.servo_joints.size(), 16u);
+  EXPECT_EQ(h.servo_joints[3], "ankle_front_left");
+  ASSERT_EQ(h.servo_transmission.size(), 12u * 16u);
+  EXPECT_EQ(std::vector<float>(h.servo_transmission.begin(), h.servo_transmission.begin() + 4),
+            (std::vector<float>{1, 0, 0, 0}));  // yaw on its hinge
+  EXPECT_EQ(
+      std::vector<float>(h.servo_transmission.begin() + 32, h.servo_transmission.begin() + 36),
+      (std::vector<float>{0, 0.25f, -0.5f, 0.25f}));
+  EXPECT_EQ(h.servo_kp, std::vector<float>(12, 1000.0f));
+  EXPECT_EQ(h.servo_tau_s, std::vector<float>(12, 0.1f));
   EXPECT_FLOAT_EQ(h.action_offset[1], 0.05f);  // ctrlrange [-1, 1.1]
   EXPECT_FLOAT_EQ(h.action_scale[1], 1.05f);
   EXPECT_FLOAT_EQ(h.action_scale[2], 0.8f);  // extend: [-0.8, 0.8]
