@@ -391,9 +391,14 @@ int main(int argc, char** argv) {
           input_done = true;
           br.deactivate(now);
         } else if (r > 0) {
-          if (too_long) die(kExitUsage, "input: line longer than 8191 bytes");
-          if (!bridge::parse_setpoint_line(text, prof, &parsed, &error)) {
-            // Bad input is never turned into a command: disable, then report.
+          // Bad input is never turned into a command: e-stop (damping, then exit motor mode
+          // before the loop ends), then report. An over-long line is bad input like any other.
+          const bool bad = too_long || !bridge::parse_setpoint_line(text, prof, &parsed, &error);
+          if (bad) {
+            if (too_long) {
+              error = "line longer than 8191 bytes";
+              parsed.kind = bridge::LineKind::kEmpty;
+            }
             br.estop(now);
             std::fprintf(stderr, "dodont-bridge: input: %s\n", error.c_str());
             exit_code = kExitUsage;

@@ -6,6 +6,7 @@
 
 namespace dodont::can {
 namespace {
+constexpr int64_t kMaxSeconds = 9000000000;  // 9e18 ns < INT64_MAX
 
 constexpr char kHex[] = "0123456789ABCDEF";
 
@@ -189,6 +190,10 @@ ParseResult parse_candump_line(std::string_view line, CandumpRecord* out, std::s
     f = f * 10 + (c - '0');
   }
   if (frac.size() == 6) f *= 1000;
+  if (s > kMaxSeconds) {  // the time in nanoseconds must fit an int64
+    *error = "timestamp seconds above 9000000000 (the year 2255)";
+    return ParseResult::kError;
+  }
   *out = CandumpRecord{};
   out->wall_ns = s * 1000000000 + f;
   // Fields after the timestamp are separated by spaces (candump right-aligns interface names).

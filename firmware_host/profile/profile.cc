@@ -54,6 +54,18 @@ int64_t integer(const json& obj, const char* key, const std::string& where) {
   return v.get<int64_t>();
 }
 
+// An integer field that fits an int32 (counts, ids, indices): a larger JSON integer would be
+// truncated by the cast, e.g. stuck_replies 2^33 + 25 read as 25.
+int int32(const json& obj, const char* key, const std::string& where) {
+  const json& v = field(obj, key, where);
+  const bool big = v.is_number_unsigned()
+                       ? v.get<uint64_t>() > static_cast<uint64_t>(INT32_MAX)
+                       : (v.is_number_integer() &&
+                          (v.get<int64_t>() < INT32_MIN || v.get<int64_t>() > INT32_MAX));
+  if (big) fail(where, std::string("'") + key + "' is outside the 32-bit integer range");
+  return static_cast<int>(integer(obj, key, where));
+}
+
 int64_t us_or(const json& obj, const char* key, int64_t fallback_ns, const std::string& where) {
   if (!obj.contains(key)) return fallback_ns;
   const int64_t us = integer(obj, key, where);
@@ -100,7 +112,7 @@ void parse_body_state(const json& b, const std::string& source, BodyStateNode* o
                       w);
   BodyStateNode n;
   n.present = true;
-  n.bus = static_cast<int>(integer(b, "bus", w));
+  n.bus = int32(b, "bus", w);
   const json& t = field(b, "transport", w);
   if (!t.is_string() || (t != "classic" && t != "fd")) {
     fail(w, "'transport' must be \"classic\" or \"fd\"");
@@ -355,8 +367,11 @@ std::string validate_profile(const RobotProfile& p) {
     }
     ++per_bus[m.bus];
     if (m.direction != 1 && m.direction != -1) return w + ": direction must be 1 or -1";
-    if (!(r.p_max > 0 && r.v_max > 0 && r.kp_max > 0 && r.kd_max > 0 && r.t_max > 0)) {
-      return w + ": every protocol range (p_max, v_max, kp_max, kd_max, t_max) must be > 0";
+    // Bounded above as well: a range beyond float32's precision for the 12- and 16-bit codes (t_max
+    // 1e35) would encode every zero as code 0, i.e. -max, on the enabling frames too.
+    const auto sane = [](float x) { return x > 0 && x <= 1e5f; };
+    if (!(sane(r.p_max) && sane(r.v_max) && sane(r.kp_max) && sane(r.kd_max) && sane(r.t_max))) {
+      return w + ": every protocol range (p_max, v_max, kp_max, kd_max, t_max) must be in (0, 1e5]";
     }
     if (!(m.position_min_rad < m.position_max_rad)) {
       return w + ": position_limits_rad min " + fmt(m.position_min_rad) + " is not below max " +
@@ -410,7 +425,20 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
                    std::string* error) {
   RobotProfile p;
   try {
-    const json doc = json::parse(text);
+    // JSON allows a key twice and nlohmann keeps the last; a profile must say a thing once.
+    std::vector<std::set<std::string>> keys;
+    std::string duplicate;
+    const json::parser_callback_t once = [&](int, json::parse_event_t ev, json& parsed) {
+      if (ev == json::parse_event_t::object_start) keys.emplace_back();
+      if (ev == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+      if (ev == json::parse_event_t::key && !keys.empty() &&
+          !keys.back().insert(parsed.get<std::string>()).second && duplicate.empty()) {
+        duplicate = parsed.get<std::string>();
+      }
+      return true;
+    };
+    const json doc = json::parse(text, once);
+    if (!duplicate.empty()) fail(source, "key '" + duplicate + "' appears twice in one object");
     if (!doc.is_object()) fail(source, "top level must be an object");
     reject_unknown_keys(
         doc,
@@ -421,8 +449,8 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
     if (!name.is_string()) fail(source, "'name' must be a string");
     p.name = name.get<std::string>();
     if (doc.contains("model")) p.model = doc.at("model").get<std::string>();
-    if (doc.contains("host_id")) p.host_id = static_cast<uint32_t>(integer(doc, "host_id", source));
-    p.bus_count = static_cast<int>(integer(doc, "buses", source));
+    if (doc.contains("host_id")) p.host_id = static_cast<uint32_t>(int32(doc, "host_id", source));
+    p.bus_count = int32(doc, "buses", source);
     p.timing.period_ns = us_or(doc, "period_us", p.timing.period_ns, source);
     p.enable_tolerance_rad =
         static_cast<float>(number_or(doc, "enable_tolerance_rad", p.enable_tolerance_rad, source));
@@ -445,7 +473,7 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
       t.gain_ramp_ns = us_or(w, "gain_ramp_us", t.gain_ramp_ns, ww);
       t.damp_before_exit_ns = us_or(w, "damp_before_exit_us", t.damp_before_exit_ns, ww);
       if (w.contains("enobufs_fault_cycles")) {
-        t.enobufs_fault_cycles = static_cast<int>(integer(w, "enobufs_fault_cycles", ww));
+        t.enobufs_fault_cycles = int32(w, "enobufs_fault_cycles", ww);
       }
     }
     if (doc.contains("encoder_checks")) {
@@ -459,7 +487,7 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
           ew);
       EncoderChecks& c = p.encoder;
       if (e.contains("stuck_replies")) {
-        c.stuck_replies = static_cast<int>(integer(e, "stuck_replies", ew));
+        c.stuck_replies = int32(e, "stuck_replies", ew);
       }
       c.stuck_motion_rad =
           static_cast<float>(number_or(e, "stuck_motion_rad", c.stuck_motion_rad, ew));
@@ -470,10 +498,10 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
       c.velocity_error_rad_s =
           static_cast<float>(number_or(e, "velocity_error_rad_s", c.velocity_error_rad_s, ew));
       if (e.contains("implausible_window")) {
-        c.implausible_window = static_cast<int>(integer(e, "implausible_window", ew));
+        c.implausible_window = int32(e, "implausible_window", ew);
       }
       if (e.contains("implausible_count")) {
-        c.implausible_count = static_cast<int>(integer(e, "implausible_count", ew));
+        c.implausible_count = int32(e, "implausible_count", ew);
       }
     }
     std::map<std::string, mit::Ranges> types;

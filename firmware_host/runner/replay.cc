@@ -145,6 +145,23 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
     }
   };
 
+  // A log is one continuous run: frames at least every bus_lost_us (a live bridge faults on a
+  // longer silence); a received frame's kernel stamp may precede a sent frame logged just before
+  // it, by less than that. A larger jump either way is refused before anything is written, so a
+  // damaged timestamp cannot make the replay tick through days.
+  for (size_t k = 1; k < log.records.size(); ++k) {
+    const int64_t gap = log.records[k].wall_ns - log.records[k - 1].wall_ns;
+    if (gap < -profile.timing.bus_lost_ns || gap > profile.timing.bus_lost_ns) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "replay log: record %zu is %.6f s after the one before (more than %.3f s "
+                    "either way, the profile's bus_lost_us): not one continuous run",
+                    k + 1, static_cast<double>(gap) * 1e-9,
+                    static_cast<double>(profile.timing.bus_lost_ns) * 1e-9);
+      *error = buf;
+      return false;
+    }
+  }
   int64_t next = log.records.front().wall_ns + period;
   for (const auto& rec : log.records) {
     while (rec.wall_ns > next) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 #include "bridge/bridge.h"
@@ -46,6 +47,14 @@ bool get_quant(const Model& m, const char* graph, const char* io, uint32_t i, ui
       return false;
     }
   }
+  // Zero points are codes of an int8/int16 value: anything else (NaN, -2^31) would turn the
+  // integer maps into undefined casts or a monitor that never trips.
+  for (double zp : q->zero_point) {
+    if (!(std::fabs(zp) <= 65536)) {
+      *error = key + ".zero_point has an entry that is not finite or outside +-65536";
+      return false;
+    }
+  }
   return true;
 }
 
@@ -81,6 +90,11 @@ const char* field_name(Field f) {
 
 bool load_model_file(const std::string& path, std::vector<uint64_t>* storage, Model* model,
                      std::string* error) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    *error = path + ": " + (ec ? ec.message() : std::string("not a regular file"));
+    return false;
+  }
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) {
     *error = path + ": " + std::strerror(errno);
@@ -331,6 +345,10 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
       return fail(std::string("graph '") + gv.name + "' output 0 has more than 256 elements");
     }
   }
+  if (model.arena_bytes > kMaxArenaBytes) {
+    return fail("model asks for an arena of " + std::to_string(model.arena_bytes) +
+                " bytes, more than this host allows (" + std::to_string(kMaxArenaBytes) + ")");
+  }
   arena_storage_.assign(static_cast<size_t>(model.arena_bytes / 8 + 16), 0);
   uint8_t* base = reinterpret_cast<uint8_t*>(arena_storage_.data());
   uint8_t* aligned = base + ((64 - reinterpret_cast<uintptr_t>(base) % 64) % 64);
@@ -507,6 +525,9 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
                  std::to_string(skill_n_) + " values for runner.skill_names";
       return false;
     }
+    for (double v : table) {
+      if (!std::isfinite(v)) return fail("runner.skills has a non-finite value");
+    }
   }
   auto named = [&](const std::string& n, std::vector<double>* z) {
     for (size_t r = 0; r < names.size(); ++r) {
@@ -520,6 +541,9 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     return false;
   };
 
+  for (double v : options.goal) {
+    if (!std::isfinite(v)) return fail("--goal has a non-finite value");
+  }
   mode_ = options.mode;
   std::vector<double> z(static_cast<size_t>(skill_n_), 0.0);
   if (mode_ == SkillMode::kFixed) {
@@ -536,6 +560,9 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
                     " values, the policy's skill dimension is " + std::to_string(skill_n_));
       }
       z = options.skill;
+      for (double v : z) {
+        if (!std::isfinite(v)) return fail("--skill has a non-finite value");
+      }
     }
   }
   quantize_skill(z, &z_fixed_);
@@ -649,6 +676,19 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
       return fail("runner.safety_window must be 1..256");
     if (!(recover_real_ >= trip_real_))
       return fail("runner.safety_recover must be >= runner.safety_threshold");
+    // Both levels inside what the score output can represent: a threshold below its lowest
+    // code (-inf, say) would switch the monitor off without a word.
+    const bool s8 = model_value(model, sg.outputs[0]).dtype == static_cast<uint32_t>(DType::kS8);
+    const double lo = ((s8 ? INT8_MIN : INT16_MIN) - score_zp_) * score_scale_;
+    const double hi = ((s8 ? INT8_MAX : INT16_MAX) - score_zp_) * score_scale_;
+    if (!(trip_real_ > lo && recover_real_ <= hi)) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "runner.safety_threshold %g / runner.safety_recover %g: the score output "
+                    "represents (%g, %g], so the monitor could never trip or never recover",
+                    trip_real_, recover_real_, lo, hi);
+      return fail(buf);
+    }
     MonitorConfig mc;
     mc.window = static_cast<int>(window);
     mc.trip_q = static_cast<int32_t>(
@@ -704,8 +744,9 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     goal_n_ = static_cast<int>(idx.size());
     for (int k = 0; k < goal_n_; ++k) {
       const double ix = idx[static_cast<size_t>(k)];
-      if (ix < 0 || ix >= obs_n_)
-        return fail("runner.goal_indices[" + std::to_string(k) + "] outside the observation");
+      if (!(ix >= 0 && ix < obs_n_) || ix != std::floor(ix))  // NaN fails both comparisons
+        return fail("runner.goal_indices[" + std::to_string(k) +
+                    "] is not an index into the observation");
       goal_index_[k] = static_cast<int>(ix);
       const size_t e = static_cast<size_t>(ix);
       goal_q_[k] = sat16(static_cast<int64_t>(std::clamp(

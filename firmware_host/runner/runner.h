@@ -25,6 +25,9 @@ inline constexpr int kMaxObs = 256;   // observation elements
 inline constexpr int kMaxSkill = 64;  // skill dimension
 inline constexpr int kMaxOut = 256;   // elements of any graph output the runner reads
 inline constexpr int kDecisionCapacity = 64;
+// The largest arena a model may ask of this host (the trained policies need kilobytes): a file
+// asking for gigabytes is refused at configure time instead of allocated.
+inline constexpr uint64_t kMaxArenaBytes = uint64_t{64} << 20;
 inline constexpr int kMaxGoal =
     16;  // goal values a controller graph may take after the observation
 

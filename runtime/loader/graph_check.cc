@@ -403,6 +403,29 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
       return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': output ").u(i)
           .s(" is never computed");
     }
+    // §5.5: every graph output is written by an op (an input is written by none), once
+    for (uint32_t k = 0; k < g.input_count; ++k) {
+      if (g.outputs[i] == g.inputs[k]) {
+        return Fail(err, Status::kBadGraph)
+            .s("graph '")
+            .s(g.name)
+            .s("': output ")
+            .u(i)
+            .s(" is a graph input, not computed by an op");
+      }
+    }
+    for (uint32_t k = 0; k < i; ++k) {
+      if (g.outputs[i] == g.outputs[k]) {
+        return Fail(err, Status::kBadGraph)
+            .s("graph '")
+            .s(g.name)
+            .s("': output ")
+            .u(i)
+            .s(" names the same value as output ")
+            .u(k)
+            .s(" (an output is listed once)");
+      }
+    }
   }
   for (uint32_t v = 0; v < g.value_count; ++v) {
     if (!written[v]) {

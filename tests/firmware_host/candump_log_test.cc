@@ -107,6 +107,8 @@ TEST(CandumpLog, BadLinesSayWhatWasExpected) {
       {"(1.000000) can0 123#R9", "one digit 0..8"},
       {"(1.000000) can0 123#11 X", "only ' T' or ' R'"},
       {"(1.000000) can0 123", "expected ID#DATA"},
+      // 12-digit seconds would overflow the int64 nanosecond stamp
+      {"(999999999999.000000) can0 123#11", "timestamp seconds above 9000000000"},
   };
   for (const auto& c : cases) {
     std::string error;

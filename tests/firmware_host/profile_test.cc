@@ -151,7 +151,7 @@ TEST(Profile, ValidationMessagesSayWhatIsWrong) {
   expect(j, "ranges 'nope' not in motor_types");
   j = base();
   j["motor_types"]["m"]["kd_max"] = -5;
-  expect(j, "must be > 0");
+  expect(j, "must be in (0, 1e5]");
   j = base();
   j["motors"][0]["torque_limt_nm"] = 1;
   expect(j, "unknown key 'torque_limt_nm'");
@@ -192,6 +192,35 @@ TEST(Profile, ValidationMessagesSayWhatIsWrong) {
 
 // The example profiles' body nodes carry exactly the elements the trainer's observation names
 // (trainer/envs/host_layout.cc) that no motor reports.
+// Values a damaged profile can carry that were once read as something else: integers past 32 bits
+// truncated by the cast (host_id 2^32 read as 0, stuck_replies 2^33 + 25 as 25), ranges no MIT
+// code can resolve (t_max 1e35 encodes a zero torque as -t_max), and a key given twice (the last
+// won).
+TEST(Profile, HostileValuesAreRefusedNotReinterpreted) {
+  const auto expect = [](const std::string& text, const std::string& what) {
+    RobotProfile p;
+    std::string e;
+    EXPECT_FALSE(parse_profile(text, "t.json", &p, &e)) << what;
+    EXPECT_NE(e.find(what), std::string::npos) << "got: " << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  };
+  auto j = base();
+  j["host_id"] = uint64_t{1} << 32;
+  expect(j.dump(), "'host_id' is outside the 32-bit integer range");
+  j = base();
+  j["encoder_checks"] = {{"stuck_replies", (int64_t{1} << 33) + 25}};
+  expect(j.dump(), "'stuck_replies' is outside the 32-bit integer range");
+  j = base();
+  j["buses"] = 18446744073709551615ull;
+  expect(j.dump(), "'buses' is outside the 32-bit integer range");
+  j = base();
+  j["motor_types"]["m"]["t_max"] = 1e35;
+  expect(j.dump(), "must be in (0, 1e5]");
+  std::string twice = base().dump();
+  twice.insert(1, R"("buses": 3, )");  // the dump's own "buses": 1 comes later
+  expect(twice, "key 'buses' appears twice in one object");
+}
+
 TEST(Profile, ExampleBodyNodes) {
   RobotProfile p;
   std::string error;

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 
@@ -18,6 +19,7 @@
 #include "bridge/bridge.h"
 #include "bridge/joint_map.h"
 #include "can/inproc_bus.h"
+#include "dodont/model_file.h"
 #include "profile/profile.h"
 #include "runner/live.h"
 #include "runner/replay.h"
@@ -71,12 +73,12 @@ void load_bytes(const std::vector<uint8_t>& bytes, Loaded* l) {
 
 // Configuring the model `bytes` on `prof` fails with one line that contains `want`.
 void expect_refused(const std::vector<uint8_t>& bytes, const profile::RobotProfile& prof,
-                    const std::string& want) {
+                    const std::string& want, const RunnerOptions& options = {}) {
   Loaded l;
   load_bytes(bytes, &l);
   Runner r;
   std::string error;
-  EXPECT_FALSE(r.configure(l.model, prof, RunnerOptions{}, &error)) << want;
+  EXPECT_FALSE(r.configure(l.model, prof, options, &error)) << want;
   EXPECT_NE(error.find(want), std::string::npos) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos) << error;
 }
@@ -623,6 +625,8 @@ struct LiveRig final : LiveHost {
     for (auto& b : bus) b->set_time_ns(t);
   }
   int64_t now_ns() override { return t; }
+  // sent frames are logged on the in-process bus's wall clock, as received ones carry it
+  int64_t wall_ns() override { return t + can::InprocBus::kWallEpochNs; }
   int64_t sleep_until(int64_t deadline) override {
     for (auto& m : motors) m->service();  // replies to this tick's commands
     t = std::max(t, deadline);
@@ -1182,6 +1186,119 @@ TEST(RunnerServo, ServoMetadataThatDoesNotFitIsOneLine) {
        "runner.observation[15] 'act:nope': no servo of that name in runner.action"},
   };
   for (const Case& c : cases) expect_refused(model(c.edit), prof, c.want);
+}
+
+// ---- hostile model files: each is one clear line at configure time, nothing is stepped ----
+
+// Values a damaged or hostile file can carry that once crashed the host (a NaN goal index became
+// INT_MIN and the goal write went far outside its buffer), disarmed the safety monitor without a
+// word (a NaN or -2^31 score zero point, a -inf threshold), or reached undefined float-to-int casts
+// (NaN skills, a NaN goal).
+TEST(RunnerHostile, ValuesThatWouldCrashOrDisarmTheRunnerAreRefused) {
+  const profile::RobotProfile prof = load("cheetah.json");
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  RunnerOptions goal;
+  goal.mode = SkillMode::kGoal;
+  goal.goal = {0.6, -0.4};
+  const auto with_phi = [&](const std::function<void(ModelWriter&)>& edit) {
+    return testing::runner_test_model(false, 0.0f, 12, 6, 10000000, [&](ModelWriter& w) {
+      testing::add_linear_graph(w, "phi", kPhiW, testing::runner_obs_scale(12), kPhiOutScale);
+      edit(w);
+    });
+  };
+  expect_refused(with_phi([&](ModelWriter& w) {
+                   w.set_array_f32("runner.goal_indices", {nan, 1});
+                 }),
+                 prof, "runner.goal_indices[0] is not an index into the observation", goal);
+  expect_refused(with_phi([&](ModelWriter& w) {
+                   w.set_array_f32("runner.goal_indices", {0.5f, 1});
+                 }),
+                 prof, "runner.goal_indices[0] is not an index into the observation", goal);
+  RunnerOptions nan_goal = goal;
+  nan_goal.goal = {std::nan(""), 0.1};
+  expect_refused(with_phi([](ModelWriter&) {}), prof, "--goal has a non-finite value", nan_goal);
+  const auto safety = [&](const std::function<void(ModelWriter&)>& edit) {
+    return testing::runner_test_model(true, 0.5f, 12, 6, 10000000, edit);
+  };
+  expect_refused(
+      safety([&](ModelWriter& w) { w.set_array_f32("safety.output0.zero_point", {nan}); }), prof,
+      "safety.output0.zero_point has an entry that is not finite");
+  expect_refused(safety([](ModelWriter& w) {
+                   w.set_array_f32("safety.output0.zero_point", {-2147483648.0f});
+                 }),
+                 prof, "safety.output0.zero_point has an entry that is not finite or outside");
+  expect_refused(safety([&](ModelWriter& w) { w.set_f32("runner.safety_threshold", -inf); }), prof,
+                 "the monitor could never trip or never recover");
+  expect_refused(safety([](ModelWriter& w) { w.set_f32("runner.safety_threshold", -5.0f); }), prof,
+                 "the monitor could never trip or never recover");
+  expect_refused(safety([&](ModelWriter& w) {
+                   w.set_array_f32("runner.skills", {nan, 0.1f, 0.0f, 0.0f});
+                 }),
+                 prof, "runner.skills has a non-finite value");
+  RunnerOptions nan_skill;
+  nan_skill.skill = {std::nan(""), 0.0};
+  expect_refused(testing::runner_test_model(false, 0.0f), prof, "--skill has a non-finite value",
+                 nan_skill);
+  // The original of each configures: the refusals are the values, not the models.
+  Loaded ok;
+  load_bytes(safety([](ModelWriter&) {}), &ok);
+  Runner r;
+  std::string error;
+  EXPECT_TRUE(r.configure(ok.model, prof, RunnerOptions{}, &error)) << error;
+}
+
+// arena_bytes edited to 4 GiB (CRC recomputed, so the loader accepts it): refused before anything
+// is allocated.
+TEST(RunnerHostile, AnArenaLargerThanTheHostAllowsIsRefused) {
+  std::vector<uint8_t> bytes = testing::runner_test_model(true, 0.0f);
+  format::store_u64(bytes.data() + 40, uint64_t{1} << 32);
+  format::store_u32(bytes.data() + 32, 0);
+  format::store_u32(bytes.data() + 32, format::crc32c(bytes.data(), bytes.size()));
+  expect_refused(bytes, load("cheetah.json"), "model asks for an arena of 4294967296 bytes");
+}
+
+// dodont-run --model DIR used to abort on an uncaught std::length_error.
+TEST(RunnerHostile, ADirectoryAsTheModelIsOneLine) {
+  std::vector<uint64_t> storage;
+  Model m{};
+  std::string error;
+  EXPECT_FALSE(load_model_file(::testing::TempDir(), &storage, &m, &error));
+  EXPECT_NE(error.find("not a regular file"), std::string::npos) << error;
+}
+
+// A replay log whose timestamps jump (a day's gap, a damaged stamp) is not one run: refused before
+// a frame is written, instead of ticking through the whole gap.
+TEST(RunnerHostile, AReplayLogWithAGapIsRefused) {
+  const std::string dir = source_dir() + "/tests/firmware_host/testdata/";
+  std::ifstream in(dir + "runner_feedback.log");
+  const std::string path = ::testing::TempDir() + "runner_gap.log";
+  std::ofstream out(path);
+  std::string line;
+  for (int k = 0; std::getline(in, line); ++k) {
+    if (k == 100) line.replace(1, 10, "1704153600");  // one day later
+    out << line << "\n";
+  }
+  out.close();
+  ReplayLog rl;
+  std::string error;
+  ASSERT_TRUE(read_replay_log(path, &rl, stderr, &error)) << error;
+  Loaded l;
+  load_bytes(testing::runner_test_model(true, 0.0f), &l);
+  const profile::RobotProfile prof = load("cheetah.json");
+  Runner r;
+  RunnerOptions o;
+  o.skill_name = "forward";
+  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  can::CandumpWriter cmds;
+  const std::string cmd_path = ::testing::TempDir() + "runner_gap_out.log";
+  ASSERT_TRUE(cmds.open(cmd_path, &error)) << error;
+  ReplayResult rr;
+  EXPECT_FALSE(run_replay(r, prof, rl, {"can0", "can1"}, &cmds, stderr, nullptr, &rr, &error));
+  EXPECT_NE(error.find("record 101 is 86400"), std::string::npos) << error;
+  EXPECT_NE(error.find("not one continuous run"), std::string::npos) << error;
+  EXPECT_EQ(rr.frames_out, 0u);
+  ASSERT_TRUE(cmds.close(&error));
 }
 
 }  // namespace

@@ -404,6 +404,23 @@ TEST_F(ModelFileTest, RejectsBrokenGraphs) {
   EXPECT_EQ(damaged_u32(value_record(gv.first_value) + 16, 3), Status::kBadValue);  // s32 with zp
 }
 
+// FORMAT.md §5.5: a graph output is written by an op, and listed once. A file that names a graph
+// input as its output, or one value as two outputs, is refused.
+TEST_F(ModelFileTest, RejectsGraphOutputsThatAreInputsOrRepeated) {
+  const uint32_t g = model_find_graph(model_, "safety");
+  const GraphView gv = model_graph(model_, g);
+  const uint64_t graphs = section(SectionKind::kGraphs) + uint64_t{g} * kGraphRecordBytes;
+  std::string msg;
+  EXPECT_EQ(damaged_u32(graphs + 72, gv.inputs[0], &msg), Status::kBadGraph);  // outputs[0]
+  EXPECT_NE(msg.find("is a graph input"), std::string::npos) << msg;
+  uint8_t rec[36];  // output_count, inputs[4], outputs[4]
+  std::memcpy(rec, golden_.data() + graphs + 52, sizeof rec);
+  store_u32(rec, 2);
+  store_u32(rec + 24, gv.outputs[0]);  // outputs[1] = outputs[0]
+  EXPECT_EQ(damaged(graphs + 52, rec, sizeof rec, &msg), Status::kBadGraph);
+  EXPECT_NE(msg.find("the same value as output 0"), std::string::npos) << msg;
+}
+
 TEST_F(ModelFileTest, RejectsAnOverlappingArenaPlan) {
   const GraphView gv = model_graph(model_, model_find_graph(model_, "safety"));
   // the two graph inputs are live together: give them one offset

@@ -183,7 +183,9 @@ TEST(FaultLine, ParsesTheGrammarAndRejectsBadLines) {
   EXPECT_EQ(f.end_ns, kForever);
   for (const char* bad :
        {"10 drop", "x drop all", "10 melt all", "10 drop knee", "10 drop bus2", "10 drop all p=2",
-        "10 delay all p=1", "10 bus-off bthigh", "10 reply-len all len=9", "10 drop all for=-1"}) {
+        "10 delay all p=1", "10 bus-off bthigh", "10 reply-len all len=9", "10 drop all for=-1",
+        // times past a year of bus time would overflow the nanosecond conversion
+        "1e300 drop all", "10 drop all for=1e300"}) {
     EXPECT_FALSE(parse_fault_line(bad, p, &f, &is_fault, &error)) << bad;
     EXPECT_FALSE(error.empty());
   }

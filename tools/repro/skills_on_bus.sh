@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# skills_on_bus.sh: trained cheetah skills on the simulated CAN bus against the float policy
-# (issue "trained skills on the robot"). For each skills run folder: evaluate its 48 skills, pick
-# five that move (the two best forward runs, the two best backward runs, the best flip), add
+# skills_on_bus.sh: trained cheetah or quadruped skills on the simulated CAN bus against the float
+# policy (issue "trained skills on the robot"). For each skills run folder: evaluate its 48 skills,
+# pick five that move (cheetah: the two best forward runs, the two best backward runs, the best
+# flip; quadruped: the five that travel farthest, scored on the walk reward), add
 # calibration rows from rollouts of the final policy, export skills to one fixed-point file (the
 # exporter chooses 16x8 or 16x16 per layer for the action-error budget), then run each skill
 # through the body-state node, dodont-run's live loop, the bridge, the MIT codec and the lockstep
@@ -12,12 +13,11 @@
 #
 #   tools/repro/skills_on_bus.sh OUT RUN_DIR...     (a table in OUT/table.md)
 #
-# Environment: BIN (build/bin), PROFILE (models/profiles/cheetah.json), EPISODES (16), BUDGET
-# (the export's action-error budget, 0.01).
+# Environment: BIN (build/bin), PROFILE (models/profiles/ENV.json for the run's env), EPISODES
+# (16), BUDGET (the export's action-error budget, 0.01).
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
 bin=${BIN:-$src/build/bin}
-profile=${PROFILE:-$src/models/profiles/cheetah.json}
 episodes=${EPISODES:-16}
 budget=${BUDGET:-0.01}
 [ "$episodes" -ge 2 ] || { echo "skills_on_bus: EPISODES must be at least 2" >&2; exit 1; }
@@ -39,17 +39,27 @@ for run in "$@"; do
   if [ ! -f "$w/eval/skills.csv" ]; then
     "$bin/dodont-train" eval "$ckpt" --goals 0 --out "$w/eval" >"$w/eval.json" 2>"$w/eval.log"
   fi
-  # Five skills that move: columns trajectory,reset_seed,run_return,run_backward_return,flip_return,z...
-  python3 - "$w/eval/skills.csv" "$w/skills.json" "$w/skills.tsv" <<'PY'
-import csv, json, sys
+  env=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["env"])' "$w/eval.json")
+  profile=${PROFILE:-$src/models/profiles/$env.json}
+  # Five skills that move: columns trajectory,reset_seed,TASK_return...,z...; paths x, y per step
+  python3 - "$w/eval/skills.csv" "$w/skills.json" "$w/skills.tsv" "$w/eval/paths.csv" <<'PY'
+import csv, json, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 zs = lambda r: [float(r[k]) for k in r if k.startswith("z")]
 picked, names = [], {}
-for task, n in (("run", 2), ("run_backward", 2), ("flip", 1)):
-    best = sorted(rows, key=lambda r: -float(r[task + "_return"]))
-    for i, r in enumerate([r for r in best if r["trajectory"] not in picked][:n]):
-        picked.append(r["trajectory"])
-        names[f"{task}{i + 1}"] = (r, task)
+if "run_backward_return" in rows[0]:  # the cheetah
+    for task, n in (("run", 2), ("run_backward", 2), ("flip", 1)):
+        best = sorted(rows, key=lambda r: -float(r[task + "_return"]))
+        for i, r in enumerate([r for r in best if r["trajectory"] not in picked][:n]):
+            picked.append(r["trajectory"])
+            names[f"{task}{i + 1}"] = (r, task)
+else:  # the quadruped: the farthest travellers in the x-y plane
+    end = {}
+    for p in csv.DictReader(open(sys.argv[4])):
+        end[p["trajectory"]] = math.hypot(float(p["x"]), float(p["y"]))
+    far = sorted(rows, key=lambda r: -end[r["trajectory"]])[:5]
+    for i, r in enumerate(far):
+        names[f"move{i + 1}"] = (r, "walk")
 json.dump({k: zs(r) for k, (r, _) in names.items()}, open(sys.argv[2], "w"))
 with open(sys.argv[3], "w") as f:
     for k, (r, task) in names.items():

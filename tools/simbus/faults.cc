@@ -76,8 +76,11 @@ bool parse_fault_line(std::string_view line, const profile::RobotProfile& p, Fau
   Fault f;
   f.text = std::string(line.substr(line.find(tok[0])));
   double at_ms = 0;
-  if (!parse_double(tok[0], &at_ms) || at_ms < 0) {
-    *error = "fault: start time '" + std::string(tok[0]) + "' is not a number of ms >= 0";
+  // At most a year of bus time: the nanosecond conversion must fit an int64 (1e300 ms did not).
+  constexpr double kMaxMs = 365.0 * 86400e3;
+  if (!parse_double(tok[0], &at_ms) || at_ms < 0 || at_ms > kMaxMs) {
+    *error =
+        "fault: start time '" + std::string(tok[0]) + "' is not a number of ms in [0, 3.15e10]";
     return false;
   }
   f.start_ns = static_cast<int64_t>(at_ms * 1e6);
@@ -167,8 +170,8 @@ bool parse_fault_line(std::string_view line, const profile::RobotProfile& p, Fau
     }
     bool ok = true;
     if (key == "for") {
-      ok = v > 0;
-      f.end_ns = f.start_ns + static_cast<int64_t>(v * 1e6);
+      ok = v > 0 && v <= kMaxMs;
+      if (ok) f.end_ns = f.start_ns + static_cast<int64_t>(v * 1e6);
     } else if (key == "p" && f.kind == FaultKind::kDrop) {
       ok = v >= 0 && v <= 1;
       f.value = v;

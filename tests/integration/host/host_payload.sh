@@ -128,29 +128,44 @@ for want in 'vcan0 001#8105' 'vcan1 001#7DF3' 'vcan0 002#8082' 'vcan0 003#7CED' 
   check "stream: setpoint reached the bus as $want..." \
     grep -q " $(echo $want | cut -d' ' -f1) $(echo $want | cut -d' ' -f2)" /tmp/stream.log
 done
-# Per motor: setpoints reached the bus, then damping (kp 0, v 0, t 0, kd = damping_kd), then only
-# exit-motor-mode. Damping kd raw: 1.5 -> 4CC (id 1), 1.0 -> 333 (id 2), 0.8 -> 28F (id 3).
-for ifc in vcan0 vcan1; do
-  for id in 1 2 3; do
-    kd=$(echo "4CC 333 28F" | cut -d' ' -f$id)
-    res=$(awk -v ifc=$ifc -v id=00$id -v kd=$kd '
-      $2 == ifc && substr($3, 1, 3) == id {
-        d = substr($3, 5)
-        if (d == "FFFFFFFFFFFFFFFD") { fd++; if (fd == 1) before = last; next }
-        if (fd > 0) after++
-        if (substr(d, 5) == "7FF000" kd "7FF") { damp++; if (fd == 0) run++ } else { run = 0; set++ }
-        last = d
-      }
-      END { ok = fd >= 1 && after == 0 && run >= 3 && set > 0 &&
-                 substr(before, 5) == "7FF000" kd "7FF"
-            printf "%s setpoints %d damping-run %d exit %d after-exit %d\n",
-                   ok ? "yes" : "no", set, run, fd, after }' /tmp/stream.log)
-    case $res in
-      yes*) ok "e-stop log $ifc id $id: setpoints, damping, then exit motor mode ($res)" ;;
-      *) fail "e-stop log $ifc id $id: $res" ;;
-    esac
+# estop_log LOG WHAT: per motor, setpoints reached the bus, then damping (kp 0, v 0, t 0, kd =
+# damping_kd), then only exit-motor-mode. Damping kd raw: 1.5 -> 4CC (id 1), 1.0 -> 333 (id 2),
+# 0.8 -> 28F (id 3).
+estop_log() {
+  for ifc in vcan0 vcan1; do
+    for id in 1 2 3; do
+      kd=$(echo "4CC 333 28F" | cut -d' ' -f$id)
+      res=$(awk -v ifc=$ifc -v id=00$id -v kd=$kd '
+        $2 == ifc && substr($3, 1, 3) == id {
+          d = substr($3, 5)
+          if (d == "FFFFFFFFFFFFFFFD") { fd++; if (fd == 1) before = last; next }
+          if (fd > 0) after++
+          if (substr(d, 5) == "7FF000" kd "7FF") { damp++; if (fd == 0) run++ } else { run = 0; set++ }
+          last = d
+        }
+        END { ok = fd >= 1 && after == 0 && run >= 3 && set > 0 &&
+                   substr(before, 5) == "7FF000" kd "7FF"
+              printf "%s setpoints %d damping-run %d exit %d after-exit %d\n",
+                     ok ? "yes" : "no", set, run, fd, after }' $1)
+      case $res in
+        yes*) ok "$2 log $ifc id $id: setpoints, damping, then exit motor mode ($res)" ;;
+        *) fail "$2 log $ifc id $id: $res" ;;
+      esac
+    done
   done
-done
+}
+estop_log /tmp/stream.log e-stop
+
+# An over-long input line while active is bad input: e-stop through damping and exit motor mode,
+# exit 1 (it used to exit at once, the motors left enabled).
+{ echo 'bthigh=0.1 fthigh=-0.2'; echo 'wait 1000'; head -c 9000 /dev/zero | tr '\0' x; echo; } \
+  > /tmp/long.txt
+timeout 60 $BR --profile $PROF --log /tmp/long.log stream /tmp/long.txt > /tmp/long.out \
+  2> /tmp/long.err; s=$?
+cat /tmp/long.err
+check "stream, over-long line: exit 1, got $s" [ $s = 1 ]
+check "stream, over-long line: named" grep -q 'input: line longer than 8191 bytes' /tmp/long.err
+estop_log /tmp/long.log "over-long line"
 echo "time bridge/simbus $(since $t_start) s"
 
 # ---- 3. ENOBUFS: netem holds vcan0's frames 20 ms and refuses more than 4 queued ----
