@@ -1283,13 +1283,13 @@ TEST(RunnerHostile, AReplayLogWithAGapIsRefused) {
   ReplayLog rl;
   std::string error;
   ASSERT_TRUE(read_replay_log(path, &rl, stderr, &error)) << error;
+  const profile::RobotProfile prof = load("cheetah.json");
   Loaded l;
   load_bytes(testing::runner_test_model(true, 0.0f), &l);
-  const profile::RobotProfile prof = load("cheetah.json");
   Runner r;
-  RunnerOptions o;
-  o.skill_name = "forward";
-  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  RunnerOptions forward;
+  forward.skill_name = "forward";
+  ASSERT_TRUE(r.configure(l.model, prof, forward, &error)) << error;
   can::CandumpWriter cmds;
   const std::string cmd_path = ::testing::TempDir() + "runner_gap_out.log";
   ASSERT_TRUE(cmds.open(cmd_path, &error)) << error;
