@@ -570,6 +570,20 @@ Status check_graphs(const Model& m, Error* err) {
       }
     }
   }
+  // §6: the arena is what the plan needs, rounded up to its 64-byte alignment, and no more: a host
+  // allocates arena_bytes, so a file must not make it allocate gigabytes for kilobytes of values.
+  uint64_t plan_end = 0;
+  for (uint32_t gi = 0; gi < m.graph_count; ++gi)
+    plan_end = end[gi] > plan_end ? end[gi] : plan_end;
+  const uint64_t need = (plan_end + kDataAlignment - 1) / kDataAlignment * kDataAlignment;
+  if (m.arena_bytes > need) {
+    return Fail(err, Status::kBadArenaPlan)
+        .s("arena_bytes ")
+        .u(m.arena_bytes)
+        .s(" is more than the plan needs (")
+        .u(need)
+        .s(")");
+  }
   for (uint32_t si = 0; si < m.selftest_count; ++si) {
     const Status s = check_selftest(m, si, err);
     if (s != Status::kOk) return s;

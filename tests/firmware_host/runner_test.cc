@@ -1248,14 +1248,24 @@ TEST(RunnerHostile, ValuesThatWouldCrashOrDisarmTheRunnerAreRefused) {
   EXPECT_TRUE(r.configure(ok.model, prof, RunnerOptions{}, &error)) << error;
 }
 
-// arena_bytes edited to 4 GiB (CRC recomputed, so the loader accepts it): refused before anything
-// is allocated.
-TEST(RunnerHostile, AnArenaLargerThanTheHostAllowsIsRefused) {
+// arena_bytes edited to 4 GiB with the CRC recomputed: dodont-run's model reader refuses it in one
+// line (the plan needs kilobytes) before anything is allocated.
+TEST(RunnerHostile, AnArenaLargerThanThePlanIsRefused) {
   std::vector<uint8_t> bytes = testing::runner_test_model(true, 0.0f);
   format::store_u64(bytes.data() + 40, uint64_t{1} << 32);
   format::store_u32(bytes.data() + 32, 0);
   format::store_u32(bytes.data() + 32, format::crc32c(bytes.data(), bytes.size()));
-  expect_refused(bytes, load("cheetah.json"), "model asks for an arena of 4294967296 bytes");
+  const std::string path = ::testing::TempDir() + "runner_big_arena.ddnt";
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
+  std::vector<uint64_t> storage;
+  Model m{};
+  std::string error;
+  EXPECT_FALSE(load_model_file(path, &storage, &m, &error));
+  EXPECT_NE(error.find("arena_bytes 4294967296 is more than the plan needs"), std::string::npos)
+      << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
 }
 
 // dodont-run --model DIR used to abort on an uncaught std::length_error.

@@ -432,6 +432,13 @@ TEST_F(ModelFileTest, RejectsAnOverlappingArenaPlan) {
   uint8_t small[8];
   store_u64(small, 64);
   EXPECT_EQ(damaged(header::kArenaBytes, small, 8), Status::kBadArenaPlan);
+  // more than the plan needs (2^31 - 1, as a hostile file had it): a host would allocate it
+  uint8_t big[8];
+  store_u64(big, (uint64_t{1} << 31) - 1);
+  EXPECT_EQ(damaged(header::kArenaBytes, big, 8, &msg), Status::kBadArenaPlan);
+  EXPECT_NE(msg.find("more than the plan needs"), std::string::npos) << msg;
+  store_u64(big, model_.arena_bytes + 64);
+  EXPECT_EQ(damaged(header::kArenaBytes, big, 8), Status::kBadArenaPlan);
 }
 
 TEST_F(ModelFileTest, RejectsBadSelftestRecords) {
