@@ -176,6 +176,11 @@ Status check_sections(const uint8_t* data, uint64_t size, Model* m, Error* err) 
     }
     if (i < n && extents[i].end > at) at = extents[i].end;
   }
+  // padding aligns the next section: after the last one there is none to align (§1)
+  if (size - at >= kDataAlignment) {
+    return Fail(err, Status::kBadSection).s("").u(size - at)
+        .s(" bytes after the last section: not padding (the file ends with its last section)");
+  }
   return Status::kOk;
 }
 

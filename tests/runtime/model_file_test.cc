@@ -134,6 +134,22 @@ TEST_F(ModelFileTest, RejectsTruncationAndTrailingBytes) {
   EXPECT_EQ(f.load(), Status::kSizeMismatch);
 }
 
+// §1: every byte belongs to the header, the table, a section or the zero padding that aligns the
+// next section. Zero bytes appended after the last section (file_bytes and CRC made to match) are
+// none of these.
+TEST_F(ModelFileTest, RejectsBytesAfterTheLastSection) {
+  File f(golden_);
+  f.resize(golden_.size() + 128);
+  std::memset(f.bytes() + golden_.size(), 0, 128);
+  store_u64(f.bytes() + header::kFileBytes, f.size);
+  f.recrc();
+  Model m;
+  Error err;
+  EXPECT_EQ(f.load(&m, &err), Status::kBadSection);
+  EXPECT_NE(std::string(err.message).find("128 bytes after the last section"), std::string::npos)
+      << err.message;
+}
+
 TEST_F(ModelFileTest, RejectsCorruptionThroughTheChecksum) {
   File f(golden_);
   f.bytes()[golden_.size() - 1] ^= 0x10;  // last byte of tensor data
