@@ -184,6 +184,32 @@ Status check_sections(const uint8_t* data, uint64_t size, Model* m, Error* err) 
   return Status::kOk;
 }
 
+// FORMAT.md §5.1: strings are UTF-8 (RFC 3629: no overlong forms, no surrogates, at most
+// U+10FFFF) without NUL, so a host printing or comparing one never meets a cut or a forged name.
+bool utf8_ok(const uint8_t* s, uint64_t n) {
+  for (uint64_t i = 0; i < n;) {
+    const uint8_t c = s[i];
+    if (c == 0) return false;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    const uint32_t len = c >= 0xF0 ? 4 : c >= 0xE0 ? 3 : c >= 0xC2 ? 2 : 0;
+    if (len == 0 || c > 0xF4 || n - i < len) return false;
+    uint32_t cp = c & (0x7F >> len);
+    for (uint32_t k = 1; k < len; ++k) {
+      if ((s[i + k] & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (s[i + k] & 0x3F);
+    }
+    if ((len == 3 && cp < 0x800) || (len == 4 && (cp < 0x10000 || cp > 0x10FFFF)) ||
+        (cp >= 0xD800 && cp <= 0xDFFF)) {
+      return false;
+    }
+    i += len;
+  }
+  return true;
+}
+
 bool key_char_ok(uint8_t c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '.'; }
 
 Status check_metadata(const Model& m, Error* err) {
@@ -226,6 +252,22 @@ Status check_metadata(const Model& m, Error* err) {
          v.array_type >= static_cast<uint32_t>(MetaType::kArray))) {
       return Fail(err, Status::kBadMetadata).s("metadata '").name(v.key, v.key_bytes)
           .s("': array of type ").u(v.array_type).s(" and count ").u(v.count).s(" not allowed");
+    }
+    bool text_ok = !is_string || utf8_ok(v.value, v.count);
+    if (v.type == static_cast<uint32_t>(MetaType::kArray) &&
+        v.array_type == static_cast<uint32_t>(MetaType::kString)) {
+      const uint8_t* e = v.value;  // elements: u32 length, then the bytes (decoded above)
+      for (uint32_t k = 0; k < v.count && text_ok; ++k) {
+        const uint32_t len = load_u32(e);
+        text_ok = utf8_ok(e + 4, len);
+        e += 4 + uint64_t{len};
+      }
+    }
+    if (!text_ok) {
+      return Fail(err, Status::kBadMetadata)
+          .s("metadata '")
+          .name(v.key, v.key_bytes)
+          .s("': a string holds a NUL or is not UTF-8");
     }
     prev_key = v.key;
     prev_bytes = v.key_bytes;

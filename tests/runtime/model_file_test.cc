@@ -2,6 +2,7 @@
 // where; no mutation of a valid file crashes it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -70,9 +71,15 @@ class ModelFileTest : public ::testing::Test {
     EXPECT_NE(t, kNone) << name;
     return t;
   }
-  uint64_t tensor_record(uint32_t t) const { return section(SectionKind::kTensors) + uint64_t{t} * kTensorRecordBytes; }
-  uint64_t op_record(uint32_t o) const { return section(SectionKind::kOps) + uint64_t{o} * kOpRecordBytes; }
-  uint64_t value_record(uint32_t v) const { return section(SectionKind::kValues) + uint64_t{v} * kValueRecordBytes; }
+  uint64_t tensor_record(uint32_t t) const {
+    return section(SectionKind::kTensors) + uint64_t{t} * kTensorRecordBytes;
+  }
+  uint64_t op_record(uint32_t o) const {
+    return section(SectionKind::kOps) + uint64_t{o} * kOpRecordBytes;
+  }
+  uint64_t value_record(uint32_t v) const {
+    return section(SectionKind::kValues) + uint64_t{v} * kValueRecordBytes;
+  }
 
   std::vector<uint8_t> golden_;
   std::unique_ptr<File> file_;  // the bytes model_ views
@@ -187,7 +194,8 @@ TEST_F(ModelFileTest, SkipsAnUnknownOptionalSection) {
   // move the section table to the end, add an optional section of an unknown kind after it
   File f(golden_);
   const uint32_t count = load_u32(f.bytes() + header::kSectionCount);
-  std::vector<uint8_t> table(f.bytes() + kHeaderBytes, f.bytes() + kHeaderBytes + count * kSectionEntryBytes);
+  std::vector<uint8_t> table(f.bytes() + kHeaderBytes,
+                             f.bytes() + kHeaderBytes + count * kSectionEntryBytes);
   std::memset(f.bytes() + kHeaderBytes, 0, table.size());
   const size_t table_at = (golden_.size() + 7) / 8 * 8;
   const size_t extra_at = table_at + (count + 1) * kSectionEntryBytes;
@@ -235,10 +243,10 @@ TEST_F(ModelFileTest, RejectsBadTensors) {
   const uint32_t t = find_tensor("safety/fc0.weight");
   const uint64_t r = tensor_record(t);
   std::string msg;
-  EXPECT_EQ(damaged_u32(r + 64, 9), Status::kBadTensor);       // dtype
-  EXPECT_EQ(damaged_u32(r + 68, 5), Status::kBadTensor);       // rank
-  EXPECT_EQ(damaged_u32(r + 72, 0), Status::kBadTensor);       // zero dim
-  EXPECT_EQ(damaged_u32(r + 84, 3), Status::kBadTensor);       // dim beyond rank
+  EXPECT_EQ(damaged_u32(r + 64, 9), Status::kBadTensor);  // dtype
+  EXPECT_EQ(damaged_u32(r + 68, 5), Status::kBadTensor);  // rank
+  EXPECT_EQ(damaged_u32(r + 72, 0), Status::kBadTensor);  // zero dim
+  EXPECT_EQ(damaged_u32(r + 84, 3), Status::kBadTensor);  // dim beyond rank
   EXPECT_EQ(damaged_u32(r + 88, load_u32(golden_.data() + r + 88) + 1, &msg), Status::kBadTensor);
   EXPECT_NE(msg.find("safety/fc0.weight"), std::string::npos) << msg;
   const uint8_t bad_name[2] = {' ', 0};
@@ -407,15 +415,17 @@ TEST_F(ModelFileTest, RejectsBrokenGraphs) {
   const GraphView gv = model_graph(model_, g);
   const uint64_t first = op_record(gv.first_op);
   std::string msg;
-  EXPECT_EQ(damaged_u32(first, 77), Status::kBadOp);                       // unknown op
-  EXPECT_EQ(damaged_u32(first + 8, gv.first_value + gv.value_count), Status::kBadOp);  // foreign value
+  EXPECT_EQ(damaged_u32(first, 77), Status::kBadOp);  // unknown op
+  EXPECT_EQ(damaged_u32(first + 8, gv.first_value + gv.value_count),
+            Status::kBadOp);  // foreign value
   // the second op (concat) reads a value computed only later
-  EXPECT_EQ(damaged_u32(op_record(gv.first_op + 1) + 8, model_op(model_, gv.first_op + 3).output, &msg),
-            Status::kBadOp);
+  EXPECT_EQ(
+      damaged_u32(op_record(gv.first_op + 1) + 8, model_op(model_, gv.first_op + 3).output, &msg),
+      Status::kBadOp);
   EXPECT_NE(msg.find("not yet computed"), std::string::npos) << msg;
   const uint64_t graphs = section(SectionKind::kGraphs) + uint64_t{g} * kGraphRecordBytes;
-  EXPECT_EQ(damaged_u32(graphs + 36, 0), Status::kBadGraph);    // no ops
-  EXPECT_EQ(damaged_u32(graphs + 48, 5), Status::kBadGraph);    // five inputs
+  EXPECT_EQ(damaged_u32(graphs + 36, 0), Status::kBadGraph);                        // no ops
+  EXPECT_EQ(damaged_u32(graphs + 48, 5), Status::kBadGraph);                        // five inputs
   EXPECT_EQ(damaged_u32(value_record(gv.first_value) + 24, 1), Status::kBadValue);  // wrong owner
   EXPECT_EQ(damaged_u32(value_record(gv.first_value) + 16, 3), Status::kBadValue);  // s32 with zp
 }
@@ -442,9 +452,11 @@ TEST_F(ModelFileTest, RejectsAnOverlappingArenaPlan) {
   // the two graph inputs are live together: give them one offset
   const ValueView a = model_value(model_, gv.inputs[0]);
   std::string msg;
-  EXPECT_EQ(damaged_u32(value_record(gv.inputs[1]) + 20, a.arena_offset, &msg), Status::kBadArenaPlan);
+  EXPECT_EQ(damaged_u32(value_record(gv.inputs[1]) + 20, a.arena_offset, &msg),
+            Status::kBadArenaPlan);
   EXPECT_NE(msg.find("overlap"), std::string::npos) << msg;
-  EXPECT_EQ(damaged_u32(value_record(gv.inputs[1]) + 20, a.arena_offset + 8), Status::kBadArenaPlan);
+  EXPECT_EQ(damaged_u32(value_record(gv.inputs[1]) + 20, a.arena_offset + 8),
+            Status::kBadArenaPlan);
   uint8_t small[8];
   store_u64(small, 64);
   EXPECT_EQ(damaged(header::kArenaBytes, small, 8), Status::kBadArenaPlan);
@@ -484,6 +496,54 @@ TEST_F(ModelFileTest, SurvivesEverySingleByteMutation) {
     f.bytes()[pos] = saved;
   }
   EXPECT_GT(rejected, 0u);
+}
+
+// FORMAT.md §5.1: metadata strings are UTF-8 without NUL. A file whose string (or string-array
+// element) was edited to hold a NUL, a stray continuation byte, an overlong form or a surrogate,
+// the CRC recomputed, is refused; the unedited file and real multi-byte text load.
+TEST(ModelFileStrings, NulAndInvalidUtf8InMetadataStringsAreRefused) {
+  ModelWriter w;
+  w.set_string("dodont.note", "abc \xC2\xB5s \xE2\x82\xAC \xF0\x9F\xA4\x96");  // µs € and a robot
+  w.set_array_string("runner.action", {"hip", "knee"});
+  const float t[1] = {1.0f};
+  w.add_tensor("t", DType::kF32, {1}, t);
+  std::vector<uint8_t> bytes;
+  std::string error;
+  ASSERT_TRUE(w.finish(&bytes, &error)) << error;
+  const auto load = [&](const std::vector<uint8_t>& b, std::string* msg) {
+    File f(b);
+    f.recrc();
+    Model m;
+    Error err;
+    const Status s = f.load(&m, &err);
+    *msg = err.message;
+    return s;
+  };
+  std::string msg;
+  ASSERT_EQ(load(bytes, &msg), Status::kOk) << msg;
+  const auto at = [&](const std::string& text) {
+    const auto it = std::search(bytes.begin(), bytes.end(), text.begin(), text.end());
+    EXPECT_NE(it, bytes.end()) << text;
+    return static_cast<size_t>(it - bytes.begin());
+  };
+  const size_t note = at("abc "), knee = at("knee");
+  const struct {
+    size_t offset;
+    std::vector<uint8_t> edit;
+  } cases[] = {
+      {note + 1, {0x00}},                     // NUL
+      {note + 1, {0x80}},                     // a continuation byte alone
+      {note + 4, {0xC0, 0x80}},               // overlong (2 bytes for what needs 1), over "µ"
+      {note + 8, {0xED, 0xA0, 0x80}},         // a UTF-16 surrogate, over "€"
+      {note + 12, {0xF4, 0x90, 0x80, 0x80}},  // above U+10FFFF, over the robot
+      {knee + 1, {0x00}},                     // NUL inside a string-array element
+  };
+  for (const auto& c : cases) {
+    std::vector<uint8_t> b = bytes;
+    std::copy(c.edit.begin(), c.edit.end(), b.begin() + static_cast<std::ptrdiff_t>(c.offset));
+    EXPECT_EQ(load(b, &msg), Status::kBadMetadata) << c.offset;
+    EXPECT_NE(msg.find("a string holds a NUL or is not UTF-8"), std::string::npos) << msg;
+  }
 }
 
 }  // namespace
