@@ -262,9 +262,20 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
         }
         total += v.elements;
       }
-      if (total != out.elements || !slots_empty(o, 0)) {
-        return op_fail(err, Status::kBadOp, g, oi, o.op).s("inputs hold ").u(total)
-            .s(" elements, the output ").u(out.elements);
+      // §7 table: the output is 1 x 1 x (sum of the inputs' elements)
+      if (total != out.elements || out.dims[0] != 1 || out.dims[1] != 1 || !slots_empty(o, 0)) {
+        return op_fail(err, Status::kBadOp, g, oi, o.op)
+            .s("inputs hold ")
+            .u(total)
+            .s(" elements, the output is ")
+            .u(out.dims[0])
+            .s(" x ")
+            .u(out.dims[1])
+            .s(" x ")
+            .u(out.dims[2])
+            .s(" (must be 1 x 1 x ")
+            .u(total)
+            .s(")");
       }
       return Status::kOk;
     }

@@ -430,6 +430,22 @@ TEST_F(ModelFileTest, RejectsBrokenGraphs) {
   EXPECT_EQ(damaged_u32(value_record(gv.first_value) + 16, 3), Status::kBadValue);  // s32 with zp
 }
 
+// FORMAT.md §7: a concat's output is 1 x 1 x (the inputs' elements), not merely as many elements.
+TEST_F(ModelFileTest, RejectsAConcatWhoseOutputIsNotAVector) {
+  const GraphView gv = model_graph(model_, model_find_graph(model_, "safety"));
+  const OpView concat = model_op(model_, gv.first_op + 1);
+  ASSERT_EQ(concat.op, static_cast<uint32_t>(OpType::kConcat));
+  const ValueView out = model_value(model_, concat.output);
+  ASSERT_EQ(out.dims[2] % 2, 0u);
+  uint8_t dims[12];
+  store_u32(dims, 2);
+  store_u32(dims + 4, 1);
+  store_u32(dims + 8, out.dims[2] / 2);  // same element count, 2 x 1 x N/2
+  std::string msg;
+  EXPECT_EQ(damaged(value_record(concat.output) + 4, dims, sizeof dims, &msg), Status::kBadOp);
+  EXPECT_NE(msg.find("must be 1 x 1 x"), std::string::npos) << msg;
+}
+
 // FORMAT.md §5.5: a graph output is written by an op, and listed once. A file that names a graph
 // input as its output, or one value as two outputs, is refused.
 TEST_F(ModelFileTest, RejectsGraphOutputsThatAreInputsOrRepeated) {
