@@ -86,6 +86,12 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
     if (error->empty()) *error = "runner.action_mode 'servo' needs runner.servo_transmission";
     return false;
   }
+  for (double v : trn) {
+    if (!(std::fabs(v) <= 1000)) {
+      *error = "runner.servo_transmission has an entry that is not finite or above 1000";
+      return false;
+    }
+  }
   if (trn.size() != n * joints.size()) {
     *error = "runner.servo_transmission has " + std::to_string(trn.size()) +
              " entries, runner.action x runner.servo_joints is " + std::to_string(n) + " x " +
@@ -117,11 +123,13 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
     const double s = action_scale[a], zp = action_zp[a];
     a_lo_[a] = static_cast<int16_t>(std::clamp(std::ceil(zp - 1.0 / s), -32768.0, 32767.0));
     a_hi_[a] = static_cast<int16_t>(std::clamp(std::floor(zp + 1.0 / s), -32768.0, 32767.0));
-    ctrl_shift_[a] = 16;
-    ctrl_mul_[a] = std::llround(scale[a] * s * q20 * 65536.0);
-    ctrl_add_[a] = std::llround((off[a] - scale[a] * s * zp) * q20 * 65536.0) + 32768;
-    ctrl_lo_[a] = static_cast<int32_t>(std::llround((off[a] - scale[a]) * q20));
-    ctrl_hi_[a] = static_cast<int32_t>(std::llround((off[a] + scale[a]) * q20));
+    const double lo = (off[a] - scale[a]) * q20, hi = (off[a] + scale[a]) * q20;
+    if (!make_affine(scale[a] * s * q20, (off[a] - scale[a] * s * zp) * q20,
+                     static_cast<int32_t>(std::llround(lo)), static_cast<int32_t>(std::llround(hi)),
+                     &ctrl_map_[a])) {
+      *error = "policy.output0 scale of '" + actuators[a] + "' gives no integer ctrl map";
+      return false;
+    }
   }
 
   // Real coefficients in joint space: tau_j = sum_a G_ja act_a - sum_k K_jk q_k.
@@ -162,7 +170,8 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
       sum += std::fabs(rb[static_cast<size_t>(j * motors_ + k)]) * 65535;
     }
     rc[static_cast<size_t>(j)] = c;
-    worst = std::max(worst, sum + std::fabs(c));
+    // NaN (inf - inf from huge transmissions) would slip past a max(): refuse it explicitly
+    worst = std::isfinite(sum + std::fabs(c)) ? std::max(worst, sum + std::fabs(c)) : INFINITY;
   }
   shift_ = 32;
   while (shift_ > 8 && worst * std::ldexp(1.0, shift_) > std::ldexp(1.0, 61)) --shift_;
@@ -198,10 +207,8 @@ int ServoModel::set_ctrl(const int16_t* action) {
   int clamped = 0;
   for (int a = 0; a < n_; ++a) {
     const auto as = static_cast<size_t>(a);
-    int64_t x = action[a];
-    if (x < a_lo_[as] || x > a_hi_[as]) ++clamped;
-    const int64_t c = (x * ctrl_mul_[as] + ctrl_add_[as]) >> ctrl_shift_[as];
-    ctrl_[as] = static_cast<int32_t>(std::clamp<int64_t>(c, ctrl_lo_[as], ctrl_hi_[as]));
+    if (action[a] < a_lo_[as] || action[a] > a_hi_[as]) ++clamped;
+    ctrl_[as] = ctrl_map_[as].apply(action[a]);
   }
   return clamped;
 }

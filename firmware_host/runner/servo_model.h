@@ -21,6 +21,7 @@
 #include "dodont/runtime.h"
 #include "profile/profile.h"
 #include "protocol/mit/codec.h"
+#include "runner/affine.h"
 
 namespace dodont::runner {
 
@@ -55,10 +56,7 @@ class ServoModel {
  private:
   int n_ = 0, motors_ = 0;
   std::array<int32_t, kMaxServos> act_{}, ctrl_{};
-  // ctrl (Q20) = (a * ctrl_mul + ctrl_add) >> ctrl_shift, clamped to the ctrl range.
-  std::array<int64_t, kMaxServos> ctrl_mul_{}, ctrl_add_{};
-  std::array<int32_t, kMaxServos> ctrl_lo_{}, ctrl_hi_{};
-  std::array<int, kMaxServos> ctrl_shift_{};
+  std::array<AffineMap, kMaxServos> ctrl_map_{};  // action code -> ctrl (Q20), clamped to its range
   std::array<int16_t, kMaxServos> a_lo_{}, a_hi_{};  // action codes of -1 and +1
   std::array<int64_t, kMaxServos> filter_mul_{};     // h / tau in Q24 (2^24: act = ctrl)
   // raw torque code of motor j = (c_j + sum_a A_ja act_a + sum_k B_jk p_k) >> shift, clamped

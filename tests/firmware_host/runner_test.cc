@@ -1184,6 +1184,18 @@ TEST(RunnerServo, ServoMetadataThatDoesNotFitIsOneLine) {
                              "qd:ffoot", "act:s_bthigh", "act:s_back", "act:s_front", "act:nope"});
        },
        "runner.observation[15] 'act:nope': no servo of that name in runner.action"},
+      // found by runner_config_fuzz: a huge output scale once overflowed the ctrl map
+      {[](ModelWriter& w) {
+         w.set_array_f32("policy.output0.scale", {1e30f, 1e30f, 1e30f, 1e30f});
+       },
+       "policy.output0 scale of 's_bthigh' gives no integer ctrl map"},
+      // and a huge transmission once made inf - inf = NaN torque coefficients
+      {[](ModelWriter& w) {
+         std::vector<float> t = testing::kServoT;
+         t[0] = 3e38f;
+         w.set_array_f32("runner.servo_transmission", t);
+       },
+       "runner.servo_transmission has an entry that is not finite or above 1000"},
   };
   for (const Case& c : cases) expect_refused(model(c.edit), prof, c.want);
 }
