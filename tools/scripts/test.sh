@@ -3,8 +3,8 @@
 #   1. the main build (gcc, Release): every ctest label but the opt-in `learning` runs, the
 #      cross-architecture bit-exact checks and the real-SocketCAN VM tests included;
 #   2. the safety-relevant tests (runtime/, firmware_host/) again under ASan + UBSan (gcc);
-#   3. clang: the same tests under ASan + UBSan, and the model-file loader fuzzed with libFuzzer for a
-#      bounded time.
+#   3. clang: the same tests under ASan + UBSan, and libFuzzer on the model-file loader, the runner,
+#      the profile reader and the candump parser for a bounded time each.
 # Build trees: build/, build-asan/, build-fuzz/ (override the parent with DODONT_BUILD_ROOT).
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
@@ -28,7 +28,7 @@ cmake -S "$src" -B "$root/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
 cmake --build "$root/build-asan" -j "$jobs"
 ctest --test-dir "$root/build-asan" -j "$jobs" -L "runtime|firmware_host" --output-on-failure
 
-echo "== 3/3 clang: runtime and robot-host tests under ASan + UBSan, loader fuzzing (libFuzzer)"
+echo "== 3/3 clang: runtime and robot-host tests under ASan + UBSan, fuzzing (libFuzzer: loader, runner, profile, candump)"
 cmake -S "$src" -B "$root/build-fuzz" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DDODONT_FUZZ=ON \
   -DDODONT_SANITIZE=address,undefined -DDODONT_BUILD_TRAINER=OFF -DDODONT_BUILD_TOOLS=OFF >/dev/null
