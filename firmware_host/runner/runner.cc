@@ -676,17 +676,17 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
       return fail("runner.safety_window must be 1..256");
     if (!(recover_real_ >= trip_real_))
       return fail("runner.safety_recover must be >= runner.safety_threshold");
-    // Both levels inside what the score output can represent: a threshold below its lowest
-    // code (-inf, say) would switch the monitor off without a word.
+    // A threshold at or below the lowest score the output can represent (-inf, say) would
+    // switch the monitor off without a word. One above the highest is fail-safe (the fallback
+    // from the first full window on) and stays allowed; so does a recover level never reached.
     const bool s8 = model_value(model, sg.outputs[0]).dtype == static_cast<uint32_t>(DType::kS8);
     const double lo = ((s8 ? INT8_MIN : INT16_MIN) - score_zp_) * score_scale_;
-    const double hi = ((s8 ? INT8_MAX : INT16_MAX) - score_zp_) * score_scale_;
-    if (!(trip_real_ > lo && recover_real_ <= hi)) {
+    if (!(trip_real_ > lo) || !std::isfinite(trip_real_) || !std::isfinite(recover_real_)) {
       char buf[200];
       std::snprintf(buf, sizeof buf,
-                    "runner.safety_threshold %g / runner.safety_recover %g: the score output "
-                    "represents (%g, %g], so the monitor could never trip or never recover",
-                    trip_real_, recover_real_, lo, hi);
+                    "runner.safety_threshold %g (recover %g) is not a finite level above the "
+                    "lowest score the output represents (%g): the monitor could never trip",
+                    trip_real_, recover_real_, lo);
       return fail(buf);
     }
     MonitorConfig mc;

@@ -1241,9 +1241,9 @@ TEST(RunnerHostile, ValuesThatWouldCrashOrDisarmTheRunnerAreRefused) {
                  }),
                  prof, "safety.output0.zero_point has an entry that is not finite or outside");
   expect_refused(safety([&](ModelWriter& w) { w.set_f32("runner.safety_threshold", -inf); }), prof,
-                 "the monitor could never trip or never recover");
+                 "the monitor could never trip");
   expect_refused(safety([](ModelWriter& w) { w.set_f32("runner.safety_threshold", -5.0f); }), prof,
-                 "the monitor could never trip or never recover");
+                 "the monitor could never trip");
   expect_refused(safety([&](ModelWriter& w) {
                    w.set_array_f32("runner.skills", {nan, 0.1f, 0.0f, 0.0f});
                  }),

@@ -78,7 +78,7 @@ struct LiveRun {
   std::vector<bridge::RawLimits> limits;
 };
 
-LiveRun run_live(float threshold, int64_t estop_after_ms) {
+LiveRun run_live(float threshold, int64_t estop_after_ms, bool safety = true) {
   LiveRun out;
   test::Rig rig;
   SimOptions so;
@@ -86,7 +86,7 @@ LiveRun run_live(float threshold, int64_t estop_after_ms) {
   EXPECT_EQ(rig.setup("cheetah", "cheetah", so), "");
   // Policy and safety graph at the profile's 2 ms period.
   const std::vector<uint8_t> bytes = testing::runner_test_model(
-      true, threshold, 12, 6, static_cast<uint32_t>(rig.profile.timing.period_ns));
+      safety, threshold, 12, 6, static_cast<uint32_t>(rig.profile.timing.period_ns));
   std::vector<uint64_t> storage(bytes.size() / 8 + 1, 0);
   std::memcpy(storage.data(), bytes.data(), bytes.size());
   Model model{};
@@ -122,7 +122,9 @@ LiveRun run_live(float threshold, int64_t estop_after_ms) {
 TEST(RunnerLiveLoop, PolicyDrivesTheSimulatedCheetahAndEstopEndsInDampingThenExit) {
   const profile::RobotProfile p = test::load("cheetah");
   const int64_t period = p.timing.period_ns;
-  const LiveRun r = run_live(-2.0f, 3000);  // scores are in [-1, 1): never below -2
+  // No safety graph: the policy alone (a threshold below every score would be refused as a
+  // monitor that can never trip).
+  const LiveRun r = run_live(0.0f, 3000, false);
   EXPECT_EQ(r.rc, 0);
   EXPECT_EQ(r.res.final_state, bridge::State::kEstop);
   EXPECT_EQ(r.violations, 0u);

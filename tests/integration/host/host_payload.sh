@@ -129,8 +129,9 @@ for want in 'vcan0 001#8105' 'vcan1 001#7DF3' 'vcan0 002#8082' 'vcan0 003#7CED' 
     grep -q " $(echo $want | cut -d' ' -f1) $(echo $want | cut -d' ' -f2)" /tmp/stream.log
 done
 # estop_log LOG WHAT: per motor, setpoints reached the bus, then damping (kp 0, v 0, t 0, kd =
-# damping_kd), then only exit-motor-mode. Damping kd raw: 1.5 -> 4CC (id 1), 1.0 -> 333 (id 2),
-# 0.8 -> 28F (id 3).
+# damping_kd), then exit-motor-mode and after it nothing with a gain (a disabled bridge keeps
+# polling with zero-gain commands, kp = kd = 0). Damping kd raw: 1.5 -> 4CC (id 1), 1.0 -> 333
+# (id 2), 0.8 -> 28F (id 3).
 estop_log() {
   for ifc in vcan0 vcan1; do
     for id in 1 2 3; do
@@ -139,6 +140,7 @@ estop_log() {
         $2 == ifc && substr($3, 1, 3) == id {
           d = substr($3, 5)
           if (d == "FFFFFFFFFFFFFFFD") { fd++; if (fd == 1) before = last; next }
+          if (fd > 0 && substr(d, 8, 6) == "000000") next  # zero-gain poll
           if (fd > 0) after++
           if (substr(d, 5) == "7FF000" kd "7FF") { damp++; if (fd == 0) run++ } else { run = 0; set++ }
           last = d
@@ -166,6 +168,22 @@ cat /tmp/long.err
 check "stream, over-long line: exit 1, got $s" [ $s = 1 ]
 check "stream, over-long line: named" grep -q 'input: line longer than 8191 bytes' /tmp/long.err
 estop_log /tmp/long.log "over-long line"
+
+# A line that does not parse while active: the same e-stop path, exit 1.
+printf '%s\n' 'bthigh=0.1 fthigh=-0.2' 'wait 1000' 'bthigh=banana' > /tmp/bad.txt
+timeout 60 $BR --profile $PROF --log /tmp/bad.log stream /tmp/bad.txt > /tmp/bad.out \
+  2> /tmp/bad.err; s=$?
+cat /tmp/bad.err
+check "stream, bad line: exit 1, got $s" [ $s = 1 ]
+estop_log /tmp/bad.log "bad line"
+
+# End of input while active: the disable sequence (damping, then exit motor mode), exit 0.
+printf '%s\n' 'bthigh=0.1 fthigh=-0.2' 'wait 1000' > /tmp/eof.txt
+timeout 60 $BR --profile $PROF --log /tmp/eof.log stream /tmp/eof.txt > /tmp/eof.out \
+  2> /tmp/eof.err; s=$?
+cat /tmp/eof.err
+check "stream, end of input: exit 0, got $s" [ $s = 0 ]
+estop_log /tmp/eof.log "end of input"
 echo "time bridge/simbus $(since $t_start) s"
 
 # ---- 3. ENOBUFS: netem holds vcan0's frames 20 ms and refuses more than 4 queued ----
@@ -246,20 +264,32 @@ check "dodont-run + SIGTERM: exit 3 (e-stop, as dodont-bridge), got $s" [ $s = 3
 # Bridge events only: dodont-run's exit lines also count body-state frame faults.
 check "dodont-run: e-stop latched, no fault" \
   sh -c "grep -q 'e-stop latched' /tmp/run.err && ! grep -q 'bridge: .*fault' /tmp/run.err"
-for ifc in vcan0 vcan1; do
-  res=$(awk -v ifc=$ifc '$2 == ifc && $3 ~ /^00[123]#/ {
-      id = substr($3, 1, 3); d = substr($3, 5); n[id]++; last[id] = d
-      if (d != "FFFFFFFFFFFFFFFD" && substr(d, 8, 3) != "000") gain[id]++ }
-    END { ok = 1
-      for (k = 1; k <= 3; k++) { id = "00" k
-        if (last[id] != "FFFFFFFFFFFFFFFD" || gain[id] < 100) ok = 0
-        printf " %s:%d/%d", id, gain[id], n[id] }
-      print (ok ? " yes" : " no") }' /tmp/run.log)
-  case $res in
-    *yes) ok "dodont-run log $ifc: policy setpoints (gains on), last frame exit motor mode ($res)" ;;
-    *) fail "dodont-run log $ifc: $res" ;;
-  esac
-done
+# run_log LOG WHAT: per bus, the policy's setpoints (gains on) reached every motor, and its last
+# frame was exit motor mode.
+run_log() {
+  for ifc in vcan0 vcan1; do
+    res=$(awk -v ifc=$ifc '$2 == ifc && $3 ~ /^00[123]#/ {
+        id = substr($3, 1, 3); d = substr($3, 5); n[id]++; last[id] = d
+        if (d != "FFFFFFFFFFFFFFFD" && substr(d, 8, 3) != "000") gain[id]++ }
+      END { ok = 1
+        for (k = 1; k <= 3; k++) { id = "00" k
+          if (last[id] != "FFFFFFFFFFFFFFFD" || gain[id] < 100) ok = 0
+          printf " %s:%d/%d", id, gain[id], n[id] }
+        print (ok ? " yes" : " no") }' $1)
+    case $res in
+      *yes) ok "$2 log $ifc: policy setpoints (gains on), last frame exit motor mode ($res)" ;;
+      *) fail "$2 log $ifc: $res" ;;
+    esac
+  done
+}
+run_log /tmp/run.log "dodont-run + SIGTERM"
+
+# --duration: the end of the run is the disable sequence, exit 0.
+timeout 60 dodont-run --model /payload/vm_policy.ddnt --profile $PROF --can vcan0,vcan1 \
+  --skill 0.6,0.8 --duration 3 --log /tmp/run_dur.log > /tmp/run_dur.out 2> /tmp/run_dur.err; s=$?
+cat /tmp/run_dur.err
+check "dodont-run --duration 3: exit 0, got $s" [ $s = 0 ]
+run_log /tmp/run_dur.log "dodont-run --duration"
 
 simbus_stop main
 echo "time run $(since $t_start) s"
