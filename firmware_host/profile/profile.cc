@@ -421,8 +421,36 @@ std::string validate_profile(const RobotProfile& p) {
   return "";
 }
 
+namespace {
+// A refusal is one line: names echoed from the file (a key with a newline in it, say) have their
+// control bytes shown as \xNN.
+std::string one_line(const std::string& message) {
+  std::string out;
+  for (const char c : message) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02X", static_cast<unsigned char>(c));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+bool parse_profile_unchecked(const std::string& text, const std::string& source, RobotProfile* out,
+                             std::string* error);
+}  // namespace
+
 bool parse_profile(const std::string& text, const std::string& source, RobotProfile* out,
                    std::string* error) {
+  const bool ok = parse_profile_unchecked(text, source, out, error);
+  if (!ok) *error = one_line(*error);
+  return ok;
+}
+
+namespace {
+bool parse_profile_unchecked(const std::string& text, const std::string& source, RobotProfile* out,
+                             std::string* error) {
   RobotProfile p;
   try {
     // JSON allows a key twice and nlohmann keeps the last; a profile must say a thing once.
@@ -583,6 +611,8 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
   *out = std::move(p);
   return true;
 }
+
+}  // namespace
 
 bool load_profile(const std::string& path, RobotProfile* out, std::string* error) {
   std::ifstream in(path, std::ios::binary);

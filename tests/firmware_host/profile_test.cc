@@ -216,6 +216,9 @@ TEST(Profile, HostileValuesAreRefusedNotReinterpreted) {
   j = base();
   j["motor_types"]["m"]["t_max"] = 1e35;
   expect(j.dump(), "must be in (0, 1e5]");
+  j = base();  // found by profile_fuzz: a key with a newline in it made a two-line refusal
+  j["motors"][0]["ra\nges"] = "m";
+  expect(j.dump(), "unknown key 'ra\\x0Ages'");
   std::string twice = base().dump();
   twice.insert(1, R"("buses": 3, )");  // the dump's own "buses": 1 comes later
   expect(twice, "key 'buses' appears twice in one object");

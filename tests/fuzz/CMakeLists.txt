@@ -34,6 +34,7 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND DODONT_FUZZ)
                     ${CMAKE_CURRENT_SOURCE_DIR}/regressions/runner_config_servo_torque_nan)
   target_compile_definitions(runner_config_fuzz PRIVATE
     DODONT_FUZZ_PROFILE="${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json")
-  dodont_fuzz(profile_fuzz 30 LIBS dodont::host SEEDS ${profiles})
+  dodont_fuzz(profile_fuzz 30 LIBS dodont::host
+              SEEDS ${profiles} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/profile_key_with_newline.json)
   dodont_fuzz(candump_fuzz 30 LIBS dodont::host SEEDS ${candump_logs})
 endif()
