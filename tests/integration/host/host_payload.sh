@@ -1,5 +1,5 @@
 # Payload of vm_host_bridge_simbus: the MIT codec against can-utils, then dodont-bridge against
-# dodont-simbus over vcan0/vcan1 (status, stream + SIGTERM e-stop, ENOBUFS, bus-off error frame).
+# dodont-simbus over vcan0/vcan1 (status, stream + SIGTERM e-stop, every exit of an active stream and run, ENOBUFS, bus-off error frame, silent motors).
 rc=0
 ok() { echo "ok   $*"; }
 fail() { echo "FAIL $*"; rc=1; }
@@ -290,6 +290,37 @@ timeout 60 dodont-run --model /payload/vm_policy.ddnt --profile $PROF --can vcan
 cat /tmp/run_dur.err
 check "dodont-run --duration 3: exit 0, got $s" [ $s = 0 ]
 run_log /tmp/run_dur.log "dodont-run --duration"
+
+# A bus fault while active: the simulated motors freeze (SIGSTOP), their replies stop, the bridge
+# damps the silent buses after reply_timeout_us, then stops them at bus_lost_us and dodont-run exits
+# 2 (a bus fault). The commands after the freeze are damping, never a gain-carrying setpoint.
+dodont-run --model /payload/vm_policy.ddnt --profile $PROF --can vcan0,vcan1 --skill 0.6,0.8 \
+  --log /tmp/run_fault.log > /tmp/run_fault.out 2> /tmp/run_fault.err &
+rn=$!
+wait_for /tmp/run_fault.err 150 '] enabled$' || fail "dodont-run (fault): bridge enabled"
+sleep 1
+kill -STOP $sim
+reap $rn 20
+kill -CONT $sim
+cat /tmp/run_fault.err
+check "dodont-run, motors silent: exit 2 (bus fault), got $s" [ $s = 2 ]
+check "dodont-run, motors silent: reply timeout damped, then bus lost" \
+  sh -c "grep -q 'reply-timeout: bus damping' /tmp/run_fault.err && grep -q 'bus-lost' /tmp/run_fault.err"
+# From the VM profile's reply timeout (200 ms) after the last reply, plus 100 ms for a slow guest: damping
+# commands only (kp 0) on every motor, until the bus is stopped (the other bus is then disabled:
+# exit-motor-mode frames, not counted as commands).
+res=$(awk '{ t = substr($1, 2, length($1) - 2) + 0; line[NR] = $0; when[NR] = t }
+    $3 ~ /^000#/ { last_reply = NR } END {
+    for (i = last_reply + 1; i <= NR; i++) { split(line[i], f, " "); id = substr(f[3], 1, 3)
+      if (id !~ /^00[123]$/ || when[i] < when[last_reply] + 0.3) continue
+      d = substr(f[3], 5); if (d ~ /^FFFFFFFFFFFFFF/) { special++; continue }
+      n++; if (substr(d, 8, 3) != "000") gain++ }
+    printf "%s commands-after-the-timeout %d with-gain %d\n", (n > 0 && gain == 0) ? "yes" : "no",
+           n, gain }' /tmp/run_fault.log)
+case $res in
+  yes*) ok "dodont-run, motors silent: only damping from the reply timeout on ($res)" ;;
+  *) fail "dodont-run, motors silent: $res" ;;
+esac
 
 simbus_stop main
 echo "time run $(since $t_start) s"
