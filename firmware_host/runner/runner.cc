@@ -270,9 +270,6 @@ bool Runner::configure_actions(const std::vector<std::string>& action_joints,
     const profile::MotorProfile& mp = profile.motors[static_cast<size_t>(i)];
     const mit::Ranges& r = mp.ranges;
     const bridge::JointLimits lim = bridge::joint_limits(mp);
-    // The position codes were bounded with the limiter's lowest target (configure()).
-    bridge::JointCommand lo_c{lim.q_min, 0, mp.default_kp, mp.default_kd, 0};
-    bridge::enforce(lim, &lo_c);
     const int32_t rlo = p_lo_[static_cast<size_t>(i)], rhi = p_hi_[static_cast<size_t>(i)];
 
     const double s = scale[static_cast<size_t>(k)], zp = zps[static_cast<size_t>(k)];
@@ -281,8 +278,6 @@ bool Runner::configure_actions(const std::vector<std::string>& action_joints,
     if (torque) {
       // t_ff = off + scale * a (joint, N m) -> t = d t_ff (motor) -> raw, clamped to the
       // bridge limiter's torque codes (|t| <= torque_limit_nm); kp = kd = 0, v = 0.
-      hold_[static_cast<size_t>(i)] = damp_[static_cast<size_t>(i)];
-      hold_[static_cast<size_t>(i)].kd = 0;
       const bridge::RawLimits rl = bridge::raw_limits(mp);
       const double sc = act_scale[static_cast<size_t>(k)];
       const double per_nm = (std::ldexp(1.0, mit::kTorqueBits) - 1) / (2.0 * r.t_max);
@@ -293,7 +288,6 @@ bool Runner::configure_actions(const std::vector<std::string>& action_joints,
       }
       continue;
     }
-    hold_[static_cast<size_t>(i)] = mit::quantize(r, bridge::to_motor(mp, lo_c));
     // action a (real) -> q_des = off + scale * a (joint) -> p = d (q_des - offset) -> raw
     const double off_q = has_off ? off : 0.5 * (double{lim.q_min} + lim.q_max);
     const double sc =
@@ -594,6 +588,13 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
     bridge::JointCommand dc{0.5f * (lim.q_min + lim.q_max), 0, 0, mp.damping_kd, 0};
     bridge::enforce(lim, &dc);
     damp_[static_cast<size_t>(i)] = mit::quantize(r, bridge::to_motor(mp, dc));
+    // The fields an action does not set: position mode the profile's gains (p, the target, is
+    // the action's); torque and servo modes kp = kd = 0 (t is the action's, p only a code).
+    hold_[static_cast<size_t>(i)] = mit::quantize(r, bridge::to_motor(mp, lo_c));
+    if (action_mode_ != ActionMode::kPosition) {
+      hold_[static_cast<size_t>(i)] = damp_[static_cast<size_t>(i)];
+      hold_[static_cast<size_t>(i)].kd = 0;
+    }
   }
   if (servo) {
     for (const char* key : {"runner.action_offset_rad", "runner.action_scale_rad",
@@ -616,16 +617,16 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
       return false;
     }
   }
-  if (servo) {
-    // no per-motor action maps: the servos command every motor
-  } else if (action_n_ != motors || action_joints.size() != static_cast<size_t>(motors)) {
-    return fail("policy.output0 has " + std::to_string(action_n_) + " actions but profile '" +
-                profile.name + "' has " + std::to_string(motors) + " motors" +
-                (action_joints.size() != static_cast<size_t>(motors)
-                     ? " (runner.action lists " + std::to_string(action_joints.size()) + ")"
-                     : ""));
+  if (!servo) {  // one action per motor
+    if (action_n_ != motors || action_joints.size() != static_cast<size_t>(motors)) {
+      return fail("policy.output0 has " + std::to_string(action_n_) + " actions but profile '" +
+                  profile.name + "' has " + std::to_string(motors) + " motors" +
+                  (action_joints.size() != static_cast<size_t>(motors)
+                       ? " (runner.action lists " + std::to_string(action_joints.size()) + ")"
+                       : ""));
+    }
+    if (!configure_actions(action_joints, aq.scale, aq.zero_point, error)) return false;
   }
-  if (!servo && !configure_actions(action_joints, aq.scale, aq.zero_point, error)) return false;
 
   // ---- safety ----
   monitor_.configure({});
@@ -974,8 +975,7 @@ void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::Comma
   servo_damp_ = false;
   if (action_mode_ == ActionMode::kServo) {
     counters_.clamped += static_cast<uint64_t>(servo_.set_ctrl(action_.data()));
-    counters_.clamped +=
-        static_cast<uint64_t>(servo_.tick(feedback, p_lo_.data(), p_hi_.data(), out));
+    servo_commands(feedback, out);
     ++counters_.steps;
     return;
   }
@@ -985,30 +985,39 @@ void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::Comma
     const AffineMap& m = action_map_[k];
     const int64_t raw = (int64_t{action_[k]} * m.mul + m.add) >> m.shift;
     if (raw < m.lo || raw > m.hi) ++counters_.clamped;
-    mit::CommandRaw c = hold_[static_cast<size_t>(i)];
     if (torque) {
-      // kp = 0: p only has to be a code inside the limits; the measured one says "no target".
-      c.p = std::clamp(feedback[i].p, p_lo_[static_cast<size_t>(i)], p_hi_[static_cast<size_t>(i)]);
-      c.t = static_cast<uint16_t>(m.apply(action_[k]));
+      out[i] = torque_command(i, feedback[i], static_cast<uint16_t>(m.apply(action_[k])));
     } else {
-      c.p = static_cast<uint16_t>(m.apply(action_[k]));
+      out[i] = hold_[static_cast<size_t>(i)];
+      out[i].p = static_cast<uint16_t>(m.apply(action_[k]));
     }
-    out[i] = c;
   }
   ++counters_.steps;
 }
 
+mit::CommandRaw Runner::torque_command(int i, const mit::ReplyRaw& feedback, uint16_t t) const {
+  mit::CommandRaw c = hold_[static_cast<size_t>(i)];
+  // kp = 0: p only has to be a code inside the limits; the measured one says "no target".
+  c.p = std::clamp(feedback.p, p_lo_[static_cast<size_t>(i)], p_hi_[static_cast<size_t>(i)]);
+  c.t = t;
+  return c;
+}
+
+void Runner::servo_commands(const mit::ReplyRaw* feedback, mit::CommandRaw* out) {
+  counters_.clamped += static_cast<uint64_t>(servo_.tick(feedback, servo_t_.data()));
+  for (int i = 0; i < profile_->motor_count; ++i)
+    out[i] = torque_command(i, feedback[i], servo_t_[static_cast<size_t>(i)]);
+}
+
 void Runner::servo_tick(const mit::ReplyRaw* feedback, mit::CommandRaw* out) {
   if (action_mode_ != ActionMode::kServo) return;
-  if (servo_damp_) {
-    // act keeps following the last ctrl: it is the servos' state, not a command
-    mit::CommandRaw unused[profile::kMaxMotors];
-    servo_.tick(feedback, p_lo_.data(), p_hi_.data(), unused);
-    for (int i = 0; i < profile_->motor_count; ++i) out[i] = damping(i, feedback[i]);
+  if (!servo_damp_) {
+    servo_commands(feedback, out);
     return;
   }
-  counters_.clamped +=
-      static_cast<uint64_t>(servo_.tick(feedback, p_lo_.data(), p_hi_.data(), out));
+  // act keeps following the last ctrl (it is the servos' state, not a command); damping goes out
+  servo_.tick(feedback, servo_t_.data());
+  for (int i = 0; i < profile_->motor_count; ++i) out[i] = damping(i, feedback[i]);
 }
 
 std::string Runner::describe() const {

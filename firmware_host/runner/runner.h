@@ -128,6 +128,10 @@ class Runner {
   void select_goal_skill();
   void select_controller_skill();
   void push_decision(Decision d);
+  // Torque-mode command of motor i: hold_ with t and the measured p inside the limits.
+  mit::CommandRaw torque_command(int i, const mit::ReplyRaw& feedback, uint16_t t) const;
+  // Servo mode: one bridge period's torque commands from the servos, clamps counted.
+  void servo_commands(const mit::ReplyRaw* feedback, mit::CommandRaw* out);
 
   const Model* model_ = nullptr;
   const profile::RobotProfile* profile_ = nullptr;
@@ -191,6 +195,7 @@ class Runner {
   std::array<int16_t, body_state::kMaxFields> prev_body_{};
   std::array<int32_t, kMaxServos> prev_act_{};
   ServoModel servo_;
+  std::array<uint16_t, profile::kMaxMotors> servo_t_{};  // the servos' torque codes, this tick
   bool servo_damp_ = false;  // the last step damped (fallback damp, no body state)
   double score_scale_ = 0, score_zp_ = 0, trip_real_ = 0, recover_real_ = 0;
 

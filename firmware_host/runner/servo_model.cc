@@ -191,8 +191,6 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
     const bridge::RawLimits rl = bridge::raw_limits(mp);
     t_lo_[js] = rl.t_lo;
     t_hi_[js] = rl.t_hi;
-    bridge::JointCommand hc{0.5f * (mp.position_min_rad + mp.position_max_rad), 0, 0, 0, 0};
-    hold_[js] = mit::quantize(mp.ranges, bridge::to_motor(mp, hc));
   }
   reset();
   return true;
@@ -213,8 +211,7 @@ int ServoModel::set_ctrl(const int16_t* action) {
   return clamped;
 }
 
-int ServoModel::tick(const mit::ReplyRaw* feedback, const uint16_t* p_lo, const uint16_t* p_hi,
-                     mit::CommandRaw* out) {
+int ServoModel::tick(const mit::ReplyRaw* feedback, uint16_t* t_out) {
   int clamped = 0;
   for (int j = 0; j < motors_; ++j) {
     const auto js = static_cast<size_t>(j);
@@ -224,10 +221,7 @@ int ServoModel::tick(const mit::ReplyRaw* feedback, const uint16_t* p_lo, const 
     for (int k = 0; k < motors_; ++k) sum += b_[js][static_cast<size_t>(k)] * feedback[k].p;
     const int64_t t = sum >> shift_;  // arithmetic shift (C++20): floor
     if (t < t_lo_[js] || t > t_hi_[js]) ++clamped;
-    mit::CommandRaw c = hold_[js];
-    c.t = static_cast<uint16_t>(std::clamp<int64_t>(t, t_lo_[js], t_hi_[js]));
-    c.p = std::clamp(feedback[j].p, p_lo[j], p_hi[j]);
-    out[j] = c;
+    t_out[j] = static_cast<uint16_t>(std::clamp<int64_t>(t, t_lo_[js], t_hi_[js]));
   }
   // MuJoCo's filter (Euler): act += h (ctrl - act) / tau, after the force used the old act.
   for (int a = 0; a < n_; ++a) {

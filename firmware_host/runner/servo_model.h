@@ -41,11 +41,10 @@ class ServoModel {
   // A new policy decision: ctrl = offset + scale * clamp(a, -1, 1), as the trainer's env maps
   // actions. Returns the number of actions outside [-1, 1] (clamped).
   int set_ctrl(const int16_t* action);
-  // One bridge period: every motor's torque command from act and the latest feedback (kp = kd =
-  // 0, p = the measured code inside [p_lo, p_hi]), then act integrates one period towards ctrl.
-  // Returns the number of torques the limiter's codes clamped.
-  int tick(const mit::ReplyRaw* feedback, const uint16_t* p_lo, const uint16_t* p_hi,
-           mit::CommandRaw* out);
+  // One bridge period: every motor's raw torque code from act and the latest position replies,
+  // clamped to the limiter's codes, then act integrates one period towards ctrl. Returns the
+  // number of torques the clamp changed.
+  int tick(const mit::ReplyRaw* feedback, uint16_t* t_out);
   // Back to the state at enable: act = 0 (the MJCF's initial activation), ctrl = 0.
   void reset();
 
@@ -65,7 +64,6 @@ class ServoModel {
   std::array<std::array<int64_t, kMaxServos>, profile::kMaxMotors> a_{};
   std::array<std::array<int64_t, profile::kMaxMotors>, profile::kMaxMotors> b_{};
   std::array<uint16_t, profile::kMaxMotors> t_lo_{}, t_hi_{};
-  std::array<mit::CommandRaw, profile::kMaxMotors> hold_{};
   std::array<std::string, kMaxServos> names_{};
 };
 

@@ -40,7 +40,6 @@ struct Fixture {
   Model model{};
   std::vector<double> scale, zp;  // the policy output quantisation handed to the servos
   runner::ServoModel servo;
-  std::array<uint16_t, profile::kMaxMotors> p_lo{}, p_hi{};
 
   void build() {
     std::string error;
@@ -63,8 +62,6 @@ struct Fixture {
     ASSERT_TRUE(
         servo.configure(model, prof, layout.action, scale, zp, prof.timing.period_ns, &error))
         << error;
-    p_lo.fill(0);
-    p_hi.fill(0xFFFF);
   }
 
   mit::ReplyRaw reply(int i, double q) const {
@@ -79,10 +76,10 @@ struct Fixture {
     r.len = 8;
     return r;
   }
-  double torque_nm(int i, const mit::CommandRaw& c) const {
+  double torque_nm(int i, uint16_t t) const {
     const profile::MotorProfile& mp = prof.motors[static_cast<size_t>(i)];
     return mp.direction *
-           mit::uint_to_float(c.t, -mp.ranges.t_max, mp.ranges.t_max, mit::kTorqueBits);
+           mit::uint_to_float(t, -mp.ranges.t_max, mp.ranges.t_max, mit::kTorqueBits);
   }
 };
 
@@ -125,10 +122,9 @@ TEST(ServoModel, TorquesAndActivationsMatchMuJoCosActuators) {
       action[static_cast<size_t>(a)] =
           static_cast<int16_t>(std::lround(16384 * std::tanh(rng.normal())));
     EXPECT_EQ(f.servo.set_ctrl(action.data()), 0);
-    std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
+    std::array<uint16_t, profile::kMaxMotors> t_code{};
     constexpr int kTicks = 7;
-    for (int t = 0; t < kTicks; ++t)
-      f.servo.tick(fb.data(), f.p_lo.data(), f.p_hi.data(), cmd.data());
+    for (int t = 0; t < kTicks; ++t) f.servo.tick(fb.data(), t_code.data());
     for (int a = 0; a < n; ++a) {
       const double lo = m->actuator_ctrlrange[2 * a], hi = m->actuator_ctrlrange[2 * a + 1];
       const double ctrl = lo + 0.5 * (action[static_cast<size_t>(a)] / 16384.0 + 1) * (hi - lo);
@@ -138,7 +134,7 @@ TEST(ServoModel, TorquesAndActivationsMatchMuJoCosActuators) {
       d->act[a] = act;
     }
     // MuJoCo's actuator forces for the act the host had before its last tick
-    f.servo.tick(fb.data(), f.p_lo.data(), f.p_hi.data(), cmd.data());
+    f.servo.tick(fb.data(), t_code.data());
     for (int a = 0; a < n; ++a) {
       const double lo = m->actuator_ctrlrange[2 * a], hi = m->actuator_ctrlrange[2 * a + 1];
       const double ctrl = lo + 0.5 * (action[static_cast<size_t>(a)] / 16384.0 + 1) * (hi - lo);
@@ -150,7 +146,7 @@ TEST(ServoModel, TorquesAndActivationsMatchMuJoCosActuators) {
       const int j = mj_name2id(m, mjOBJ_JOINT, f.prof.motors[static_cast<size_t>(i)].joint);
       const double want = d->qfrc_actuator[m->jnt_dofadr[j]];
       if (std::fabs(want) > f.prof.motors[static_cast<size_t>(i)].torque_limit_nm) continue;
-      const double got = f.torque_nm(i, cmd[static_cast<size_t>(i)]);
+      const double got = f.torque_nm(i, t_code[static_cast<size_t>(i)]);
       worst = std::max(worst, std::fabs(got - want));
       largest = std::max(largest, std::fabs(want));
     }
@@ -172,22 +168,19 @@ TEST(ServoModel, TorquesAreClampedToTheProfileAndTheTickAllocatesNothing) {
   std::array<int16_t, runner::kMaxServos> action{};
   action.fill(32767);  // past +1: clamped to the ctrl range, and counted
   EXPECT_EQ(f.servo.set_ctrl(action.data()), f.servo.count());
-  std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
+  std::array<uint16_t, profile::kMaxMotors> t_code{};
   int clamped = 0;
 #if defined(DODONT_COUNT_ALLOCATIONS)
   const long before = ::dodont::testing::heap_allocations();
 #endif
-  for (int t = 0; t < 500; ++t)
-    clamped += f.servo.tick(fb.data(), f.p_lo.data(), f.p_hi.data(), cmd.data());
+  for (int t = 0; t < 500; ++t) clamped += f.servo.tick(fb.data(), t_code.data());
 #if defined(DODONT_COUNT_ALLOCATIONS)
   EXPECT_EQ(::dodont::testing::heap_allocations() - before, 0);
 #endif
   EXPECT_GT(clamped, 0);
   for (int i = 0; i < f.prof.motor_count; ++i) {
-    const mit::CommandRaw& c = cmd[static_cast<size_t>(i)];
-    EXPECT_EQ(c.kp, 0);
-    EXPECT_EQ(c.kd, 0);
-    EXPECT_LE(std::fabs(f.torque_nm(i, c)),
+    // (the commands around these codes, kp = kd = 0: runner_test RunnerServo)
+    EXPECT_LE(std::fabs(f.torque_nm(i, t_code[static_cast<size_t>(i)])),
               f.prof.motors[static_cast<size_t>(i)].torque_limit_nm + 0.5)
         << i;
   }

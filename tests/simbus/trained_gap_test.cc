@@ -40,7 +40,6 @@ std::string source(const std::string& rel) {
 }
 
 const std::string kCheckpoint = "tests/simbus/testdata/cheetah_metra_w64.dodont";
-const std::string kCalibration = "tests/simbus/testdata/cheetah_metra_w64.calib.dodont";
 
 void write_bytes(const std::vector<uint8_t>& bytes, const std::string& path) {
   FILE* f = std::fopen(path.c_str(), "wb");
@@ -60,45 +59,63 @@ std::vector<uint8_t> read_bytes(const std::string& path) {
   return out;
 }
 
-// The w64 deployable, exported once per test binary with named skills, written next to the tests.
-std::string export_deployable() {
-  {
-    exporter::CalibrationSet calib;
-    std::string error;
-    EXPECT_TRUE(exporter::read_calibration(source(kCalibration), &calib, &error)) << error;
-    exporter::ExportOptions eo;
-    eo.max_action_error = 0.03;
-    eo.skills.dim = 4;
-    eo.skills.names = {"e1", "e1n", "e2", "e2n", "e3", "e3n", "e4", "e4n"};
-    for (int k = 0; k < 8; ++k) {
-      for (int d = 0; d < 4; ++d)
-        eo.skills.values.push_back(d == k / 2 ? (k % 2 ? -1.f : 1.f) : 0.f);
+// A checkpoint of testdata (NAME.dodont, NAME.calib.dodont) exported with the named skills at the
+// action-error budget, written next to the tests; the held-out action error must meet the budget.
+std::string export_testdata(const std::string& name, double budget, exporter::NamedSkills skills) {
+  exporter::CalibrationSet calib;
+  std::string error;
+  EXPECT_TRUE(exporter::read_calibration(source("tests/simbus/testdata/" + name + ".calib.dodont"),
+                                         &calib, &error))
+      << error;
+  exporter::ExportOptions eo;
+  eo.max_action_error = budget;
+  eo.skills = std::move(skills);
+  std::vector<exporter::Checkpoint> ckpts = {
+      {name, read_bytes(source("tests/simbus/testdata/" + name + ".dodont"))}};
+  std::vector<uint8_t> model;
+  exporter::Report report;
+  EXPECT_TRUE(exporter::export_model(ckpts, calib, eo, &model, &report, &error)) << error;
+  EXPECT_TRUE(report.pass) << report.to_table();
+  for (const exporter::GraphReport& g : report.graphs) {
+    if (g.graph == "policy") {
+      EXPECT_LE(g.action_max_error, budget * g.action_range) << report.to_table();
     }
-    std::vector<exporter::Checkpoint> ckpts = {
-        {"cheetah_metra_w64", read_bytes(source(kCheckpoint))}};
-    std::vector<uint8_t> model;
-    exporter::Report report;
-    EXPECT_TRUE(exporter::export_model(ckpts, calib, eo, &model, &report, &error)) << error;
-    EXPECT_TRUE(report.pass) << report.to_table();
-    const std::string out = testing::TempDir() + "/cheetah_metra_w64.ddnt";
-    write_bytes(model, out);
-    return out;
   }
+  const std::string out = testing::TempDir() + "/" + name + ".ddnt";
+  write_bytes(model, out);
+  return out;
 }
 
+// The w64 cheetah deployable with eight named skills (+-e_k), exported once per test binary.
 const std::string& deployable() {
-  static const std::string path = export_deployable();
+  static const std::string path = [] {
+    exporter::NamedSkills t;
+    t.dim = 4;
+    t.names = {"e1", "e1n", "e2", "e2n", "e3", "e3n", "e4", "e4n"};
+    for (int k = 0; k < 8; ++k) {
+      for (int d = 0; d < 4; ++d) t.values.push_back(d == k / 2 ? (k % 2 ? -1.f : 1.f) : 0.f);
+    }
+    return export_testdata("cheetah_metra_w64", 0.03, t);
+  }();
   return path;
 }
 
-ReturnGapOptions trained(const std::string& skill, const std::string& task) {
+// A trained skill of a testdata checkpoint against its deployable, through the ideal node.
+ReturnGapOptions skill_on_bus(const std::string& profile, const std::string& model,
+                              const std::string& checkpoint, const std::string& skill,
+                              const std::string& task) {
   ReturnGapOptions o;
-  o.profile_path = source("models/profiles/cheetah.json");
-  o.model_path = deployable();
-  o.checkpoint_path = source(kCheckpoint);
+  o.profile_path = source("models/profiles/" + profile);
+  o.model_path = model;
+  o.checkpoint_path = source(checkpoint);
   o.skill_name = skill;
   o.task = task;
   o.body_ideal = true;
+  return o;
+}
+
+ReturnGapOptions trained(const std::string& skill, const std::string& task) {
+  ReturnGapOptions o = skill_on_bus("cheetah.json", deployable(), kCheckpoint, skill, task);
   // The exporter's one scale per input gives q:rootz and qd:rootz a +-20.9 range the profile's
   // +-5 m / +-20 m/s fields cannot hold; the runner refuses that, so both ends widen them.
   o.widen_body_ranges = true;
@@ -217,44 +234,17 @@ TEST(TrainedGap, ADeployableGivenAsTheCheckpointIsRefused) {
 
 const std::string kQuadCheckpoint = "tests/simbus/testdata/quadruped_metra_w64.dodont";
 
-std::string export_quadruped() {
-  exporter::CalibrationSet calib;
-  std::string error;
-  EXPECT_TRUE(exporter::read_calibration(
-      source("tests/simbus/testdata/quadruped_metra_w64.calib.dodont"), &calib, &error))
-      << error;
-  exporter::ExportOptions eo;
-  eo.max_action_error = 0.01;  // issue goal: <= 1 % of the action range on held-out rows
-  eo.skills.dim = 4;
-  eo.skills.names = {"walk", "run"};
-  eo.skills.values = {-0.985150695f, 0.119022831f,  -0.115796335f, 0.0436219908f,
-                      -0.786220253f, -0.341551811f, -0.463757426f, -0.223895356f};
-  std::vector<exporter::Checkpoint> ckpts = {
-      {"quadruped_metra_w64", read_bytes(source(kQuadCheckpoint))}};
-  std::vector<uint8_t> model;
-  exporter::Report report;
-  EXPECT_TRUE(exporter::export_model(ckpts, calib, eo, &model, &report, &error)) << error;
-  EXPECT_TRUE(report.pass) << report.to_table();
-  for (const exporter::GraphReport& g : report.graphs) {
-    if (g.graph == "policy") {
-      EXPECT_LE(g.action_max_error, 0.01 * g.action_range) << report.to_table();
-    }
-  }
-  const std::string out = testing::TempDir() + "/quadruped_metra_w64.ddnt";
-  write_bytes(model, out);
-  return out;
-}
-
 ReturnGapOptions quadruped(const std::string& skill, const std::string& task) {
-  static const std::string path = export_quadruped();
-  ReturnGapOptions o;
-  o.profile_path = source("models/profiles/quadruped.json");
-  o.model_path = path;
-  o.checkpoint_path = source(kQuadCheckpoint);
-  o.skill_name = skill;
-  o.task = task;
-  o.body_ideal = true;
-  return o;
+  // issue goal: <= 1 % of the action range on held-out rows
+  static const std::string path = [] {
+    exporter::NamedSkills t;
+    t.dim = 4;
+    t.names = {"walk", "run"};
+    t.values = {-0.985150695f, 0.119022831f,  -0.115796335f, 0.0436219908f,
+                -0.786220253f, -0.341551811f, -0.463757426f, -0.223895356f};
+    return export_testdata("quadruped_metra_w64", 0.01, t);
+  }();
+  return skill_on_bus("quadruped.json", path, kQuadCheckpoint, skill, task);
 }
 
 // Measured (4 episodes, ideal node): bus +1.4 % of the env observing 2 ms late, +6.0 % of the env

@@ -19,6 +19,7 @@
 #include "dodont/metadata.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
+#include "envs/env.h"
 #include "envs/observation.h"
 #include "envs/reset_distribution.h"
 #include "envs/rewards.h"
@@ -258,10 +259,10 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
     }
     if (es.servo) {
       for (int i = 0; i < m->nu; ++i) {
-        const double lo = m->actuator_ctrlrange[2 * i], hi = m->actuator_ctrlrange[2 * i + 1];
-        const double ai = std::clamp(a[static_cast<size_t>(i)], -1.0, 1.0);
-        ep.max_abs_action = std::max(ep.max_abs_action, std::fabs(ai));
-        d->ctrl[i] = lo + 0.5 * (ai + 1.0) * (hi - lo);
+        const double ai = a[static_cast<size_t>(i)];
+        ep.max_abs_action = std::max(ep.max_abs_action, std::min(std::fabs(ai), 1.0));
+        d->ctrl[i] = envs::ctrl_from_action(ai, m->actuator_ctrlrange[2 * i],
+                                            m->actuator_ctrlrange[2 * i + 1]);
       }
     }
     for (int r = 0; r < spec.action_repeat; ++r) {

@@ -51,16 +51,13 @@ std::span<const float> Env::step(std::span<const float> action) {
                    " values, expected " + std::to_string(s.action_dim));
   }
   const mjModel* m = model_->mj();
-  // ctrl = lo + (a + 1) / 2 (hi - lo): METRA's ActionScaleWrapper (docs/facts/metra-dmc.md §1.6).
   for (int i = 0; i < m->nu; ++i) {
     float a = action[static_cast<size_t>(i)];
     if (!std::isfinite(a)) {
       throw EnvError(std::string(s.name) + ": action[" + std::to_string(i) + "] is not finite");
     }
-    double u = std::clamp(static_cast<double>(a), -1.0, 1.0);
-    data_->ctrl[i] =
-        ctrl_lo_[static_cast<size_t>(i)] +
-        0.5 * (u + 1.0) * (ctrl_hi_[static_cast<size_t>(i)] - ctrl_lo_[static_cast<size_t>(i)]);
+    data_->ctrl[i] = ctrl_from_action(a, ctrl_lo_[static_cast<size_t>(i)],
+                                      ctrl_hi_[static_cast<size_t>(i)]);
   }
   rewards_.fill(0.0);
   for (int r = 0; r < s.action_repeat; ++r) {

@@ -34,6 +34,13 @@ struct Position {
   double y = 0.0;
 };
 
+// The env's action map: a clamped to [-1, 1], then ctrl = lo + (a + 1) / 2 (hi - lo) over the
+// actuator's ctrlrange (METRA's ActionScaleWrapper, docs/facts/metra-dmc.md §1.6).
+inline double ctrl_from_action(double a, double lo, double hi) {
+  const double u = a < -1.0 ? -1.0 : (a > 1.0 ? 1.0 : a);
+  return lo + 0.5 * (u + 1.0) * (hi - lo);
+}
+
 class Env {
  public:
   static constexpr int kMaxTasks = 3;
