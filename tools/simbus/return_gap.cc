@@ -174,10 +174,10 @@ struct EnvEpisode {
 // What both sides of one comparison run: the reward, the action mode and the policy's inputs.
 struct EpisodeSpec {
   envs::Task task = envs::Task::kCheetahRun;
-  bool torque = false;
-  // servo (runner.action_mode servo, the quadruped): the trainer's own actuators, ctrl =
-  // centre + half range * a as the env maps actions; the bus side computes them on the host.
-  bool servo = false;
+  // The runner's action mode both sides run: position (the PD law below), torque (t = gear * a)
+  // or servo (the quadruped: the trainer's own actuators with ctrl from a as the env maps it;
+  // the bus side computes them on the host).
+  runner::ActionMode action = runner::ActionMode::kPosition;
   // true: the trainer's observation (write_observation) then z as the policy's one input (a
   // trained checkpoint); false: (q then qd of the profile's motors, z) as two inputs.
   bool trainer_obs = false;
@@ -257,7 +257,8 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
       q_des[i] = joints[i].q_off + joints[i].q_scale * ai;
       a_step[i] = ai;
     }
-    if (es.servo) {
+    const bool servo = es.action == runner::ActionMode::kServo;
+    if (servo) {
       for (int i = 0; i < m->nu; ++i) {
         const double ai = a[static_cast<size_t>(i)];
         ep.max_abs_action = std::max(ep.max_abs_action, std::min(std::fabs(ai), 1.0));
@@ -267,18 +268,19 @@ EnvEpisode env_episode(const envs::RobotModel& rm, const mjModel* m, exporter::F
     }
     for (int r = 0; r < spec.action_repeat; ++r) {
       for (int k = 0; k < substeps; ++k) {
-        for (size_t i = 0; i < n && !es.servo; ++i) {
+        for (size_t i = 0; i < n && !servo; ++i) {
           const EnvJoint& j = joints[i];
           const double limit = es.clamp_torque ? j.torque_limit : INFINITY;
           const double tau =
-              es.torque ? std::clamp(j.gear * a_step[i], -limit, limit)
-                        : std::clamp(j.kp * (q_des[i] - d->qpos[j.qpos]) - j.kd * d->qvel[j.dof],
-                                     -j.t_max, j.t_max);
+              es.action == runner::ActionMode::kTorque
+                  ? std::clamp(j.gear * a_step[i], -limit, limit)
+                  : std::clamp(j.kp * (q_des[i] - d->qpos[j.qpos]) - j.kd * d->qvel[j.dof],
+                               -j.t_max, j.t_max);
           d->ctrl[j.actuator] = std::clamp(tau / j.gear, j.ctrl_lo, j.ctrl_hi);
         }
         mj_step2(m, d.get());
         mj_step1(m, d.get());
-        if (es.servo) {
+        if (servo) {
           for (int j = 0; j < m->nv; ++j)
             ep.max_actuator_torque =
                 std::max(ep.max_actuator_torque, std::fabs(d->qfrc_actuator[j]));
@@ -526,7 +528,8 @@ bool env_returns(const Setup& s, exporter::FloatGraph& policy, const std::vector
   const EnvEpisode env =
       env_episode(*s.rm, s.fine.get(), policy, joints, es, o.reset_seed, s.steps, nullptr);
   std::vector<EnvJoint> native_joints;
-  if (!es.servo && !bind_env_joints(s.rm->mj(), s.prof, &native_joints, error)) return false;
+  const bool servo = es.action == runner::ActionMode::kServo;
+  if (!servo && !bind_env_joints(s.rm->mj(), s.prof, &native_joints, error)) return false;
   std::vector<EnvJoint> native_ordered(joints.size());
   for (size_t k = 0; k < joints.size(); ++k) {
     for (size_t i = 0; i < native_joints.size(); ++i) {
@@ -543,7 +546,7 @@ bool env_returns(const Setup& s, exporter::FloatGraph& policy, const std::vector
   result->max_abs_action = env.max_abs_action;
   result->max_servo_torque = env.max_actuator_torque;
   result->robot = s.rm->spec().name;
-  result->servo = es.servo;
+  result->servo = servo;
   result->native_dt_ms = s.rm->spec().physics_timestep * 1e3;
   result->servo_t_max = INFINITY;
   for (int i = 0; i < s.prof.motor_count; ++i)
@@ -551,7 +554,7 @@ bool env_returns(const Setup& s, exporter::FloatGraph& policy, const std::vector
   result->distance_env = env.distance;
   result->episode_steps = s.steps;
   result->rewards = env.rewards;
-  if (es.torque && !es.servo) {
+  if (es.action == runner::ActionMode::kTorque) {
     EpisodeSpec unclamped = es;
     unclamped.clamp_torque = false;
     result->env_unclamped_return =
@@ -625,10 +628,8 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
 
   runner::Runner run;
   if (!run.configure(dep, prof, ro, error)) return false;
-  if ((run.action_mode() == runner::ActionMode::kTorque) != (es.torque && !es.servo) ||
-      run.has_servo() != es.servo) {
-    *error = "the runner's action mode is not the env side's (" +
-             std::string(es.servo ? "servo" : (es.torque ? "torque" : "position")) + ")";
+  if (run.action_mode() != es.action) {
+    *error = "the runner's action mode is not the env side's";
     return false;
   }
   const auto set_bus_time = [&](int64_t t) {
@@ -637,7 +638,7 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   };
   GapHost gh(&sim, set_bus_time, &run, s.rm.get(), es.task, s.steps_per_control, result->rewards,
              now);
-  gh.set_torque(es.torque);
+  gh.set_torque(es.action != runner::ActionMode::kPosition);  // servo commands are torques
   const int64_t start_ns = now;
   if (!faults.empty()) gh.watch_damping_from(start_ns + first_fault_ns);
   runner::LiveOptions lo;
@@ -692,9 +693,9 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   if (gh.mode_mismatches() > 0) {
     *error = std::string("bus episode: ") + std::to_string(gh.mode_mismatches()) +
              " motor commands were not " +
-             (es.torque ? "torque commands (kp = kd = 0): the runner does not honour "
-                          "runner.action_mode torque"
-                        : "position commands (kp > 0)");
+             (es.action != runner::ActionMode::kPosition
+                  ? "torque commands (kp = kd = 0): the runner does not honour its action mode"
+                  : "position commands (kp > 0)");
     return false;
   }
   result->step_live_mean_ns = stats.step.mean_ns();
@@ -828,7 +829,7 @@ bool compare_returns(const ReturnGapOptions& o, ReturnGapResult* result, std::st
     return false;
   }
   EpisodeSpec es;
-  es.torque = o.torque;
+  es.action = o.torque ? runner::ActionMode::kTorque : runner::ActionMode::kPosition;
   es.z = o.skill;
   start_inside_limits(s, &es);
   exporter::CalibrationSet calib;
@@ -1000,8 +1001,7 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   }
   EpisodeSpec es;
   es.task = *task;
-  es.torque = true;
-  es.servo = servo;
+  es.action = servo ? runner::ActionMode::kServo : runner::ActionMode::kTorque;
   es.trainer_obs = true;
   es.z = z;
   es.start_x = o.start_x;
