@@ -143,9 +143,9 @@ class Runner {
   int obs_n_ = 0;
   std::array<int8_t, kMaxObs> obs_motor_{};
   std::array<Field, kMaxObs> obs_field_{};
-  std::array<int8_t, kMaxObs> obs_body_{};  // kBody: index into the profile's body fields
+  std::array<int8_t, kMaxObs> obs_body_{};   // kBody: index into the profile's body fields
   std::array<int8_t, kMaxObs> obs_servo_{};  // kAct: index of the servo
-  int body_n_ = 0;                          // elements sourced from the body state
+  int body_n_ = 0;                           // elements sourced from the body state
   // kBody: the range a graph input with one scale per element needs of the field (0: none yet);
   // a graph input with one scale for all its elements checks against this instead (bind_obs)
   std::array<double, kMaxObs> body_need_{};

@@ -79,14 +79,14 @@ struct ReturnGapResult {
   uint64_t runner_steps = 0;
   uint64_t violations = 0;  // commands the simbus saw outside the profile's limits
   uint64_t fallback_steps = 0;
-  uint64_t frames = 0;                        // frames the two sides exchanged on the bus
-  double max_abs_action = 0;                  // over the env episode: how hard the policy drives
-  std::string robot = "cheetah";              // the trainer env both sides ran
-  bool servo = false;           // runner.action_mode servo (host-side position servos)
-  double native_dt_ms = 10;     // the env's own physics step
-  double servo_t_max = 0;       // servo mode: the profile's smallest motor t_max (N m)
-  double max_servo_torque = 0;  // servo mode: the env's largest |hinge torque| (N m), vs t_max
-  double export_action_error = 0;             // exporter's held-out max |a_int - a_float|
+  uint64_t frames = 0;             // frames the two sides exchanged on the bus
+  double max_abs_action = 0;       // over the env episode: how hard the policy drives
+  std::string robot = "cheetah";   // the trainer env both sides ran
+  bool servo = false;              // runner.action_mode servo (host-side position servos)
+  double native_dt_ms = 10;        // the env's own physics step
+  double servo_t_max = 0;          // servo mode: the profile's smallest motor t_max (N m)
+  double max_servo_torque = 0;     // servo mode: the env's largest |hinge torque| (N m), vs t_max
+  double export_action_error = 0;  // exporter's held-out max |a_int - a_float|
   double distance_env = 0, distance_bus = 0;  // torso x travelled, m
   double env_unclamped_return = 0;   // torque mode: the env without the profile's torque limits
   std::vector<double> skill;         // the z both sides ran

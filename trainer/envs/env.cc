@@ -56,8 +56,8 @@ std::span<const float> Env::step(std::span<const float> action) {
     if (!std::isfinite(a)) {
       throw EnvError(std::string(s.name) + ": action[" + std::to_string(i) + "] is not finite");
     }
-    data_->ctrl[i] = ctrl_from_action(a, ctrl_lo_[static_cast<size_t>(i)],
-                                      ctrl_hi_[static_cast<size_t>(i)]);
+    data_->ctrl[i] =
+        ctrl_from_action(a, ctrl_lo_[static_cast<size_t>(i)], ctrl_hi_[static_cast<size_t>(i)]);
   }
   rewards_.fill(0.0);
   for (int r = 0; r < s.action_repeat; ++r) {

@@ -107,7 +107,8 @@ HostLayout host_layout(const RobotModel& model) {
   }
 
   // Actions: the env maps a in [-1, 1] to ctrl = centre + a * half range (env.cc).
-  std::vector<int> hinge_column(static_cast<size_t>(m->njnt), -1);
+  std::vector<bool> spanned(static_cast<size_t>(m->njnt),
+                            false);       // servo: joints a transmission moves
   std::vector<std::vector<double>> rows;  // servo: transmission per actuator over all joints
   for (int a = 0; a < m->nu; ++a) {
     const std::string actuator = name_of(m, mjOBJ_ACTUATOR, a);
@@ -143,7 +144,7 @@ HostLayout host_layout(const RobotModel& model) {
         }
       }
       for (int j = 0; j < m->njnt; ++j) {
-        if (row[static_cast<size_t>(j)] != 0) hinge_column[static_cast<size_t>(j)] = 0;
+        if (row[static_cast<size_t>(j)] != 0) spanned[static_cast<size_t>(j)] = true;
       }
       rows.push_back(row);
       h.servo_kp.push_back(static_cast<float>(gain));
@@ -166,7 +167,7 @@ HostLayout host_layout(const RobotModel& model) {
   if (h.action_mode == "servo") {
     std::vector<int> cols;
     for (int j = 0; j < m->njnt; ++j) {
-      if (hinge_column[static_cast<size_t>(j)] < 0) continue;
+      if (!spanned[static_cast<size_t>(j)]) continue;
       cols.push_back(j);
       h.servo_joints.push_back(name_of(m, mjOBJ_JOINT, j));
     }
