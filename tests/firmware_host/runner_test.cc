@@ -83,6 +83,14 @@ void expect_refused(const std::vector<uint8_t>& bytes, const profile::RobotProfi
   EXPECT_EQ(error.find('\n'), std::string::npos) << error;
 }
 
+// The runner on `l` and `prof` with the model's "forward" skill.
+void configure_forward(Runner* r, const Loaded& l, const profile::RobotProfile& prof) {
+  RunnerOptions o;
+  o.skill_name = "forward";
+  std::string error;
+  ASSERT_TRUE(r->configure(l.model, prof, o, &error)) << error;
+}
+
 // Feedback with every field moving, deterministic.
 void feedback(int step, int motors, mit::ReplyRaw* fb) {
   for (int i = 0; i < motors; ++i) {
@@ -1063,31 +1071,18 @@ TEST(RunnerReplay, BodyStateGoldenLog) {
 
 // ---- servo action mode (runner/servo_model.h): the host computes position servos ----
 
-namespace servo_case {
-using testing::kServoJoints, testing::kServoT, testing::kServoKp, testing::kServoTau,
-    testing::kServoOff, testing::kServoScale;
-const std::vector<std::string>& kJoints = kServoJoints;
-const std::vector<float>&kT = kServoT, &kKp = kServoKp, &kTau = kServoTau, &kOff = kServoOff,
-      &kScale = kServoScale;
-std::vector<uint8_t> model(const std::function<void(ModelWriter&)>& more = {}) {
-  return testing::runner_servo_model(more);
-}
-}  // namespace servo_case
-
 // One runner step then four servo ticks (one 10 ms runner period at the 2 ms bridge period): every
 // motor's torque is the servos' (recomputed in double from the feedback and the filtered act),
 // in torque commands (kp = kd = 0), the observation's act elements are the host's state, and
 // nothing is allocated.
 TEST(RunnerServo, HingeTorquesAreTheServosForcesThroughTheTransmission) {
-  using namespace servo_case;
+  using testing::kServoJoints, testing::kServoKp, testing::kServoOff, testing::kServoScale,
+      testing::kServoT, testing::kServoTau;
   Loaded l;
-  load_bytes(model(), &l);
+  load_bytes(testing::runner_servo_model(), &l);
   const profile::RobotProfile prof = load("cheetah.json");
   Runner r;
-  RunnerOptions o;
-  o.skill_name = "forward";
-  std::string error;
-  ASSERT_TRUE(r.configure(l.model, prof, o, &error)) << error;
+  ASSERT_NO_FATAL_FAILURE(configure_forward(&r, l, prof));
   ASSERT_TRUE(r.has_servo());
   std::array<mit::ReplyRaw, 6> fb{};
   feedback_in_limits(3, prof, fb.data());
@@ -1121,11 +1116,12 @@ TEST(RunnerServo, HingeTorquesAreTheServosForcesThroughTheTransmission) {
   std::vector<double> act(4);
   for (int a = 0; a < 4; ++a) {
     const double u = std::clamp(r.action()[a] / 32768.0, -1.0, 1.0);
-    const double ctrl = kOff[static_cast<size_t>(a)] + kScale[static_cast<size_t>(a)] * u;
+    const double ctrl = kServoOff[static_cast<size_t>(a)] + kServoScale[static_cast<size_t>(a)] * u;
     double x = 0;
     for (int k = 0; k < 4; ++k)
-      x = kTau[static_cast<size_t>(a)] > 0 ? x + h * (ctrl - x) / kTau[static_cast<size_t>(a)]
-                                           : ctrl;
+      x = kServoTau[static_cast<size_t>(a)] > 0
+              ? x + h * (ctrl - x) / kServoTau[static_cast<size_t>(a)]
+              : ctrl;
     act[static_cast<size_t>(a)] = x;
   }
   for (int j = 0; j < 6; ++j) {
@@ -1133,8 +1129,8 @@ TEST(RunnerServo, HingeTorquesAreTheServosForcesThroughTheTransmission) {
     for (int a = 0; a < 4; ++a) {
       double len = 0;
       for (int k = 0; k < 6; ++k)
-        len += kT[static_cast<size_t>(a * 6 + k)] * q[static_cast<size_t>(k)];
-      tau += kT[static_cast<size_t>(a * 6 + j)] * kKp[static_cast<size_t>(a)] *
+        len += kServoT[static_cast<size_t>(a * 6 + k)] * q[static_cast<size_t>(k)];
+      tau += kServoT[static_cast<size_t>(a * 6 + j)] * kServoKp[static_cast<size_t>(a)] *
              (act[static_cast<size_t>(a)] - len);
     }
     const profile::MotorProfile& m = prof.motors[static_cast<size_t>(j)];
@@ -1144,13 +1140,13 @@ TEST(RunnerServo, HingeTorquesAreTheServosForcesThroughTheTransmission) {
     ASSERT_LT(std::fabs(tau), m.torque_limit_nm) << j;
     const double got =
         m.direction * mit::uint_to_float(c.t, -m.ranges.t_max, m.ranges.t_max, mit::kTorqueBits);
-    EXPECT_NEAR(got, tau, 2 * m.ranges.t_max / 4095.0 + 1e-3) << kJoints[static_cast<size_t>(j)];
+    EXPECT_NEAR(got, tau, 2 * m.ranges.t_max / 4095.0 + 1e-3)
+        << kServoJoints[static_cast<size_t>(j)];
   }
   EXPECT_EQ(r.counters().steps, 1u);
 }
 
 TEST(RunnerServo, ServoMetadataThatDoesNotFitIsOneLine) {
-  using namespace servo_case;
   const profile::RobotProfile prof = load("cheetah.json");
   struct Case {
     std::function<void(ModelWriter&)> edit;
@@ -1197,7 +1193,7 @@ TEST(RunnerServo, ServoMetadataThatDoesNotFitIsOneLine) {
        },
        "runner.servo_transmission has an entry that is not finite or above 1000"},
   };
-  for (const Case& c : cases) expect_refused(model(c.edit), prof, c.want);
+  for (const Case& c : cases) expect_refused(testing::runner_servo_model(c.edit), prof, c.want);
 }
 
 // ---- hostile model files: each is one clear line at configure time, nothing is stepped ----
@@ -1309,9 +1305,7 @@ TEST(RunnerHostile, AReplayLogWithAGapIsRefused) {
   Loaded l;
   load_bytes(testing::runner_test_model(true, 0.0f), &l);
   Runner r;
-  RunnerOptions forward;
-  forward.skill_name = "forward";
-  ASSERT_TRUE(r.configure(l.model, prof, forward, &error)) << error;
+  ASSERT_NO_FATAL_FAILURE(configure_forward(&r, l, prof));
   can::CandumpWriter cmds;
   const std::string cmd_path = ::testing::TempDir() + "runner_gap_out.log";
   ASSERT_TRUE(cmds.open(cmd_path, &error)) << error;
