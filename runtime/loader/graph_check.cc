@@ -414,28 +414,16 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
       return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': output ").u(i)
           .s(" is never computed");
     }
-    // §5.5: every graph output is written by an op (an input is written by none), once
-    for (uint32_t k = 0; k < g.input_count; ++k) {
-      if (g.outputs[i] == g.inputs[k]) {
-        return Fail(err, Status::kBadGraph)
-            .s("graph '")
-            .s(g.name)
-            .s("': output ")
-            .u(i)
-            .s(" is a graph input, not computed by an op");
-      }
-    }
-    for (uint32_t k = 0; k < i; ++k) {
-      if (g.outputs[i] == g.outputs[k]) {
-        return Fail(err, Status::kBadGraph)
-            .s("graph '")
-            .s(g.name)
-            .s("': output ")
-            .u(i)
-            .s(" names the same value as output ")
-            .u(k)
-            .s(" (an output is listed once)");
-      }
+    // §5.5: every graph output is written by an op (an input is written by none), once: it is
+    // none of the inputs and none of the outputs listed before it
+    for (uint32_t k = 0; k < g.input_count + i; ++k) {
+      const bool input = k < g.input_count;
+      if (g.outputs[i] != (input ? g.inputs[k] : g.outputs[k - g.input_count])) continue;
+      Fail f(err, Status::kBadGraph);
+      f.s("graph '").s(g.name).s("': output ").u(i);
+      if (input) return f.s(" is a graph input, not computed by an op");
+      return f.s(" names the same value as output ").u(k - g.input_count)
+          .s(" (an output is listed once)");
     }
   }
   for (uint32_t v = 0; v < g.value_count; ++v) {

@@ -213,14 +213,19 @@ TEST(TrainedGap, AZOfTheWrongDimensionIsOneClearError) {
   EXPECT_NE(error.find("skill has 2 values"), std::string::npos) << error;
 }
 
-TEST(TrainedGap, ADeployableGivenAsTheCheckpointIsRefused) {
-  ReturnGapOptions o = trained("e1", "run");
-  o.checkpoint_path = source("tests/firmware_host/testdata/runner_golden.ddnt");
+// compare_trained refuses `o` in one line that contains `want`.
+void expect_refused(const ReturnGapOptions& o, const std::string& want) {
   ReturnGapResult r;
   std::string error;
   EXPECT_FALSE(compare_trained(o, &r, &error));
-  EXPECT_NE(error.find("no float 'policy' graph"), std::string::npos) << error;
-  EXPECT_EQ(error.find('\n'), std::string::npos);
+  EXPECT_NE(error.find(want), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+}
+
+TEST(TrainedGap, ADeployableGivenAsTheCheckpointIsRefused) {
+  ReturnGapOptions o = trained("e1", "run");
+  o.checkpoint_path = source("tests/firmware_host/testdata/runner_golden.ddnt");
+  expect_refused(o, "no float 'policy' graph");
 }
 
 // ---- the quadruped on motors: 16 hinges, its servos computed on the host ----
@@ -269,11 +274,7 @@ TEST(QuadrupedOnMotors, AWalkSkillReachesTheEnvReturnThroughTheHostsServos) {
 TEST(QuadrupedOnMotors, TheCheetahsProfileIsRefusedInOneLine) {
   ReturnGapOptions o = quadruped("walk", "walk");
   o.profile_path = source("models/profiles/cheetah.json");
-  ReturnGapResult r;
-  std::string error;
-  EXPECT_FALSE(compare_trained(o, &r, &error));
-  EXPECT_NE(error.find("profile 'cheetah' is not the quadruped's"), std::string::npos) << error;
-  EXPECT_EQ(error.find('\n'), std::string::npos);
+  expect_refused(o, "profile 'cheetah' is not the quadruped's");
 }
 
 // A hinge motor that goes silent mid-walk: its bus damps after the profile's reply timeout, as on
