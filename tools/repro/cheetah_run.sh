@@ -6,7 +6,10 @@
 #   tools/repro/cheetah_run.sh [OUT]   (default out/repro/cheetah_SCENARIO, _gradient appended)
 #
 # Environment: SCENARIO (run), SEEDS (default "0 1 2"), METHODS ("metra dodont"; hazard: "metra
-# dodont oracle", oracle = METRA with the hand-written safe-side scorer), EPOCHS (1000),
+# dodont oracle", oracle = METRA with the hand-written safe-side scorer; the ablations of §5.4:
+# onevideo = DoDont with a scorer from one Do and one Don't video, onlydos = only Do's encouraged
+# (p_hat floored at 0.5), additive = r + p_hat instead of r * p_hat, constraint = the delayed
+# signal, p_hat bounding phi's latent step), EPOCHS (1000),
 # WIDTH (256), JOBS (2), BIN (build/bin), FLOOR (model; gradient: videos of the floor coloured
 # along x, the paper's pixel setting, dodont-render --floor gradient). Two instances may share
 # OUT when their METHODS differ (METRA needs no videos, so METHODS=metra and METHODS=dodont with
@@ -40,8 +43,14 @@ mkdir -p "$out"
 log() { echo "[$(date +%H:%M:%S)] cheetah_run: $*"; }
 
 # 1. The Do's: a run-forward expert (87 s alone on a core), then its videos and random Don'ts.
-needs_scorer=""  # only DoDont runs need the videos and the scorer
-case " $methods " in *" dodont "*) needs_scorer=1 ;; esac
+needs_scorer=""  # only DoDont runs (and its ablations) need the videos and the scorer
+for m in $methods; do
+  case "$m" in
+    metra | oracle) ;;
+    dodont | onevideo | onlydos | additive | constraint) needs_scorer=1 ;;
+    *) echo "cheetah_run: unknown method '$m'" >&2; exit 1 ;;
+  esac
+done
 if [ -n "$needs_scorer" ] && [ ! -f "$out/expert/checkpoint.dodont" ]; then
   log "expert (SAC on cheetah run, 50000 steps)"
   "$bin/dodont-train" expert --env cheetah --task run --steps 50000 --width 128 --quiet \
@@ -88,6 +97,33 @@ if [ -n "$needs_scorer" ] && [ ! -f "$out/scorer.dodont" ]; then
   tail -n 2 "$out/distill.log"
 fi
 
+# The one-video ablation: the network sees the first Do and the first Don't video only and is
+# validated on the other 15 of each; its scorer is distilled on the same 32 trajectories as
+# DoDont's (distillation stands in for querying the network on the agent's frames).
+case " $methods " in *" onevideo "*)
+  if [ ! -f "$out/scorer_onevideo.dodont" ]; then
+    log "instruction network and scorer from one Do and one Don't video"
+    mkdir -p "$out/videos/one/do" "$out/videos/one/dont" "$out/videos/rest/do" "$out/videos/rest/dont"
+    for c in do dont; do  # each video with its .camera.json and .csv, by file stem
+      first=""
+      for v in $(ls "$out/videos/$c"/*.mkv | sort); do
+        stem=$(basename "$v" .mkv) dest=rest
+        [ -z "$first" ] && first=$stem dest=one
+        for f in "$out/videos/$c/$stem".*; do ln -sf "$f" "$out/videos/$dest/$c/"; done
+      done
+    done
+    "$bin/dodont-train" instruction --env cheetah --do "$out/videos/one/do" --dont "$out/videos/one/dont" \
+      --val-do "$out/videos/rest/do" --val-dont "$out/videos/rest/dont" --epochs 20 --threads 2 \
+      --metrics "$out/instruction_onevideo.jsonl" --out "$out/instruction_onevideo.dodont" \
+      > "$out/instruction_onevideo.log"
+    tail -n 3 "$out/instruction_onevideo.log"
+    "$bin/dodont-train" distill --instruction "$out/instruction_onevideo.dodont" --env cheetah \
+      --data "$out/videos/do" "$out/videos/dont" --out "$out/scorer_onevideo.dodont" \
+      > "$out/distill_onevideo.log"
+    tail -n 2 "$out/distill_onevideo.log"
+  fi ;;
+esac
+
 case " $methods " in *" oracle "*)
   [ -f "$out/oracle.dodont" ] ||
     "$bin/dodont-train" oracle --env cheetah --hazard-side left --out "$out/oracle.dodont" ;;
@@ -97,8 +133,13 @@ esac
 run_one() {  # method seed
   local method=$1 seed=$2 dir="$out/$1_s$2"
   local extra=()
-  [ "$method" = dodont ] && extra=(--instruction "$out/scorer.dodont")
-  [ "$method" = oracle ] && extra=(--instruction "$out/oracle.dodont")
+  case "$method" in
+    dodont) extra=(--instruction "$out/scorer.dodont") ;;
+    oracle) extra=(--instruction "$out/oracle.dodont") ;;
+    onevideo) extra=(--instruction "$out/scorer_onevideo.dodont") ;;
+    onlydos) extra=(--instruction "$out/scorer.dodont" --variant only-dos) ;;
+    additive | constraint) extra=(--instruction "$out/scorer.dodont" --variant "$method") ;;
+  esac
   if [ ! -f "$dir/done" ]; then
     local resume=()
     [ -f "$dir/checkpoint.dodont" ] && resume=(--resume)
