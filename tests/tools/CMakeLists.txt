@@ -9,5 +9,5 @@ set_tests_properties(inspect_cli_test PROPERTIES LABELS "unit;tools")
 if(TARGET dodont_train)
   add_test(NAME train_export_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/train_export_test.sh
            ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/train_export)
-  set_tests_properties(train_export_test PROPERTIES LABELS "unit;tools;trainer" TIMEOUT 120)
+  set_tests_properties(train_export_test PROPERTIES LABELS "unit;tools;trainer" TIMEOUT 300)
 endif()

@@ -10,7 +10,9 @@
 #include "dodont/metadata.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
+#include "export/calibration.h"
 #include "export/export.h"
+#include "export/float_graph.h"
 #include "export/synth.h"
 
 namespace dodont::exporter {
@@ -238,6 +240,86 @@ TEST(Export, CnnScorerMatchesFloat) {
   ASSERT_EQ(e.report.graphs.size(), 1u);
   EXPECT_EQ(e.report.graphs[0].mode, "8x8");
   EXPECT_EQ(e.report.graphs[0].check, "decision");
+}
+
+// A labelled decision graph's report gives the ROC AUC of the float and integer outputs on the
+// held-out rows, and the AUC drop decides pass or fail with the agreement.
+TEST(Export, LabelledDecisionRowsReportTheAucOfBothNetworks) {
+  SynthSpec spec;
+  spec.graph = "instruction";
+  spec.arch = "cnn:24x24x6:8-16:32-1";
+  spec.seed = 3;
+  spec.calib_rows = 100;
+  Exported e = synth_and_export(spec);
+  EXPECT_LT(e.report.graphs[0].auc_float, 0);  // no labels: no AUC
+  EXPECT_EQ(e.report.to_json().find("auc"), std::string::npos);
+  // Labels by the float output against its median: the float network ranks them perfectly.
+  Loaded ck(e.checkpoint);
+  FloatGraph fg;
+  std::string error;
+  ASSERT_TRUE(fg.init(ck.model, model_find_graph(ck.model, "instruction"), &error)) << error;
+  const uint32_t out = fg.graph().outputs[0] - fg.graph().first_value;
+  std::vector<double> p;
+  for (const auto& row : e.calib.graphs["instruction"]) {
+    fg.run(row);
+    p.push_back(fg.value(out)[0]);
+  }
+  std::vector<double> sorted = p;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (double x : p) e.calib.labels["instruction"].push_back(x >= median ? 1.0 : 0.0);
+  Report report;
+  std::vector<uint8_t> model;
+  ASSERT_TRUE(
+      export_model({{"ckpt", e.checkpoint}}, e.calib, ExportOptions{}, &model, &report, &error))
+      << error;
+  const GraphReport& g = report.graphs[0];
+  EXPECT_DOUBLE_EQ(g.auc_float, 1.0);
+  EXPECT_GT(g.auc_int, 0.9);
+  EXPECT_LE(g.auc_int, 1.0);
+  EXPECT_TRUE(report.pass) << report.to_table();
+  EXPECT_NE(report.to_json().find("\"auc_int\""), std::string::npos);
+  EXPECT_NE(report.to_table().find("AUC on the labelled rows"), std::string::npos);
+  // The drop decides: a budget below the measured drop fails the same export.
+  ExportOptions strict;
+  strict.max_auc_drop = g.auc_float - g.auc_int - 1e-9;
+  ASSERT_TRUE(export_model({{"ckpt", e.checkpoint}}, e.calib, strict, &model, &report, &error));
+  EXPECT_FALSE(report.pass);
+  EXPECT_FALSE(report.graphs[0].pass);
+}
+
+// Labels travel with the rows through a calibration file; a label that is not 0 or 1, or a label
+// tensor whose rows differ from the inputs', is refused with one line.
+TEST(Export, CalibrationLabelsRoundTripAndBadOnesAreRefused) {
+  CalibrationSet set;
+  set.graphs["safety"] = {{{0.5, 1.0}}, {{-0.5, 2.0}}, {{1.5, 0.0}}};
+  set.labels["safety"] = {1, 0, 1};
+  const std::string path = ::testing::TempDir() + "labels.calib";
+  std::string error;
+  ASSERT_TRUE(write_calibration(path, set, &error)) << error;
+  CalibrationSet back;
+  ASSERT_TRUE(read_calibration(path, &back, &error)) << error;
+  EXPECT_EQ(back.graphs, set.graphs);
+  EXPECT_EQ(back.labels, set.labels);
+  set.labels["safety"] = {1, 0};
+  EXPECT_FALSE(write_calibration(path, set, &error));
+  EXPECT_NE(error.find("do not match its rows"), std::string::npos) << error;
+  const auto write_raw = [&](const std::vector<float>& labels, uint32_t label_rows) {
+    ModelWriter w;
+    w.set_string("dodont.kind", "calibration");
+    const float in[3] = {1, 2, 3};
+    w.add_tensor("calib/safety/in0", DType::kF32, {3, 1}, in);
+    w.add_tensor("calib/safety/label", DType::kF32, {label_rows, 1}, labels.data());
+    std::vector<uint8_t> bytes;
+    ASSERT_TRUE(w.finish(&bytes, &error)) << error;
+    ASSERT_TRUE(write_file_atomic(path, bytes, &error)) << error;
+  };
+  write_raw({1, 0.5f, 0}, 3);
+  EXPECT_FALSE(read_calibration(path, &back, &error));
+  EXPECT_NE(error.find("a label is 0 (Don't) or 1 (Do)"), std::string::npos) << error;
+  write_raw({1, 0}, 2);
+  EXPECT_FALSE(read_calibration(path, &back, &error));
+  EXPECT_NE(error.find("must be [rows, 1]"), std::string::npos) << error;
 }
 
 TEST(Export, ExportedModelPassesItsSelfTestOnEveryKernelSet) {

@@ -1,6 +1,8 @@
 // Calibration data: recorded graph inputs (observations, skills, frame pairs), stored in the model
 // container as f32 tensors `calib/<graph>/in<i>` of shape [rows, elements] with
-// `dodont.kind = "calibration"` (models/FORMAT.md §11). The trainer and `dodont-export synth` write it.
+// `dodont.kind = "calibration"` (models/FORMAT.md §11), and for a decision graph optionally its
+// labels `calib/<graph>/label` [rows, 1] (1 = Do, 0 = Don't), from which the report's AUC comes.
+// The trainer and `dodont-export synth` write it.
 #pragma once
 
 #include <cstdint>
@@ -14,7 +16,8 @@ namespace dodont::exporter {
 using InputRows = std::vector<std::vector<std::vector<double>>>;
 
 struct CalibrationSet {
-  std::map<std::string, InputRows> graphs;  // graph name -> rows
+  std::map<std::string, InputRows> graphs;            // graph name -> rows
+  std::map<std::string, std::vector<double>> labels;  // graph name -> one label per row
 };
 
 // Writes `set` (each graph's rows must all have the same input sizes) atomically to `path`.

@@ -67,6 +67,11 @@ int main(int argc, char** argv) {
       ->add_option("--min-agreement", options.min_agreement,
                    "safety/instruction: minimum fraction of agreeing decisions (default 0.99)")
       ->check(CLI::Range(0.0, 1.0));
+  quantize
+      ->add_option("--max-auc-drop", options.max_auc_drop,
+                   "safety/instruction with labelled calibration rows: the integer graph's AUC "
+                   "at most this far below the float one's (default 0.005)")
+      ->check(CLI::Range(0.0, 1.0));
   quantize->add_option("--skills", skills_path,
                        "named skills for the robot host: JSON {\"name\": [z1, ...], ...}");
   quantize
@@ -142,6 +147,7 @@ int main(int argc, char** argv) {
         return fail(path + ": graph '" + graph + "' is calibrated by an earlier --calib file too");
       }
     }
+    calib.labels.merge(one.labels);
   }
   if (!skills_path.empty() && !read_named_skills(skills_path, &options.skills, &error)) {
     return fail(error);

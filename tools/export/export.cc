@@ -21,6 +21,21 @@ using namespace format;
 
 namespace {
 
+// ROC AUC as the chance that a Do row outscores a Don't row (ties count half): a plain count over
+// pairs, which the few hundred held-out rows afford. -1 when a class is missing.
+double roc_auc(const std::vector<double>& scores, const std::vector<double>& labels) {
+  double wins = 0, pairs = 0;
+  for (size_t a = 0; a < scores.size(); ++a) {
+    if (labels[a] < 0.5) continue;
+    for (size_t b = 0; b < scores.size(); ++b) {
+      if (labels[b] >= 0.5) continue;
+      wins += scores[a] > scores[b] ? 1.0 : scores[a] == scores[b] ? 0.5 : 0.0;
+      pairs += 1;
+    }
+  }
+  return pairs > 0 ? wins / pairs : -1;
+}
+
 struct AlignedModel {
   std::vector<uint64_t> words;
   Model model{};
@@ -364,6 +379,7 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
   std::vector<FloatGraph> fgs(graphs.size());
   std::vector<QuantizedGraph> qs(graphs.size());
   std::vector<InputRows> held(graphs.size());
+  std::vector<std::vector<double>> held_labels(graphs.size());  // decision graphs' Do / Don't
   std::vector<std::vector<LayerPrecision>> precision(graphs.size());
   std::vector<double> all_16x8(graphs.size(), -1);
   std::vector<double> headroom(graphs.size(), options.quantize.headroom);
@@ -383,8 +399,16 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     const size_t k = std::max<size_t>(
         2, static_cast<size_t>(std::llround(1.0 / std::max(options.held_out_fraction, 1e-6))));
     InputRows cal;
-    for (size_t r = 0; r < rows.size(); ++r) (r % k == k - 1 ? held[i] : cal).push_back(rows[r]);
-    if (held[i].empty()) held[i].push_back(rows.back());  // fewer than k rows: check on the last
+    const auto labels = calib.labels.find(name);
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const bool held_row = r % k == k - 1;
+      (held_row ? held[i] : cal).push_back(rows[r]);
+      if (held_row && labels != calib.labels.end()) held_labels[i].push_back(labels->second[r]);
+    }
+    if (held[i].empty()) {  // fewer than k rows: check on the last
+      held[i].push_back(rows.back());
+      if (labels != calib.labels.end()) held_labels[i].push_back(labels->second.back());
+    }
     if (cal.empty()) cal = rows;
     QuantizeOptions qo = options.quantize;
     for (const auto& [layer, p] : options.precision) {
@@ -468,6 +492,7 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     gr.threshold = threshold;
     double out_lo = 1e300, out_hi = -1e300;
     uint64_t agree = 0, decisions = 0;
+    std::vector<double> float_scores, int_scores;  // decision graphs: p per held-out row
     for (const auto& row : held[i]) {
       fg.run(row);
       for (uint32_t in = 0; in < fgv.input_count; ++in) {
@@ -501,6 +526,8 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
             if (is_decision && e == 0) {
               ++decisions;
               agree += (real >= gr.threshold) == (ref[e] >= gr.threshold);
+              float_scores.push_back(ref[e]);
+              int_scores.push_back(real);
             }
           }
         }
@@ -524,6 +551,12 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
       gr.check = "decision";
       gr.agreement = decisions ? static_cast<double>(agree) / static_cast<double>(decisions) : 1.0;
       gr.pass = gr.agreement >= options.min_agreement;
+      if (held_labels[i].size() == float_scores.size()) {
+        gr.auc_float = roc_auc(float_scores, held_labels[i]);
+        gr.auc_int = roc_auc(int_scores, held_labels[i]);
+        if (gr.auc_float >= 0 && gr.auc_int >= 0)
+          gr.pass = gr.pass && gr.auc_float - gr.auc_int <= options.max_auc_drop;
+      }
     }
     report->pass = report->pass && gr.pass;
     report->graphs.push_back(gr);
@@ -575,6 +608,11 @@ std::string Report::to_json() const {
       }
     } else if (g.check == "decision") {
       jg["decision"] = {{"threshold", g.threshold}, {"agreement", g.agreement}};
+      if (g.auc_float >= 0 && g.auc_int >= 0) {
+        jg["decision"]["auc_float"] = g.auc_float;
+        jg["decision"]["auc_int"] = g.auc_int;
+        jg["decision"]["auc_drop"] = g.auc_float - g.auc_int;
+      }
     }
     jg["pass"] = g.pass;
     j["graphs"].push_back(jg);
@@ -617,8 +655,12 @@ std::string Report::to_table() const {
         << 100.0 * g.action_max_error / g.action_range << " % -> " << (g.pass ? "pass" : "FAIL")
         << "\n";
     } else if (g.check == "decision") {
-      o << "  decisions at threshold " << g.threshold << ": " << 100.0 * g.agreement
-        << " % agree -> " << (g.pass ? "pass" : "FAIL") << "\n";
+      o << "  decisions at threshold " << g.threshold << ": " << 100.0 * g.agreement << " % agree";
+      if (g.auc_float >= 0 && g.auc_int >= 0) {
+        o << "; AUC on the labelled rows " << std::setprecision(6) << g.auc_int << " (float "
+          << g.auc_float << ")" << std::setprecision(4);
+      }
+      o << " -> " << (g.pass ? "pass" : "FAIL") << "\n";
     }
   }
   o << "accuracy: " << (pass ? "pass" : "FAIL") << "\n";

@@ -19,6 +19,7 @@ struct ExportOptions {
   QuantizeOptions quantize;
   double max_action_error = 0.02;  // policy/controller: max |Δa| as a fraction of the action range
   double min_agreement = 0.99;     // safety/instruction: decisions that agree at the threshold
+  double max_auc_drop = 0.005;     // labelled decision rows: float AUC - integer AUC at most
   double held_out_fraction = 0.2;  // of the calibration rows (every 5th), kept for the report and
                                    // self-tests
   double safety_threshold = -1;    // >= 0: runner.safety_threshold (and the report's), else taken
@@ -62,6 +63,9 @@ struct GraphReport {
   std::string check;  // "action" (policy, controller), "decision" (safety, instruction) or ""
   double action_range = 0, action_max_error = 0;  // real units
   double threshold = 0, agreement = 1;
+  // decision graphs with labelled calibration rows: ROC AUC of the float and integer outputs
+  // against the labels on the held-out rows (-1: no labels, or one class only)
+  double auc_float = -1, auc_int = -1;
   bool pass = true;
 };
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -13,6 +14,7 @@
 #include "dodont/model_writer.h"
 #include "envs/env.h"
 #include "envs/host_layout.h"
+#include "instruction/calibration_pairs.h"
 #include "instruction/camera_record.h"
 #include "instruction/distill.h"
 #include "instruction/instruction_train.h"
@@ -47,12 +49,27 @@ void write_checkpoint(ModelWriter& w, const std::string& out) {
 
 struct InstructionArgs {
   std::vector<std::string> dos, donts, val_dos, val_donts;
-  std::string out, metrics, env;
+  std::string out, metrics, env, calib_out;
   instruction::InstructionConfig config;
 };
 
+// The exporter's calibration rows for the instruction graph: 800 fix the ranges, 200 (every
+// fifth) are the report's held-out pairs; 1000 pairs of 64x64x6 floats are 98 MB.
+constexpr uint32_t kCalibrationRows = 1000;
+// The state scorer's rows are small ([s, s']): 4000, of which 800 are the report's.
+constexpr uint32_t kTransitionCalibrationRows = 4000;
+
+// An output's folder must exist before hours of training are spent on it.
+void check_output_folder(const std::string& path, const char* flag) {
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty() && !std::filesystem::is_directory(parent))
+    fail(std::string(flag) + " " + path + ": folder " + parent.string() + " does not exist");
+}
+
 void run_instruction(const InstructionArgs& a) {
   const instruction::InstructionConfig& c = a.config;
+  check_output_folder(a.out, "--out");
+  if (!a.calib_out.empty()) check_output_folder(a.calib_out, "--calib-out");
   // The camera --env declares: dodont-render's default view of that robot at the network's size.
   std::optional<instruction::CameraRecord> declared;
   if (!a.env.empty()) {
@@ -190,15 +207,36 @@ void run_instruction(const InstructionArgs& a) {
   w.set_u32("instruction.val_videos", static_cast<uint32_t>(summary.val_videos));
   write_checkpoint(w, a.out);
   std::fprintf(stderr, "instruction: wrote %s (graph 'instruction')\n", a.out.c_str());
+  if (!a.calib_out.empty()) {
+    instruction::CalibrationPairs pairs;
+    try {
+      pairs = instruction::draw_calibration_pairs(data, split, c, kCalibrationRows);
+    } catch (const std::exception& e) {
+      fail(e.what());
+    }
+    if (!instruction::write_calibration_pairs(a.calib_out, "instruction", pairs,
+                                              "dodont-train instruction", &error)) {
+      fail(error);
+    }
+    std::fprintf(stderr,
+                 "instruction: wrote %s (%u calibration pairs; every fifth, the exporter's report "
+                 "rows, %s)\n",
+                 a.calib_out.c_str(), pairs.rows,
+                 pairs.report_rows_held_out
+                     ? "from the held-out videos"
+                     : "from the training videos: no held-out videos of both classes");
+  }
 }
 
 struct DistillArgs {
-  std::string instruction, out, env;
+  std::string instruction, out, env, calib_out;
   std::vector<std::string> data, dos, donts;
   instruction::StateScorerConfig config;
 };
 
 void run_distill(const DistillArgs& a) {
+  check_output_folder(a.out, "--out");
+  if (!a.calib_out.empty()) check_output_folder(a.calib_out, "--calib-out");
   const bool from_teacher = !a.instruction.empty();
   if (from_teacher == (!a.dos.empty() || !a.donts.empty())) {
     fail("give either --instruction CKPT --data REPLAY... or --do CSV... --dont CSV...");
@@ -265,6 +303,27 @@ void run_distill(const DistillArgs& a) {
   if (!instruction::add_safety_graph(w, net, set.obs_dim, &error)) fail(error);
   write_checkpoint(w, a.out);
   std::fprintf(stderr, "distill: wrote %s (graph 'safety')\n", a.out.c_str());
+  if (!a.calib_out.empty()) {
+    instruction::CalibrationPairs rows;
+    try {
+      rows = instruction::draw_calibration_transitions(
+          set, instruction::held_out_trajectories(set, a.config.val_fraction), a.config.seed,
+          kTransitionCalibrationRows);
+    } catch (const std::exception& e) {
+      fail(e.what());
+    }
+    if (!instruction::write_calibration_pairs(a.calib_out, "safety", rows, "dodont-train distill",
+                                              &error)) {
+      fail(error);
+    }
+    std::fprintf(stderr,
+                 "distill: wrote %s (%u calibration transitions; every fifth, the exporter's "
+                 "report rows, %s)\n",
+                 a.calib_out.c_str(), rows.rows,
+                 rows.report_rows_held_out
+                     ? "from the held-out trajectories"
+                     : "from the training trajectories: no held-out ones of both classes");
+  }
 }
 
 // The oracle in place of p_hat (DoDont paper §5.3.2's "METRA with a hand-written safe-side
@@ -310,7 +369,9 @@ void register_instruction_command(CLI::App& app) {
       "  dodont-train instruction --do runs/ --dont rolls/ --out instruction.ddnt\n"
       "  dodont-train instruction --do r1.mp4 r2.mp4 --dont f1.mkv --epochs 50 --batch 256 \\\n"
       "      --out instruction.ddnt --metrics instruction.jsonl\n"
-      "  dodont-train instruction --do right/ --dont left/ --threads 2 --out pm.ddnt");
+      "  dodont-train instruction --do right/ --dont left/ --threads 2 --out pm.ddnt\n"
+      "  dodont-train instruction --do right/ --dont left/ --out pm.ddnt --calib-out pm.calib\n"
+      "  dodont-export quantize pm.ddnt --calib pm.calib -o instruction.ddnt --report r.json");
   auto& c = args->config;
   cmd->add_option("--do", args->dos, "Do videos (files or directories of .mp4/.avi/.mkv/...)")
       ->required();
@@ -318,6 +379,9 @@ void register_instruction_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "checkpoint to write (graph 'instruction'; atomic)")
       ->required();
   cmd->add_option("--metrics", args->metrics, "JSON lines, one per epoch");
+  cmd->add_option("--calib-out", args->calib_out,
+                  "calibration pairs for dodont-export quantize (training pairs shifted as in "
+                  "training; every fifth pair, the export report's, from the held-out videos)");
   cmd->add_option("--env", args->env,
                   "robot whose dodont-render default camera filmed the videos (checked against "
                   "their .camera.json; needed to score rendered transitions when they have none)");
@@ -374,6 +438,9 @@ void register_distill_command(CLI::App& app) {
   cmd->add_option("--do", args->dos, "Do trajectory CSVs or directories");
   cmd->add_option("--dont", args->donts, "Don't trajectory CSVs or directories");
   cmd->add_option("--out", args->out, "checkpoint to write (graph 'safety'; atomic)")->required();
+  cmd->add_option("--calib-out", args->calib_out,
+                  "calibration rows [s, s'] for dodont-export quantize, labelled at p = 0.5 "
+                  "(every fifth, the export report's, from the held-out trajectories)");
   cmd->add_option("--epochs", c.epochs)->capture_default_str()->check(CLI::Range(1, 100000));
   cmd->add_option("--batch", c.batch)->capture_default_str()->check(CLI::Range(2, 65536));
   cmd->add_option("--lr", c.lr)->capture_default_str()->check(CLI::PositiveNumber);

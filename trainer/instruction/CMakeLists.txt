@@ -11,6 +11,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 add_library(dodont_instruction STATIC
+  calibration_pairs.cc
   camera_record.cc
   distill.cc
   instruction_net.cc
