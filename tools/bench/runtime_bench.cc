@@ -2,7 +2,8 @@
 // CPU runs, on model files made by the writer, through graph_run) against Eigen fp32 and XNNPACK
 // fp32/qs8, for the policy MLPs and the CNN scorer. Prints medians, speed-ups and MACs per cycle,
 // and the policy step of mixed-precision (16x8 + 16x16) models against all-16x8: synthetic ones,
-// or with --checkpoint/--calib a trained policy exported both ways in the same run.
+// or with --checkpoint/--calib a trained policy exported both ways in the same run (a trained
+// instruction network: its integer forward against the peers of its shape).
 #include <sched.h>
 
 #include <algorithm>
@@ -109,7 +110,7 @@ class RuntimeNet {
   uint32_t graph_ = 0;
 };
 
-void report(const char* title, uint64_t macs, const std::vector<Row>& rows) {
+void report_rows(const char* title, uint64_t macs, const std::vector<Row>& rows) {
   std::printf("\n%s  (%.3f M MAC)\n", title, static_cast<double>(macs) / 1e6);
   std::printf("  %-26s %10s %9s", "implementation", "median us", "MAC/cyc");
   std::vector<const Row*> peers;
@@ -164,7 +165,7 @@ void bench_mlp(const std::vector<uint32_t>& dims) {
   if (std::unique_ptr<Peer> xq = make_xnnpack_mlp_qs8(dims)) {
     rows.push_back({"XNNPACK qs8", median_us([&] { xq->run(); }), false});
   }
-  report(title.c_str(), mlp_macs(dims), rows);
+  report_rows(title.c_str(), mlp_macs(dims), rows);
   breakdown(net, title.c_str());
 }
 
@@ -178,7 +179,7 @@ void bench_cnn(const CnnShape& s) {
   if (std::unique_ptr<Peer> xf = make_xnnpack_cnn_f32(s)) {
     rows.push_back({"XNNPACK fp32", median_us([&] { xf->run(); }), false});
   }
-  report(title, cnn_macs(s), rows);
+  report_rows(title, cnn_macs(s), rows);
   breakdown(net, "CNN");
 }
 
@@ -216,6 +217,65 @@ void bench_mixed_mlp(const std::vector<uint32_t>& dims, const std::vector<uint32
   step_ratio(all, mixed, title);
 }
 
+// A trained instruction network (`dodont-train instruction`): exported as dodont-export does,
+// its integer forward on every kernel set against XNNPACK fp32 and Eigen fp32 of the same shape
+// (the peers' weights are random: their time does not depend on the values).
+int bench_instruction(const Model& ck, const std::vector<exporter::Checkpoint>& in,
+                      const exporter::CalibrationSet& calib) {
+  using namespace dodont::exporter;
+  // The shape from the checkpoint: conv weights [cout, k, k, cin], fc weights [out, in].
+  CnnShape s{0, 0, 6, {}, 0, 2, {}};
+  uint32_t h = 0, w = 0;
+  if (!model_meta_u32(ck, "instruction.frame_height", &h) ||
+      !model_meta_u32(ck, "instruction.frame_width", &w)) {
+    std::fprintf(stderr, "dodont-bench-runtime: no instruction.frame_height/width\n");
+    return 1;
+  }
+  s.height = h;
+  s.width = w;
+  for (uint32_t t = 0; t < ck.tensor_count; ++t) {
+    const TensorView v = model_tensor(ck, t);
+    const std::string name = v.name;
+    if (name.rfind("instruction/conv", 0) == 0 && name.find(".weight") != std::string::npos) {
+      s.conv.push_back(v.dims[0]);
+      s.kernel = v.dims[1];
+    } else if (name.rfind("instruction/fc", 0) == 0 && name.find(".weight") != std::string::npos) {
+      s.fc.push_back(v.dims[0]);
+    }
+  }
+  uint32_t side_h = h, side_w = w;  // valid convolutions of stride 2, as the trainer builds them
+  for (size_t i = 0; i < s.conv.size(); ++i) {
+    side_h = (side_h - s.kernel) / s.stride + 1;
+    side_w = (side_w - s.kernel) / s.stride + 1;
+  }
+  std::vector<uint8_t> bytes;
+  Report report;
+  std::string error;
+  if (!export_model(in, calib, ExportOptions{}, &bytes, &report, &error)) {
+    std::fprintf(stderr, "dodont-bench-runtime: %s\n", error.c_str());
+    return 1;
+  }
+  const GraphReport& g = report.graphs[0];
+  std::printf("\ntrained instruction network %s: %ux%u frames, last conv %ux%ux%u; held-out "
+              "decisions agree %.2f %%",
+              in[0].name.c_str(), w, h, side_w, side_h, s.conv.empty() ? 0 : s.conv.back(),
+              100.0 * g.agreement);
+  if (g.auc_int >= 0) std::printf(", AUC %.4f (float %.4f)", g.auc_int, g.auc_float);
+  std::printf("\n");
+  if (!xnnpack_init()) return 1;
+  RuntimeNet net(bytes, "instruction");
+  std::vector<Row> rows;
+  ours(net, rows);
+  std::unique_ptr<Peer> eigen = make_eigen_cnn(s);
+  rows.push_back({"Eigen fp32", median_us([&] { eigen->run(); }), false});
+  if (std::unique_ptr<Peer> xf = make_xnnpack_cnn_f32(s)) {
+    rows.push_back({"XNNPACK fp32", median_us([&] { xf->run(); }), false});
+  }
+  report_rows("instruction network, 8x8 (trained)", cnn_macs(s), rows);
+  breakdown(net, "instruction");
+  return 0;
+}
+
 // A trained policy: exported as the exporter chooses (budget max_action_error) and with every
 // fully connected layer forced to 16x8, from the same checkpoint and calibration.
 int bench_checkpoint(const std::string& checkpoint, const std::string& calib_path,
@@ -232,6 +292,13 @@ int bench_checkpoint(const std::string& checkpoint, const std::string& calib_pat
   }
   const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
   const std::vector<Checkpoint> in = {{checkpoint, std::vector<uint8_t>(p, p + size)}};
+  Model ck{};
+  Error err;
+  if (model_load(p, size, &ck, &err) != Status::kOk) {
+    std::fprintf(stderr, "dodont-bench-runtime: %s: %s\n", checkpoint.c_str(), err.message);
+    return 1;
+  }
+  if (model_find_graph(ck, "instruction") != format::kNone) return bench_instruction(ck, in, calib);
   ExportOptions options;
   options.max_action_error = max_action_error;
   std::vector<uint8_t> mixed_bytes, all_bytes;
