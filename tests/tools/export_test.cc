@@ -277,6 +277,8 @@ TEST(Export, LabelledDecisionRowsReportTheAucOfBothNetworks) {
   EXPECT_DOUBLE_EQ(g.auc_float, 1.0);
   EXPECT_GT(g.auc_int, 0.9);
   EXPECT_LE(g.auc_int, 1.0);
+  EXPECT_GT(g.auc_output_steps, 0.9);  // the float outputs at the int8 output's 1/256 steps
+  EXPECT_LE(g.auc_output_steps, 1.0);
   EXPECT_TRUE(report.pass) << report.to_table();
   EXPECT_NE(report.to_json().find("\"auc_int\""), std::string::npos);
   EXPECT_NE(report.to_table().find("AUC on the labelled rows"), std::string::npos);

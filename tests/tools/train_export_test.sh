@@ -43,7 +43,7 @@ check "instruction with --calib-out into a missing folder: one clear error befor
 check "instruction writes its calibration pairs, report rows from the held-out videos" "grep -q 'wrote pm.calib (1000 calibration pairs; every fifth, the exporter.s report rows, from the held-out videos)' instruction.txt"
 "$bin/dodont-export" quantize pm.ddnt --calib pm.calib -o instruction.ddnt --report instruction.json >export3.txt 2>&1
 check "the trained instruction network exports as an 8x8 graph on 200 held-out pairs" "grep -q \"graph 'instruction' (8x8, 200 held-out rows)\" export3.txt && grep -q 'wrote instruction.ddnt' export3.txt"
-check "its report: decision agreement >= 99 % and an AUC within 0.005 of the float network's" "python3 -c 'import json,sys; d=json.load(open(\"instruction.json\"))[\"graphs\"][0][\"decision\"]; sys.exit(not (d[\"agreement\"] >= 0.99 and d[\"auc_drop\"] <= 0.005 and d[\"auc_float\"] > 0.9))'"
+check "its report: decision agreement >= 99 % and an AUC within 0.005 of the float network's" "python3 -c 'import json,sys; d=json.load(open(\"instruction.json\"))[\"graphs\"][0][\"decision\"]; sys.exit(not (d[\"agreement\"] >= 0.99 and d[\"auc_drop\"] <= 0.005 and d[\"auc_float\"] > 0.9 and 0 < d[\"auc_float_at_output_steps\"] <= 1))'"
 check "the exported instruction network passes its self-test" "'$bin/dodont-inspect' --self-test instruction.ddnt | grep -q 'self-test: pass'"
 # The state scorer distilled from it, with its own calibration transitions.
 "$bin/dodont-train" distill --instruction pm.ddnt --env point_mass --data do dont --epochs 5 \

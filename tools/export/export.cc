@@ -492,7 +492,9 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     gr.threshold = threshold;
     double out_lo = 1e300, out_hi = -1e300;
     uint64_t agree = 0, decisions = 0;
-    std::vector<double> float_scores, int_scores;  // decision graphs: p per held-out row
+    // decision graphs: p per held-out row, float, integer, and float rounded to the integer
+    // output's steps (what the output's resolution alone costs the ranking)
+    std::vector<double> float_scores, int_scores, stepped_scores;
     for (const auto& row : held[i]) {
       fg.run(row);
       for (uint32_t in = 0; in < fgv.input_count; ++in) {
@@ -528,6 +530,11 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
               agree += (real >= gr.threshold) == (ref[e] >= gr.threshold);
               float_scores.push_back(ref[e]);
               int_scores.push_back(real);
+              const int32_t qmax = q.is16 ? 32767 : 127;
+              const double lo = (-qmax - 1 - vq.zero_point[e]) * vq.scale[e];
+              const double hi = (qmax - vq.zero_point[e]) * vq.scale[e];
+              stepped_scores.push_back(
+                  std::clamp(std::round(ref[e] / vq.scale[e]) * vq.scale[e], lo, hi));
             }
           }
         }
@@ -554,6 +561,7 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
       if (held_labels[i].size() == float_scores.size()) {
         gr.auc_float = roc_auc(float_scores, held_labels[i]);
         gr.auc_int = roc_auc(int_scores, held_labels[i]);
+        gr.auc_output_steps = roc_auc(stepped_scores, held_labels[i]);
         if (gr.auc_float >= 0 && gr.auc_int >= 0)
           gr.pass = gr.pass && gr.auc_float - gr.auc_int <= options.max_auc_drop;
       }
@@ -612,6 +620,7 @@ std::string Report::to_json() const {
         jg["decision"]["auc_float"] = g.auc_float;
         jg["decision"]["auc_int"] = g.auc_int;
         jg["decision"]["auc_drop"] = g.auc_float - g.auc_int;
+        jg["decision"]["auc_float_at_output_steps"] = g.auc_output_steps;
       }
     }
     jg["pass"] = g.pass;
@@ -658,7 +667,8 @@ std::string Report::to_table() const {
       o << "  decisions at threshold " << g.threshold << ": " << 100.0 * g.agreement << " % agree";
       if (g.auc_float >= 0 && g.auc_int >= 0) {
         o << "; AUC on the labelled rows " << std::setprecision(6) << g.auc_int << " (float "
-          << g.auc_float << ")" << std::setprecision(4);
+          << g.auc_float << ", float at the output's steps " << g.auc_output_steps << ")"
+          << std::setprecision(4);
       }
       o << " -> " << (g.pass ? "pass" : "FAIL") << "\n";
     }

@@ -66,6 +66,7 @@ struct GraphReport {
   // decision graphs with labelled calibration rows: ROC AUC of the float and integer outputs
   // against the labels on the held-out rows (-1: no labels, or one class only)
   double auc_float = -1, auc_int = -1;
+  double auc_output_steps = -1;  // the float outputs rounded to the integer output's steps
   bool pass = true;
 };
 
