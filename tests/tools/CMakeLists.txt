@@ -11,3 +11,5 @@ if(TARGET dodont_train)
            ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/train_export)
   set_tests_properties(train_export_test PROPERTIES LABELS "unit;tools;trainer" TIMEOUT 300)
 endif()
+# ONNX import against PyTorch (tests/tools/onnx_models.py writes the models and torch's outputs).
+dodont_test(onnx_import_test SOURCES onnx_import_test.cc LIBS dodont_onnx dodont_export LABELS unit tools)

@@ -6,6 +6,7 @@
 
 #include "dodont/model_writer.h"
 #include "export/export.h"
+#include "export/onnx_import.h"
 #include "export/synth.h"
 
 namespace {
@@ -31,23 +32,30 @@ int main(int argc, char** argv) {
       "\\\n"
       "      --calib safety.calib --skills skills.json -o robot.ddnt\n"
       "  dodont-export synth --graph instruction --arch cnn:64x64x6:32-64-128-256:256-256-1 \\\n"
-      "      -o scorer.ckpt --calib-out scorer.calib --calib-rows 64"};
+      "      -o scorer.ckpt --calib-out scorer.calib --calib-rows 64\n"
+      "  dodont-export quantize policy.onnx --graph policy --calib obs.npy --calib z.npy \\\n"
+      "      -o policy.ddnt --report report.json"};
   app.require_subcommand(1);
 
   ExportOptions options;
   std::vector<std::string> checkpoints, calib_paths;
-  std::string out, report_path, skills_path;
+  std::string out, report_path, skills_path, onnx_graph;
   bool force = false;
   CLI::App* quantize = app.add_subcommand(
       "quantize", "quantise every float graph of the checkpoints into one model file");
   quantize
       ->add_option("CHECKPOINT", checkpoints,
-                   "f32 checkpoints (dodont.kind = checkpoint), e.g. skills and safety scorer")
+                   "f32 checkpoints (dodont.kind = checkpoint), e.g. skills and safety scorer; or "
+                   "one ONNX model (.onnx, with --graph)")
       ->required();
   quantize
       ->add_option("--calib", calib_paths,
-                   "calibration data (dodont.kind = calibration), one file or one per checkpoint")
+                   "calibration data (dodont.kind = calibration), one file or one per checkpoint; "
+                   "for an ONNX model, one NumPy .npy array (rows x input) per graph input")
       ->required();
+  quantize->add_option("--graph", onnx_graph,
+                       "the graph an ONNX model becomes: policy, phi, safety, instruction or "
+                       "controller");
   quantize->add_option("-o,--output", out, "deployable model file to write")->required();
   quantize->add_option("--report", report_path, "also write the accuracy report as JSON");
   quantize
@@ -131,15 +139,36 @@ int main(int argc, char** argv) {
     options.precision[layer] = value;
   }
   std::vector<Checkpoint> inputs;
+  const auto is_onnx = [](const std::string& p) {
+    return p.size() > 5 && p.compare(p.size() - 5, 5, ".onnx") == 0;
+  };
+  OnnxInputs onnx_inputs;
+  std::string onnx_path;
   for (const std::string& path : checkpoints) {
+    if (is_onnx(path)) {
+      if (!onnx_path.empty()) return fail(path + ": one ONNX model per export (" + onnx_path + " too)");
+      if (onnx_graph.empty()) return fail(path + ": an ONNX model needs --graph NAME");
+      std::vector<uint8_t> bytes;
+      if (!import_onnx(path, onnx_graph, &bytes, &onnx_inputs, &error)) return fail(error);
+      onnx_path = path;
+      inputs.push_back({path, std::move(bytes)});
+      continue;
+    }
     std::vector<uint64_t> storage;
     size_t size = 0;
     if (!read_file_aligned(path, &storage, &size, &error)) return fail(error);
     const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
     inputs.push_back({path, std::vector<uint8_t>(p, p + size)});
   }
+  if (onnx_path.empty() && !onnx_graph.empty()) return fail("--graph names the graph of an ONNX model; none given");
   CalibrationSet calib;
+  uint32_t npy_inputs = 0;
   for (const std::string& path : calib_paths) {
+    if (path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0) {
+      if (onnx_path.empty()) return fail(path + ": .npy calibration is for an ONNX model's inputs");
+      if (!read_npy_rows(path, onnx_graph, npy_inputs++, onnx_inputs, &calib, &error)) return fail(error);
+      continue;
+    }
     CalibrationSet one;
     if (!read_calibration(path, &one, &error)) return fail(error);
     for (auto& [graph, rows] : one.graphs) {
@@ -148,6 +177,10 @@ int main(int argc, char** argv) {
       }
     }
     calib.labels.merge(one.labels);
+  }
+  if (npy_inputs > 0 && npy_inputs != onnx_inputs.dims.size()) {
+    return fail(onnx_path + ": graph '" + onnx_graph + "' has " + std::to_string(onnx_inputs.dims.size()) +
+                " inputs, " + std::to_string(npy_inputs) + " .npy calibration file(s) given (one per input, in order)");
   }
   if (!skills_path.empty() && !read_named_skills(skills_path, &options.skills, &error)) {
     return fail(error);
