@@ -21,7 +21,9 @@ add_subdirectory(docs)
 # dodont_vm_test(): tests that run inside the QEMU VM with real SocketCAN (tests/integration/vm/).
 include(${CMAKE_CURRENT_SOURCE_DIR}/integration/vm/DodontVm.cmake)
 
-# Folders that land with their issues; trainer and tool tests only when those are built.
+# Trainer and tool tests only when those are built (DODONT_BUILD_TRAINER, DODONT_BUILD_TOOLS); a
+# folder listed here is required: one that is missing stops the configure instead of dropping
+# its tests without a word.
 set(DODONT_TEST_DIRS firmware_host integration)
 if(DODONT_BUILD_TRAINER)
   list(APPEND DODONT_TEST_DIRS trainer)
@@ -30,7 +32,9 @@ if(DODONT_BUILD_TRAINER)
   endif()
 endif()
 foreach(dir ${DODONT_TEST_DIRS})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    message(FATAL_ERROR "tests/${dir}/CMakeLists.txt is missing: the test folder tests/${dir} "
+                        "is part of this build and its tests would silently not run")
   endif()
+  add_subdirectory(${dir})
 endforeach()

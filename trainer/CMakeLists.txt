@@ -5,12 +5,14 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # machine that builds them; turn this off to build trainer binaries for another CPU.
 option(DODONT_TRAINER_NATIVE "Compile the trainer for the build machine's CPU (-march=native)" ON)
 
-# Folders that land with their issues.
-foreach(dir nn envs sac metra dodont instruction eval)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
+# The trainer's parts, in dependency order, then apps/ (the dodont-train binary); render/ and
+# video/ come in through instruction/. Every part is required: a missing one stops the configure.
+# (Evaluation lives in dodont/evaluate.cc; there is no eval/ folder.)
+foreach(dir nn envs sac metra dodont instruction apps)
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    message(FATAL_ERROR "trainer/${dir}/CMakeLists.txt is missing: trainer/${dir} is a required "
+                        "part of the trainer (configure with -DDODONT_BUILD_TRAINER=OFF to build "
+                        "without the trainer)")
   endif()
+  add_subdirectory(${dir})
 endforeach()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/apps/CMakeLists.txt)  # the dodont-train binary
-  add_subdirectory(apps)
-endif()
