@@ -34,3 +34,4 @@ dodont_vm_executable(socketcan_backpressure socketcan_backpressure.cc LIBS dodon
 dodont_vm_test(NAME vm_socketcan_backpressure PAYLOAD backpressure_payload.sh
                BINARIES socketcan_backpressure)
 add_subdirectory(host)
+add_subdirectory(sweep)

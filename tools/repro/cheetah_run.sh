@@ -5,6 +5,9 @@
 #
 #   tools/repro/cheetah_run.sh [OUT]   (default out/repro/cheetah_SCENARIO, _gradient appended)
 #
+# The run scenario's METRA and DoDont runs as a sweep, on this machine or a Slurm cluster:
+# tools/repro/cheetah_run.sweep (tools/sweep/README.md).
+#
 # Environment: SCENARIO (run), SEEDS (default "0 1 2"), METHODS ("metra dodont"; hazard: "metra
 # dodont oracle", oracle = METRA with the hand-written safe-side scorer; the ablations of §5.4:
 # onevideo = DoDont with a scorer from one Do and one Don't video, onlydos = only Do's encouraged

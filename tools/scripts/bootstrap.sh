@@ -13,6 +13,9 @@ packages=(
   libeigen3-dev libmujoco-dev libopencv-dev libegl-dev libosmesa6-dev
   # benchmark peers
   libxnnpack-dev libpthreadpool-dev
+  # ONNX in (tools/export/onnx_import.h): the ONNX protobuf messages and checker; python3-onnx
+  # checks the files the tests write
+  libonnx-dev libprotobuf-dev python3-onnx
   # the PyTorch peer of the SAC+METRA step (tools/bench/metra_torch_peer.py); OpenBLAS, as the
   # reference BLAS makes it ten times slower
   python3-torch libopenblas0-pthread
@@ -20,6 +23,8 @@ packages=(
   qemu-system-x86 xz-utils binutils libc6-dev can-utils
   # the demo's report.html, checked in a headless browser (tests/docs/report_html_test.sh)
   chromium
+  # a one-node Slurm cluster for the sweep runner's test (tests/integration/sweep)
+  slurmctld slurmd slurm-client munge
 )
 
 missing=()
