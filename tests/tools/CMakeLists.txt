@@ -10,6 +10,9 @@ if(TARGET dodont_train)
   add_test(NAME train_export_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/train_export_test.sh
            ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/train_export)
   set_tests_properties(train_export_test PROPERTIES LABELS "unit;tools;trainer" TIMEOUT 300)
+  add_test(NAME onnx_chain_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/onnx_chain_test.sh
+           ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/onnx_chain)
+  set_tests_properties(onnx_chain_test PROPERTIES LABELS "unit;tools;trainer" TIMEOUT 300)
 endif()
 # ONNX import against PyTorch (tests/tools/onnx_models.py writes the models and torch's outputs).
 dodont_test(onnx_import_test SOURCES onnx_import_test.cc LIBS dodont_onnx dodont_export LABELS unit tools)

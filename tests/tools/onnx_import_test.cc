@@ -131,6 +131,23 @@ TEST_F(OnnxImport, OneDimensionalMatMulAddAndEluMatchPyTorch) {
   EXPECT_TRUE(quantize(m, "vector.onnx").pass);
 }
 
+TEST_F(OnnxImport, NormaliserOfConstantsBecomesOneDiagonalLayer) {
+  const Imported m = import(path("cheetah.onnx"), "policy", {path("obs_z.npy")});
+  EXPECT_LT(max_float_error(m, "policy", path("cheetah_out.npy")), 1e-5);
+  // (x - mean) / std is one diagonal fully connected layer before the three of the MLP
+  std::vector<uint64_t> words(m.bytes.size() / 8 + 1);
+  std::memcpy(words.data(), m.bytes.data(), m.bytes.size());
+  Model model{};
+  Error err;
+  ASSERT_EQ(
+      model_load(reinterpret_cast<const uint8_t*>(words.data()), m.bytes.size(), &model, &err),
+      Status::kOk);
+  EXPECT_NE(model_find_tensor(model, "policy/fc3.weight"), format::kNone);
+  EXPECT_EQ(model_find_tensor(model, "policy/fc4.weight"), format::kNone);
+  const Report r = quantize(m, "cheetah.onnx");
+  EXPECT_TRUE(r.pass) << r.to_table();
+}
+
 TEST_F(OnnxImport, WhatItCannotTakeIsOneLineNamingIt) {
   std::vector<uint8_t> bytes;
   OnnxInputs inputs;

@@ -83,7 +83,31 @@ save("x", x)
 with torch.no_grad():
     save("vector_out", vec(torch.from_numpy(x.astype(np.float32))).numpy())
 
-# 4. What the import refuses: an op it does not have, a symbolic feature dimension.
+# 4. A cheetah policy as torch users write one: its own normaliser ((x - mean) / std, Sub and Div
+# by constants) on obs ++ z, the trainer's layout of the cheetah (18 observations, 2 skill values).
+class CheetahPolicy(nn.Module):
+    def __init__(self, std):
+        super().__init__()
+        self.register_buffer("mean", torch.linspace(-0.1, 0.1, 20))
+        self.register_buffer("std", torch.from_numpy(std))
+        self.net = nn.Sequential(nn.Linear(20, 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh(),
+                                 nn.Linear(64, 6), nn.Tanh())
+
+    def forward(self, x):
+        return self.net((x - self.mean) / self.std)
+
+
+spread = np.array([3, .1, .3, .4, .5, .5, .4, .5, .4, 3, 1, 3, 8, 10, 12, 8, 10, 12, 1, 1],
+                  np.float32)
+cheetah = CheetahPolicy(spread)
+obs_z = (rng.normal(size=(2000, 20)) * spread).astype(np.float32)
+obs_z[:, 18:] = [0.6, -0.8]
+export(cheetah, (torch.zeros(1, 20),), "cheetah", ["obs_z"])
+save("obs_z", obs_z)
+with torch.no_grad():
+    save("cheetah_out", cheetah(torch.from_numpy(obs_z)).numpy())
+
+# 5. What the import refuses: an op it does not have, a symbolic feature dimension.
 export(nn.Sequential(nn.Linear(4, 4), nn.Softplus()), (torch.zeros(1, 4),), "softplus", ["x"])
 export(nn.Sequential(nn.Linear(4, 4)), (torch.zeros(1, 4),), "dynamic", ["x"],
        {"x": {0: "batch", 1: "width"}})

@@ -2,6 +2,7 @@
 // a given architecture with calibration data (synth).
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 
 #include "dodont/model_writer.h"
@@ -109,6 +110,17 @@ int main(int argc, char** argv) {
   synth->add_option("--calib-rows", spec.calib_rows, "calibration rows (default 512)")
       ->check(CLI::Range(1u, 1u << 20));
 
+  std::string import_path, import_graph, with_path;
+  CLI::App* import_cmd = app.add_subcommand(
+      "import", "write an ONNX model as a float checkpoint (for dodont-simbus-compare, inspect)");
+  import_cmd->add_option("MODEL", import_path, "the .onnx file")->required();
+  import_cmd->add_option("--graph", import_graph, "policy, phi, safety, instruction or controller")
+      ->required();
+  import_cmd->add_option("--with", with_path,
+                         "a checkpoint whose metadata to carry, e.g. dodont-train layout's "
+                         "runner.* keys");
+  import_cmd->add_option("-o,--output", out, "checkpoint file to write")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -127,6 +139,29 @@ int main(int argc, char** argv) {
     if (!calib_out.empty() && !write_calibration(calib_out, calib, &error)) return fail(error);
     std::printf("wrote %s (%zu bytes)%s\n", out.c_str(), bytes.size(),
                 calib_out.empty() ? "" : (" and " + calib_out).c_str());
+    return 0;
+  }
+  if (import_cmd->parsed()) {
+    std::vector<uint64_t> storage;
+    size_t size = 0;
+    Model with{};
+    if (!with_path.empty()) {
+      Error err;
+      if (!read_file_aligned(with_path, &storage, &size, &error)) return fail(error);
+      if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), size, &with, &err) !=
+          Status::kOk) {
+        return fail(with_path + ": " + err.message);
+      }
+    }
+    std::vector<uint8_t> bytes;
+    OnnxInputs onnx_inputs;
+    if (!import_onnx(import_path, import_graph, &bytes, &onnx_inputs, &error,
+                     with_path.empty() ? nullptr : &with)) {
+      return fail(error);
+    }
+    if (!write_file_atomic(out, bytes, &error)) return fail(error);
+    std::printf("wrote %s (graph '%s', %zu input(s), %zu bytes)\n", out.c_str(),
+                import_graph.c_str(), onnx_inputs.dims.size(), bytes.size());
     return 0;
   }
   for (const std::string& p : precision) {
@@ -160,12 +195,35 @@ int main(int argc, char** argv) {
     const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
     inputs.push_back({path, std::vector<uint8_t>(p, p + size)});
   }
-  if (onnx_path.empty() && !onnx_graph.empty()) return fail("--graph names the graph of an ONNX model; none given");
+  // .npy rows for a checkpoint's graph (--graph without an ONNX model): the inputs' dims from the
+  // graph itself, in its own element order.
+  if (onnx_path.empty() && !onnx_graph.empty()) {
+    onnx_path = "--graph " + onnx_graph;
+    for (const Checkpoint& c : inputs) {
+      std::vector<uint64_t> words(c.bytes.size() / 8 + 1);
+      std::memcpy(words.data(), c.bytes.data(), c.bytes.size());
+      Model m{};
+      Error err;
+      if (model_load(reinterpret_cast<const uint8_t*>(words.data()), c.bytes.size(), &m, &err) !=
+          Status::kOk) {
+        continue;  // export_model names the bad file below
+      }
+      const uint32_t g = model_find_graph(m, onnx_graph.c_str());
+      if (g == format::kNone) continue;
+      const GraphView gv = model_graph(m, g);
+      for (uint32_t k = 0; k < gv.input_count; ++k) {
+        const ValueView v = model_value(m, gv.inputs[k]);
+        onnx_inputs.dims.push_back({v.dims[0], v.dims[1], v.dims[2]});
+        onnx_inputs.image.push_back(false);
+      }
+    }
+    if (onnx_inputs.dims.empty()) return fail("--graph " + onnx_graph + ": no checkpoint has that graph");
+  }
   CalibrationSet calib;
   uint32_t npy_inputs = 0;
   for (const std::string& path : calib_paths) {
     if (path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0) {
-      if (onnx_path.empty()) return fail(path + ": .npy calibration is for an ONNX model's inputs");
+      if (onnx_path.empty()) return fail(path + ": .npy calibration needs --graph NAME (the graph it feeds)");
       if (!read_npy_rows(path, onnx_graph, npy_inputs++, onnx_inputs, &calib, &error)) return fail(error);
       continue;
     }

@@ -42,6 +42,10 @@ struct Value {
   int onnx_rank = 2;
   bool chw_flat = false;
   uint32_t fc = 0, fh = 0, fw = 0;
+  // A pending elementwise affine y = scale * x + shift of value `id` (Add / Sub / Mul / Div by
+  // constants, an observation normaliser): emitted as one diagonal fully connected layer when a
+  // node reads it, which the exporter quantises with one scale per element.
+  std::vector<float> scale, shift;
   uint32_t elements() const { return dims[0] * dims[1] * dims[2]; }
 };
 
@@ -145,6 +149,8 @@ class Importer {
   bool add_input(const onnx::ValueInfoProto& in, OnnxInputs* inputs);
   // The value a node reads as input k; fails naming the node when it is a constant or unknown.
   bool value_in(int node, int k, Value* v);
+  bool materialize(Value& v);
+  bool elementwise(int node);
   const Const* const_in(int node, int k) const;
   uint32_t new_value(std::array<uint32_t, 3> dims) { return w_->add_value(g_, DType::kF32, dims); }
   void set_output(int node, const Value& v) { values_[gp_.node(node).output(0)] = v; }
@@ -223,7 +229,75 @@ bool Importer::value_in(int node, int k, Value* v) {
                 (consts_.count(n.input(k)) ? "' is a constant where a computed value is expected"
                                            : "' is not computed by an earlier node"));
   }
+  if (!it->second.scale.empty() && !materialize(it->second)) return false;
   *v = it->second;
+  return true;
+}
+
+bool Importer::materialize(Value& v) {
+  const uint32_t n = v.elements();
+  std::vector<float> weight(uint64_t{n} * n, 0.0f);
+  for (uint32_t i = 0; i < n; ++i) weight[uint64_t{i} * n + i] = v.scale[i];
+  const std::string prefix = name_ + "/fc" + std::to_string(dense_++);
+  const uint32_t y = new_value(v.dims);
+  OpSpec op{OpType::kFullyConnected, {v.id}, y};
+  op.tensors[kSlotWeights] = w_->add_tensor(prefix + ".weight", DType::kF32, {n, n}, weight.data());
+  op.tensors[kSlotBias] = w_->add_tensor(prefix + ".bias", DType::kF32, {n}, v.shift.data());
+  w_->add_op(g_, op);
+  v.id = y;
+  v.scale.clear();
+  v.shift.clear();
+  return true;
+}
+
+// Add, Sub, Mul or Div of a vector by a constant (one value or one per element): folded into the
+// value's pending affine map.
+bool Importer::elementwise(int node) {
+  const onnx::NodeProto& n = gp_.node(node);
+  const std::string& op = n.op_type();
+  if (n.input_size() != 2) return fail(node_name(node) + ": needs two operands");
+  const bool const_first = consts_.count(n.input(0)) != 0;
+  const auto it = values_.find(n.input(const_first ? 1 : 0));
+  const Const* c = const_in(node, const_first ? 0 : 1);
+  if (it == values_.end() || c == nullptr) {
+    return fail(node_name(node) +
+                ": only a computed value with a constant (an elementwise "
+                "scale or offset) is supported");
+  }
+  Value v = it->second;
+  const uint32_t count = v.elements();
+  if (v.image || v.chw_flat || (c->count() != 1 && c->count() != count)) {
+    return fail(node_name(node) + ": a constant of " + std::to_string(c->count()) +
+                " elements on " +
+                (v.image || v.chw_flat ? "an image" : "a vector of " + std::to_string(count)) +
+                " (only vectors, by one value or one per element)");
+  }
+  if (v.scale.empty()) {
+    v.scale.assign(count, 1.0f);
+    v.shift.assign(count, 0.0f);
+  }
+  for (uint32_t i = 0; i < count; ++i) {
+    const float k = c->data[c->count() == 1 ? 0 : i];
+    if (op == "Add") {
+      v.shift[i] += k;
+    } else if (op == "Sub" && !const_first) {
+      v.shift[i] -= k;
+    } else if (op == "Sub") {  // k - x
+      v.scale[i] = -v.scale[i];
+      v.shift[i] = k - v.shift[i];
+    } else if (op == "Mul") {
+      v.scale[i] *= k;
+      v.shift[i] *= k;
+    } else if (op == "Div" && !const_first && k != 0.0f) {
+      v.scale[i] /= k;
+      v.shift[i] /= k;
+    } else {
+      return fail(
+          node_name(node) + ": " +
+          (op == "Div" && !const_first ? "division by zero" : "a constant divided by a value"));
+    }
+  }
+  set_output(node, v);
   return true;
 }
 
@@ -532,6 +606,8 @@ bool Importer::run(ModelWriter* w, OnnxInputs* inputs, std::string* error) {
       ok = activation(i, OpType::kElu);
     } else if (op == "Concat") {
       ok = concat(i);
+    } else if (op == "Add" || op == "Sub" || op == "Mul" || op == "Div") {
+      ok = elementwise(i);
     } else if (op == "Flatten" || op == "Reshape") {
       Value x;
       if (!value_in(i, 0, &x)) return false;
@@ -558,6 +634,7 @@ bool Importer::run(ModelWriter* w, OnnxInputs* inputs, std::string* error) {
   for (const onnx::ValueInfoProto& o : gp_.output()) {
     const auto it = values_.find(o.name());
     if (it == values_.end()) return fail("output '" + o.name() + "' is not computed by any node");
+    if (!it->second.scale.empty() && !materialize(it->second)) return false;
     if (it->second.image || it->second.chw_flat) {
       return fail("output '" + o.name() + "' is an image; a dodont graph ends in a vector");
     }
@@ -584,7 +661,8 @@ bool read_bytes(const std::string& path, std::string* out) {
 }  // namespace
 
 bool import_onnx(const std::string& path, const std::string& graph,
-                 std::vector<uint8_t>* checkpoint, OnnxInputs* inputs, std::string* error) {
+                 std::vector<uint8_t>* checkpoint, OnnxInputs* inputs, std::string* error,
+                 const Model* metadata_from) {
   static const char* kGraphs[] = {"policy", "phi", "safety", "instruction", "controller"};
   if (std::none_of(std::begin(kGraphs), std::end(kGraphs),
                    [&](const char* g) { return graph == g; })) {
@@ -618,6 +696,14 @@ bool import_onnx(const std::string& path, const std::string& graph,
   for (const auto& o : model.opset_import()) {
     if (o.domain().empty() || o.domain() == "ai.onnx")
       w.set_u32("onnx.opset", static_cast<uint32_t>(o.version()));
+  }
+  if (metadata_from != nullptr) {
+    for (uint32_t i = 0; i < metadata_from->metadata_count; ++i) {
+      const MetaView v = model_meta(*metadata_from, i);
+      const std::string key(reinterpret_cast<const char*>(v.key), v.key_bytes);
+      if (key != "dodont.kind" && key != "dodont.producer")
+        w.set_raw(key, v.type, v.raw, v.raw_bytes);
+    }
   }
   *inputs = OnnxInputs{};
   Importer importer(model.graph(), graph);

@@ -2,7 +2,8 @@
 // dodont checkpoint, which `dodont-export quantize` then treats like the trainer's; and NumPy .npy
 // arrays as calibration rows. What is accepted (the ops torch 1.13 emits for these layers):
 //   Gemm (transA 0, any transB, alpha, beta), MatMul with an initializer [in, out] (+ Add of a
-//   1-D initializer, either operand order), Relu, Tanh, Sigmoid, Elu (alpha 1), Concat (last
+//   1-D initializer, either operand order), Add / Sub / Mul / Div of a vector by constants (an
+//   observation normaliser: one diagonal layer), Relu, Tanh, Sigmoid, Elu (alpha 1), Concat (last
 //   axis), Conv (2-D, group 1, dilation 1, symmetric padding), Flatten (axis 1) and Reshape to
 //   [1, -1] / [-1, N] in front of a dense layer, Identity and Dropout (eval: pass-through).
 // Layouts: ONNX images are NCHW with OIHW weights, dodont's are HWC with [Cout, KH, KW, Cin]; the
@@ -15,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "dodont/runtime.h"
 #include "export/calibration.h"
 
 namespace dodont::exporter {
@@ -28,8 +30,11 @@ struct OnnxInputs {
 
 // Reads `path` (checked with onnx::checker first) and writes a float checkpoint holding graph
 // `graph` (one of policy, phi, safety, instruction, controller). Fails with one line.
+// metadata_from, when given, is a loaded checkpoint whose metadata (e.g. the runner.* keys of
+// `dodont-train layout`) is copied in, all but dodont.kind and dodont.producer.
 bool import_onnx(const std::string& path, const std::string& graph,
-                 std::vector<uint8_t>* checkpoint, OnnxInputs* inputs, std::string* error);
+                 std::vector<uint8_t>* checkpoint, OnnxInputs* inputs, std::string* error,
+                 const Model* metadata_from = nullptr);
 
 // A .npy array (little-endian f4 or f8, C order) of shape (rows, ...): one row per calibration
 // sample of graph input `input`. Rows of an image input, (rows, C, H, W) or (rows, C*H*W) in

@@ -21,6 +21,8 @@ void register_distill_command(CLI::App& app);
 void register_oracle_command(CLI::App& app);
 // `calibrate`: calibration rows from rollouts of a skills checkpoint (calibrate_command.cc).
 void register_calibrate_command(CLI::App& app);
+// `layout`: a robot's runner.* keys alone, for a policy trained elsewhere (layout_command.cc).
+void register_layout_command(CLI::App& app);
 
 // Set by SIGINT / SIGTERM; long jobs checkpoint and return when it becomes non-zero.
 extern volatile int g_stop;
