@@ -21,7 +21,7 @@ dodont_target_options(dodont_export)
 # ONNX in (tools/export/onnx_import.h): Debian's libonnx-dev, which needs protobuf found first.
 find_package(Protobuf REQUIRED)
 find_package(ONNX CONFIG REQUIRED)
-add_library(dodont_onnx STATIC export/onnx_import.cc)
+add_library(dodont_onnx STATIC export/onnx_import.cc export/onnx_export.cc)
 target_link_libraries(dodont_onnx PUBLIC dodont_export PRIVATE onnx)
 dodont_target_options(dodont_onnx)
 add_executable(dodont-export export/dodont_export.cc)

@@ -14,5 +14,6 @@ if(TARGET dodont_train)
            ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/onnx_chain)
   set_tests_properties(onnx_chain_test PROPERTIES LABELS "unit;tools;trainer" TIMEOUT 300)
 endif()
-# ONNX import against PyTorch (tests/tools/onnx_models.py writes the models and torch's outputs).
-dodont_test(onnx_import_test SOURCES onnx_import_test.cc LIBS dodont_onnx dodont_export LABELS unit tools)
+# ONNX in and out against PyTorch (onnx_models.py: models and torch's outputs; onnx_eval.py:
+# torch evaluating what dodont-export onnx writes).
+dodont_test(onnx_test SOURCES onnx_test.cc LIBS dodont_onnx dodont_export LABELS unit tools)

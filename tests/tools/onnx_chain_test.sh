@@ -28,5 +28,8 @@ check "the policy runs on the simulated bus: every command within the limits, no
 check "bus and float env returns within 10 % of each other (2 episodes)" "python3 -c 'import re,sys; m=re.search(r\"gap bus - env: (\\S+) \\((\\S+)% of the env return\\)\", open(\"compare.txt\").read()); sys.exit(not (m and abs(float(m.group(2))) <= 10))'"
 check "an ONNX model without --graph: one clear error" "! '$bin/dodont-export' quantize models/cheetah.onnx --calib models/obs_z.npy -o bad.ddnt 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'needs --graph NAME' err.txt"
 check "one .npy for a two-input graph: one clear error" "! '$bin/dodont-export' quantize models/policy.onnx --graph policy --calib models/obs.npy -o bad.ddnt 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'has 2 inputs, 1 .npy' err.txt"
+"$bin/dodont-export" onnx policy.dodont -o back.onnx >onnx.txt 2>&1
+check "onnx out: the float checkpoint as an ONNX model that onnx's full check accepts" "grep -q \"wrote back.onnx (graph 'policy')\" onnx.txt && /usr/bin/python3 -c 'import onnx; onnx.checker.check_model(onnx.load(\"back.onnx\"), full_check=True)'"
+check "onnx out of a deployable (integer graphs): one clear error" "! '$bin/dodont-export' onnx robot.ddnt -o bad.onnx 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'integer graph' err.txt && [ ! -e bad.onnx ]"
 echo "$passes passed, $fails failed"
 [ $fails -eq 0 ]

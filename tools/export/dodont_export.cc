@@ -7,6 +7,7 @@
 
 #include "dodont/model_writer.h"
 #include "export/export.h"
+#include "export/onnx_export.h"
 #include "export/onnx_import.h"
 #include "export/synth.h"
 
@@ -121,6 +122,13 @@ int main(int argc, char** argv) {
                          "runner.* keys");
   import_cmd->add_option("-o,--output", out, "checkpoint file to write")->required();
 
+  std::string onnx_ckpt, onnx_out_graph;
+  CLI::App* onnx_cmd =
+      app.add_subcommand("onnx", "write a float graph of a checkpoint as an ONNX model");
+  onnx_cmd->add_option("CHECKPOINT", onnx_ckpt, "f32 checkpoint")->required();
+  onnx_cmd->add_option("--graph", onnx_out_graph, "the graph (default: policy, else the first)");
+  onnx_cmd->add_option("-o,--output", out, "the .onnx file to write")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -139,6 +147,22 @@ int main(int argc, char** argv) {
     if (!calib_out.empty() && !write_calibration(calib_out, calib, &error)) return fail(error);
     std::printf("wrote %s (%zu bytes)%s\n", out.c_str(), bytes.size(),
                 calib_out.empty() ? "" : (" and " + calib_out).c_str());
+    return 0;
+  }
+  if (onnx_cmd->parsed()) {
+    std::vector<uint64_t> storage;
+    size_t size = 0;
+    Model m{};
+    Error err;
+    if (!read_file_aligned(onnx_ckpt, &storage, &size, &error)) return fail(error);
+    if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), size, &m, &err) != Status::kOk)
+      return fail(onnx_ckpt + ": " + err.message);
+    if (onnx_out_graph.empty()) {
+      if (m.graph_count == 0) return fail(onnx_ckpt + ": the file has no graphs");
+      onnx_out_graph = model_find_graph(m, "policy") != format::kNone ? "policy" : model_graph(m, 0).name;
+    }
+    if (!export_onnx(m, onnx_out_graph, out, &error)) return fail(onnx_ckpt + ": " + error);
+    std::printf("wrote %s (graph '%s')\n", out.c_str(), onnx_out_graph.c_str());
     return 0;
   }
   if (import_cmd->parsed()) {

@@ -1,7 +1,9 @@
-// ONNX import against PyTorch itself: tests/tools/onnx_models.py exports models with
+// ONNX in and out against PyTorch itself. In: tests/tools/onnx_models.py exports models with
 // torch.onnx.export and saves PyTorch's outputs; the imported float graph must compute the same
 // numbers (NCHW -> HWC permutations included), the quantised deployable must pass its report, and
-// what the import cannot take is one error naming the node or input.
+// what the import cannot take is one error naming the node or input. Out: what `dodont-export
+// onnx` writes passes onnx's full check, PyTorch evaluating it (tests/tools/onnx_eval.py) gets the
+// checkpoint's float outputs, and importing it back gives the same graph.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -14,14 +16,16 @@
 #include "dodont/runtime.h"
 #include "export/export.h"
 #include "export/float_graph.h"
+#include "export/onnx_export.h"
 #include "export/onnx_import.h"
+#include "export/synth.h"
 
 namespace dodont::exporter {
 namespace {
 
 std::string g_dir;  // the generated models
 
-class OnnxImport : public ::testing::Test {
+class Onnx : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     const char* src = std::getenv("DODONT_SOURCE_DIR");
@@ -102,7 +106,7 @@ Report quantize(const Imported& m, const std::string& name) {
   return report;
 }
 
-TEST_F(OnnxImport, PolicyWithTwoInputsMatchesPyTorch) {
+TEST_F(Onnx, PolicyWithTwoInputsMatchesPyTorch) {
   const Imported m = import(path("policy.onnx"), "policy", {path("obs.npy"), path("z.npy")});
   ASSERT_EQ(m.inputs.dims.size(), 2u);  // obs, z; the symbolic batch is dropped
   EXPECT_EQ(m.inputs.dims[0][2], 17u);
@@ -113,7 +117,7 @@ TEST_F(OnnxImport, PolicyWithTwoInputsMatchesPyTorch) {
   EXPECT_EQ(r.graphs[0].check, "action");
 }
 
-TEST_F(OnnxImport, ConvScorerOnNchwFramesMatchesPyTorch) {
+TEST_F(Onnx, ConvScorerOnNchwFramesMatchesPyTorch) {
   const Imported m = import(path("scorer.onnx"), "instruction", {path("frames.npy")});
   ASSERT_EQ(m.inputs.dims.size(), 1u);
   EXPECT_TRUE(m.inputs.image[0]);
@@ -125,13 +129,13 @@ TEST_F(OnnxImport, ConvScorerOnNchwFramesMatchesPyTorch) {
   EXPECT_EQ(r.graphs[0].mode, "8x8");
 }
 
-TEST_F(OnnxImport, OneDimensionalMatMulAddAndEluMatchPyTorch) {
+TEST_F(Onnx, OneDimensionalMatMulAddAndEluMatchPyTorch) {
   const Imported m = import(path("vector.onnx"), "phi", {path("x.npy")});  // float64 rows
   EXPECT_LT(max_float_error(m, "phi", path("vector_out.npy")), 1e-5);
   EXPECT_TRUE(quantize(m, "vector.onnx").pass);
 }
 
-TEST_F(OnnxImport, NormaliserOfConstantsBecomesOneDiagonalLayer) {
+TEST_F(Onnx, NormaliserOfConstantsBecomesOneDiagonalLayer) {
   const Imported m = import(path("cheetah.onnx"), "policy", {path("obs_z.npy")});
   EXPECT_LT(max_float_error(m, "policy", path("cheetah_out.npy")), 1e-5);
   // (x - mean) / std is one diagonal fully connected layer before the three of the MLP
@@ -148,7 +152,7 @@ TEST_F(OnnxImport, NormaliserOfConstantsBecomesOneDiagonalLayer) {
   EXPECT_TRUE(r.pass) << r.to_table();
 }
 
-TEST_F(OnnxImport, WhatItCannotTakeIsOneLineNamingIt) {
+TEST_F(Onnx, WhatItCannotTakeIsOneLineNamingIt) {
   std::vector<uint8_t> bytes;
   OnnxInputs inputs;
   std::string error;
@@ -183,6 +187,128 @@ TEST_F(OnnxImport, WhatItCannotTakeIsOneLineNamingIt) {
   std::ofstream(path("text.npy")) << "rows,of,text\n";
   EXPECT_FALSE(read_npy_rows(path("text.npy"), "policy", 0, inputs, &set, &error));
   EXPECT_NE(error.find("not a .npy file"), std::string::npos) << error;
+}
+
+// Rows as a float32 .npy of shape (rows, n), or (rows, C, H, W) for an HWC image input.
+void write_npy(const std::string& file, const std::vector<std::vector<double>>& rows,
+               const std::array<uint32_t, 3>& hwc, bool image) {
+  std::string shape = "(" + std::to_string(rows.size()) + ", ";
+  shape += image ? std::to_string(hwc[2]) + ", " + std::to_string(hwc[0]) + ", " +
+                       std::to_string(hwc[1]) + ")"
+                 : std::to_string(uint64_t{hwc[0]} * hwc[1] * hwc[2]) + ")";
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': " + shape + ", }";
+  header.append(64 - (10 + header.size() + 1) % 64, ' ').append("\n");
+  std::ofstream f(file, std::ios::binary);
+  f.write("\x93NUMPY\x01\x00", 8);
+  const uint16_t n = static_cast<uint16_t>(header.size());
+  f.write(reinterpret_cast<const char*>(&n), 2);
+  f << header;
+  const uint64_t hw = uint64_t{hwc[0]} * hwc[1];
+  for (const auto& r : rows) {
+    for (uint64_t e = 0; e < r.size(); ++e) {
+      // NCHW element (c, h, w) is HWC element (h, w, c)
+      const float v = static_cast<float>(image ? r[(e % hw) * hwc[2] + e / hw] : r[e]);
+      f.write(reinterpret_cast<const char*>(&v), 4);
+    }
+  }
+}
+
+// The float outputs of graph `graph` of a checkpoint on rows (each input's elements).
+std::vector<std::vector<double>> float_outputs(const std::vector<uint8_t>& bytes,
+                                               const std::string& graph, const InputRows& rows) {
+  std::vector<uint64_t> words(bytes.size() / 8 + 1);
+  std::memcpy(words.data(), bytes.data(), bytes.size());
+  Model model{};
+  Error err;
+  EXPECT_EQ(model_load(reinterpret_cast<const uint8_t*>(words.data()), bytes.size(), &model, &err),
+            Status::kOk);
+  FloatGraph fg;
+  std::string error;
+  EXPECT_TRUE(fg.init(model, model_find_graph(model, graph.c_str()), &error)) << error;
+  const uint32_t out = fg.graph().outputs[0] - fg.graph().first_value;
+  std::vector<std::vector<double>> y;
+  for (const auto& r : rows) {
+    fg.run(r);
+    y.push_back(fg.value(out));
+  }
+  return y;
+}
+
+double max_diff(const std::vector<std::vector<double>>& a,
+                const std::vector<std::vector<double>>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double worst = 0;
+  for (size_t r = 0; r < a.size() && r < b.size(); ++r) {
+    EXPECT_EQ(a[r].size(), b[r].size());
+    for (size_t e = 0; e < a[r].size() && e < b[r].size(); ++e)
+      worst = std::max(worst, std::fabs(a[r][e] - b[r][e]));
+  }
+  return worst;
+}
+
+// ONNX out of a checkpoint: PyTorch on it agrees with the checkpoint's float graph, and the
+// import of it computes the same graph again.
+void check_onnx_out(const std::vector<uint8_t>& ckpt, const std::string& graph,
+                    const InputRows& rows, const std::string& stem) {
+  std::vector<uint64_t> words(ckpt.size() / 8 + 1);
+  std::memcpy(words.data(), ckpt.data(), ckpt.size());
+  Model model{};
+  Error err;
+  ASSERT_EQ(model_load(reinterpret_cast<const uint8_t*>(words.data()), ckpt.size(), &model, &err),
+            Status::kOk);
+  const std::string onnx_path = g_dir + "/" + stem + ".onnx";
+  std::string error;
+  ASSERT_TRUE(export_onnx(model, graph, onnx_path, &error)) << error;
+  const GraphView gv = model_graph(model, model_find_graph(model, graph.c_str()));
+  std::string cmd = "/usr/bin/python3 " + std::string(std::getenv("DODONT_SOURCE_DIR")) +
+                    "/tests/tools/onnx_eval.py " + onnx_path + " " + g_dir + "/" + stem +
+                    "_torch.npy";
+  for (uint32_t k = 0; k < gv.input_count; ++k) {
+    const ValueView v = model_value(model, gv.inputs[k]);
+    InputRows one;
+    std::vector<std::vector<double>> in_k;
+    for (const auto& r : rows) in_k.push_back(r[k]);
+    const std::string npy = g_dir + "/" + stem + "_in" + std::to_string(k) + ".npy";
+    write_npy(npy, in_k, {v.dims[0], v.dims[1], v.dims[2]}, uint64_t{v.dims[0]} * v.dims[1] > 1);
+    cmd += " " + npy;
+  }
+  cmd += " > " + g_dir + "/" + stem + "_eval.log 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0)
+      << "onnx_eval.py failed: " << g_dir << "/" << stem << "_eval.log";
+  const std::vector<std::vector<double>> ours = float_outputs(ckpt, graph, rows);
+  EXPECT_LT(max_diff(torch_outputs(g_dir + "/" + stem + "_torch.npy",
+                                   static_cast<uint32_t>(ours[0].size())),
+                     ours),
+            1e-5)
+      << stem;
+  std::vector<uint8_t> back;
+  OnnxInputs inputs;
+  ASSERT_TRUE(import_onnx(onnx_path, graph, &back, &inputs, &error)) << error;
+  EXPECT_LT(max_diff(float_outputs(back, graph, rows), ours), 1e-9) << stem;
+}
+
+TEST_F(Onnx, OnnxOutOfSynthCheckpointsRunsInPyTorch) {
+  for (const auto& [graph, arch, skill] : {std::tuple{"instruction", "cnn:24x24x6:8-16:32-1", 0u},
+                                           std::tuple{"policy", "mlp:20-32-32-6", 2u}}) {
+    SynthSpec spec;
+    spec.graph = graph;
+    spec.arch = arch;
+    spec.skill_dim = skill;
+    spec.calib_rows = 8;
+    std::vector<uint8_t> ckpt;
+    CalibrationSet calib;
+    std::string error;
+    ASSERT_TRUE(synth_checkpoint(spec, &ckpt, &calib, &error)) << error;
+    check_onnx_out(ckpt, graph, calib.graphs[graph], std::string("synth_") + graph);
+  }
+}
+
+TEST_F(Onnx, OnnxOutOfAnImportedPaddedCnnRunsInPyTorch) {
+  // padded convolutions and a flatten: the imported torch scorer, out again
+  const Imported m = import(path("scorer.onnx"), "instruction", {path("frames.npy")});
+  InputRows rows(m.calib.graphs.at("instruction").begin(),
+                 m.calib.graphs.at("instruction").begin() + 8);
+  check_onnx_out(m.bytes, "instruction", rows, "scorer_again");
 }
 
 }  // namespace
