@@ -36,5 +36,6 @@ bool xnnpack_init();
 std::unique_ptr<Peer> make_xnnpack_mlp_f32(const std::vector<uint32_t>& dims);
 std::unique_ptr<Peer> make_xnnpack_mlp_qs8(const std::vector<uint32_t>& dims);
 std::unique_ptr<Peer> make_xnnpack_cnn_f32(const CnnShape& shape);
+std::unique_ptr<Peer> make_xnnpack_cnn_qs8(const CnnShape& shape);
 
 }  // namespace dodont::bench

@@ -179,6 +179,9 @@ void bench_cnn(const CnnShape& s) {
   if (std::unique_ptr<Peer> xf = make_xnnpack_cnn_f32(s)) {
     rows.push_back({"XNNPACK fp32", median_us([&] { xf->run(); }), false});
   }
+  if (std::unique_ptr<Peer> xq = make_xnnpack_cnn_qs8(s)) {
+    rows.push_back({"XNNPACK qs8", median_us([&] { xq->run(); }), false});
+  }
   report_rows(title, cnn_macs(s), rows);
   breakdown(net, "CNN");
 }
@@ -270,6 +273,9 @@ int bench_instruction(const Model& ck, const std::vector<exporter::Checkpoint>& 
   rows.push_back({"Eigen fp32", median_us([&] { eigen->run(); }), false});
   if (std::unique_ptr<Peer> xf = make_xnnpack_cnn_f32(s)) {
     rows.push_back({"XNNPACK fp32", median_us([&] { xf->run(); }), false});
+  }
+  if (std::unique_ptr<Peer> xq = make_xnnpack_cnn_qs8(s)) {
+    rows.push_back({"XNNPACK qs8", median_us([&] { xq->run(); }), false});
   }
   report_rows("instruction network, 8x8 (trained)", cnn_macs(s), rows);
   breakdown(net, "instruction");

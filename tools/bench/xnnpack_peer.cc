@@ -200,6 +200,81 @@ class XnnCnnF32 final : public XnnNet {
   std::vector<std::vector<float>> weights_, biases_, bufs_;
 };
 
+// The CNN in XNNPACK's int8: qs8 convolutions and fully connected layers (8-bit activations,
+// per-tensor scales, relu as the output clamp at the zero point, as ours), qs8 sigmoid.
+class XnnCnnQs8 final : public XnnNet {
+ public:
+  bool build(const CnnShape& s) {
+    std::mt19937 rng(10);
+    uint32_t h = s.height, w = s.width, c = s.channels;
+    bufs_.push_back(random_values<int8_t>(rng, uint64_t{h} * w * c, -128, 127));
+    const float act_scale = 1.0f / 64;
+    for (uint32_t oc : s.conv) {
+      const uint32_t taps = s.kernel * s.kernel * c;
+      const float w_scale = 1.5f / std::sqrt(static_cast<float>(taps)) / 127;
+      weights_.push_back(random_values<int8_t>(rng, uint64_t{oc} * taps, -127, 127));
+      biases_.push_back(random_values<int32_t>(rng, oc, -1000, 1000));
+      const uint32_t oh = (h - s.kernel) / s.stride + 1, ow = (w - s.kernel) / s.stride + 1;
+      bufs_.push_back(random_values<int8_t>(rng, uint64_t{oh} * ow * oc, 0, 0));
+      xnn_operator_t op = nullptr;
+      if (!ok(xnn_create_convolution2d_nhwc_qs8(0, 0, 0, 0, s.kernel, s.kernel, s.stride, s.stride,
+                                                1, 1, 1, c, oc, c, oc, -128, act_scale, w_scale,
+                                                weights_.back().data(), biases_.back().data(),
+                                                -128, act_scale, -128, 127, 0, &op),
+              "create convolution2d_nhwc_qs8")) {
+        return false;
+      }
+      ops_.push_back(op);
+      if (!ok(xnn_setup_convolution2d_nhwc_qs8(op, 1, h, w, bufs_.end()[-2].data(),
+                                               bufs_.back().data(), nullptr),
+              "setup convolution2d_nhwc_qs8")) {
+        return false;
+      }
+      h = oh, w = ow, c = oc;
+    }
+    uint32_t k = h * w * c;
+    for (size_t l = 0; l < s.fc.size(); ++l) {
+      const uint32_t n = s.fc[l];
+      const bool last = l + 1 == s.fc.size();
+      const float w_scale = 1.5f / std::sqrt(static_cast<float>(k)) / 127;
+      weights_.push_back(random_values<int8_t>(rng, uint64_t{n} * k, -127, 127));
+      biases_.push_back(random_values<int32_t>(rng, n, -1000, 1000));
+      bufs_.push_back(random_values<int8_t>(rng, n, 0, 0));
+      xnn_operator_t op = nullptr;
+      if (!ok(xnn_create_fully_connected_nc_qs8(k, n, k, n, -128, act_scale, w_scale,
+                                                weights_.back().data(), biases_.back().data(),
+                                                last ? 0 : -128, act_scale, -128, 127, 0, &op),
+              "create fully_connected_nc_qs8")) {
+        return false;
+      }
+      ops_.push_back(op);
+      if (!ok(xnn_setup_fully_connected_nc_qs8(op, 1, bufs_.end()[-2].data(), bufs_.back().data(),
+                                               nullptr),
+              "setup fully_connected_nc_qs8")) {
+        return false;
+      }
+      k = n;
+    }
+    bufs_.push_back(random_values<int8_t>(rng, k, 0, 0));
+    xnn_operator_t op = nullptr;
+    if (!ok(xnn_create_sigmoid_nc_qs8(k, k, k, 0, act_scale, -128, 1.0f / 256, -128, 127, 0, &op),
+            "create sigmoid_nc_qs8")) {
+      return false;
+    }
+    ops_.push_back(op);
+    if (!ok(xnn_setup_sigmoid_nc_qs8(op, 1, bufs_.end()[-2].data(), bufs_.back().data(), nullptr),
+            "setup sigmoid_nc_qs8")) {
+      return false;
+    }
+    return true;
+  }
+  float output0() const override { return bufs_.back()[0]; }
+
+ private:
+  std::vector<std::vector<int8_t>> weights_, bufs_;
+  std::vector<std::vector<int32_t>> biases_;
+};
+
 template <typename Net, typename Arg>
 std::unique_ptr<Peer> make(const Arg& arg) {
   auto net = std::make_unique<Net>();
@@ -221,6 +296,9 @@ std::unique_ptr<Peer> make_xnnpack_mlp_qs8(const std::vector<uint32_t>& dims) {
 }
 std::unique_ptr<Peer> make_xnnpack_cnn_f32(const CnnShape& shape) {
   return make<XnnCnnF32>(shape);
+}
+std::unique_ptr<Peer> make_xnnpack_cnn_qs8(const CnnShape& shape) {
+  return make<XnnCnnQs8>(shape);
 }
 
 }  // namespace dodont::bench
