@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -188,6 +189,7 @@ class Job {
                                       c_.metra.normalizer_rollout_steps, c_.seed);
     }
     if (!o_.quiet) std::fprintf(stderr, "%s", describe(c_).c_str());
+    if (o_.resume) keep_metrics_up_to(epoch);
     std::ofstream metrics(o_.out_dir + "/metrics.jsonl",
                           o_.resume ? std::ios::app : std::ios::trunc);
     if (!metrics) fail(o_.out_dir + "/metrics.jsonl: cannot open for writing");
@@ -247,6 +249,27 @@ class Job {
  private:
   // The coverage curve: 48 deterministic trajectories with a fixed seed (no training stream is
   // drawn from, so resumed runs stay bit-identical).
+  // A run killed after its last checkpoint logged epochs it will now run again: the log keeps its
+  // lines up to the checkpoint's epoch (and drops a line torn by the kill), so a resumed run's
+  // metrics.jsonl reads as one uninterrupted run's.
+  void keep_metrics_up_to(int64_t epoch) {
+    const std::string path = o_.out_dir + "/metrics.jsonl";
+    std::ifstream in(path);
+    if (!in) return;
+    std::string kept, line;
+    while (std::getline(in, line) && !in.eof()) {
+      const std::string key = "{\"epoch\":";
+      if (line.rfind(key, 0) != 0 || line.back() != '}') break;
+      if (std::strtoll(line.c_str() + key.size(), nullptr, 10) > epoch) break;
+      kept += line + "\n";
+    }
+    std::ofstream out(path + ".tmp", std::ios::trunc);
+    out << kept;
+    out.close();
+    if (!out) fail(path + ".tmp: cannot write");
+    fs::rename(path + ".tmp", path);
+  }
+
   void write_eval(std::ofstream& metrics) {
     nn::Sequential policy = deploy_policy();
     const EvalResult r = evaluate_policy(c_.robot, policy, d_, HazardSide::kNone, 48, c_.seed);

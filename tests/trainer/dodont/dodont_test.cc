@@ -2,6 +2,8 @@
 // calibration rows, evaluation coverage counting, METRA's observation normaliser.
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -106,8 +108,22 @@ TEST(Dodont, CheckpointResumeRoundTrip) {
   // Stop after 2 epochs (as a kill after the checkpoint would), then resume to 4.
   c.epochs = 2;
   run_skills(c, {.out_dir = (root / "resumed").string(), .quiet = true});
+  {  // a kill after epoch 3 was logged but before its checkpoint, mid-way through a line
+    std::ofstream log(root / "resumed" / "metrics.jsonl", std::ios::app);
+    log << "{\"epoch\":3,\"env_steps\":600}\n{\"epoch\":4,\"env_st";
+  }
   c.epochs = 4;
   run_skills(c, {.out_dir = (root / "resumed").string(), .resume = true, .quiet = true});
+  // The resumed log reads as one run's: each epoch once, in order, the same as the straight run's
+  // but for the wall-clock seconds.
+  const auto epochs_logged = [](const fs::path& path) {
+    std::ifstream in(path);
+    std::vector<long> epochs;
+    for (std::string line; std::getline(in, line);) epochs.push_back(std::stol(line.substr(9)));
+    return epochs;
+  };
+  EXPECT_EQ(epochs_logged(root / "resumed" / "metrics.jsonl"), (std::vector<long>{1, 2, 3, 4}));
+  EXPECT_EQ(epochs_logged(root / "straight" / "metrics.jsonl"), (std::vector<long>{1, 2, 3, 4}));
   const std::string a = (root / "straight" / "checkpoint.dodont").string();
   const std::string b = (root / "resumed" / "checkpoint.dodont").string();
   for (const char* name : {"policy/fc0.weight", "phi/fc2.weight", "train/q/p0", "train/q/m1",
