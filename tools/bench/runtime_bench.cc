@@ -169,9 +169,9 @@ void bench_mlp(const std::vector<uint32_t>& dims) {
   breakdown(net, title.c_str());
 }
 
-void bench_cnn(const CnnShape& s) {
-  const char* title = "CNN 6x64x64 -> conv k4 s2 32-64-128-256 -> FC 1024-256-256-1, 8x8";
-  RuntimeNet net(build_cnn_8x8(s, 2), "scorer");
+// Our CNN on every kernel set against Eigen fp32 and XNNPACK fp32 / qs8 of the same shape, with
+// the per-op times of the auto kernels.
+void bench_cnn_rows(RuntimeNet& net, const CnnShape& s, const char* title) {
   std::vector<Row> rows;
   ours(net, rows);
   std::unique_ptr<Peer> eigen = make_eigen_cnn(s);
@@ -183,7 +183,12 @@ void bench_cnn(const CnnShape& s) {
     rows.push_back({"XNNPACK qs8", median_us([&] { xq->run(); }), false});
   }
   report_rows(title, cnn_macs(s), rows);
-  breakdown(net, "CNN");
+  breakdown(net, title);
+}
+
+void bench_cnn(const CnnShape& s) {
+  RuntimeNet net(build_cnn_8x8(s, 2), "scorer");
+  bench_cnn_rows(net, s, "CNN 6x64x64 -> conv k4 s2 32-64-128-256 -> FC 1024-256-256-1, 8x8");
 }
 
 // Policy step (graph_run, auto kernels) of a mixed-precision model against its all-16x8 twin,
@@ -267,18 +272,7 @@ int bench_instruction(const Model& ck, const std::vector<exporter::Checkpoint>& 
   std::printf("\n");
   if (!xnnpack_init()) return 1;
   RuntimeNet net(bytes, "instruction");
-  std::vector<Row> rows;
-  ours(net, rows);
-  std::unique_ptr<Peer> eigen = make_eigen_cnn(s);
-  rows.push_back({"Eigen fp32", median_us([&] { eigen->run(); }), false});
-  if (std::unique_ptr<Peer> xf = make_xnnpack_cnn_f32(s)) {
-    rows.push_back({"XNNPACK fp32", median_us([&] { xf->run(); }), false});
-  }
-  if (std::unique_ptr<Peer> xq = make_xnnpack_cnn_qs8(s)) {
-    rows.push_back({"XNNPACK qs8", median_us([&] { xq->run(); }), false});
-  }
-  report_rows("instruction network, 8x8 (trained)", cnn_macs(s), rows);
-  breakdown(net, "instruction");
+  bench_cnn_rows(net, s, "instruction network, 8x8 (trained)");
   return 0;
 }
 

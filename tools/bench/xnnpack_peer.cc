@@ -41,6 +41,20 @@ class XnnNet : public Peer {
 
  protected:
   virtual void after(size_t /*op*/) {}  // work between operators (the fp32 MLP's tanh)
+  // One qs8 fully connected layer k -> n reading `in`, writing `out` (already sized).
+  bool add_fc_qs8(uint32_t k, uint32_t n, int8_t in_zp, float in_scale, float w_scale,
+                  const int8_t* weights, const int32_t* bias, int8_t out_zp, float out_scale,
+                  const int8_t* in, int8_t* out) {
+    xnn_operator_t op = nullptr;
+    if (!ok(xnn_create_fully_connected_nc_qs8(k, n, k, n, in_zp, in_scale, w_scale, weights, bias,
+                                              out_zp, out_scale, -128, 127, 0, &op),
+            "create fully_connected_nc_qs8")) {
+      return false;
+    }
+    ops_.push_back(op);
+    return ok(xnn_setup_fully_connected_nc_qs8(op, 1, in, out, nullptr),
+              "setup fully_connected_nc_qs8");
+  }
   std::vector<xnn_operator_t> ops_;
 };
 
@@ -96,19 +110,12 @@ class XnnMlpQs8 final : public XnnNet {
       weights_.push_back(random_values<int8_t>(rng, uint64_t{dims[l]} * dims[l + 1], -127, 127));
       biases_.push_back(random_values<int32_t>(rng, dims[l + 1], -1000, 1000));
       bufs_.push_back(random_values<int8_t>(rng, dims[l + 1], 0, 0));
+      if (!add_fc_qs8(dims[l], dims[l + 1], 0, in_scale, w_scale, weights_.back().data(),
+                      biases_.back().data(), 0, 1.0f / 32, bufs_.end()[-2].data(),
+                      bufs_.back().data())) {
+        return false;
+      }
       xnn_operator_t op = nullptr;
-      if (!ok(xnn_create_fully_connected_nc_qs8(
-                  dims[l], dims[l + 1], dims[l], dims[l + 1], 0, in_scale, w_scale,
-                  weights_.back().data(), biases_.back().data(), 0, 1.0f / 32, -128, 127, 0, &op),
-              "create fully_connected_nc_qs8")) {
-        return false;
-      }
-      ops_.push_back(op);
-      if (!ok(xnn_setup_fully_connected_nc_qs8(op, 1, bufs_.end()[-2].data(), bufs_.back().data(),
-                                               nullptr),
-              "setup fully_connected_nc_qs8")) {
-        return false;
-      }
       if (hidden) {
         bufs_.push_back(random_values<int8_t>(rng, dims[l + 1], 0, 0));
         if (!ok(xnn_create_tanh_nc_qs8(dims[l + 1], dims[l + 1], dims[l + 1], 0, 1.0f / 32, 0,
@@ -240,17 +247,10 @@ class XnnCnnQs8 final : public XnnNet {
       weights_.push_back(random_values<int8_t>(rng, uint64_t{n} * k, -127, 127));
       biases_.push_back(random_values<int32_t>(rng, n, -1000, 1000));
       bufs_.push_back(random_values<int8_t>(rng, n, 0, 0));
-      xnn_operator_t op = nullptr;
-      if (!ok(xnn_create_fully_connected_nc_qs8(k, n, k, n, -128, act_scale, w_scale,
-                                                weights_.back().data(), biases_.back().data(),
-                                                last ? 0 : -128, act_scale, -128, 127, 0, &op),
-              "create fully_connected_nc_qs8")) {
-        return false;
-      }
-      ops_.push_back(op);
-      if (!ok(xnn_setup_fully_connected_nc_qs8(op, 1, bufs_.end()[-2].data(), bufs_.back().data(),
-                                               nullptr),
-              "setup fully_connected_nc_qs8")) {
+      // hidden layers clamp at the zero point: relu, as ours
+      if (!add_fc_qs8(k, n, -128, act_scale, w_scale, weights_.back().data(),
+                      biases_.back().data(), last ? 0 : -128, act_scale, bufs_.end()[-2].data(),
+                      bufs_.back().data())) {
         return false;
       }
       k = n;

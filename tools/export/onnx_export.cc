@@ -1,13 +1,12 @@
 // A checkpoint's float graph as an ONNX model (see onnx_export.h).
 #include "export/onnx_export.h"
 
-#include <onnx/checker.h>
-#include <onnx/onnx_pb.h>
 
 #include <algorithm>
 #include <vector>
 
 #include "dodont/model_writer.h"
+#include "export/onnx_checker.h"
 
 namespace dodont::exporter {
 
@@ -195,11 +194,7 @@ bool export_onnx(const Model& m, const std::string& graph, const std::string& pa
     add_node(g, "Identity", {name_of(gv.outputs[k])}, name);
     set_shape(g->add_output(), name, {1, static_cast<int64_t>(v.elements)});
   }
-  try {
-    onnx::checker::check_model(model);
-  } catch (const std::exception& e) {
-    std::string what = e.what();
-    std::replace(what.begin(), what.end(), '\n', ' ');
+  if (const std::string what = onnx_checker_complaint(model); !what.empty()) {
     *error = "the ONNX checker refuses the exported model: " + what;
     return false;
   }

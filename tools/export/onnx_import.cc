@@ -1,8 +1,6 @@
 // ONNX models and .npy calibration arrays in (see onnx_import.h).
 #include "export/onnx_import.h"
 
-#include <onnx/checker.h>
-#include <onnx/onnx_pb.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +11,7 @@
 #include <sstream>
 
 #include "dodont/model_writer.h"
+#include "export/onnx_checker.h"
 
 namespace dodont::exporter {
 
@@ -680,11 +679,7 @@ bool import_onnx(const std::string& path, const std::string& graph,
     *error = path + ": not an ONNX model (the protobuf does not parse)";
     return false;
   }
-  try {
-    onnx::checker::check_model(model);
-  } catch (const std::exception& e) {
-    std::string what = e.what();
-    std::replace(what.begin(), what.end(), '\n', ' ');
+  if (const std::string what = onnx_checker_complaint(model); !what.empty()) {
     *error = path + ": the ONNX checker refuses it: " + what;
     return false;
   }
