@@ -4,7 +4,7 @@
 # layout (the cheetah's runner.* keys) -> dodont-export import / quantize -> dodont-run's live loop
 # on the simulated bus (dodont-simbus-compare), within limits and close to the float policy in the
 # trainer's env.
-set -uo pipefail
+set -uo pipefail  # (a check never pipes into grep -q: an early exit would be a SIGPIPE failure)
 src=$1 bin=$2 work=$3
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
 fails=0 passes=0
@@ -16,7 +16,7 @@ check() {
 check "layout: the cheetah's 18 observations and 6 torque actions" "grep -q '18 observation elements (q:rootx' layout.txt && grep -q '6 actions (torque), skill dimension 2' layout.txt"
 "$bin/dodont-export" quantize models/cheetah.onnx layout.dodont --graph policy --calib models/obs_z.npy \
   -o direct.ddnt --report direct.json >direct.txt 2>&1
-check "quantize MODEL.onnx LAYOUT --graph policy --calib X.npy: the runner's keys come along" "grep -q 'wrote direct.ddnt' direct.txt && '$bin/dodont-inspect' direct.ddnt | grep -q 'runner.action_mode = \"torque\"'"
+check "quantize MODEL.onnx LAYOUT --graph policy --calib X.npy: the runner's keys come along" "grep -q 'wrote direct.ddnt' direct.txt && '$bin/dodont-inspect' direct.ddnt >inspect.txt && grep -q 'runner.action_mode = \"torque\"' inspect.txt"
 "$bin/dodont-export" import models/cheetah.onnx --graph policy --with layout.dodont -o policy.dodont >import.txt 2>&1
 "$bin/dodont-export" quantize policy.dodont --graph policy --calib models/obs_z.npy -o robot.ddnt >export.txt 2>&1
 check "import writes the float checkpoint; quantize takes it with .npy rows and --graph" "grep -q 'wrote policy.dodont (graph .policy., 1 input(s)' import.txt && grep -q 'wrote robot.ddnt' export.txt"

@@ -23,7 +23,7 @@ check "control period and skill dimension" "grep -q 'runner.period_ns = 20000000
 check "named skills" "grep -q 'runner.skill_names = \[\"right\", \"up\"\]' inspect.txt"
 check "safety threshold" "grep -q 'runner.safety_threshold = 0.5' inspect.txt"
 check "training-only keys are not carried" "! grep -q 'dodont.train.config\|dodont.train.adam' inspect.txt && grep -q 'dodont.train.env = \"point_mass\"' inspect.txt"
-check "the deployable passes its self-test" "'$bin/dodont-inspect' --self-test robot.ddnt | grep -q 'self-test: pass'"
+check "the deployable passes its self-test" "'$bin/dodont-inspect' --self-test robot.ddnt >selftest.txt && grep -q 'self-test: pass' selftest.txt"
 echo '{"right": [1, 0]}' >short.json
 check "named skills of the wrong dimension: one clear error" "! '$bin/dodont-export' quantize run/checkpoint.dodont --calib run/calibration.dodont --skills short.json -o bad.ddnt 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'runner.skills has 2 values' err.txt && [ ! -e bad.ddnt ]"
 check "a checkpoint given twice: one clear error" "! '$bin/dodont-export' quantize run/checkpoint.dodont run/checkpoint.dodont --calib run/calibration.dodont -o bad.ddnt 2>err.txt && [ \$(wc -l <err.txt) -eq 1 ] && grep -q 'is also in' err.txt"
@@ -44,7 +44,7 @@ check "instruction writes its calibration pairs, report rows from the held-out v
 "$bin/dodont-export" quantize pm.ddnt --calib pm.calib -o instruction.ddnt --report instruction.json >export3.txt 2>&1
 check "the trained instruction network exports as an 8x8 graph on 200 held-out pairs" "grep -q \"graph 'instruction' (8x8, 200 held-out rows)\" export3.txt && grep -q 'wrote instruction.ddnt' export3.txt"
 check "its report: decision agreement >= 99 % and an AUC within 0.005 of the float network's" "python3 -c 'import json,sys; d=json.load(open(\"instruction.json\"))[\"graphs\"][0][\"decision\"]; sys.exit(not (d[\"agreement\"] >= 0.99 and d[\"auc_drop\"] <= 0.005 and d[\"auc_float\"] > 0.9 and 0 < d[\"auc_float_at_output_steps\"] <= 1))'"
-check "the exported instruction network passes its self-test" "'$bin/dodont-inspect' --self-test instruction.ddnt | grep -q 'self-test: pass'"
+check "the exported instruction network passes its self-test" "'$bin/dodont-inspect' --self-test instruction.ddnt >selftest2.txt && grep -q 'self-test: pass' selftest2.txt"
 # The state scorer distilled from it, with its own calibration transitions.
 "$bin/dodont-train" distill --instruction pm.ddnt --env point_mass --data do dont --epochs 5 \
   --out scorer.ddnt --calib-out scorer.calib >distill.txt 2>&1
