@@ -28,8 +28,9 @@ dodont_target_options(dodont-bridge)
 install(TARGETS dodont-bridge RUNTIME DESTINATION bin)
 
 # The onboard skill runner: integer path from MIT feedback to MIT commands over the runtime.
-add_library(dodont_runner STATIC runner/runner.cc runner/servo_model.cc runner/replay.cc
-                                 runner/live.cc)
+add_library(dodont_runner STATIC runner/runner.cc runner/observation_map.cc runner/skill_source.cc
+                                 runner/action_map.cc runner/safety_stage.cc runner/graph_io.cc
+                                 runner/servo_model.cc runner/replay.cc runner/live.cc)
 add_library(dodont::runner ALIAS dodont_runner)
 target_include_directories(dodont_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dodont_runner PUBLIC dodont::host dodont::runtime PRIVATE dodont::metadata)

@@ -132,8 +132,20 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
     }
   }
 
-  // Real coefficients in joint space: tau_j = sum_a G_ja act_a - sum_k K_jk q_k.
-  const size_t nj = joints.size();
+  if (!fold_torques(profile, motor_of, trn, kp, error)) return false;
+  reset();
+  return true;
+}
+
+// Real coefficients in joint space, then folded with every motor's MIT ranges, direction and
+// offset into the integer torque map (c_, a_, b_, shift_) and the limiter's torque codes.
+bool ServoModel::fold_torques(const profile::RobotProfile& profile,
+                              const std::vector<int>& motor_of, const std::vector<double>& trn,
+                              const std::vector<double>& kp, std::string* error) {
+  const size_t n = static_cast<size_t>(n_);
+  const double q20 = std::ldexp(1.0, kActFracBits);
+  // Joint space: tau_j = sum_a G_ja act_a - sum_k K_jk q_k.
+  const size_t nj = motor_of.size();
   std::vector<double> g(static_cast<size_t>(motors_) * n, 0.0);
   std::vector<double> kq(static_cast<size_t>(motors_) * static_cast<size_t>(motors_), 0.0);
   for (size_t a = 0; a < n; ++a) {
@@ -192,7 +204,6 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
     t_lo_[js] = rl.t_lo;
     t_hi_[js] = rl.t_hi;
   }
-  reset();
   return true;
 }
 

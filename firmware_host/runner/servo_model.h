@@ -53,6 +53,12 @@ class ServoModel {
   const int32_t* act() const { return act_.data(); }  // Q20
 
  private:
+  // configure()'s second half: the torque map's integer coefficients (motor_of: the motor of each
+  // runner.servo_joints entry; trn, kp: the transmission and gains).
+  bool fold_torques(const profile::RobotProfile& profile, const std::vector<int>& motor_of,
+                    const std::vector<double>& trn, const std::vector<double>& kp,
+                    std::string* error);
+
   int n_ = 0, motors_ = 0;
   std::array<int32_t, kMaxServos> act_{}, ctrl_{};
   std::array<AffineMap, kMaxServos> ctrl_map_{};  // action code -> ctrl (Q20), clamped to its range

@@ -27,9 +27,13 @@ dodont_target_options(runner_golden_gen)
 dodont_test(runner_test SOURCES runner_test.cc LIBS dodont::runner dodont_runner_models
             LABELS unit firmware_host bitexact)
 add_dependencies(runner_test dodont-run)
+dodont_test(runner_stages_test SOURCES runner_stages_test.cc LIBS dodont::runner dodont_runner_models
+            LABELS unit firmware_host bitexact)
 if(NOT DODONT_SANITIZE)  # the sanitizers replace malloc themselves
-  target_compile_definitions(runner_test PRIVATE DODONT_COUNT_ALLOCATIONS)
-  target_link_libraries(runner_test PRIVATE dodont_allocation_counter)
+  foreach(t runner_test runner_stages_test)
+    target_compile_definitions(${t} PRIVATE DODONT_COUNT_ALLOCATIONS)
+    target_link_libraries(${t} PRIVATE dodont_allocation_counter)
+  endforeach()
 endif()
 
 # The profiles' body_state fields against the trainer's observation names (needs trainer/envs).

@@ -1223,6 +1223,15 @@ TEST(RunnerHostile, ValuesThatWouldCrashOrDisarmTheRunnerAreRefused) {
                    w.set_array_f32("runner.goal_indices", {0.5f, 1});
                  }),
                  prof, "runner.goal_indices[0] is not an index into the observation", goal);
+  {  // more goal indices than observation elements: refused before its arrays are written
+    RunnerOptions long_goal = goal;
+    long_goal.goal.assign(300, 0.0);
+    const std::vector<float> many(300, 0.0f);
+    expect_refused(with_phi([&](ModelWriter& w) {
+                     w.set_array_f32("runner.goal_indices", many);
+                   }),
+                   prof, "runner.goal_indices has 300 entries, more than 256", long_goal);
+  }
   RunnerOptions nan_goal = goal;
   nan_goal.goal = {std::nan(""), 0.1};
   expect_refused(with_phi([](ModelWriter&) {}), prof, "--goal has a non-finite value", nan_goal);

@@ -1,5 +1,5 @@
 // Checks of the runner.* keys against the graphs of a deployable (the runner's own rules,
-// firmware_host/runner/runner.cc, applied before the file reaches a robot).
+// firmware_host/runner/ and its stages, applied before the file reaches a robot).
 #include "export/runner_metadata.h"
 
 #include <cmath>
