@@ -240,6 +240,14 @@ TEST(Export, CnnScorerMatchesFloat) {
   ASSERT_EQ(e.report.graphs.size(), 1u);
   EXPECT_EQ(e.report.graphs[0].mode, "8x8");
   EXPECT_EQ(e.report.graphs[0].check, "decision");
+  // The relu after each weighted op is left out: the op's clamp at its zero point is the relu.
+  Loaded dep(e.model);
+  const GraphView g = model_graph(dep.model, model_find_graph(dep.model, "instruction"));
+  uint32_t relus = 0;
+  for (uint32_t k = 0; k < g.op_count; ++k)
+    relus += model_op(dep.model, g.first_op + k).op == static_cast<uint32_t>(OpType::kRelu);
+  EXPECT_EQ(relus, 0u);
+  EXPECT_EQ(g.op_count, 5u);  // conv, conv, fc, fc, sigmoid
 }
 
 // A labelled decision graph's report gives the ROC AUC of the float and integer outputs on the

@@ -472,7 +472,7 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     const uint32_t ig = model_find_graph(dep.model, q.name.c_str());
     const GraphView igv = model_graph(dep.model, ig);
     std::map<uint32_t, uint32_t> float_of_int;  // int graph-local value -> float graph-local value
-    for (uint32_t v = 0; v < fgv.value_count; ++v) float_of_int[q.int_value[v]] = v;
+    for (uint32_t v = 0; v < fgv.value_count; ++v) float_of_int.emplace(q.int_value[v], v);
     GraphReport gr;
     gr.graph = q.name;
     gr.mode = q.is16 ? "16x8" : "8x8";
@@ -541,7 +541,7 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
       }
     }
     for (uint32_t v = 0; v < fgv.value_count; ++v) {
-      if (q.layer_name[v] == "input") continue;
+      if (q.layer_name[v] == "input" || q.layer_name[v] == "elided") continue;
       acc[v].layer = q.layer_name[v];
       acc[v].mean_abs_error = count[v] ? sum_err[v] / count[v] : 0;
       gr.layers.push_back(acc[v]);

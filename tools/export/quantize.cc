@@ -362,10 +362,26 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
   q.weighted_layer.assign(nv, "");
   q.precision.assign(nv, "");
   q.weight_count.assign(nv, 0);
+  // 8x8: a relu after a weighted op whose clamp already does its work is left out of the
+  // integer graph; its output is the weighted op's (the relu would copy it, at ~10 % of a CNN)
+  std::vector<bool> elided(nv, false);
+  std::vector<uint32_t> alias_of(nv, 0);
+  for (uint32_t k = 0; k < g.op_count; ++k) {
+    const bool weighted = ops[k].op == static_cast<uint32_t>(OpType::kFullyConnected) ||
+                          ops[k].op == static_cast<uint32_t>(OpType::kConv2d);
+    const int relu = weighted ? fused_relu(k) : -1;
+    if (relu < 0) continue;
+    elided[static_cast<uint32_t>(relu)] = true;
+    alias_of[static_cast<uint32_t>(relu)] = local(ops[k].output);
+  }
   for (uint32_t v = 0; v < nv; ++v) {
+    if (elided[v]) continue;
     const ValueView val = model_value(m, g.first_value + v);
     q.int_value[v] = w.add_value(q.int_graph, act, {val.dims[0], val.dims[1], val.dims[2]},
                                  q.quant[v].zero_point[0]);
+  }
+  for (uint32_t v = 0; v < nv; ++v) {
+    if (elided[v]) q.int_value[v] = q.int_value[alias_of[v]];
   }
   // requantize `x` (int value of float value xf) to quantisation `to`; returns the new int value
   const auto add_requantize = [&](uint32_t xf, const ValueQuant& to, const std::string& prefix,
@@ -395,6 +411,10 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
     const OpView& o = ops[k];
     const uint32_t v = local(o.output);
     const std::string prefix = prefix_of(m, g, o, k);
+    if (elided[v]) {
+      q.layer_name[v] = "elided";  // the report compares the weighted op with this relu's value
+      continue;
+    }
     q.layer_name[v] = "op" + std::to_string(k) + " " + op_name(o.op);
     OpSpec op{static_cast<OpType>(o.op), {}, q.int_value[v]};
     for (uint32_t i = 0; i < o.input_count; ++i)
