@@ -1227,9 +1227,7 @@ TEST(RunnerHostile, ValuesThatWouldCrashOrDisarmTheRunnerAreRefused) {
     RunnerOptions long_goal = goal;
     long_goal.goal.assign(300, 0.0);
     const std::vector<float> many(300, 0.0f);
-    expect_refused(with_phi([&](ModelWriter& w) {
-                     w.set_array_f32("runner.goal_indices", many);
-                   }),
+    expect_refused(with_phi([&](ModelWriter& w) { w.set_array_f32("runner.goal_indices", many); }),
                    prof, "runner.goal_indices has 300 entries, more than 256", long_goal);
   }
   RunnerOptions nan_goal = goal;

@@ -264,10 +264,11 @@ int bench_instruction(const Model& ck, const std::vector<exporter::Checkpoint>& 
     return 1;
   }
   const GraphReport& g = report.graphs[0];
-  std::printf("\ntrained instruction network %s: %ux%u frames, last conv %ux%ux%u; held-out "
-              "decisions agree %.2f %%",
-              in[0].name.c_str(), w, h, side_w, side_h, s.conv.empty() ? 0 : s.conv.back(),
-              100.0 * g.agreement);
+  std::printf(
+      "\ntrained instruction network %s: %ux%u frames, last conv %ux%ux%u; held-out "
+      "decisions agree %.2f %%",
+      in[0].name.c_str(), w, h, side_w, side_h, s.conv.empty() ? 0 : s.conv.back(),
+      100.0 * g.agreement);
   if (g.auc_int >= 0) std::printf(", AUC %.4f (float %.4f)", g.auc_int, g.auc_float);
   std::printf("\n");
   if (!xnnpack_init()) return 1;

@@ -226,8 +226,8 @@ class XnnCnnQs8 final : public XnnNet {
       xnn_operator_t op = nullptr;
       if (!ok(xnn_create_convolution2d_nhwc_qs8(0, 0, 0, 0, s.kernel, s.kernel, s.stride, s.stride,
                                                 1, 1, 1, c, oc, c, oc, -128, act_scale, w_scale,
-                                                weights_.back().data(), biases_.back().data(),
-                                                -128, act_scale, -128, 127, 0, &op),
+                                                weights_.back().data(), biases_.back().data(), -128,
+                                                act_scale, -128, 127, 0, &op),
               "create convolution2d_nhwc_qs8")) {
         return false;
       }
@@ -248,9 +248,8 @@ class XnnCnnQs8 final : public XnnNet {
       biases_.push_back(random_values<int32_t>(rng, n, -1000, 1000));
       bufs_.push_back(random_values<int8_t>(rng, n, 0, 0));
       // hidden layers clamp at the zero point: relu, as ours
-      if (!add_fc_qs8(k, n, -128, act_scale, w_scale, weights_.back().data(),
-                      biases_.back().data(), last ? 0 : -128, act_scale, bufs_.end()[-2].data(),
-                      bufs_.back().data())) {
+      if (!add_fc_qs8(k, n, -128, act_scale, w_scale, weights_.back().data(), biases_.back().data(),
+                      last ? 0 : -128, act_scale, bufs_.end()[-2].data(), bufs_.back().data())) {
         return false;
       }
       k = n;

@@ -159,7 +159,8 @@ int main(int argc, char** argv) {
       return fail(onnx_ckpt + ": " + err.message);
     if (onnx_out_graph.empty()) {
       if (m.graph_count == 0) return fail(onnx_ckpt + ": the file has no graphs");
-      onnx_out_graph = model_find_graph(m, "policy") != format::kNone ? "policy" : model_graph(m, 0).name;
+      onnx_out_graph =
+          model_find_graph(m, "policy") != format::kNone ? "policy" : model_graph(m, 0).name;
     }
     if (!export_onnx(m, onnx_out_graph, out, &error)) return fail(onnx_ckpt + ": " + error);
     std::printf("wrote %s (graph '%s')\n", out.c_str(), onnx_out_graph.c_str());
@@ -205,7 +206,8 @@ int main(int argc, char** argv) {
   std::string onnx_path;
   for (const std::string& path : checkpoints) {
     if (is_onnx(path)) {
-      if (!onnx_path.empty()) return fail(path + ": one ONNX model per export (" + onnx_path + " too)");
+      if (!onnx_path.empty())
+        return fail(path + ": one ONNX model per export (" + onnx_path + " too)");
       if (onnx_graph.empty()) return fail(path + ": an ONNX model needs --graph NAME");
       std::vector<uint8_t> bytes;
       if (!import_onnx(path, onnx_graph, &bytes, &onnx_inputs, &error)) return fail(error);
@@ -241,14 +243,17 @@ int main(int argc, char** argv) {
         onnx_inputs.image.push_back(false);
       }
     }
-    if (onnx_inputs.dims.empty()) return fail("--graph " + onnx_graph + ": no checkpoint has that graph");
+    if (onnx_inputs.dims.empty())
+      return fail("--graph " + onnx_graph + ": no checkpoint has that graph");
   }
   CalibrationSet calib;
   uint32_t npy_inputs = 0;
   for (const std::string& path : calib_paths) {
     if (path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0) {
-      if (onnx_path.empty()) return fail(path + ": .npy calibration needs --graph NAME (the graph it feeds)");
-      if (!read_npy_rows(path, onnx_graph, npy_inputs++, onnx_inputs, &calib, &error)) return fail(error);
+      if (onnx_path.empty())
+        return fail(path + ": .npy calibration needs --graph NAME (the graph it feeds)");
+      if (!read_npy_rows(path, onnx_graph, npy_inputs++, onnx_inputs, &calib, &error))
+        return fail(error);
       continue;
     }
     CalibrationSet one;
@@ -261,8 +266,9 @@ int main(int argc, char** argv) {
     calib.labels.merge(one.labels);
   }
   if (npy_inputs > 0 && npy_inputs != onnx_inputs.dims.size()) {
-    return fail(onnx_path + ": graph '" + onnx_graph + "' has " + std::to_string(onnx_inputs.dims.size()) +
-                " inputs, " + std::to_string(npy_inputs) + " .npy calibration file(s) given (one per input, in order)");
+    return fail(onnx_path + ": graph '" + onnx_graph + "' has " +
+                std::to_string(onnx_inputs.dims.size()) + " inputs, " + std::to_string(npy_inputs) +
+                " .npy calibration file(s) given (one per input, in order)");
   }
   if (!skills_path.empty() && !read_named_skills(skills_path, &options.skills, &error)) {
     return fail(error);

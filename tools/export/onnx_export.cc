@@ -1,7 +1,6 @@
 // A checkpoint's float graph as an ONNX model (see onnx_export.h).
 #include "export/onnx_export.h"
 
-
 #include <algorithm>
 #include <vector>
 

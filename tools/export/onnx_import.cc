@@ -1,7 +1,6 @@
 // ONNX models and .npy calibration arrays in (see onnx_import.h).
 #include "export/onnx_import.h"
 
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
