@@ -224,7 +224,6 @@ int main(int argc, char** argv) {
   // .npy rows for a checkpoint's graph (--graph without an ONNX model): the inputs' dims from the
   // graph itself, in its own element order.
   if (onnx_path.empty() && !onnx_graph.empty()) {
-    onnx_path = "--graph " + onnx_graph;
     for (const Checkpoint& c : inputs) {
       std::vector<uint64_t> words(c.bytes.size() / 8 + 1);
       std::memcpy(words.data(), c.bytes.data(), c.bytes.size());
@@ -250,7 +249,7 @@ int main(int argc, char** argv) {
   uint32_t npy_inputs = 0;
   for (const std::string& path : calib_paths) {
     if (path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0) {
-      if (onnx_path.empty())
+      if (onnx_graph.empty())
         return fail(path + ": .npy calibration needs --graph NAME (the graph it feeds)");
       if (!read_npy_rows(path, onnx_graph, npy_inputs++, onnx_inputs, &calib, &error))
         return fail(error);
@@ -266,8 +265,9 @@ int main(int argc, char** argv) {
     calib.labels.merge(one.labels);
   }
   if (npy_inputs > 0 && npy_inputs != onnx_inputs.dims.size()) {
-    return fail(onnx_path + ": graph '" + onnx_graph + "' has " +
-                std::to_string(onnx_inputs.dims.size()) + " inputs, " + std::to_string(npy_inputs) +
+    return fail((onnx_path.empty() ? "--graph " + onnx_graph : onnx_path) + ": graph '" +
+                onnx_graph + "' has " + std::to_string(onnx_inputs.dims.size()) + " inputs, " +
+                std::to_string(npy_inputs) +
                 " .npy calibration file(s) given (one per input, in order)");
   }
   if (!skills_path.empty() && !read_named_skills(skills_path, &options.skills, &error)) {
