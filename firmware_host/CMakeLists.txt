@@ -27,13 +27,21 @@ target_link_libraries(dodont-bridge PRIVATE dodont::host CLI11::CLI11)
 dodont_target_options(dodont-bridge)
 install(TARGETS dodont-bridge RUNTIME DESTINATION bin)
 
+# Camera frame sources for pixel safety scoring (libc, the kernel's APIs, the runtime's headers).
+add_library(dodont_camera STATIC camera/v4l2_camera.cc camera/pixel_convert.cc camera/frame_socket.cc)
+add_library(dodont::camera ALIAS dodont_camera)
+target_include_directories(dodont_camera PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dodont_camera PRIVATE dodont::runtime)  # its little-endian loads and stores
+dodont_target_options(dodont_camera)
+
 # The onboard skill runner: integer path from MIT feedback to MIT commands over the runtime.
 add_library(dodont_runner STATIC runner/runner.cc runner/observation_map.cc runner/skill_source.cc
-                                 runner/action_map.cc runner/safety_stage.cc runner/graph_io.cc
+                                 runner/action_map.cc runner/safety_stage.cc runner/pixel_input.cc runner/frame_log.cc runner/graph_io.cc
                                  runner/servo_model.cc runner/replay.cc runner/live.cc)
 add_library(dodont::runner ALIAS dodont_runner)
 target_include_directories(dodont_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dodont_runner PUBLIC dodont::host dodont::runtime PRIVATE dodont::metadata)
+target_link_libraries(dodont_runner PUBLIC dodont::host dodont::runtime dodont::camera
+                                     PRIVATE dodont::metadata)
 dodont_target_options(dodont_runner)
 
 add_executable(dodont-run apps/dodont_run.cc)

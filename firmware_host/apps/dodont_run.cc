@@ -15,10 +15,15 @@
 
 #include "bridge/bridge.h"
 #include "bridge/exit_status.h"
+#include "camera/converted_source.h"
+#include "camera/frame_socket.h"
+#include "camera/v4l2_camera.h"
 #include "can/candump_log.h"
 #include "can/socketcan.h"
+#include "dodont/metadata.h"
 #include "profile/profile.h"
 #include "runner/feedback.h"
+#include "runner/frame_log.h"
 #include "runner/live.h"
 #include "runner/loop_stats.h"
 #include "runner/realtime_host.h"
@@ -51,7 +56,14 @@ Body state: observation elements that are not motor feedback (q:rootx, xpos:tors
 come from the profile's body_state node (models/BODY_STATE.md); enabling waits for its first
 sample, and a faulty or stale node damps every motor until the next run.
 Replay (--replay LOG): the same runner over a recorded candump -l feedback log (motor replies
-and body-state frames), no bus; the command frames go to -o.)";
+and body-state frames), no bus; the command frames go to -o.
+Camera (--camera): with a model whose safety scorer is the instruction network (graph
+'instruction'), every runner step scores the last two camera frames; a frame older than
+runner.frame_max_age_ms is the monitor's fallback. v4l2:/dev/videoN captures a camera at
+--camera-size (YUYV, the fastest rate it offers) and converts it to the network's input as the
+training videos were (centre crop, area averaging); simbus:PATH takes frames a simulated camera
+rendered from a socket. --frames-log records what the camera gave every step, and
+--replay LOG --frames FILE replays the decisions from it.)";
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
@@ -106,6 +118,64 @@ void print_body(const body_state::ReceiverCounters& c, uint64_t trips, body_stat
       first == body_state::Fault::kNone ? "" : body_state::fault_name(first));
 }
 
+// --camera SPEC for a runner that scores frames. simbus:PATH: the simbus's socket, whose camera
+// record must be the one the instruction network was trained with (instruction.camera).
+// v4l2:DEVICE: a camera captured at capture_size YUYV, converted to the network's input size
+// (pixel_convert.h: centre crop, BT.601, area averaging).
+std::unique_ptr<camera::FrameSource> open_camera(const std::string& spec,
+                                                 const std::string& capture_size,
+                                                 const runner::Runner& run, const Model& model,
+                                                 std::string* error) {
+  const camera::FrameFormat rgb{run.frame_width(), run.frame_height(), camera::PixelFormat::kRgb24};
+  if (spec.rfind("simbus:", 0) == 0) {
+    auto cam = std::make_unique<camera::FrameSocketReceiver>(spec.substr(7), rgb);
+    if (!cam->configure(error)) return nullptr;
+    std::vector<std::string> trained;
+    std::string meta_error;
+    metadata::read_strings(model, "instruction.camera", &trained, &meta_error);
+    if (!trained.empty() && cam->camera_record() != trained[0]) {
+      *error = std::string("--camera ") + spec + ": the simbus renders " +
+               (cam->camera_record().empty() ? std::string("an unrecorded view")
+                                             : cam->camera_record()) +
+               ", the instruction network was trained on " + trained[0];
+      return nullptr;
+    }
+    return cam;
+  }
+  if (spec.rfind("v4l2:", 0) == 0) {
+    int w = 0, h = 0;
+    char tail = 0;
+    if (std::sscanf(capture_size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 1 || h < 1) {
+      *error = "--camera-size " + capture_size + ": expected WIDTHxHEIGHT, e.g. 640x480";
+      return nullptr;
+    }
+    auto cam = std::make_unique<camera::ConvertedSource>(
+        std::make_unique<camera::V4l2Camera>(spec.substr(5),
+                                             camera::FrameFormat{w, h, camera::PixelFormat::kYuyv}),
+        run.frame_width(), run.frame_height());
+    if (!cam->configure(error)) return nullptr;
+    const auto& v4l2 = static_cast<const camera::V4l2Camera&>(cam->source());
+    // A camera slower than the bound would leave every other step stale: refuse it up front.
+    if (v4l2.frame_period_ns() > run.frame_max_age_ns()) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "--camera %s delivers a frame every %.1f ms, longer than the model's "
+                    "runner.frame_max_age_ms %.1f (dodont-export --frame-max-age-ms)",
+                    spec.c_str(), 1e-6 * static_cast<double>(v4l2.frame_period_ns()),
+                    1e-6 * static_cast<double>(run.frame_max_age_ns()));
+      *error = buf;
+      return nullptr;
+    }
+    std::fprintf(stderr, "dodont-run: camera %s (%s) %dx%d YUYV every %.1f ms -> %dx%d RGB\n",
+                 cam->name(), v4l2.driver(), w, h,
+                 1e-6 * static_cast<double>(v4l2.frame_period_ns()), run.frame_width(),
+                 run.frame_height());
+    return cam;
+  }
+  *error = "--camera " + spec + ": expected simbus:PATH or v4l2:DEVICE";
+  return nullptr;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -113,7 +183,7 @@ int main(int argc, char** argv) {
   app.footer(std::string(kFooter) + "\n" + bridge::kExitHelp);
   std::string model_path, profile_path, can_list, replay_path, out_path = "-", log_path, skill,
                                                                goal;
-  std::string kernels = "auto";
+  std::string kernels = "auto", camera_spec, camera_size = "640x480", frames_log_path, frames_path;
   bool controller = false, lock = false, quiet = false;
   int fifo = 0;
   double duration = 0;
@@ -139,6 +209,14 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration,
                  "live: stop (deactivate) after this many seconds, 0 = until SIGINT");
   app.add_flag("-q,--quiet", quiet, "do not print the statistics line on exit");
+  app.add_option("--camera", camera_spec,
+                 "live: frames for the instruction graph's safety score: v4l2:/dev/videoN or "
+                 "simbus:PATH");
+  app.add_option("--camera-size", camera_size,
+                 "live, v4l2: the capture size (YUYV), converted to the network's input");
+  app.add_option("--frames-log", frames_log_path,
+                 "live: record the camera's input to every runner step (for --replay --frames)");
+  app.add_option("--frames", frames_path, "replay: the live run's --frames-log");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -165,6 +243,12 @@ int main(int argc, char** argv) {
   Model model{};
   if (!runner::load_model_file(model_path, &storage, &model, &error)) return fail(error);
   runner::RunnerOptions opt;
+  opt.camera = !camera_spec.empty() || !frames_path.empty();
+  if (!replay_path.empty() && !camera_spec.empty())
+    return fail("--camera is for live runs; replay takes --frames");
+  if (replay_path.empty() && !frames_path.empty())
+    return fail("--frames is for --replay; live runs take --camera");
+  if (camera_spec.empty() && !frames_log_path.empty()) return fail("--frames-log needs --camera");
   opt.kernels = kernels == "reference" ? KernelChoice::kReference : KernelChoice::kAuto;
   if (!skill.empty()) {
     if (!parse_reals(skill, &opt.skill)) {
@@ -191,8 +275,12 @@ int main(int argc, char** argv) {
     can::CandumpWriter out;
     if (!out.open(out_path == "-" ? "/dev/stdout" : out_path, &error)) return fail(error);
     std::fprintf(stderr, "dodont-run: %s\n", run->describe().c_str());
+    runner::FrameLog frames;
+    if (!frames_path.empty() && !runner::read_frame_log(frames_path, &frames, &error))
+      return fail(error);
     runner::ReplayResult res;
-    if (!runner::run_replay(*run, prof, log, ifaces, &out, stderr, stats.get(), &res, &error))
+    if (!runner::run_replay(*run, prof, log, ifaces, &out, stderr, stats.get(), &res, &error,
+                            frames_path.empty() ? nullptr : &frames))
       return fail(error);
     if (!out.close(&error)) return fail(error);
     std::fprintf(stderr,
@@ -220,6 +308,13 @@ int main(int argc, char** argv) {
   if (!can::open_buses(ifaces, so, &sockets, &transports, &error)) return fail(error);
   can::CandumpWriter log;
   if (!log_path.empty() && !log.open(log_path, &error)) return fail(error);
+  std::unique_ptr<camera::FrameSource> cam;
+  if (!camera_spec.empty() && !(cam = open_camera(camera_spec, camera_size, *run, model, &error)))
+    return fail(error);
+  runner::FrameLogWriter frames_log;
+  if (!frames_log_path.empty() &&
+      !frames_log.open(frames_log_path, run->frame_width(), run->frame_height(), &error))
+    return fail(error);
 
   struct sigaction sa {};
   sa.sa_handler = on_stop;
@@ -235,10 +330,19 @@ int main(int argc, char** argv) {
   lo.duration_ns = duration > 0 ? static_cast<int64_t>(duration * 1e9) : 0;
   lo.log = &log;
   lo.ifaces = ifaces;
+  lo.camera = cam.get();
+  lo.frame_log = &frames_log;
   runner::LiveResult res;
   const int rc = runner::run_live(*run, prof, transports, host, lo, stats.get(), &res, &error);
   if (rc < 0) return fail(error);
   if (!log.close(&error)) std::fprintf(stderr, "dodont-run: %s\n", error.c_str());
+  if (!frames_log.close(&error)) std::fprintf(stderr, "dodont-run: %s\n", error.c_str());
+  if (cam != nullptr) {
+    std::fprintf(stderr, "dodont-run: camera %s: %llu frames, %llu read errors, %llu stale steps\n",
+                 cam->name(), static_cast<unsigned long long>(res.camera_frames),
+                 static_cast<unsigned long long>(res.camera_errors),
+                 static_cast<unsigned long long>(run->stale_frame_steps()));
+  }
   print_feedback(res.feedback);
   if (prof.body.present) print_body(res.body, res.bridge.body_trips, body_state::Fault::kNone);
   if (!quiet) stats->print(stderr, "dodont-run: loop");

@@ -47,6 +47,22 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
              "' has no body_state node";
     return -1;
   }
+  if (runner.needs_frames()) {
+    const camera::FrameFormat want{runner.frame_width(), runner.frame_height(),
+                                   camera::PixelFormat::kRgb24};
+    if (opt.camera == nullptr) {
+      *error = "live: the model scores safety from camera frames but no camera was given";
+      return -1;
+    }
+    if (!(opt.camera->format() == want)) {
+      *error = std::string("live: camera ") + opt.camera->name() + " delivers " +
+               std::to_string(opt.camera->format().width) + "x" +
+               std::to_string(opt.camera->format().height) + ", the instruction graph takes " +
+               std::to_string(want.width) + "x" + std::to_string(want.height) + " RGB";
+      return -1;
+    }
+    if (!opt.camera->activate(error)) return -1;
+  }
   FeedbackDecoder decoder;
   decoder.configure(profile);
   LiveSink sink(&decoder, &opt, &host);
@@ -66,6 +82,10 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
   char line[256];
   int rc = 0;
   uint64_t active_ticks = 0;
+  camera::FrameSource* const cam = runner.needs_frames() ? opt.camera : nullptr;
+  bool have_frame = false;
+  int64_t newest_stamp = 0;
+  const int64_t max_age = runner.frame_max_age_ns();
   for (;;) {
     deadline += period;
     const int64_t wake = host.sleep_until(deadline);
@@ -91,7 +111,26 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
         const int64_t t_step = host.now_ns();
         // The bridge enabled only with a usable sample and damps when it goes bad or stale.
         const int16_t* body = br.body().has_sample() ? br.body().latest().value.data() : nullptr;
-        runner.step(decoder.latest(), body, cmd.data());
+        FrameInput frame;
+        if (cam != nullptr) {
+          camera::Frame f;
+          const camera::ReadResult r = cam->read(&f);
+          if (r == camera::ReadResult::kFrame) {
+            have_frame = true;
+            newest_stamp = f.stamp_ns;
+            frame.rgb = f.data;
+            ++result->camera_frames;
+          } else if (r == camera::ReadResult::kError && result->camera_errors++ == 0) {
+            std::fprintf(opt.diag, "dodont-run: camera: %s\n", cam->last_error());
+          }
+          // Drivers may stamp a frame's end ahead of its delivery (vivid: by up to 0.9 of a
+          // frame period); a stamp further ahead than the max age is another clock's: stale.
+          const int64_t age = t_step - newest_stamp;
+          frame.age_ns =
+              !have_frame ? INT64_MAX : (age >= 0 ? age : (age >= -max_age ? 0 : INT64_MAX));
+          if (opt.frame_log != nullptr) opt.frame_log->write(runner.counters().steps, frame);
+        }
+        runner.step(decoder.latest(), body, cam != nullptr ? &frame : nullptr, cmd.data());
         stats->step.add(host.now_ns() - t_step);
         have_cmd = true;
         ++result->steps;
@@ -122,6 +161,7 @@ int run_live(Runner& runner, const profile::RobotProfile& profile,
       break;
     }
   }
+  if (cam != nullptr) cam->deactivate();
   result->final_state = br.state();
   result->bridge = br.counters();
   result->feedback = decoder.counters();

@@ -11,10 +11,12 @@
 
 #include "bridge/bridge.h"
 #include "bridge/exit_status.h"
+#include "camera/frame_source.h"
 #include "can/candump_log.h"
 #include "can/transport.h"
 #include "profile/profile.h"
 #include "runner/feedback.h"
+#include "runner/frame_log.h"
 #include "runner/loop_stats.h"
 #include "runner/runner.h"
 
@@ -38,6 +40,11 @@ struct LiveOptions {
   std::vector<std::string> ifaces;    // log interface names, one per bus
   bridge::FrameSink* tap = nullptr;   // also sees every frame (tests)
   FILE* diag = stderr;                // events and decisions, one line each
+  // A model scored from camera frames (Runner::needs_frames): the camera, configured, delivering
+  // RGB24 at the runner's frame size; run_live activates it and deactivates it at the end. At
+  // every runner step the newest frame is read and its age taken against now_ns().
+  camera::FrameSource* camera = nullptr;
+  FrameLogWriter* frame_log = nullptr;  // the camera's input to every step (may be null)
 };
 
 struct LiveResult {
@@ -48,6 +55,8 @@ struct LiveResult {
   bridge::BridgeCounters bridge;
   FeedbackCounters feedback;
   body_state::ReceiverCounters body;
+  uint64_t camera_frames = 0;  // new frames the runner got
+  uint64_t camera_errors = 0;  // failed camera reads (the first one is printed)
 };
 
 // Runs until e-stop (returns 0), the end of duration (0), a fault (1) or a failed enable (1).

@@ -40,11 +40,14 @@ can::CanFrame command_frame(const profile::MotorProfile& m, const mit::CommandRa
 }
 
 void print_decision(std::FILE* out, const Runner& r, const DecisionRecord& d, int64_t t_ns) {
-  std::fprintf(
-      out, "runner: step %llu t %lld.%06lld: safety mean %d (trip < %d, recover >= %d) -> %s\n",
-      static_cast<unsigned long long>(d.step), static_cast<long long>(t_ns / 1000000000),
-      static_cast<long long>((t_ns % 1000000000) / 1000), d.mean_q, r.monitor().config().trip_q,
-      r.monitor().config().recover_q, d.what == Decision::kTrip ? "fallback" : "normal");
+  std::fprintf(out,
+               "runner: step %llu t %lld.%06lld: safety mean %d (trip < %d, recover >= %d) -> %s\n",
+               static_cast<unsigned long long>(d.step), static_cast<long long>(t_ns / 1000000000),
+               static_cast<long long>((t_ns % 1000000000) / 1000), d.mean_q,
+               r.monitor().config().trip_q, r.monitor().config().recover_q,
+               d.what == Decision::kTrip
+                   ? "fallback"
+                   : (d.what == Decision::kStale ? "fallback (camera frame stale)" : "normal"));
 }
 
 namespace {
@@ -57,8 +60,21 @@ int64_t mono_now() {
 
 bool run_replay(Runner& runner, const profile::RobotProfile& profile, const ReplayLog& log,
                 std::vector<std::string> ifaces, can::CandumpWriter* out, std::FILE* diag,
-                LoopStats* stats, ReplayResult* result, std::string* error) {
+                LoopStats* stats, ReplayResult* result, std::string* error,
+                const FrameLog* frames) {
   *result = {};
+  if (runner.needs_frames()) {
+    if (frames == nullptr) {
+      *error = "the model scores safety from camera frames: replay needs the run's frame log";
+      return false;
+    }
+    if (frames->width != runner.frame_width() || frames->height != runner.frame_height()) {
+      *error = "the frame log holds " + std::to_string(frames->width) + "x" +
+               std::to_string(frames->height) + " frames, the instruction graph takes " +
+               std::to_string(runner.frame_width()) + "x" + std::to_string(runner.frame_height());
+      return false;
+    }
+  }
   const bool learn = ifaces.empty();
   if (!learn && static_cast<int>(ifaces.size()) != profile.bus_count) {
     *error = "--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
@@ -132,7 +148,17 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
       runner.servo_tick(decoder.latest(), cmd.data());
       if (stats != nullptr) stats->compute.add(mono_now() - t0);
     } else {
-      runner.step(decoder.latest(), need_body ? body.latest().value.data() : nullptr, cmd.data());
+      const size_t k = static_cast<size_t>(result->steps);
+      if (runner.needs_frames() && k >= frames->steps.size()) {
+        // The recording ends here: without the camera's input the decisions are unknown.
+        if (result->after_frames++ == 0) {
+          std::fprintf(diag, "replay: the frame log ends at step %zu: no further steps\n", k);
+        }
+        return;
+      }
+      const FrameInput fin = runner.needs_frames() ? frames->input(k) : FrameInput{};
+      runner.step(decoder.latest(), need_body ? body.latest().value.data() : nullptr,
+                  runner.needs_frames() ? &fin : nullptr, cmd.data());
       if (stats != nullptr) stats->compute.add(mono_now() - t0);
       ++result->steps;
     }

@@ -15,6 +15,7 @@
 #include "can/candump_log.h"
 #include "protocol/body_state/receiver.h"
 #include "runner/feedback.h"
+#include "runner/frame_log.h"
 #include "runner/loop_stats.h"
 #include "runner/runner.h"
 
@@ -39,13 +40,19 @@ struct ReplayResult {
   FeedbackCounters feedback;
   body_state::ReceiverCounters body;
   body_state::Fault body_fault = body_state::Fault::kNone;  // what first damped, if anything
+  uint64_t after_frames = 0;  // ticks past the frame log's last step: not run, nothing written
 };
 
 // ifaces: the bus list (index = profile bus). Empty: interfaces are numbered in order of first
 // appearance in the log. Runner decisions are printed to `diag`.
+// frames: a model scored from camera frames needs the frame log of the live run (frame_log.h);
+// runner step k gets its step k (the motor side ticks on log time, as always, so where the live
+// loop missed periods the two steps differ in time, not in what the camera gave), and the replay
+// stops stepping where the frame log ends.
 bool run_replay(Runner& runner, const profile::RobotProfile& profile, const ReplayLog& log,
                 std::vector<std::string> ifaces, can::CandumpWriter* out, std::FILE* diag,
-                LoopStats* stats, ReplayResult* result, std::string* error);
+                LoopStats* stats, ReplayResult* result, std::string* error,
+                const FrameLog* frames = nullptr);
 
 // Writes one command frame (id = motor CAN id, 8 bytes) for motor i.
 can::CanFrame command_frame(const profile::MotorProfile& m, const mit::CommandRaw& c);

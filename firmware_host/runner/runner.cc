@@ -53,7 +53,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   error->clear();
   model_ = &model;
   profile_ = &profile;
-  if (!configure_graphs(options.kernels, error)) return false;
+  if (!configure_graphs(options.kernels, options.camera, error)) return false;
   int64_t period = profile.timing.period_ns;
   metadata::read_int(model, "runner.period_ns", &period, error);
   if (!error->empty()) return false;
@@ -76,7 +76,11 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   NamedSkills named;
   if (!skills_.configure(model, z, options, &named, error)) return false;
   if (!actions_.configure(model, profile, spec, policy_g_, period_ns_, error)) return false;
-  if (!safety_.configure(model, safety_g_, obs_map_, named, z, error)) return false;
+  if (options.camera) {
+    if (!safety_.configure_pixels(model, instruction_g_, named, z, period_ns_, error)) return false;
+  } else if (!safety_.configure(model, safety_g_, obs_map_, named, z, error)) {
+    return false;
+  }
   if (!skills_.configure_mode(model, obs_map_, phi_g_, controller_g_, z, options, error)) {
     return false;
   }
@@ -84,7 +88,7 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   return true;
 }
 
-bool Runner::configure_graphs(KernelChoice kernels, std::string* error) {
+bool Runner::configure_graphs(KernelChoice kernels, bool camera, std::string* error) {
   const Model& model = *model_;
   auto fail = [&](const std::string& msg) {
     *error = msg;
@@ -95,6 +99,23 @@ bool Runner::configure_graphs(KernelChoice kernels, std::string* error) {
   safety_g_ = model_find_graph(model, "safety");
   phi_g_ = model_find_graph(model, "phi");
   controller_g_ = model_find_graph(model, "controller");
+  instruction_g_ = model_find_graph(model, "instruction");
+  // Never run without the scorer the model was deployed with: a pixel scorer needs frames.
+  if (camera && instruction_g_ == format::kNone) {
+    return fail("a camera was given but the model has no 'instruction' graph to score its frames");
+  }
+  if (!camera && instruction_g_ != format::kNone && safety_g_ == format::kNone) {
+    return fail("the model scores safety from camera frames (graph 'instruction'): give a camera");
+  }
+  if (instruction_g_ != format::kNone) {
+    const GraphView ig = model_graph(model, instruction_g_);
+    if ((ig.flags & 1u) != 0) return fail("graph 'instruction' is float (a checkpoint)");
+    const uint32_t od = model_value(model, ig.outputs[0]).dtype;
+    if (model_value(model, ig.outputs[0]).elements != 1 ||
+        (od != static_cast<uint32_t>(DType::kS16) && od != static_cast<uint32_t>(DType::kS8))) {
+      return fail("graph 'instruction' must output one s8 or s16 score");
+    }
+  }
   for (uint32_t g : {policy_g_, safety_g_, phi_g_, controller_g_}) {
     if (g == format::kNone) continue;
     const GraphView gv = model_graph(model, g);
@@ -190,7 +211,8 @@ void Runner::run_policy(const int16_t* z) {
         static_cast<int16_t>(read_output(*model_, state_, policy_g_, static_cast<uint32_t>(k)));
 }
 
-void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::CommandRaw* out) {
+void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, const FrameInput* frame,
+                  mit::CommandRaw* out) {
   if (needs_body() && body == nullptr) {
     // Callers wait for a sample; should one not be there, nothing is known about the base.
     actions_.damp(feedback, out);
@@ -202,8 +224,12 @@ void Runner::step(const mit::ReplyRaw* feedback, const int16_t* body, mit::Comma
   // 1. feedback, body state and servo activations -> observation
   obs_map_.map(now, policy_obs_, obs_.data());
 
-  // 2. safety score of the last transition (s, s'), then the monitor
-  safety_.update(*model_, state_, obs_map_, now, counters_.steps);
+  // 2. safety score of the last transition (s, s') or of the last two frames, then the monitor
+  if (safety_.pixels()) {
+    safety_.update_frame(*model_, state_, frame, counters_.steps);
+  } else {
+    safety_.update(*model_, state_, obs_map_, now, counters_.steps);
+  }
 
   // 3. skill selection (or the fallback)
   const bool fallback = safety_.fallback();
@@ -253,6 +279,12 @@ std::string Runner::describe() const {
                   safety_.trip_real(), mc.trip_q, safety_.recover_real(), mc.recover_q,
                   safety_.fallback_damps() ? "damp" : "skill");
     s += buf;
+    if (safety_.pixels()) {
+      std::snprintf(buf, sizeof buf, ", from %dx%d camera frames (max age %.1f ms)",
+                    safety_.pixel_input().width(), safety_.pixel_input().height(),
+                    1e-6 * static_cast<double>(safety_.frame_max_age_ns()));
+      s += buf;
+    }
   }
   return s;
 }

@@ -40,6 +40,9 @@ inline constexpr uint64_t kMaxArenaBytes = uint64_t{64} << 20;
 // skill_name, goal) and the runtime's kernel set.
 struct RunnerOptions : SkillOptions {
   KernelChoice kernels = KernelChoice::kAuto;
+  // A camera feeds step(): the safety score comes from the 'instruction' graph on its frames
+  // (pixel_input.h). A model with an 'instruction' graph and no 'safety' graph needs one.
+  bool camera = false;
 };
 
 struct StepCounters {
@@ -62,7 +65,13 @@ class Runner {
   // the raw fields of the latest accepted body-state sample (profile body_state field order), or
   // null when there is none. Writes one command per motor to out[i]; without a body sample that
   // the observation needs, damping (counted in body_missing). Integer only; allocates nothing.
-  void step(const mit::ReplyRaw* feedback, const int16_t* body, mit::CommandRaw* out);
+  // With a camera (RunnerOptions::camera), frame is what the camera path delivered at this step
+  // (null counts as a stale frame: the safety monitor's fallback).
+  void step(const mit::ReplyRaw* feedback, const int16_t* body, const FrameInput* frame,
+            mit::CommandRaw* out);
+  void step(const mit::ReplyRaw* feedback, const int16_t* body, mit::CommandRaw* out) {
+    step(feedback, body, nullptr, out);
+  }
   void step(const mit::ReplyRaw* feedback, mit::CommandRaw* out) { step(feedback, nullptr, out); }
   // Servo action mode: one bridge period between two steps. The servo torques from the latest
   // feedback and the last decision; damping while the monitor's fallback is damping. A step()
@@ -82,6 +91,13 @@ class Runner {
   int skill_dim() const { return skills_.size(); }
   ActionMode action_mode() const { return actions_.mode(); }
   bool has_safety() const { return safety_.enabled(); }
+  // The safety score comes from camera frames (the 'instruction' graph).
+  bool needs_frames() const { return safety_.pixels(); }
+  // Frame size the instruction graph takes (RGB24), valid when needs_frames().
+  int frame_width() const { return safety_.pixel_input().width(); }
+  int frame_height() const { return safety_.pixel_input().height(); }
+  uint64_t stale_frame_steps() const { return safety_.stale_steps(); }
+  int64_t frame_max_age_ns() const { return safety_.frame_max_age_ns(); }
   MonitorMode mode() const { return safety_.monitor().mode(); }
   const SafetyMonitor& monitor() const { return safety_.monitor(); }
   const StepCounters& counters() const { return counters_; }
@@ -97,7 +113,7 @@ class Runner {
 
  private:
   // The graphs (deployable, s16 inputs, s16/s8 outputs of at most kMaxOut) and the arena.
-  bool configure_graphs(KernelChoice kernels, std::string* error);
+  bool configure_graphs(KernelChoice kernels, bool camera, std::string* error);
   // The policy's inputs: the observation (bound to the map) and the skill input's quantisation.
   bool configure_policy(SkillInput* z, std::string* error);
   void run_policy(const int16_t* z);
@@ -109,6 +125,7 @@ class Runner {
   int64_t period_ns_ = 0;
   uint32_t policy_g_ = format::kNone, safety_g_ = format::kNone;
   uint32_t phi_g_ = format::kNone, controller_g_ = format::kNone;
+  uint32_t instruction_g_ = format::kNone;
 
   // the stages, in step order
   ObservationMap obs_map_;

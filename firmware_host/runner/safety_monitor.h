@@ -53,6 +53,16 @@ class SafetyMonitor {
     return false;
   }
 
+  // The fallback at once, with an empty window, so that returning to normal needs a full window
+  // of new scores at or above the recover level. Returns true when the mode changed.
+  bool force_fallback() {
+    const bool changed = mode_ != MonitorMode::kFallback;
+    count_ = head_ = 0;
+    sum_ = 0;
+    mode_ = MonitorMode::kFallback;
+    return changed;
+  }
+
   MonitorMode mode() const { return mode_; }
   // Mean of the window in score units (rounded toward zero); 0 before the first score.
   int32_t mean() const { return count_ == 0 ? 0 : static_cast<int32_t>(sum_ / count_); }

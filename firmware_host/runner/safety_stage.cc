@@ -10,18 +10,51 @@
 
 namespace dodont::runner {
 
-bool SafetyStage::configure(const Model& model, uint32_t graph, ObservationMap& obs,
-                            const NamedSkills& named, const SkillInput& z, std::string* error) {
-  error->clear();
-  graph_ = graph;
+void SafetyStage::reset() {
   fallback_damp_ = true;
   score_ = 0;
-  have_prev_ = false;
+  have_prev_ = have_prev_frame_ = pixels_ = false;
+  stale_steps_ = 0;
   prev_act_.fill(0);
   decision_count_ = decision_head_ = 0;
   monitor_.configure({});
+}
+
+bool SafetyStage::configure(const Model& model, uint32_t graph, ObservationMap& obs,
+                            const NamedSkills& named, const SkillInput& z, std::string* error) {
+  error->clear();
+  reset();
+  graph_ = graph;
   if (graph_ == format::kNone) return true;
-  if (!configure_inputs(model, obs, error) || !configure_monitor(model, error)) return false;
+  return configure_inputs(model, obs, error) && configure_monitor(model, "safety", error) &&
+         configure_fallback(model, named, z, error);
+}
+
+bool SafetyStage::configure_pixels(const Model& model, uint32_t graph, const NamedSkills& named,
+                                   const SkillInput& z, int64_t period_ns, std::string* error) {
+  error->clear();
+  reset();
+  graph_ = graph;
+  pixels_ = true;
+  if (!pixel_in_.configure(model, graph, error) ||
+      !configure_monitor(model, "instruction", error) ||
+      !configure_fallback(model, named, z, error)) {
+    return false;
+  }
+  double max_age_ms = 3e-6 * static_cast<double>(period_ns);
+  metadata::read_real(model, "runner.frame_max_age_ms", &max_age_ms, error);
+  if (!error->empty()) return false;
+  if (!(max_age_ms > 0 && max_age_ms <= 1000)) {
+    *error = "runner.frame_max_age_ms must be in (0, 1000]";
+    return false;
+  }
+  frame_max_age_ns_ = static_cast<int64_t>(std::llround(max_age_ms * 1e6));
+  return true;
+}
+
+// runner.safety_fallback: "damp" (the default) or a named skill.
+bool SafetyStage::configure_fallback(const Model& model, const NamedSkills& named,
+                                     const SkillInput& z, std::string* error) {
   std::vector<std::string> fb;
   if (metadata::read_strings(model, "runner.safety_fallback", &fb, error) && !fb.empty() &&
       fb[0] != "damp") {
@@ -65,10 +98,11 @@ bool SafetyStage::configure_inputs(const Model& model, ObservationMap& obs, std:
 }
 
 // runner.safety_threshold / _recover / _window, quantised to the score's units.
-bool SafetyStage::configure_monitor(const Model& model, std::string* error) {
+bool SafetyStage::configure_monitor(const Model& model, const char* graph_name,
+                                    std::string* error) {
   const GraphView sg = model_graph(model, graph_);
   Quant sq;
-  if (!get_quant(model, "safety", "output", 0, model_value(model, sg.outputs[0]).elements, &sq,
+  if (!get_quant(model, graph_name, "output", 0, model_value(model, sg.outputs[0]).elements, &sq,
                  error))
     return false;
   score_scale_ = sq.scale[0];
@@ -115,7 +149,7 @@ bool SafetyStage::configure_monitor(const Model& model, std::string* error) {
 
 void SafetyStage::update(const Model& m, State& s, const ObservationMap& obs, const ObsSample& now,
                          uint64_t step) {
-  if (graph_ == format::kNone) return;
+  if (graph_ == format::kNone || pixels_) return;
   if (have_prev_) {
     const ObsSample prev{prev_.data(), prev_body_.data(), prev_act_.data()};
     obs.write(m, s, prev, s_);
@@ -130,6 +164,27 @@ void SafetyStage::update(const Model& m, State& s, const ObservationMap& obs, co
   if (obs.body_fields() > 0) std::copy(now.body, now.body + obs.body_fields(), prev_body_.begin());
   std::copy(now.act, now.act + obs.servo_count(), prev_act_.begin());
   have_prev_ = true;
+}
+
+void SafetyStage::update_frame(const Model& m, State& s, const FrameInput* frame, uint64_t step) {
+  if (frame == nullptr || frame->age_ns > frame_max_age_ns_) {
+    ++stale_steps_;
+    have_prev_frame_ = false;  // the next pair starts at the next fresh frame
+    if (monitor_.force_fallback()) push_decision(Decision::kStale, step);
+    return;
+  }
+  if (frame->rgb == nullptr) return;  // no new frame: the same pair would score no motion
+  if (!have_prev_frame_) {
+    pixel_in_.keep(frame->rgb);
+    have_prev_frame_ = true;
+    return;
+  }
+  pixel_in_.write_pair(m, s, frame->rgb);
+  graph_run(m, s, graph_);
+  score_ = read_output(m, s, graph_, 0);
+  if (monitor_.update(score_)) {
+    push_decision(fallback() ? Decision::kTrip : Decision::kRecover, step);
+  }
 }
 
 void SafetyStage::push_decision(Decision d, uint64_t step) {

@@ -16,6 +16,12 @@ dodont_test(dodont_bridge_cli_test SOURCES dodont_bridge_cli_test.cc LIBS dodont
             LABELS unit firmware_host)
 add_dependencies(dodont_bridge_cli_test dodont-bridge dodont-run)
 
+# Camera frames (firmware_host/camera/); real V4L2 capture runs in the VM (tests/integration/camera).
+dodont_test(pixel_convert_test SOURCES pixel_convert_test.cc LIBS dodont::camera
+            LABELS unit firmware_host)
+dodont_test(v4l2_camera_test SOURCES v4l2_camera_test.cc LIBS dodont::camera
+            LABELS unit firmware_host)
+
 # Onboard skill runner (firmware_host/runner/).
 add_library(dodont_runner_models STATIC runner_models.cc)
 target_include_directories(dodont_runner_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -29,8 +35,10 @@ dodont_test(runner_test SOURCES runner_test.cc LIBS dodont::runner dodont_runner
 add_dependencies(runner_test dodont-run)
 dodont_test(runner_stages_test SOURCES runner_stages_test.cc LIBS dodont::runner dodont_runner_models
             LABELS unit firmware_host bitexact)
+dodont_test(pixel_safety_test SOURCES pixel_safety_test.cc LIBS dodont::runner dodont_runner_models
+            LABELS unit firmware_host)
 if(NOT DODONT_SANITIZE)  # the sanitizers replace malloc themselves
-  foreach(t runner_test runner_stages_test)
+  foreach(t runner_test runner_stages_test pixel_safety_test pixel_convert_test)
     target_compile_definitions(${t} PRIVATE DODONT_COUNT_ALLOCATIONS)
     target_link_libraries(${t} PRIVATE dodont_allocation_counter)
   endforeach()
@@ -40,4 +48,10 @@ endif()
 if(TARGET dodont_envs)
   dodont_test(profile_trainer_layout_test SOURCES profile_trainer_layout_test.cc
               LIBS dodont::host dodont::envs LABELS unit firmware_host)
+endif()
+
+# The camera conversion against the trainer's crop and OpenCV INTER_AREA (needs trainer/video).
+if(TARGET dodont_video)
+  dodont_test(pixel_convert_opencv_test SOURCES pixel_convert_opencv_test.cc
+              LIBS dodont::camera dodont::video LABELS unit firmware_host)
 endif()

@@ -20,6 +20,7 @@
 #include "runner/observation_map.h"
 #include "runner/safety_stage.h"
 #include "runner/skill_source.h"
+#include "runner_fixtures.h"
 #include "runner_models.h"
 
 #if defined(DODONT_COUNT_ALLOCATIONS)
@@ -29,18 +30,8 @@
 namespace dodont::runner {
 namespace {
 
-std::string source_dir() {
-  const char* s = std::getenv("DODONT_SOURCE_DIR");
-  return s ? s : ".";
-}
-
-profile::RobotProfile load(const char* name) {
-  profile::RobotProfile p;
-  std::string error;
-  EXPECT_TRUE(profile::load_profile(source_dir() + "/models/profiles/" + name, &p, &error))
-      << error;
-  return p;
-}
+using fixtures::load;
+using fixtures::source_dir;
 
 // The cheetah with MIT ranges whose code steps are powers of two, so that every map of the test
 // models' observation scales (q 2^-13 rad, qd 2^-9 rad/s) is exact: q code = p - 32767, qd code =
@@ -62,22 +53,17 @@ profile::RobotProfile exact_profile() {
 }
 
 // A model file loaded in place, with its runtime state on an aligned arena.
-struct Loaded {
-  std::vector<uint64_t> storage, arena;
-  Model model{};
+struct Loaded : fixtures::Loaded {
+  std::vector<uint64_t> arena;
   State state{};
 };
 void load_bytes(const std::vector<uint8_t>& bytes, Loaded* l) {
-  l->storage.assign(bytes.size() / 8 + 1, 0);
-  std::memcpy(l->storage.data(), bytes.data(), bytes.size());
-  Error err{};
-  ASSERT_EQ(model_load(reinterpret_cast<const uint8_t*>(l->storage.data()), bytes.size(), &l->model,
-                       &err),
-            Status::kOk)
-      << err.message;
+  fixtures::load_bytes(bytes, l);
+  if (::testing::Test::HasFatalFailure()) return;
   l->arena.assign(static_cast<size_t>(l->model.arena_bytes / 8 + 16), 0);
   uint8_t* base = reinterpret_cast<uint8_t*>(l->arena.data());
   uint8_t* aligned = base + ((64 - reinterpret_cast<uintptr_t>(base) % 64) % 64);
+  Error err{};
   ASSERT_EQ(state_init(l->model, aligned, static_cast<size_t>(l->model.arena_bytes),
                        KernelChoice::kReference, &l->state, &err),
             Status::kOk)

@@ -25,6 +25,7 @@
 #include "runner/replay.h"
 #include "runner/runner.h"
 #include "runner/safety_monitor.h"
+#include "runner_fixtures.h"
 #include "runner_models.h"
 
 #if defined(DODONT_COUNT_ALLOCATIONS)
@@ -34,10 +35,11 @@
 namespace dodont::runner {
 namespace {
 
-std::string source_dir() {
-  const char* s = std::getenv("DODONT_SOURCE_DIR");
-  return s ? s : ".";
-}
+using fixtures::load;
+using fixtures::load_bytes;
+using fixtures::Loaded;
+using fixtures::source_dir;
+
 std::string binary_dir() {
   const char* b = std::getenv("DODONT_BINARY_DIR");
   return b ? b : ".";
@@ -47,28 +49,6 @@ std::string slurp(const std::string& path) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
-}
-
-profile::RobotProfile load(const char* name) {
-  profile::RobotProfile p;
-  std::string error;
-  EXPECT_TRUE(profile::load_profile(source_dir() + "/models/profiles/" + name, &p, &error))
-      << error;
-  return p;
-}
-
-struct Loaded {
-  std::vector<uint64_t> storage;
-  Model model{};
-};
-void load_bytes(const std::vector<uint8_t>& bytes, Loaded* l) {
-  l->storage.assign(bytes.size() / 8 + 1, 0);
-  std::memcpy(l->storage.data(), bytes.data(), bytes.size());
-  Error err{};
-  ASSERT_EQ(model_load(reinterpret_cast<const uint8_t*>(l->storage.data()), bytes.size(), &l->model,
-                       &err),
-            Status::kOk)
-      << err.message;
 }
 
 // Configuring the model `bytes` on `prof` fails with one line that contains `want`.

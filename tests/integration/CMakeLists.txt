@@ -34,4 +34,5 @@ dodont_vm_executable(socketcan_backpressure socketcan_backpressure.cc LIBS dodon
 dodont_vm_test(NAME vm_socketcan_backpressure PAYLOAD backpressure_payload.sh
                BINARIES socketcan_backpressure)
 add_subdirectory(host)
+add_subdirectory(camera)
 add_subdirectory(sweep)

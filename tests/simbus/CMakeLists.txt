@@ -16,6 +16,11 @@ if(TARGET dodont_simbus_video)
 endif()
 dodont_test(simbus_body_node_test SOURCES body_node_test.cc LIBS dodont::simbus
             LABELS unit simbus)
+if(TARGET dodont_simbus_camera)
+  # The instruction network on the bus: frames from a simulated camera, scored by the runner.
+  dodont_test(simbus_pixel_safety_test SOURCES pixel_safety_test.cc
+              LIBS dodont_simbus_compare dodont_simbus_camera LABELS integration simbus)
+endif()
 dodont_test(simbus_trained_gap_test SOURCES trained_gap_test.cc LIBS dodont_simbus_compare
             LABELS integration simbus)
 if(TARGET dodont-simbus-compare)

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <string>
@@ -19,6 +20,24 @@ namespace dodont::simbus::test {
 inline std::string source_path(const std::string& rel) {
   const char* dir = std::getenv("DODONT_SOURCE_DIR");
   return std::string(dir != nullptr ? dir : ".") + "/" + rel;
+}
+
+inline std::vector<uint8_t> read_bytes(const std::string& path) {
+  std::vector<uint8_t> out;
+  FILE* f = std::fopen(path.c_str(), "rb");
+  EXPECT_NE(f, nullptr) << path;
+  if (f == nullptr) return out;
+  uint8_t buf[65536];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) out.insert(out.end(), buf, buf + n);
+  std::fclose(f);
+  return out;
+}
+
+inline void write_bytes(const std::vector<uint8_t>& bytes, const std::string& path) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr) << path;
+  EXPECT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
+  std::fclose(f);
 }
 
 inline profile::RobotProfile load(const std::string& name) {

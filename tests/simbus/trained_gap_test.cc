@@ -30,34 +30,18 @@
 #include "export/export.h"
 #include "export/runner_metadata.h"
 #include "return_gap.h"
+#include "rig.h"
 
 namespace dodont::simbus {
 namespace {
 
+using test::read_bytes;
+using test::write_bytes;
 std::string source(const std::string& rel) {
-  const char* dir = std::getenv("DODONT_SOURCE_DIR");
-  return std::string(dir != nullptr ? dir : ".") + "/" + rel;
+  return test::source_path(rel);
 }
 
 const std::string kCheckpoint = "tests/simbus/testdata/cheetah_metra_w64.dodont";
-
-void write_bytes(const std::vector<uint8_t>& bytes, const std::string& path) {
-  FILE* f = std::fopen(path.c_str(), "wb");
-  ASSERT_NE(f, nullptr) << path;
-  EXPECT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
-  std::fclose(f);
-}
-
-std::vector<uint8_t> read_bytes(const std::string& path) {
-  std::vector<uint8_t> out;
-  FILE* f = std::fopen(path.c_str(), "rb");
-  EXPECT_NE(f, nullptr) << path;
-  if (f == nullptr) return out;
-  uint8_t buf[65536];
-  for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) out.insert(out.end(), buf, buf + n);
-  std::fclose(f);
-  return out;
-}
 
 // A checkpoint of testdata (NAME.dodont, NAME.calib.dodont) exported with the named skills at the
 // action-error budget, written next to the tests; the held-out action error must meet the budget.

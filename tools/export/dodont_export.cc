@@ -89,6 +89,11 @@ int main(int argc, char** argv) {
                    "safety score below which the host's monitor falls back (default: the "
                    "checkpoint's, else 0.5)")
       ->check(CLI::Range(0.0, 1.0));
+  quantize
+      ->add_option("--frame-max-age-ms", options.frame_max_age_ms,
+                   "pixel safety (graph 'instruction'): a camera frame older than this at a "
+                   "runner step puts the robot in its fallback (default: three runner periods)")
+      ->check(CLI::Range(0.1, 1000.0));
   std::vector<std::string> precision;
   quantize->add_option("--precision", precision,
                        "LAYER=16x8|16x16: fix a fully connected layer's weights (e.g. "

@@ -52,10 +52,18 @@ struct AlignedModel {
   }
 };
 
+// The keys the exporter writes itself: the container's and every graph's <graph>.input<i>.* /
+// .output<i>.* quantisation records (not, say, instruction.input_scale, which the host reads).
 bool reserved_key(const std::string& key) {
+  const auto io_record = [&](const char* part) {
+    for (size_t at = key.find(part); at != std::string::npos; at = key.find(part, at + 1)) {
+      const size_t d = at + std::strlen(part);
+      if (d < key.size() && key[d] >= '0' && key[d] <= '9') return true;
+    }
+    return false;
+  };
   return key == "dodont.kind" || key == "dodont.producer" || key == "dodont.exporter" ||
-         key == "dodont.source_checkpoint_crc32c" || key.find(".input") != std::string::npos ||
-         key.find(".output") != std::string::npos;
+         key == "dodont.source_checkpoint_crc32c" || io_record(".input") || io_record(".output");
 }
 
 void set_io_metadata(ModelWriter& w, const QuantizedGraph& q, const FloatGraph& fg) {
@@ -359,6 +367,9 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
   }
   if (has_decision_graph || options.safety_threshold >= 0) {
     w.set_f32("runner.safety_threshold", static_cast<float>(threshold));
+  }
+  if (options.frame_max_age_ms > 0) {
+    w.set_f32("runner.frame_max_age_ms", static_cast<float>(options.frame_max_age_ms));
   }
 
   // every --precision layer must exist

@@ -24,6 +24,8 @@ struct ExportOptions {
                                    // self-tests
   double safety_threshold = -1;    // >= 0: runner.safety_threshold (and the report's), else taken
                                    // from the checkpoints (default 0.5)
+  double frame_max_age_ms = -1;    // > 0: runner.frame_max_age_ms (pixel safety: how old a camera
+                                   // frame may be at a runner step; default three periods)
   NamedSkills skills;              // non-empty: runner.skill_names / runner.skills
   // Fully connected layers whose precision the user fixes ("policy/fc0" -> "16x8" or "16x16");
   // the exporter chooses the others of policy/controller graphs (see export_model).

@@ -238,6 +238,11 @@ bool check_runner_metadata(const Model& m, std::string* error) {
   }
   if (!(recover >= threshold))
     return c.fail("runner.safety_recover is below runner.safety_threshold");
+  double max_age_ms = 0;
+  if (c.real("runner.frame_max_age_ms", &max_age_ms) && !(max_age_ms > 0 && max_age_ms <= 1000)) {
+    return c.fail("runner.frame_max_age_ms " + std::to_string(max_age_ms) + " outside (0, 1000]");
+  }
+  if (!error->empty()) return false;
   int64_t window = 10;
   if (c.integer("runner.safety_window", &window) && (window < 1 || window > 256)) {
     return c.fail("runner.safety_window " + std::to_string(window) + " outside 1..256");

@@ -182,6 +182,12 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint, C
       k = fcs[l];
     }
     w.set_graph_io(g, {image}, {x});
+    if (spec.graph == "instruction" && hwc[2] == 6) {  // two RGB frames, as dodont-train writes
+      w.set_u32("instruction.frame_height", hwc[0]);
+      w.set_u32("instruction.frame_width", hwc[1]);
+      w.set_f32("instruction.input_scale", 1.0f / 255.0f);
+      w.set_string("instruction.input_layout", "HxWx6: RGB of s then RGB of s', top row first");
+    }
     // frames: smooth random images in [0, 1] (a low-frequency pattern plus pixel noise)
     for (uint32_t r = 0; r < spec.calib_rows; ++r) {
       std::vector<double> img(uint64_t{hwc[0]} * hwc[1] * hwc[2]);

@@ -134,6 +134,9 @@ esac
 
 # 3. Skill runs: each method per seed, JOBS at a time; then eval of each.
 run_one() {  # method seed
+  # xargs runs this in a fresh bash, which does not inherit set -e: without it a killed run
+  # would still be marked done.
+  set -euo pipefail
   local method=$1 seed=$2 dir="$out/$1_s$2"
   local extra=()
   case "$method" in

@@ -365,6 +365,7 @@ class GapHost final : public runner::LiveHost {
   }
   int64_t sleep_until(int64_t deadline) override {
     sim_->service(now_);
+    if (camera_ && error_.empty()) camera_(sim_->data(), now_, &error_);
     watch_damping();
     if (sim_->physics_held()) {
       // The runner's first command went out on the last tick and the simbus has just stored it:
@@ -384,6 +385,9 @@ class GapHost final : public runner::LiveHost {
     return deadline;
   }
   bool estop_requested() override { return rewards_ >= wanted_ || !error_.empty(); }
+  // Log stamps of sent frames on the in-process bus's wall clock (bus time from its epoch), as
+  // its received frames carry: one continuous log a replay can run.
+  int64_t wall_ns() override { return now_ + can::InprocBus::kWallEpochNs; }
 
   // From bus time t on, notes the first cycle in which every motor holds a damping command
   // (kp 0, kd > 0: the bridge's safe state; torque actions have kd 0, position actions kp > 0)
@@ -402,6 +406,9 @@ class GapHost final : public runner::LiveHost {
   const std::string& error() const { return error_; }
   uint64_t mode_mismatches() const { return mode_mismatches_; }
   void set_torque(bool torque) { torque_ = torque; }
+  void set_camera(std::function<bool(const mjData*, int64_t, std::string*)> c) {
+    camera_ = std::move(c);
+  }
 
  private:
   void watch_damping() {
@@ -464,6 +471,7 @@ class GapHost final : public runner::LiveHost {
   int rewards_ = 0;
   bool torque_ = false;
   uint64_t mode_mismatches_ = 0;
+  std::function<bool(const mjData*, int64_t, std::string*)> camera_;
   std::string error_;
 };
 
@@ -639,6 +647,7 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   GapHost gh(&sim, set_bus_time, &run, s.rm.get(), es.task, s.steps_per_control, result->rewards,
              now);
   gh.set_torque(es.action != runner::ActionMode::kPosition);  // servo commands are torques
+  gh.set_camera(o.camera_offer);
   const int64_t start_ns = now;
   if (!faults.empty()) gh.watch_damping_from(start_ns + first_fault_ns);
   runner::LiveOptions lo;
@@ -647,9 +656,17 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   size_t events_len = 0;
   FILE* sink = o.diag != nullptr ? nullptr : open_memstream(&events, &events_len);
   lo.diag = o.diag != nullptr ? o.diag : sink;
+  lo.camera = o.camera;
+  lo.frame_log = o.frame_log;
+  if (o.bus_log != nullptr) {
+    lo.log = o.bus_log;
+    for (int b = 0; b < prof.bus_count; ++b) lo.ifaces.push_back("inproc" + std::to_string(b));
+  }
   runner::LoopStats stats;
   runner::LiveResult res;
   const int rc = runner::run_live(run, prof, host, gh, lo, &stats, &res, error);
+  result->camera_frames = res.camera_frames;
+  result->stale_frame_steps = run.stale_frame_steps();
   if (sink != nullptr) std::fclose(sink);
   if (events != nullptr) {
     result->events.assign(events, events_len);
@@ -721,6 +738,12 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
         sim.body().true_value(k), prof.body.fields[static_cast<size_t>(k)].range);
   }
   std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
+  // A pixel scorer scores a new (mid-grey) frame at every step, as the camera gives one.
+  std::vector<uint8_t> grey(run.needs_frames() ? static_cast<size_t>(run.frame_width()) *
+                                                     static_cast<size_t>(run.frame_height()) * 3
+                                               : 0,
+                            128);
+  runner::FrameInput frame{grey.data(), 0};
   // Best of 5 batches: a batch the scheduler preempted (the machine is shared) does not count.
   constexpr int kBackToBack = 2000;
   const uint64_t damped = run.counters().body_missing;
@@ -728,7 +751,8 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   for (int batch = 0; batch < 5; ++batch) {
     const auto t0 = std::chrono::steady_clock::now();
     for (int k = 0; k < kBackToBack; ++k) {
-      run.step(fb.data(), prof.body.present ? body.data() : nullptr, cmd.data());
+      run.step(fb.data(), prof.body.present ? body.data() : nullptr,
+               run.needs_frames() ? &frame : nullptr, cmd.data());
     }
     best = std::min<int64_t>(best, std::chrono::duration_cast<std::chrono::nanoseconds>(
                                        std::chrono::steady_clock::now() - t0)
@@ -965,6 +989,7 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   // The skill: a named one from the deployable, or a z of the policy's skill dimension.
   std::vector<double> z = o.skill;
   runner::RunnerOptions ro;
+  ro.camera = o.camera != nullptr;
   if (!o.skill_name.empty()) {
     std::vector<std::string> names;
     std::vector<double> table;

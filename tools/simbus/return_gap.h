@@ -24,10 +24,17 @@
 // and the firmware's torque clamp on quantised gains.
 #pragma once
 
+#include <mujoco/mujoco.h>
+
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
+
+#include "camera/frame_source.h"
+#include "can/candump_log.h"
+#include "runner/frame_log.h"
 
 namespace dodont::simbus {
 
@@ -67,6 +74,16 @@ struct ReturnGapOptions {
   // trained: the task whose reward is summed (cheetah: run, run_backward, flip; quadruped: walk,
   // run, upright)
   std::string task = "run";
+  // Pixel safety (a deployable whose scorer is the 'instruction' graph): camera_offer is called
+  // after every simbus service with the physics state and bus time (a SimCamera sending into the
+  // socket `camera` reads); camera is the runner's side, frame_log its record of every step.
+  // Without camera_offer but with keep_offer, the state is offered all the same (a camera that
+  // records frames for calibration while another scorer runs).
+  std::function<bool(const mjData*, int64_t, std::string*)> camera_offer;
+  camera::FrameSource* camera = nullptr;
+  runner::FrameLogWriter* frame_log = nullptr;
+  // The bus episode's candump log (interfaces inproc0, inproc1, ...), for a replay.
+  can::CandumpWriter* bus_log = nullptr;
 };
 
 struct ReturnGapResult {
@@ -107,6 +124,7 @@ struct ReturnGapResult {
   int64_t step_live_mean_ns = 0, step_live_max_ns = 0;  // runner.step inside run_live, CPU time
   int64_t step_live_p50_us = 0;  // its median, upper edge of the 1 us histogram bin
   int64_t step_b2b_mean_ns = 0;  // runner.step back to back (best of 5 batches of 2000)
+  uint64_t camera_frames = 0, stale_frame_steps = 0;  // pixel safety: frames scored, stale steps
   double gap() const { return bus_return - env_return; }
 };
 

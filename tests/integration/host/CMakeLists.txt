@@ -34,7 +34,8 @@ add_custom_target(vm_host_policy ALL DEPENDS ${vm_policy})
 dodont_vm_test(NAME vm_host_bridge_simbus PAYLOAD host_payload.sh
                BINARIES codec_vm_check dodont-bridge dodont-simbus dodont-run
                HOST_PROGRAMS cansend candump
-               FILES ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json
+               FILES ${DODONT_VM_SCRIPTS}/payload_lib.sh
+                     ${PROJECT_SOURCE_DIR}/models/profiles/cheetah.json
                      ${PROJECT_SOURCE_DIR}/models/mjcf/cheetah.xml ${vm_policy}
                TIMEOUT 240)
 

@@ -1,35 +1,7 @@
 # Payload of vm_host_bridge_simbus: the MIT codec against can-utils, then dodont-bridge against
 # dodont-simbus over vcan0/vcan1 (status, stream + SIGTERM e-stop, every exit of an active stream and run, ENOBUFS, bus-off error frame, silent motors).
 rc=0
-ok() { echo "ok   $*"; }
-fail() { echo "FAIL $*"; rc=1; }
-check() { # check NAME COMMAND...: ok/FAIL line for one condition
-  name=$1; shift
-  if "$@"; then ok "$name"; else fail "$name"; fi
-}
-# Waits until some socket is bound on $1 (sleeping a fixed time instead loses frames under TCG).
-wait_bound() {
-  i=0
-  until grep -Eq "^ +$1 +[0-9A-Fa-f]+ " /proc/net/can/rcvlist_all /proc/net/can/rcvlist_err \
-      2>/dev/null; do
-    i=$((i + 1)); [ $i -gt 200 ] && return 1; sleep 0.05
-  done
-}
-# Waits up to $2 tenths of a second for the pattern $3 in file $1.
-wait_for() {
-  i=0
-  until grep -q "$3" "$1" 2>/dev/null; do
-    i=$((i + 1)); [ $i -gt "$2" ] && return 1; sleep 0.1
-  done
-}
-alive() { [ -r /proc/$1/stat ] && [ "$(awk '{print $3}' /proc/$1/stat)" != Z ]; }
-# Waits up to $2 s for background process $1, SIGKILLs it past that; its exit status in $s.
-reap() {
-  i=0
-  while alive $1 && [ $i -lt $(($2 * 10)) ]; do i=$((i + 1)); sleep 0.1; done
-  if alive $1; then fail "pid $1 still running $2 s after the stop: killed"; kill -KILL $1; fi
-  wait $1; s=$?
-}
+. /payload/payload_lib.sh
 since() { echo $(( $(date +%s) - $1 )); }
 t_start=$(date +%s)
 

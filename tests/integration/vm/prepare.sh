@@ -17,10 +17,25 @@ for tool in apt-get apt-cache dpkg-deb xz readelf objcopy gzip sha256sum; do
 done
 
 # Modules the VM loads: CAN core, raw sockets, virtual links, and the netem and plug qdiscs that
-# emulate a slow or stuck bus behind a real driver's transmit queue.
+# emulate a slow or stuck bus behind a real driver's transmit queue; then vivid, the kernel's
+# virtual camera, with what it needs (media controller, V4L2 core, videobuf2, its test pattern
+# generator, and CEC and rc-core, which it links even without HDMI inputs).
 mods=(net/can/can.ko net/can/can-raw.ko net/can/can-bcm.ko net/can/can-isotp.ko
       drivers/net/can/dev/can-dev.ko drivers/net/can/vcan.ko drivers/net/can/vxcan.ko
-      net/sched/sch_netem.ko net/sched/sch_plug.ko)
+      net/sched/sch_netem.ko net/sched/sch_plug.ko
+      drivers/media/mc/mc.ko drivers/media/v4l2-core/videodev.ko
+      drivers/media/v4l2-core/v4l2-dv-timings.ko drivers/media/common/v4l2-tpg/v4l2-tpg.ko
+      drivers/media/common/videobuf2/videobuf2-common.ko
+      drivers/media/common/videobuf2/videobuf2-memops.ko
+      drivers/media/common/videobuf2/videobuf2-v4l2.ko
+      drivers/media/common/videobuf2/videobuf2-vmalloc.ko
+      drivers/media/common/videobuf2/videobuf2-dma-contig.ko
+      drivers/media/rc/rc-core.ko drivers/media/cec/core/cec.ko
+      drivers/media/test-drivers/vivid/vivid.ko)
+# insmod parameters by module name. vivid: one instance with only a video capture node
+# (/dev/video0) and one input, a webcam (instead of capture, output, VBI, radio, SDR, meta, touch
+# and a framebuffer, with webcam, TV, S-Video and HDMI inputs).
+declare -A params=([vivid]="n_devs=1 node_types=0x1 num_inputs=1 input_types=0x0")
 
 # The kernel package's name changes with every ABI bump; never pin it, resolve it.
 resolve_kernel() {
@@ -53,7 +68,7 @@ find "$W/debs" -name 'linux-image-*.deb' ! -name "${kpkg}_*" -delete   # superse
 kdeb=$(ls "$W/debs/${kpkg}"_*.deb | head -n1)
 bdeb=$(ls "$W/debs"/busybox-static_*.deb | head -n1)
 
-# Selective extraction: the kernel image and a few modules (10 MB) instead of the whole 400 MB tree.
+# Selective extraction: the kernel image and a few modules (11 MB) instead of the whole 400 MB tree.
 rm -rf "$W/x" && mkdir -p "$W/x/k" "$W/x/bb"
 patterns=("./boot/vmlinuz-*")
 for m in "${mods[@]}"; do patterns+=("./lib/modules/*/kernel/$m"); done
@@ -96,12 +111,13 @@ visit() {
 for m in "${mods[@]}"; do visit "$(basename "$m" .ko)"; done
 
 # The base initramfs: busybox, canlink, the modules and /init (payloads are appended by run.sh).
+# lib/modules/order has one line per module, in load order: its name, then its parameters.
 R=$W/x/root
 mkdir -p "$R"/{bin,proc,sys,dev,tmp,lib/modules}
 cp "$W/x/bb/bin/busybox" "$R/bin/"
 cp "$canlink" "$R/bin/canlink"
 for n in "${order[@]}"; do cp "${path_of[$n]}" "$R/lib/modules/$n.ko"; done
-printf '%s\n' "${order[@]}" > "$R/lib/modules/order"
+for n in "${order[@]}"; do echo "$n${params[$n]:+ ${params[$n]}}"; done > "$R/lib/modules/order"
 cp "$here/init" "$R/init"
 chmod 755 "$R/init" "$R/bin/canlink"
 (cd "$R" && find . | "$W/x/bb/bin/busybox" cpio -o -H newc -R 0:0 2>/dev/null | gzip -1) > "$W/initrd.gz.new"
