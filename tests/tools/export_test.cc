@@ -250,6 +250,31 @@ TEST(Export, CnnScorerMatchesFloat) {
   EXPECT_EQ(g.op_count, 5u);  // conv, conv, fc, fc, sigmoid
 }
 
+// The pixels (byte * instruction.input_scale, synth's frames span less than [0, 1]) are not
+// calibrated: the input takes [0, 1], so every byte keeps its own code, b - 128, and the host reads
+// instruction.input_scale to map its camera bytes.
+TEST(Export, TheInstructionNetworksPixelsKeepEveryByte) {
+  SynthSpec spec;
+  spec.graph = "instruction";
+  spec.arch = "cnn:24x24x6:8-16:32-1";
+  spec.seed = 3;
+  spec.calib_rows = 40;
+  const Exported e = synth_and_export(spec);
+  Loaded dep(e.model);
+  std::vector<double> scale, zp, byte_scale;
+  std::string error;
+  ASSERT_TRUE(metadata::read_numbers(dep.model, "instruction.input0.scale", &scale, &error));
+  ASSERT_TRUE(metadata::read_numbers(dep.model, "instruction.input0.zero_point", &zp, &error));
+  ASSERT_EQ(scale.size(), 24u * 24 * 6);
+  for (size_t i = 0; i < scale.size(); ++i) {
+    ASSERT_NEAR(scale[i], 1.0 / 255, 1e-9) << i;
+    ASSERT_EQ(zp[i], -128) << i;
+  }
+  double s = 0;
+  EXPECT_TRUE(metadata::read_real(dep.model, "instruction.input_scale", &s, &error)) << error;
+  EXPECT_NEAR(s, 1.0 / 255, 1e-9);
+}
+
 // A labelled decision graph's report gives the ROC AUC of the float and integer outputs on the
 // held-out rows, and the AUC drop decides pass or fail with the agreement.
 TEST(Export, LabelledDecisionRowsReportTheAucOfBothNetworks) {

@@ -425,6 +425,16 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     for (const auto& [layer, p] : options.precision) {
       if (p == "16x16") qo.weights16.insert(layer);
     }
+    // The instruction network's input is bytes times instruction.input_scale: its range is known
+    // exactly, so it is not calibrated (every byte keeps its own code).
+    if (name == "instruction") {
+      const auto byte_it = meta.find("instruction.input_scale");
+      if (byte_it != meta.end() && byte_it->second.type == static_cast<uint32_t>(MetaType::kF32)) {
+        float byte_scale;
+        std::memcpy(&byte_scale, byte_it->second.raw.data(), 4);
+        if (byte_scale > 0 && std::isfinite(byte_scale)) qo.input_hi = 255.0 * byte_scale;
+      }
+    }
     if ((name == "policy" || name == "controller") && !fc_layer_names(fgs[i]).empty()) {
       double best = 0;
       for (double h : headrooms_to_try(options.quantize.headroom)) {

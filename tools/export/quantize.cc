@@ -239,6 +239,8 @@ bool quantize_graph(FloatGraph& fg, const InputRows& calib, const InputRows& sel
     } else if (q.is16) {
       q.quant[v] =
           uniform_quant(stats[v].abs_max.size(), s16_scale(options.headroom * magnitude(v)), 0);
+    } else if (options.input_hi > 0) {
+      q.quant[v] = s8_quant(stats[v].abs_max.size(), 0.0, options.input_hi);
     } else {
       double lo, hi;
       range(v, &lo, &hi);

@@ -40,6 +40,10 @@ struct QuantizeOptions {
   // Fully connected layers of 16x8 graphs that take int16 weights (16x16), by layer name: the
   // weight tensor's name without ".weight", e.g. "policy/fc0".
   std::set<std::string> weights16;
+  // > 0 (8x8 graphs): the graph inputs take the range [0, input_hi] instead of the calibrated
+  // one. The instruction network's pixels (byte / 255): input_hi = 1 gives every byte its own
+  // code (scale 1/255, zero point -128), so bright pixels never saturate and nothing rounds.
+  double input_hi = 0;
 };
 
 // The quantisation of one value: real = (q - zero_point[e]) * scale[e] per element e.
@@ -52,12 +56,12 @@ struct ValueQuant {
 struct QuantizedGraph {
   std::string name;
   bool is16 = true;
-  uint32_t int_graph = 0;                 // graph index in the writer
-  std::vector<ValueQuant> quant;          // per float value (graph-local)
-  std::vector<uint32_t> int_value;        // float value -> integer graph-local value
-  std::vector<std::string> layer_name;    // per float value: "op3 fully_connected"
-  std::vector<uint32_t> compare_to;       // per float value: the float value its integer twin
-                                          // equals (a relu's output when the relu is fused)
+  uint32_t int_graph = 0;               // graph index in the writer
+  std::vector<ValueQuant> quant;        // per float value (graph-local)
+  std::vector<uint32_t> int_value;      // float value -> integer graph-local value
+  std::vector<std::string> layer_name;  // per float value: "op3 fully_connected"
+  std::vector<uint32_t> compare_to;     // per float value: the float value its integer twin
+                                        // equals (a relu's output when the relu is fused)
   // Per float value written by a weighted op: its layer name ("policy/fc0"), its precision
   // ("16x8", "16x16" or "8x8") and its weight count; empty / 0 for other values.
   std::vector<std::string> weighted_layer, precision;
