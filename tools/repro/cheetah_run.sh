@@ -12,7 +12,8 @@
 # dodont oracle", oracle = METRA with the hand-written safe-side scorer; the ablations of §5.4:
 # onevideo = DoDont with a scorer from one Do and one Don't video, onlydos = only Do's encouraged
 # (p_hat floored at 0.5), additive = r + p_hat instead of r * p_hat, constraint = the delayed
-# signal, p_hat bounding phi's latent step), EPOCHS (1000),
+# signal, p_hat bounding phi's latent step; phiweighted = Eq. 7 read literally, p_hat weighting
+# phi's objective too), EPOCHS (1000),
 # WIDTH (256), JOBS (2), BIN (build/bin), FLOOR (model; gradient: videos of the floor coloured
 # along x, the paper's pixel setting, dodont-render --floor gradient). Two instances may share
 # OUT when their METHODS differ (METRA needs no videos, so METHODS=metra and METHODS=dodont with
@@ -50,7 +51,7 @@ needs_scorer=""  # only DoDont runs (and its ablations) need the videos and the 
 for m in $methods; do
   case "$m" in
     metra | oracle) ;;
-    dodont | onevideo | onlydos | additive | constraint) needs_scorer=1 ;;
+    dodont | onevideo | onlydos | additive | constraint | phiweighted) needs_scorer=1 ;;
     *) echo "cheetah_run: unknown method '$m'" >&2; exit 1 ;;
   esac
 done
@@ -145,6 +146,7 @@ run_one() {  # method seed
     onevideo) extra=(--instruction "$out/scorer_onevideo.dodont") ;;
     onlydos) extra=(--instruction "$out/scorer.dodont" --variant only-dos) ;;
     additive | constraint) extra=(--instruction "$out/scorer.dodont" --variant "$method") ;;
+    phiweighted) extra=(--instruction "$out/scorer.dodont" --variant phi-weighted) ;;
   esac
   if [ ! -f "$dir/done" ]; then
     local resume=()

@@ -32,9 +32,11 @@ void register_skills_command(CLI::App& app) {
   cmd->add_option("--instruction", args->instruction,
                   "scorer checkpoint: pixel instruction network (graph 'instruction', "
                   "rendered at its recorded camera) or state scorer over (s, s')");
-  cmd->add_option("--variant", args->variant,
-                  "metra | dodont | only-dos | additive | constraint (default: dodont with "
-                  "--instruction, else metra)");
+  cmd->add_option(
+      "--variant", args->variant,
+      "metra | dodont | only-dos | additive | constraint | phi-weighted (default: dodont "
+      "with "
+      "--instruction, else metra)");
   cmd->add_option("--epochs", args->epochs, "epochs of 8 episodes and 50 gradient steps (1000)");
   cmd->add_option("--seed", args->seed, "random seed (0)");
   cmd->add_option("--width", args->width, "hidden width of every network (paper: 1024)");

@@ -23,13 +23,15 @@ const char* variant_name(Variant v) {
       return "additive";
     case Variant::kConstraint:
       return "constraint";
+    case Variant::kPhiWeighted:
+      return "phi-weighted";
   }
   return "?";
 }
 
 std::optional<Variant> variant_from_name(std::string_view name) {
   for (Variant v : {Variant::kMetra, Variant::kDodont, Variant::kOnlyDos, Variant::kAdditive,
-                    Variant::kConstraint}) {
+                    Variant::kConstraint, Variant::kPhiWeighted}) {
     if (name == variant_name(v)) return v;
   }
   return std::nullopt;
@@ -40,6 +42,7 @@ float shaped_reward(const DodontConfig& c, float r, float p) {
     case Variant::kMetra:
       return r;
     case Variant::kDodont:
+    case Variant::kPhiWeighted:
       return c.alpha * p * r;
     case Variant::kOnlyDos:
       return c.alpha * std::max(p, 0.5f) * r;
@@ -53,16 +56,18 @@ float shaped_reward(const DodontConfig& c, float r, float p) {
 
 metra::MetraStats dodont_update(metra::Metra& m, const DodontConfig& c,
                                 const metra::Minibatch& batch, nn::Matrix* reward, nn::Rng& rng) {
-  // 1-2. phi and log lambda as in METRA (p_hat bounds the latent step for kConstraint);
-  // 3. METRA's reward with the updated phi, scaled by the stored p_hat; 4. SAC.
+  // 1-2. phi and log lambda as in METRA (p_hat bounds the latent step for kConstraint, weights
+  // phi's reward term for kPhiWeighted); 3. METRA's reward with the updated phi, scaled by the
+  // stored p_hat; 4. SAC.
   const nn::Matrix* bound = c.variant == Variant::kConstraint ? &batch.score : nullptr;
+  const nn::Matrix* weight = c.variant == Variant::kPhiWeighted ? &batch.score : nullptr;
   const metra::MetraStats stats = m.update_shaped(
       batch, bound,
       [&](nn::View r) {
         for (nn::Index b = 0; b < r.cols(); ++b)
           r(0, b) = shaped_reward(c, r(0, b), batch.score(0, b));
       },
-      rng);
+      rng, weight);
   const nn::Index n = batch.obs.cols();
   if (reward->cols() != n) reward->resize(1, n);
   *reward = m.last_reward();

@@ -16,13 +16,16 @@ namespace dodont::dodont {
 
 // How p_hat enters METRA (flag --variant).
 enum class Variant {
-  kMetra,       // plain METRA: p_hat ignored (stored as 1)
-  kDodont,      // r = alpha p_hat r_METRA (Eq. 7, §5.3.2 with alpha)
-  kOnlyDos,     // "Only Do's" ablation: r = alpha max(p_hat, 0.5) r_METRA
-  kAdditive,    // additive ablation: r = r_METRA + alpha p_hat
-  kConstraint,  // delayed signal (Eq. 5-6): |dphi| <= p_hat in phi's constraint, on METRA's
-                // mean-over-dims form |dphi|^2 / D <= p_hat^2; the policy only feels it once phi
-                // has moved (see DESIGN.md)
+  kMetra,        // plain METRA: p_hat ignored (stored as 1)
+  kDodont,       // r = alpha p_hat r_METRA (Eq. 7, §5.3.2 with alpha)
+  kOnlyDos,      // "Only Do's" ablation: r = alpha max(p_hat, 0.5) r_METRA
+  kAdditive,     // additive ablation: r = r_METRA + alpha p_hat
+  kConstraint,   // delayed signal (Eq. 5-6): |dphi| <= p_hat in phi's constraint, on METRA's
+                 // mean-over-dims form |dphi|^2 / D <= p_hat^2; the policy only feels it once phi
+                 // has moved (see DESIGN.md)
+  kPhiWeighted,  // Eq. 7 read literally: p_hat also weights phi's objective,
+                 // J_phi = E[p_hat dphi^T z + lambda pen]; the reward as kDodont (Algorithm 1
+                 // trains phi on METRA's objective, the default)
 };
 const char* variant_name(Variant v);
 std::optional<Variant> variant_from_name(std::string_view name);

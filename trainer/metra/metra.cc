@@ -46,19 +46,21 @@ void Metra::forward_delta(const nn::ConstRef& obs, const nn::ConstRef& next_obs)
 }
 
 PhiStats Metra::update_phi_and_dual(const nn::ConstRef& obs, const nn::ConstRef& next_obs,
-                                    const nn::ConstRef& skill, const nn::Matrix* distance_bound) {
+                                    const nn::ConstRef& skill, const nn::Matrix* distance_bound,
+                                    const nn::Matrix* reward_weight) {
   const Index batch = obs.cols(), d = config_.skill_dim;
   const float inv_b = 1.0f / static_cast<float>(batch), inv_d = 1.0f / static_cast<float>(d);
   const float lam = std::exp(log_lambda), eps = config_.dual_slack;
   PhiStats stats;
 
-  // ---- phi loss: -mean[(phi(s') - phi(s))^T z + lambda min(eps, c - mean_d delta^2)]
+  // ---- phi loss: -mean[w (phi(s') - phi(s))^T z + lambda min(eps, c - mean_d delta^2)]
   forward_delta(obs, next_obs);
   const nn::ConstView delta = delta_.cview();
   nn::View dphi = dphi_.resize(d, 2 * batch);
   float reward_sum = 0, pen_sum = 0;
   for (Index b = 0; b < batch; ++b) {
-    const float r = delta.col(b).dot(skill.col(b));
+    const float w = reward_weight ? (*reward_weight)(0, b) : 1.0f;
+    const float r = w * delta.col(b).dot(skill.col(b));
     const float p = distance_bound ? (*distance_bound)(0, b) : 1.0f;
     const float c = p * p;
     const float slack = c - delta.col(b).squaredNorm() * inv_d;
@@ -69,7 +71,7 @@ PhiStats Metra::update_phi_and_dual(const nn::ConstRef& obs, const nn::ConstRef&
     const bool active = slack < eps;
     for (Index k = 0; k < d; ++k) {
       const float dpen = active ? -2.0f * inv_d * delta(k, b) : 0.0f;
-      const float g = -inv_b * (skill(k, b) + lam * dpen);
+      const float g = -inv_b * (w * skill(k, b) + lam * dpen);
       dphi(k, batch + b) = g;  // phi(s')
       dphi(k, b) = -g;         // phi(s)
     }

@@ -3,7 +3,8 @@
 // (docs/facts/metra-dmc.md §1.3, §1.4).
 //
 //   pen    = min(eps, c - (1/D) sum_d (phi_d(s') - phi_d(s))^2)      c = 1 (METRA), p^2 (bound p)
-//   J_phi  = mean[(phi(s') - phi(s))^T z + stopgrad(lambda) pen],    L_phi = -J_phi
+//   J_phi  = mean[w (phi(s') - phi(s))^T z + stopgrad(lambda) pen],  L_phi = -J_phi
+//            w = 1 (METRA), p_hat (DoDont's Eq. 7 read literally: the phi-weighted variant)
 //   L_lam  = log lambda * mean[stopgrad(pen)],  lambda = exp(log lambda), lambda_0 = 30
 //   r      = (phi(s') - phi(s))^T z, recomputed per minibatch with the updated phi
 //
@@ -47,8 +48,10 @@ class Metra {
   // the latent step, |phi(s') - phi(s)| <= p (DoDont Eq. 5-6, whose delayed variant passes p_hat),
   // or nullptr for METRA's p = 1. The constraint is on mean_d delta^2, so p enters squared, as
   // METRA's `l2` dual distance does: mean_d delta^2 <= p^2.
+  // reward_weight ([1, B] or nullptr for 1) weights each transition's reward term in J_phi.
   PhiStats update_phi_and_dual(const nn::ConstRef& obs, const nn::ConstRef& next_obs,
-                               const nn::ConstRef& skill, const nn::Matrix* distance_bound);
+                               const nn::ConstRef& skill, const nn::Matrix* distance_bound,
+                               const nn::Matrix* reward_weight = nullptr);
   // r = (phi(s') - phi(s))^T z for each column into reward [1, B].
   void compute_rewards(const nn::ConstRef& obs, const nn::ConstRef& next_obs,
                        const nn::ConstRef& skill, nn::MutRef reward);
@@ -64,12 +67,13 @@ class Metra {
   // (s, a)); neither reads what the other writes, so the bytes are those of 1 thread.
   template <typename Shape>
   MetraStats update_shaped(const Minibatch& batch, const nn::Matrix* distance_bound, Shape&& shape,
-                           nn::Rng& rng) {
+                           nn::Rng& rng, const nn::Matrix* reward_weight = nullptr) {
     MetraStats stats;
     nn::View r = reward_.resize(1, batch.obs.cols());
     nn::run_pair(
         [&] {
-          stats.phi = update_phi_and_dual(batch.obs, batch.next_obs, batch.skill, distance_bound);
+          stats.phi = update_phi_and_dual(batch.obs, batch.next_obs, batch.skill, distance_bound,
+                                          reward_weight);
           compute_rewards(batch.obs, batch.next_obs, batch.skill, r);
           shape(r);
         },

@@ -96,6 +96,33 @@ TEST(Metra, DistanceBoundEntersSquared) {
   EXPECT_GT(m.log_lambda, log_lam0);  // violated: lambda rises
 }
 
+// The phi-weighted variant (DoDont Eq. 7): J_phi = mean[w dphi^T z + lambda pen]. Identity phi,
+// two transitions with the same step delta = (0.1, 0, 0) and opposite skills z = +-(1, 0), both
+// inside the constraint (pen = eps): unweighted, their pulls on phi cancel; with w = (1, 0.25)
+// the first one wins and its reward grows.
+TEST(Metra, RewardWeightScalesPhisRewardTerm) {
+  nn::Matrix s = nn::Matrix::Constant(3, 2, 1.0f), z(2, 2);
+  z << 1, -1, 0, 0;
+  nn::Matrix near = s;
+  near(0, 0) += 0.1f;
+  near(0, 1) += 0.1f;
+  float first_reward[2];
+  for (int k = 0; k < 2; ++k) {
+    Metra m(3, 2, small(), 1);
+    make_phi_identity(m);
+    nn::Matrix w(1, 2);
+    w << 1.0f, k == 0 ? 1.0f : 0.25f;
+    const PhiStats st = m.update_phi_and_dual(s, near, z, nullptr, &w);
+    EXPECT_NEAR(st.mean_reward, 0.5f * (0.1f - w(0, 1) * 0.1f), 1e-6);
+    EXPECT_NEAR(st.mean_penalty, 1e-3f, 1e-9);
+    nn::Matrix r(1, 2);
+    m.compute_rewards(s, near, z, r);
+    first_reward[k] = r(0, 0);
+  }
+  EXPECT_NEAR(first_reward[0], 0.1f, 1e-6) << "equal weights: the pulls cancel";
+  EXPECT_GT(first_reward[1], 0.1f + 1e-5f) << "the heavier transition moves phi its way";
+}
+
 TEST(Metra, PhiStepIncreasesRewardAlongSkill) {
   Metra m(3, 2, small(), 2);
   nn::Rng rng(1);
