@@ -15,7 +15,7 @@ struct FullyConnectedParams {
   const int32_t* multiplier;  // per-channel multiplier m in [2^30, 2^31) (N x 1)
   const int32_t* shift;       // per-channel right shift s in [30, 62] (N x 1)
   int32_t output_zero_point;
-  int32_t act_min, act_max;   // output clamp
+  int32_t act_min, act_max;  // output clamp
 };
 
 struct Conv2dParams {
@@ -23,12 +23,12 @@ struct Conv2dParams {
   uint32_t out_h, out_w, out_c;  // output HWC
   uint32_t kernel_h, kernel_w;
   uint32_t stride_h, stride_w;
-  uint32_t pad_h, pad_w;         // symmetric padding: taps outside read the input zero point
+  uint32_t pad_h, pad_w;  // symmetric padding: taps outside read the input zero point
   int32_t input_zero_point;
-  const int8_t* weights;         // OHWI weights (out_c x kernel_h x kernel_w x in_c)
-  const int32_t* bias;           // (out_c x 1), input zero point folded in
-  const int32_t* multiplier;     // (out_c x 1)
-  const int32_t* shift;          // (out_c x 1)
+  const int8_t* weights;      // OHWI weights (out_c x kernel_h x kernel_w x in_c)
+  const int32_t* bias;        // (out_c x 1), input zero point folded in
+  const int32_t* multiplier;  // (out_c x 1)
+  const int32_t* shift;       // (out_c x 1)
   int32_t output_zero_point;
   int32_t act_min, act_max;
 };

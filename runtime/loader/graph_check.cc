@@ -21,15 +21,30 @@ bool is_int_dtype(uint32_t d) {
 
 void dtype_range(uint32_t d, int64_t* lo, int64_t* hi) {
   switch (static_cast<DType>(d)) {
-    case DType::kS8: *lo = -128; *hi = 127; return;
-    case DType::kS16: *lo = -32768; *hi = 32767; return;
-    default: *lo = INT32_MIN; *hi = INT32_MAX; return;
+    case DType::kS8:
+      *lo = -128;
+      *hi = 127;
+      return;
+    case DType::kS16:
+      *lo = -32768;
+      *hi = 32767;
+      return;
+    default:
+      *lo = INT32_MIN;
+      *hi = INT32_MAX;
+      return;
   }
 }
 
 // Context for messages: "graph 'policy' op 3 (fully_connected): ..."
 Fail op_fail(Error* err, Status code, const GraphView& g, uint32_t op_index, uint32_t op) {
-  return Fail(err, code).s("graph '").s(g.name).s("' op ").u(op_index).s(" (").s(op_name(op))
+  return Fail(err, code)
+      .s("graph '")
+      .s(g.name)
+      .s("' op ")
+      .u(op_index)
+      .s(" (")
+      .s(op_name(op))
       .s("): ");
 }
 
@@ -51,14 +66,22 @@ Status check_requant(const Model& m, const GraphView& g, uint32_t oi, const OpVi
   if (!tensor_is(m, o.tensors[kSlotMultiplier], static_cast<uint32_t>(DType::kS32), 1, dims) ||
       !tensor_is(m, o.tensors[kSlotShift], static_cast<uint32_t>(DType::kS32), 1, dims)) {
     return op_fail(err, Status::kBadQuantization, g, oi, o.op)
-        .s("multiplier and shift must be s32 tensors of ").u(n).s(" elements");
+        .s("multiplier and shift must be s32 tensors of ")
+        .u(n)
+        .s(" elements");
   }
-  const int32_t* mult = static_cast<const int32_t*>(model_tensor(m, o.tensors[kSlotMultiplier]).data);
+  const int32_t* mult =
+      static_cast<const int32_t*>(model_tensor(m, o.tensors[kSlotMultiplier]).data);
   const int32_t* shift = static_cast<const int32_t*>(model_tensor(m, o.tensors[kSlotShift]).data);
   for (uint32_t c = 0; c < n; ++c) {
     if (mult[c] < kMultiplierMin || shift[c] < kShiftMin || shift[c] > kShiftMax) {
-      return op_fail(err, Status::kBadQuantization, g, oi, o.op).s("channel ").u(c)
-          .s(": multiplier ").i(mult[c]).s(" must be in [2^30, 2^31) and shift ").i(shift[c])
+      return op_fail(err, Status::kBadQuantization, g, oi, o.op)
+          .s("channel ")
+          .u(c)
+          .s(": multiplier ")
+          .i(mult[c])
+          .s(" must be in [2^30, 2^31) and shift ")
+          .i(shift[c])
           .s(" in [30, 62]");
     }
   }
@@ -77,40 +100,57 @@ int64_t weight_magnitude(const W* row, uint64_t k) {
 // Weighted layers (fully_connected, conv2d): weights in [-127, 127] (s8) or [-32767, 32767] (s16,
 // 16x16 only), bias dtype, accumulator bound.
 template <typename W>
-Status check_weighted(const Model& m, const GraphView& g, uint32_t oi, const OpView& o,
-                      uint32_t n, uint64_t taps, bool is16, Error* err) {
+Status check_weighted(const Model& m, const GraphView& g, uint32_t oi, const OpView& o, uint32_t n,
+                      uint64_t taps, bool is16, Error* err) {
   const W* w = static_cast<const W*>(model_tensor(m, o.tensors[kSlotWeights]).data);
   const uint32_t bdims[1] = {n};
   const uint32_t bias_dtype = static_cast<uint32_t>(is16 ? DType::kS64 : DType::kS32);
   if (!tensor_is(m, o.tensors[kSlotBias], bias_dtype, 1, bdims)) {
-    return op_fail(err, Status::kBadOp, g, oi, o.op).s("bias must be a ")
-        .s(dtype_name(bias_dtype)).s(" tensor of ").u(n).s(" elements");
+    return op_fail(err, Status::kBadOp, g, oi, o.op)
+        .s("bias must be a ")
+        .s(dtype_name(bias_dtype))
+        .s(" tensor of ")
+        .u(n)
+        .s(" elements");
   }
   const void* bias = model_tensor(m, o.tensors[kSlotBias]).data;
   const int64_t max_abs_x = is16 ? 32768 : 128;
   const int64_t bound = is16 ? kAccBound16x8 : kAccBound8x8;
   for (uint32_t c = 0; c < n; ++c) {
-    const int64_t b = is16 ? static_cast<const int64_t*>(bias)[c]
-                           : int64_t{static_cast<const int32_t*>(bias)[c]};
+    const int64_t b =
+        is16 ? static_cast<const int64_t*>(bias)[c] : int64_t{static_cast<const int32_t*>(bias)[c]};
     // |b| + max|x| * sum|w|, stopping as soon as it reaches the bound (no overflow possible:
     // each step adds at most 2^30 to a value below 2^47)
     if (b <= -bound || b >= bound) {
-      return op_fail(err, Status::kAccumulatorOverflow, g, oi, o.op).s("channel ").u(c)
-          .s(": bias ").i(b).s(" is outside the accumulator");
+      return op_fail(err, Status::kAccumulatorOverflow, g, oi, o.op)
+          .s("channel ")
+          .u(c)
+          .s(": bias ")
+          .i(b)
+          .s(" is outside the accumulator");
     }
     int64_t worst = b < 0 ? -b : b;
     const W* row = w + uint64_t{c} * taps;
     for (uint64_t k = 0; k < taps; ++k) {
       const int64_t magnitude = weight_magnitude(row, k);
       if (magnitude < 0) {
-        return op_fail(err, Status::kBadQuantization, g, oi, o.op).s("weight [").u(c).s(", ")
-            .u(k).s("] is ").i(row[k]).s("; weights must be in ")
+        return op_fail(err, Status::kBadQuantization, g, oi, o.op)
+            .s("weight [")
+            .u(c)
+            .s(", ")
+            .u(k)
+            .s("] is ")
+            .i(row[k])
+            .s("; weights must be in ")
             .s(sizeof(W) == 1 ? "[-127, 127]" : "[-32767, 32767]");
       }
       worst += max_abs_x * magnitude;
       if (worst >= bound) {
-        return op_fail(err, Status::kAccumulatorOverflow, g, oi, o.op).s("channel ").u(c)
-            .s(": worst-case |accumulator| reaches 2^").u(is16 ? 47 : 31);
+        return op_fail(err, Status::kAccumulatorOverflow, g, oi, o.op)
+            .s("channel ")
+            .u(c)
+            .s(": worst-case |accumulator| reaches 2^")
+            .u(is16 ? 47 : 31);
       }
     }
   }
@@ -137,8 +177,13 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
   int64_t lo, hi;
   dtype_range(out.dtype, &lo, &hi);
   if (!is_float && (o.act_min > o.act_max || o.act_min < lo || o.act_max > hi)) {
-    return op_fail(err, Status::kBadOp, g, oi, o.op).s("clamp [").i(o.act_min).s(", ")
-        .i(o.act_max).s("] is not inside the output dtype ").s(dtype_name(out.dtype));
+    return op_fail(err, Status::kBadOp, g, oi, o.op)
+        .s("clamp [")
+        .i(o.act_min)
+        .s(", ")
+        .i(o.act_max)
+        .s("] is not inside the output dtype ")
+        .s(dtype_name(out.dtype));
   }
   switch (static_cast<OpType>(o.op)) {
     case OpType::kFullyConnected: {
@@ -150,8 +195,14 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
       if (is_float) {
         if (!tensor_is(m, o.tensors[kSlotWeights], f32, 2, wdims) ||
             !tensor_is(m, o.tensors[kSlotBias], f32, 1, wdims) || !slots_empty(o, 2)) {
-          return op_fail(err, Status::kBadOp, g, oi, o.op).s("needs f32 weights [").u(n).s(", ")
-              .u(in.elements).s("] and f32 bias [").u(n).s("], nothing else");
+          return op_fail(err, Status::kBadOp, g, oi, o.op)
+              .s("needs f32 weights [")
+              .u(n)
+              .s(", ")
+              .u(in.elements)
+              .s("] and f32 bias [")
+              .u(n)
+              .s("], nothing else");
         }
         return Status::kOk;
       }
@@ -167,7 +218,10 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
           !slots_empty(o, kSlotTable)) {
         return op_fail(err, Status::kBadOp, g, oi, o.op)
             .s(is16 ? "weights must be s8 (16x8) or s16 (16x16) [" : "weights must be s8 [")
-            .u(n).s(", ").u(in.elements).s("]; no table or input offset");
+            .u(n)
+            .s(", ")
+            .u(in.elements)
+            .s("]; no table or input offset");
       }
       // a 1.0 reader refuses s16 weights (above), so a file holding them must say 1.1
       if (w16 && m.version_minor < kVersionMinor16x16) {
@@ -190,8 +244,13 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
       const uint32_t wdims[4] = {out.dims[2], wt.dims[1], wt.dims[2], in.dims[2]};
       const uint32_t wdtype = is_float ? f32 : static_cast<uint32_t>(DType::kS8);
       if (!tensor_is(m, w, wdtype, 4, wdims)) {
-        return op_fail(err, Status::kBadOp, g, oi, o.op).s("weights must be ")
-            .s(dtype_name(wdtype)).s(" [Cout=").u(out.dims[2]).s(", KH, KW, Cin=").u(in.dims[2])
+        return op_fail(err, Status::kBadOp, g, oi, o.op)
+            .s("weights must be ")
+            .s(dtype_name(wdtype))
+            .s(" [Cout=")
+            .u(out.dims[2])
+            .s(", KH, KW, Cin=")
+            .u(in.dims[2])
             .s("]");
       }
       const uint64_t span_h = uint64_t{in.dims[0]} + 2u * o.pad_h;
@@ -199,9 +258,16 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
       if (span_h < wt.dims[1] || span_w < wt.dims[2] ||
           out.dims[0] != (span_h - wt.dims[1]) / o.stride_h + 1 ||
           out.dims[1] != (span_w - wt.dims[2]) / o.stride_w + 1) {
-        return op_fail(err, Status::kBadOp, g, oi, o.op).s("output ").u(out.dims[0]).s(" x ")
-            .u(out.dims[1]).s(" does not follow from input ").u(in.dims[0]).s(" x ")
-            .u(in.dims[1]).s(", kernel, stride and padding");
+        return op_fail(err, Status::kBadOp, g, oi, o.op)
+            .s("output ")
+            .u(out.dims[0])
+            .s(" x ")
+            .u(out.dims[1])
+            .s(" does not follow from input ")
+            .u(in.dims[0])
+            .s(" x ")
+            .u(in.dims[1])
+            .s(", kernel, stride and padding");
       }
       if (is_float) {
         const uint32_t bdims[1] = {out.dims[2]};
@@ -244,8 +310,12 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
           o.tensors[kSlotWeights] != kNone || o.tensors[kSlotBias] != kNone ||
           o.tensors[kSlotMultiplier] != kNone || o.tensors[kSlotShift] != kNone ||
           o.tensors[kSlotInputOffset] != kNone) {
-        return op_fail(err, Status::kBadOp, g, oi, o.op).s("needs a ").s(dtype_name(in.dtype))
-            .s(" table of ").u(tdims[0]).s(" entries and nothing else");
+        return op_fail(err, Status::kBadOp, g, oi, o.op)
+            .s("needs a ")
+            .s(dtype_name(in.dtype))
+            .s(" table of ")
+            .u(tdims[0])
+            .s(" entries and nothing else");
       }
       return Status::kOk;
     }
@@ -257,7 +327,9 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
       for (uint32_t i = 0; i < o.input_count; ++i) {
         const ValueView v = model_value(m, o.inputs[i]);
         if (v.dtype != out.dtype || v.zero_point != out.zero_point) {
-          return op_fail(err, Status::kBadOp, g, oi, o.op).s("input ").u(i)
+          return op_fail(err, Status::kBadOp, g, oi, o.op)
+              .s("input ")
+              .u(i)
               .s(" differs from the output in dtype or zero point");
         }
         total += v.elements;
@@ -292,7 +364,8 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
           o.tensors[kSlotWeights] != kNone || o.tensors[kSlotBias] != kNone ||
           o.tensors[kSlotTable] != kNone) {
         return op_fail(err, Status::kBadOp, g, oi, o.op)
-            .s("takes multiplier, shift and an optional s32 input offset of ").u(n)
+            .s("takes multiplier, shift and an optional s32 input offset of ")
+            .u(n)
             .s(" elements");
       }
       // |x - offset| < 2^32 < 2^47: no accumulator bound to prove
@@ -310,26 +383,45 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
   const GraphView g = model_graph(m, gi);
   const bool is_float = g.flags & kGraphFlagFloat;
   if (!name_field_ok(m.sections[static_cast<uint32_t>(SectionKind::kGraphs)] +
-                         uint64_t{gi} * kGraphRecordBytes, kGraphNameBytes)) {
-    return Fail(err, Status::kBadGraph).s("graph ").u(gi)
+                         uint64_t{gi} * kGraphRecordBytes,
+                     kGraphNameBytes)) {
+    return Fail(err, Status::kBadGraph)
+        .s("graph ")
+        .u(gi)
         .s(": name must be 1..31 printable bytes followed by NUL padding");
   }
-  if ((g.flags & ~kGraphFlagFloat) || load_u32(m.sections[static_cast<uint32_t>(SectionKind::kGraphs)] +
-                                                 uint64_t{gi} * kGraphRecordBytes + 92) != 0) {
+  if ((g.flags & ~kGraphFlagFloat) ||
+      load_u32(m.sections[static_cast<uint32_t>(SectionKind::kGraphs)] +
+               uint64_t{gi} * kGraphRecordBytes + 92) != 0) {
     return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': unknown flags");
   }
   if (g.op_count == 0 || g.op_count > kMaxGraphOps || g.value_count == 0 ||
       g.value_count > kMaxGraphValues || g.first_op > m.op_count ||
       g.op_count > m.op_count - g.first_op || g.first_value > m.value_count ||
       g.value_count > m.value_count - g.first_value) {
-    return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': ops ").u(g.first_op).s("+")
-        .u(g.op_count).s(" or values ").u(g.first_value).s("+").u(g.value_count)
+    return Fail(err, Status::kBadGraph)
+        .s("graph '")
+        .s(g.name)
+        .s("': ops ")
+        .u(g.first_op)
+        .s("+")
+        .u(g.op_count)
+        .s(" or values ")
+        .u(g.first_value)
+        .s("+")
+        .u(g.value_count)
         .s(" are out of range (1..256 each)");
   }
   if (g.input_count == 0 || g.input_count > kMaxIo || g.output_count == 0 ||
       g.output_count > kMaxIo) {
-    return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': ").u(g.input_count)
-        .s(" inputs and ").u(g.output_count).s(" outputs, each must be 1..4");
+    return Fail(err, Status::kBadGraph)
+        .s("graph '")
+        .s(g.name)
+        .s("': ")
+        .u(g.input_count)
+        .s(" inputs and ")
+        .u(g.output_count)
+        .s(" outputs, each must be 1..4");
   }
   for (uint32_t i = 0; i < kMaxIo; ++i) {
     const bool used_in = i < g.input_count, used_out = i < g.output_count;
@@ -337,15 +429,17 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
         (!used_in && g.inputs[i] != kNone) ||
         (used_out && !in_range(g.outputs[i], g.first_value, g.value_count)) ||
         (!used_out && g.outputs[i] != kNone)) {
-      return Fail(err, Status::kBadGraph).s("graph '").s(g.name)
+      return Fail(err, Status::kBadGraph)
+          .s("graph '")
+          .s(g.name)
           .s("': an input or output names a value outside the graph");
     }
   }
   // values: owned by this graph, dtype matches the graph's kind
   for (uint32_t v = g.first_value; v < g.first_value + g.value_count; ++v) {
     const ValueView val = model_value(m, v);
-    const uint8_t* r = m.sections[static_cast<uint32_t>(SectionKind::kValues)] +
-                       uint64_t{v} * kValueRecordBytes;
+    const uint8_t* r =
+        m.sections[static_cast<uint32_t>(SectionKind::kValues)] + uint64_t{v} * kValueRecordBytes;
     uint64_t elements = 1;
     bool dims_ok = true;
     for (uint32_t d = 0; d < 3; ++d) {
@@ -353,24 +447,39 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
       if (dims_ok) elements *= val.dims[d];
       dims_ok = dims_ok && elements <= kMaxValueElements;
     }
-    const bool dtype_ok = is_float ? val.dtype == static_cast<uint32_t>(DType::kF32)
-                                   : is_int_dtype(val.dtype);
+    const bool dtype_ok =
+        is_float ? val.dtype == static_cast<uint32_t>(DType::kF32) : is_int_dtype(val.dtype);
     const bool zp_ok = val.dtype == static_cast<uint32_t>(DType::kS8)
                            ? val.zero_point >= -128 && val.zero_point <= 127
                            : val.zero_point == 0;
     if (val.graph != gi || !dims_ok || !dtype_ok || !zp_ok || load_u32(r + 28) != 0 ||
         (is_float && val.arena_offset != 0)) {
-      return Fail(err, Status::kBadValue).s("value ").u(v).s(" of graph '").s(g.name)
-          .s("': owner ").u(val.graph).s(", dtype ").s(dtype_name(val.dtype)).s(", dims ")
-          .u(val.dims[0]).s("x").u(val.dims[1]).s("x").u(val.dims[2]).s(", zero point ")
-          .i(val.zero_point).s(" break the value rules");
+      return Fail(err, Status::kBadValue)
+          .s("value ")
+          .u(v)
+          .s(" of graph '")
+          .s(g.name)
+          .s("': owner ")
+          .u(val.graph)
+          .s(", dtype ")
+          .s(dtype_name(val.dtype))
+          .s(", dims ")
+          .u(val.dims[0])
+          .s("x")
+          .u(val.dims[1])
+          .s("x")
+          .u(val.dims[2])
+          .s(", zero point ")
+          .i(val.zero_point)
+          .s(" break the value rules");
     }
   }
   // ops: indices in range, each value written once, read only after it is written
   bool written[kMaxGraphValues] = {};
   for (uint32_t i = 0; i < g.input_count; ++i) {
     const uint32_t local = g.inputs[i] - g.first_value;
-    if (written[local]) return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': duplicate input");
+    if (written[local])
+      return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': duplicate input");
     written[local] = true;
   }
   for (uint32_t oi = g.first_op; oi < g.first_op + g.op_count; ++oi) {
@@ -379,7 +488,9 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
       return op_fail(err, Status::kBadOp, g, oi, o.op).s("unknown op ").u(o.op);
     }
     if (o.input_count == 0 || o.input_count > kMaxIo) {
-      return op_fail(err, Status::kBadOp, g, oi, o.op).s("input_count ").u(o.input_count)
+      return op_fail(err, Status::kBadOp, g, oi, o.op)
+          .s("input_count ")
+          .u(o.input_count)
           .s(" must be 1..4");
     }
     for (uint32_t i = 0; i < kMaxIo; ++i) {
@@ -391,18 +502,29 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
       }
       if (!in_range(o.inputs[i], g.first_value, g.value_count) ||
           !written[o.inputs[i] - g.first_value]) {
-        return op_fail(err, Status::kBadOp, g, oi, o.op).s("input ").u(i).s(" (value ")
-            .u(o.inputs[i]).s(") is outside the graph or not yet computed");
+        return op_fail(err, Status::kBadOp, g, oi, o.op)
+            .s("input ")
+            .u(i)
+            .s(" (value ")
+            .u(o.inputs[i])
+            .s(") is outside the graph or not yet computed");
       }
     }
     if (!in_range(o.output, g.first_value, g.value_count) || written[o.output - g.first_value]) {
-      return op_fail(err, Status::kBadOp, g, oi, o.op).s("output value ").u(o.output)
+      return op_fail(err, Status::kBadOp, g, oi, o.op)
+          .s("output value ")
+          .u(o.output)
           .s(" is outside the graph, a graph input or written twice");
     }
     for (uint32_t s = 0; s < kOpTensorSlots; ++s) {
       if (o.tensors[s] != kNone && o.tensors[s] >= m.tensor_count) {
-        return op_fail(err, Status::kBadOp, g, oi, o.op).s("tensor slot ").u(s)
-            .s(" names tensor ").u(o.tensors[s]).s(" of ").u(m.tensor_count);
+        return op_fail(err, Status::kBadOp, g, oi, o.op)
+            .s("tensor slot ")
+            .u(s)
+            .s(" names tensor ")
+            .u(o.tensors[s])
+            .s(" of ")
+            .u(m.tensor_count);
       }
     }
     const Status s = check_op(m, g, oi, o, is_float, err);
@@ -411,7 +533,11 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
   }
   for (uint32_t i = 0; i < g.output_count; ++i) {
     if (!written[g.outputs[i] - g.first_value]) {
-      return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': output ").u(i)
+      return Fail(err, Status::kBadGraph)
+          .s("graph '")
+          .s(g.name)
+          .s("': output ")
+          .u(i)
           .s(" is never computed");
     }
     // §5.5: every graph output is written by an op (an input is written by none), once: it is
@@ -422,14 +548,19 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
       Fail f(err, Status::kBadGraph);
       f.s("graph '").s(g.name).s("': output ").u(i);
       if (input) return f.s(" is a graph input, not computed by an op");
-      return f.s(" names the same value as output ").u(k - g.input_count)
+      return f.s(" names the same value as output ")
+          .u(k - g.input_count)
           .s(" (an output is listed once)");
     }
   }
   for (uint32_t v = 0; v < g.value_count; ++v) {
     if (!written[v]) {
-      return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': value ")
-          .u(g.first_value + v).s(" is neither an input nor written by an op");
+      return Fail(err, Status::kBadGraph)
+          .s("graph '")
+          .s(g.name)
+          .s("': value ")
+          .u(g.first_value + v)
+          .s(" is neither an input nor written by an op");
     }
   }
   if (model_find_graph(m, g.name) != gi) {
@@ -438,12 +569,20 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
   for (uint32_t h = 0; h < gi; ++h) {
     const GraphView other = model_graph(m, h);
     if (g.first_op < other.first_op + other.op_count && other.first_op < g.first_op + g.op_count) {
-      return Fail(err, Status::kBadGraph).s("graphs '").s(other.name).s("' and '").s(g.name)
+      return Fail(err, Status::kBadGraph)
+          .s("graphs '")
+          .s(other.name)
+          .s("' and '")
+          .s(g.name)
           .s("' share ops");
     }
     if (g.first_value < other.first_value + other.value_count &&
         other.first_value < g.first_value + g.value_count) {
-      return Fail(err, Status::kBadGraph).s("graphs '").s(other.name).s("' and '").s(g.name)
+      return Fail(err, Status::kBadGraph)
+          .s("graphs '")
+          .s(other.name)
+          .s("' and '")
+          .s(g.name)
           .s("' share values");
     }
   }
@@ -461,7 +600,8 @@ Status check_arena(const Model& m, uint32_t gi, uint64_t* region_begin, uint64_t
   for (uint32_t k = 0; k < g.op_count; ++k) {
     const OpView o = model_op(m, g.first_op + k);
     first[o.output - g.first_value] = static_cast<int32_t>(k);
-    for (uint32_t i = 0; i < o.input_count; ++i) last[o.inputs[i] - g.first_value] = static_cast<int32_t>(k);
+    for (uint32_t i = 0; i < o.input_count; ++i)
+      last[o.inputs[i] - g.first_value] = static_cast<int32_t>(k);
   }
   for (uint32_t i = 0; i < g.output_count; ++i) {
     last[g.outputs[i] - g.first_value] = static_cast<int32_t>(g.op_count);
@@ -473,9 +613,17 @@ Status check_arena(const Model& m, uint32_t gi, uint64_t* region_begin, uint64_t
     if (last[a] < first[a]) last[a] = first[a];  // written but unread: live at its op
     if (va.arena_offset % kDataAlignment != 0 ||
         uint64_t{va.arena_offset} + va.bytes > m.arena_bytes) {
-      return Fail(err, Status::kBadArenaPlan).s("graph '").s(g.name).s("' value ")
-          .u(g.first_value + a).s(": arena offset ").u(va.arena_offset).s(" + ").u(va.bytes)
-          .s(" is misaligned or exceeds arena_bytes ").u(m.arena_bytes);
+      return Fail(err, Status::kBadArenaPlan)
+          .s("graph '")
+          .s(g.name)
+          .s("' value ")
+          .u(g.first_value + a)
+          .s(": arena offset ")
+          .u(va.arena_offset)
+          .s(" + ")
+          .u(va.bytes)
+          .s(" is misaligned or exceeds arena_bytes ")
+          .u(m.arena_bytes);
     }
     if (va.arena_offset < *region_begin) *region_begin = va.arena_offset;
     if (va.arena_offset + va.bytes > *region_end) *region_end = va.arena_offset + va.bytes;
@@ -488,8 +636,13 @@ Status check_arena(const Model& m, uint32_t gi, uint64_t* region_begin, uint64_t
       const bool overlap = va.arena_offset < uint64_t{vb.arena_offset} + vb.bytes &&
                            vb.arena_offset < uint64_t{va.arena_offset} + va.bytes;
       if (live_together && overlap) {
-        return Fail(err, Status::kBadArenaPlan).s("graph '").s(g.name).s("': values ")
-            .u(g.first_value + a).s(" and ").u(g.first_value + b)
+        return Fail(err, Status::kBadArenaPlan)
+            .s("graph '")
+            .s(g.name)
+            .s("': values ")
+            .u(g.first_value + a)
+            .s(" and ")
+            .u(g.first_value + b)
             .s(" are live at the same time and overlap in the arena");
       }
     }
@@ -503,8 +656,14 @@ Status check_selftest(const Model& m, uint32_t si, Error* err) {
                      uint64_t{si} * kSelftestRecordBytes;
   if (st.graph >= m.graph_count || (model_graph(m, st.graph).flags & kGraphFlagFloat) ||
       st.vector_count == 0 || st.vector_count > kMaxSelftestVectors || load_u64(r + 40) != 0) {
-    return Fail(err, Status::kBadSelftest).s("self-test ").u(si).s(": graph ").u(st.graph)
-        .s(" must be an integer graph and vector_count ").u(st.vector_count).s(" in [1, 4096]");
+    return Fail(err, Status::kBadSelftest)
+        .s("self-test ")
+        .u(si)
+        .s(": graph ")
+        .u(st.graph)
+        .s(" must be an integer graph and vector_count ")
+        .u(st.vector_count)
+        .s(" in [1, 4096]");
   }
   const GraphView g = model_graph(m, st.graph);
   for (uint32_t i = 0; i < kMaxIo; ++i) {
@@ -512,15 +671,27 @@ Status check_selftest(const Model& m, uint32_t si, Error* err) {
       const uint32_t used = side == 0 ? g.input_count : g.output_count;
       const uint32_t t = side == 0 ? st.input_tensors[i] : st.output_tensors[i];
       if (i >= used) {
-        if (t != kNone) return Fail(err, Status::kBadSelftest).s("self-test ").u(si).s(": extra tensor");
+        if (t != kNone)
+          return Fail(err, Status::kBadSelftest).s("self-test ").u(si).s(": extra tensor");
         continue;
       }
       const ValueView v = model_value(m, side == 0 ? g.inputs[i] : g.outputs[i]);
       const uint32_t dims[2] = {st.vector_count, static_cast<uint32_t>(v.elements)};
       if (!tensor_is(m, t, v.dtype, 2, dims)) {
-        return Fail(err, Status::kBadSelftest).s("self-test ").u(si).s(" of graph '").s(g.name)
-            .s("': ").s(side == 0 ? "input " : "output ").u(i).s(" must be a ")
-            .s(dtype_name(v.dtype)).s(" tensor [").u(st.vector_count).s(", ").u(v.elements)
+        return Fail(err, Status::kBadSelftest)
+            .s("self-test ")
+            .u(si)
+            .s(" of graph '")
+            .s(g.name)
+            .s("': ")
+            .s(side == 0 ? "input " : "output ")
+            .u(i)
+            .s(" must be a ")
+            .s(dtype_name(v.dtype))
+            .s(" tensor [")
+            .u(st.vector_count)
+            .s(", ")
+            .u(v.elements)
             .s("]");
       }
     }
@@ -538,7 +709,8 @@ Status check_graphs(const Model& m, Error* err) {
     return Fail(err, Status::kMissingSection).s("a file with graphs needs values and ops sections");
   }
   if (!has_graphs && (m.value_count || m.op_count || m.selftest_count)) {
-    return Fail(err, Status::kMissingSection).s("values, ops or self-tests without a graphs section");
+    return Fail(err, Status::kMissingSection)
+        .s("values, ops or self-tests without a graphs section");
   }
   if (m.graph_count > kMaxGraphs) {
     return Fail(err, Status::kBadGraph).s("").u(m.graph_count).s(" graphs; at most 16");
@@ -553,8 +725,12 @@ Status check_graphs(const Model& m, Error* err) {
     values += g.value_count;
   }
   if (ops != m.op_count || values != m.value_count) {
-    return Fail(err, Status::kBadGraph).s("").u(m.op_count - ops).s(" ops and ")
-        .u(m.value_count - values).s(" values belong to no graph");
+    return Fail(err, Status::kBadGraph)
+        .s("")
+        .u(m.op_count - ops)
+        .s(" ops and ")
+        .u(m.value_count - values)
+        .s(" values belong to no graph");
   }
   uint64_t begin[kMaxGraphs], end[kMaxGraphs];
   for (uint32_t gi = 0; gi < m.graph_count; ++gi) {
@@ -564,8 +740,12 @@ Status check_graphs(const Model& m, Error* err) {
     if (s != Status::kOk) return s;
     for (uint32_t h = 0; h < gi; ++h) {
       if (end[h] > begin[h] && begin[gi] < end[h] && begin[h] < end[gi]) {
-        return Fail(err, Status::kBadArenaPlan).s("graphs '").s(model_graph(m, h).name)
-            .s("' and '").s(model_graph(m, gi).name).s("' overlap in the arena");
+        return Fail(err, Status::kBadArenaPlan)
+            .s("graphs '")
+            .s(model_graph(m, h).name)
+            .s("' and '")
+            .s(model_graph(m, gi).name)
+            .s("' overlap in the arena");
       }
     }
   }

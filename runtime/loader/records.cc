@@ -123,11 +123,14 @@ bool meta_decode(const uint8_t* p, uint64_t remaining, MetaView* out, uint64_t* 
     switch (static_cast<MetaType>(type)) {
       case MetaType::kU32:
       case MetaType::kI32:
-      case MetaType::kF32: return 4;
+      case MetaType::kF32:
+        return 4;
       case MetaType::kU64:
       case MetaType::kI64:
-      case MetaType::kF64: return 8;
-      default: return 0;
+      case MetaType::kF64:
+        return 8;
+      default:
+        return 0;
     }
   };
   if (v.type == static_cast<uint32_t>(MetaType::kString)) {

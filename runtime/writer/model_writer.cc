@@ -30,10 +30,15 @@ void put_u64(std::vector<uint8_t>& b, uint64_t v) {
   store_u64(b.data() + n, v);
 }
 void put_name(std::vector<uint8_t>& b, const std::string& name, size_t field) {
-  for (size_t i = 0; i < field; ++i) b.push_back(i < name.size() ? static_cast<uint8_t>(name[i]) : 0);
+  for (size_t i = 0; i < field; ++i)
+    b.push_back(i < name.size() ? static_cast<uint8_t>(name[i]) : 0);
 }
-uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
-void pad_to(std::vector<uint8_t>& b, uint64_t alignment) { b.resize(align_up(b.size(), alignment), 0); }
+uint64_t align_up(uint64_t v, uint64_t a) {
+  return (v + a - 1) / a * a;
+}
+void pad_to(std::vector<uint8_t>& b, uint64_t alignment) {
+  b.resize(align_up(b.size(), alignment), 0);
+}
 
 template <typename T>
 std::vector<uint8_t> bytes_of(const T& v) {
@@ -55,12 +60,24 @@ void ModelWriter::set_meta(const std::string& key, MetaType type, std::vector<ui
   entry.insert(entry.end(), value.begin(), value.end());
   meta_[key] = std::move(entry);
 }
-void ModelWriter::set_u32(const std::string& k, uint32_t v) { set_meta(k, MetaType::kU32, bytes_of(v)); }
-void ModelWriter::set_i32(const std::string& k, int32_t v) { set_meta(k, MetaType::kI32, bytes_of(v)); }
-void ModelWriter::set_u64(const std::string& k, uint64_t v) { set_meta(k, MetaType::kU64, bytes_of(v)); }
-void ModelWriter::set_i64(const std::string& k, int64_t v) { set_meta(k, MetaType::kI64, bytes_of(v)); }
-void ModelWriter::set_f32(const std::string& k, float v) { set_meta(k, MetaType::kF32, bytes_of(v)); }
-void ModelWriter::set_f64(const std::string& k, double v) { set_meta(k, MetaType::kF64, bytes_of(v)); }
+void ModelWriter::set_u32(const std::string& k, uint32_t v) {
+  set_meta(k, MetaType::kU32, bytes_of(v));
+}
+void ModelWriter::set_i32(const std::string& k, int32_t v) {
+  set_meta(k, MetaType::kI32, bytes_of(v));
+}
+void ModelWriter::set_u64(const std::string& k, uint64_t v) {
+  set_meta(k, MetaType::kU64, bytes_of(v));
+}
+void ModelWriter::set_i64(const std::string& k, int64_t v) {
+  set_meta(k, MetaType::kI64, bytes_of(v));
+}
+void ModelWriter::set_f32(const std::string& k, float v) {
+  set_meta(k, MetaType::kF32, bytes_of(v));
+}
+void ModelWriter::set_f64(const std::string& k, double v) {
+  set_meta(k, MetaType::kF64, bytes_of(v));
+}
 void ModelWriter::set_string(const std::string& k, const std::string& v) {
   std::vector<uint8_t> b;
   put_u32(b, static_cast<uint32_t>(v.size()));
@@ -96,7 +113,8 @@ void ModelWriter::set_array_string(const std::string& k, const std::vector<std::
   set_meta(k, MetaType::kArray, std::move(b));
 }
 
-void ModelWriter::set_raw(const std::string& k, uint32_t type, const uint8_t* raw, uint64_t raw_bytes) {
+void ModelWriter::set_raw(const std::string& k, uint32_t type, const uint8_t* raw,
+                          uint64_t raw_bytes) {
   set_meta(k, static_cast<MetaType>(type), std::vector<uint8_t>(raw, raw + raw_bytes));
 }
 
@@ -104,7 +122,8 @@ uint32_t ModelWriter::add_tensor(const std::string& name, DType dtype,
                                  const std::vector<uint32_t>& dims, const void* data) {
   uint64_t elements = 1;
   for (uint32_t d : dims) elements *= d;
-  Tensor t{name, dtype, dims, std::vector<uint8_t>(elements * dtype_size(static_cast<uint32_t>(dtype)))};
+  Tensor t{name, dtype, dims,
+           std::vector<uint8_t>(elements * dtype_size(static_cast<uint32_t>(dtype)))};
   if (!t.bytes.empty()) std::memcpy(t.bytes.data(), data, t.bytes.size());
   tensors_.push_back(std::move(t));
   return static_cast<uint32_t>(tensors_.size() - 1);
@@ -121,7 +140,9 @@ uint32_t ModelWriter::add_value(uint32_t graph, DType dtype, std::array<uint32_t
   return static_cast<uint32_t>(graphs_[graph].values.size() - 1);
 }
 
-void ModelWriter::add_op(uint32_t graph, const OpSpec& op) { graphs_[graph].ops.push_back(op); }
+void ModelWriter::add_op(uint32_t graph, const OpSpec& op) {
+  graphs_[graph].ops.push_back(op);
+}
 
 void ModelWriter::set_graph_io(uint32_t graph, const std::vector<uint32_t>& inputs,
                                const std::vector<uint32_t>& outputs) {
@@ -173,7 +194,8 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
     for (LiveRange& r : live) r.last = std::max(r.last, r.first);
     const auto bytes = [&](size_t v) {
       const Value& x = g.values[v];
-      return uint64_t{x.dims[0]} * x.dims[1] * x.dims[2] * dtype_size(static_cast<uint32_t>(x.dtype));
+      return uint64_t{x.dims[0]} * x.dims[1] * x.dims[2] *
+             dtype_size(static_cast<uint32_t>(x.dtype));
     };
     std::vector<size_t> by_size(g.values.size());
     std::iota(by_size.begin(), by_size.end(), size_t{0});
@@ -183,7 +205,8 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
     uint64_t region = 0;
     for (size_t v : by_size) {
       std::vector<uint64_t> candidates = {0};
-      for (size_t p : placed) candidates.push_back(align_up(offsets[gi][p] + bytes(p), kDataAlignment));
+      for (size_t p : placed)
+        candidates.push_back(align_up(offsets[gi][p] + bytes(p), kDataAlignment));
       std::sort(candidates.begin(), candidates.end());
       for (uint64_t c : candidates) {
         bool ok = true;
@@ -256,8 +279,10 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
     put_u32(grecords, static_cast<uint32_t>(g.values.size()));
     put_u32(grecords, static_cast<uint32_t>(g.inputs.size()));
     put_u32(grecords, static_cast<uint32_t>(g.outputs.size()));
-    for (size_t i = 0; i < kMaxIo; ++i) put_u32(grecords, i < g.inputs.size() ? g.inputs[i] + value_base : kNone);
-    for (size_t i = 0; i < kMaxIo; ++i) put_u32(grecords, i < g.outputs.size() ? g.outputs[i] + value_base : kNone);
+    for (size_t i = 0; i < kMaxIo; ++i)
+      put_u32(grecords, i < g.inputs.size() ? g.inputs[i] + value_base : kNone);
+    for (size_t i = 0; i < kMaxIo; ++i)
+      put_u32(grecords, i < g.outputs.size() ? g.outputs[i] + value_base : kNone);
     put_u32(grecords, g.is_float ? kGraphFlagFloat : 0);
     put_u32(grecords, 0);
     value_base += static_cast<uint32_t>(g.values.size());
@@ -288,7 +313,8 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
     sections.push_back({SectionKind::kOps, &orecords, op_base});
     sections.push_back({SectionKind::kGraphs, &grecords, graphs_.size()});
   }
-  if (selftests && selftest_count) sections.push_back({SectionKind::kSelftest, &srecords, selftest_count});
+  if (selftests && selftest_count)
+    sections.push_back({SectionKind::kSelftest, &srecords, selftest_count});
   sections.push_back({SectionKind::kData, &data, 0});
 
   // the lowest minor that holds the content (FORMAT.md §9): 1.1 only for 16x16 fully_connected
@@ -385,7 +411,8 @@ bool ModelWriter::finish(std::vector<uint8_t>* out, std::string* error) const {
   State state{};
   {
     Error err{};
-    if (state_init(m, arena, m.arena_bytes, KernelChoice::kReference, &state, &err) != Status::kOk) {
+    if (state_init(m, arena, m.arena_bytes, KernelChoice::kReference, &state, &err) !=
+        Status::kOk) {
       *error = err.message;
       return false;
     }
@@ -412,12 +439,14 @@ bool ModelWriter::finish(std::vector<uint8_t>* out, std::string* error) const {
                      std::to_string(n * st.vector_count);
             return false;
           }
-          std::memcpy(graph_input(m, state, gi, static_cast<uint32_t>(i)), st.inputs[i].data() + vec * n, n);
+          std::memcpy(graph_input(m, state, gi, static_cast<uint32_t>(i)),
+                      st.inputs[i].data() + vec * n, n);
         }
         graph_run(m, state, gi);
         for (size_t o = 0; o < g.outputs.size(); ++o) {
           const uint64_t n = model_value(m, gv.outputs[o]).bytes;
-          const uint8_t* y = static_cast<const uint8_t*>(graph_output(m, state, gi, static_cast<uint32_t>(o)));
+          const uint8_t* y =
+              static_cast<const uint8_t*>(graph_output(m, state, gi, static_cast<uint32_t>(o)));
           outputs[o].insert(outputs[o].end(), y, y + n);
         }
       }
@@ -437,7 +466,9 @@ bool ModelWriter::finish(std::vector<uint8_t>* out, std::string* error) const {
           const std::vector<uint8_t>& src = side == 0 ? st.inputs[i] : outputs[i];
           put_u32(rec, static_cast<uint32_t>(tensors.size()));
           tensors.push_back(Tensor{prefix + (side == 0 ? "in" : "out") + std::to_string(i),
-                                   v.dtype, {st.vector_count, elements}, src});
+                                   v.dtype,
+                                   {st.vector_count, elements},
+                                   src});
         }
       }
       put_u64(rec, 0);

@@ -11,7 +11,7 @@ bool quantize_multiplier(double real_multiplier, int32_t* multiplier, int32_t* s
   if (!(real_multiplier >= std::ldexp(1.0, -32)) || !(real_multiplier < 2.0)) return false;
   int exponent = 0;
   const double q = std::frexp(real_multiplier, &exponent);  // q in [0.5, 1)
-  int64_t m = std::llround(q * 2147483648.0);                // q * 2^31, in [2^30, 2^31]
+  int64_t m = std::llround(q * 2147483648.0);               // q * 2^31, in [2^30, 2^31]
   int s = 31 - exponent;
   if (m == (int64_t{1} << 31)) {  // rounding reached 2^31: halve it
     m >>= 1;
@@ -23,19 +23,26 @@ bool quantize_multiplier(double real_multiplier, int32_t* multiplier, int32_t* s
   return true;
 }
 
-int64_t round_half_away(double x) { return static_cast<int64_t>(std::round(x)); }
+int64_t round_half_away(double x) {
+  return static_cast<int64_t>(std::round(x));
+}
 
 double activation_apply(Activation a, double x) {
   switch (a) {
-    case Activation::kTanh: return std::tanh(x);
-    case Activation::kSigmoid: return 1.0 / (1.0 + std::exp(-x));
-    case Activation::kElu: return x > 0 ? x : std::expm1(x);
+    case Activation::kTanh:
+      return std::tanh(x);
+    case Activation::kSigmoid:
+      return 1.0 / (1.0 + std::exp(-x));
+    case Activation::kElu:
+      return x > 0 ? x : std::expm1(x);
   }
   return 0;
 }
 
 namespace {
-int64_t clamp64(int64_t v, int64_t lo, int64_t hi) { return v < lo ? lo : (v > hi ? hi : v); }
+int64_t clamp64(int64_t v, int64_t lo, int64_t hi) {
+  return v < lo ? lo : (v > hi ? hi : v);
+}
 }  // namespace
 
 std::vector<int8_t> make_table_s8(Activation a, double in_scale, int32_t in_zero_point,

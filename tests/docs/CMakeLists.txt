@@ -1,4 +1,5 @@
-# The repository explains itself: nothing points outside it, every docs/ citation resolves.
+# The repository explains itself: nothing points outside it, every docs/ citation resolves; and
+# it is formatted as its .clang-format says.
 add_test(NAME docs_no_outside_refs_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/no_outside_refs.sh
          ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs_no_outside_refs_test PROPERTIES LABELS "unit")
@@ -11,3 +12,6 @@ set_tests_properties(docs_report_html_test PROPERTIES LABELS "unit")
 add_test(NAME docs_repro_report_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/repro_report_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs_repro_report_test PROPERTIES LABELS "unit")
+# Every C++ file is clang-format clean with the repository's .clang-format.
+add_test(NAME clang_format_check COMMAND ${PROJECT_SOURCE_DIR}/tools/scripts/format_check.sh)
+set_tests_properties(clang_format_check PROPERTIES LABELS "unit")

@@ -19,7 +19,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (model_load(bytes, size, &m, &err, options) != Status::kOk) return 0;
   if (m.arena_bytes > (64u << 20)) return 0;
   std::vector<uint64_t> arena_words(m.arena_bytes / 8 + 16);
-  uint8_t* arena = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
+  uint8_t* arena =
+      reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
   State s;
   if (state_init(m, arena, m.arena_bytes, KernelChoice::kAuto, &s, &err) != Status::kOk) return 0;
   for (uint32_t g = 0; g < m.graph_count; ++g) graph_run(m, s, g);

@@ -2,9 +2,9 @@
 // versions (glibc), then loads a model, binds an arena and runs every graph many times.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <cstring>
-#include <atomic>
 #include <new>
 
 #include "dodont/runtime.h"

@@ -23,7 +23,8 @@ struct Loaded {
     arena_words.resize(model.arena_bytes / 8 + 16);
   }
   uint8_t* arena() {
-    return reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 * 64);
+    return reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_words.data()) + 63) / 64 *
+                                      64);
   }
   std::vector<uint64_t> words;
   std::vector<uint64_t> arena_words;
@@ -32,8 +33,8 @@ struct Loaded {
 };
 
 TEST(Executor, SelftestsPassWithReferenceAndAutoKernels) {
-  for (const auto& file : {testing::golden_policy_mlp(), testing::golden_cnn_scorer(),
-                           testing::golden_every_op()}) {
+  for (const auto& file :
+       {testing::golden_policy_mlp(), testing::golden_cnn_scorer(), testing::golden_every_op()}) {
     Loaded l(file);
     ASSERT_EQ(l.status, Status::kOk);
     for (KernelChoice k : {KernelChoice::kReference, KernelChoice::kAuto}) {
@@ -57,8 +58,9 @@ TEST(Executor, SelftestReportsTheFirstMismatch) {
   ASSERT_EQ(bad.status, Status::kOk);
   State s;
   Error err;
-  ASSERT_EQ(state_init(bad.model, bad.arena(), bad.model.arena_bytes, KernelChoice::kAuto, &s, &err),
-            Status::kOk);
+  ASSERT_EQ(
+      state_init(bad.model, bad.arena(), bad.model.arena_bytes, KernelChoice::kAuto, &s, &err),
+      Status::kOk);
   EXPECT_EQ(model_selftest(bad.model, s, &err), Status::kSelftestMismatch);
   EXPECT_NE(std::string(err.message).find("graph 'policy' vector 0 output 0 element 3"),
             std::string::npos)
@@ -107,7 +109,8 @@ TEST(Executor, ComputesAHandCheckedGraph) {
   ASSERT_EQ(l.status, Status::kOk);
   State s;
   Error err;
-  ASSERT_EQ(state_init(l.model, l.arena(), l.model.arena_bytes, KernelChoice::kAuto, &s, &err), Status::kOk);
+  ASSERT_EQ(state_init(l.model, l.arena(), l.model.arena_bytes, KernelChoice::kAuto, &s, &err),
+            Status::kOk);
   const int16_t in_a[2] = {100, -7};
   const int16_t in_b[1] = {3};
   std::memcpy(graph_input(l.model, s, 0, 0), in_a, sizeof in_a);
@@ -115,7 +118,8 @@ TEST(Executor, ComputesAHandCheckedGraph) {
   ASSERT_EQ(graph_run(l.model, s, 0), Status::kOk);
   const int16_t* out = static_cast<const int16_t*>(graph_output(l.model, s, 0, 0));
   const int16_t* relu = static_cast<const int16_t*>(graph_output(l.model, s, 0, 1));
-  // row 0: 10 + 100 - 14 + 9 = 105 -> 52.5 -> 53; row 1: -10 - 400 - 35 - 18 = -463 -> -231.5 -> -231
+  // row 0: 10 + 100 - 14 + 9 = 105 -> 52.5 -> 53; row 1: -10 - 400 - 35 - 18 = -463 -> -231.5 ->
+  // -231
   EXPECT_EQ(out[0], 53);
   EXPECT_EQ(out[1], -231);
   EXPECT_EQ(relu[0], 53);
@@ -151,14 +155,16 @@ TEST(Executor, GraphsDoNotOverwriteEachOthersOutputs) {
   Loaded l(testing::golden_every_op());
   State s;
   Error err;
-  ASSERT_EQ(state_init(l.model, l.arena(), l.model.arena_bytes, KernelChoice::kAuto, &s, &err), Status::kOk);
+  ASSERT_EQ(state_init(l.model, l.arena(), l.model.arena_bytes, KernelChoice::kAuto, &s, &err),
+            Status::kOk);
   const uint32_t safety = model_find_graph(l.model, "safety");
   const uint32_t policy = model_find_graph(l.model, "policy");
   std::memset(l.arena(), 0x11, l.model.arena_bytes);
   graph_run(l.model, s, safety);
   const ValueView out = model_value(l.model, model_graph(l.model, safety).outputs[1]);
-  std::vector<uint8_t> before(static_cast<const uint8_t*>(graph_output(l.model, s, safety, 1)),
-                              static_cast<const uint8_t*>(graph_output(l.model, s, safety, 1)) + out.bytes);
+  std::vector<uint8_t> before(
+      static_cast<const uint8_t*>(graph_output(l.model, s, safety, 1)),
+      static_cast<const uint8_t*>(graph_output(l.model, s, safety, 1)) + out.bytes);
   graph_run(l.model, s, policy);
   EXPECT_EQ(std::memcmp(before.data(), graph_output(l.model, s, safety, 1), out.bytes), 0);
 }

@@ -24,16 +24,28 @@ TEST(Requantize, MatchesOracleOnRandomDomain) {
   for (int i = 0; i < 2000000; ++i) {
     const int64_t bound = (int64_t{1} << rng.uniform(1, 47)) - 1;
     const int64_t acc = rng.uniform(-bound, bound);
-    const int32_t m = static_cast<int32_t>(rng.uniform(format::kMultiplierMin, format::kMultiplierMax));
+    const int32_t m =
+        static_cast<int32_t>(rng.uniform(format::kMultiplierMin, format::kMultiplierMax));
     const int32_t s = static_cast<int32_t>(rng.uniform(format::kShiftMin, format::kShiftMax));
     ASSERT_EQ(ref::requantize(acc, m, s), oracle(acc, m, s)) << acc << " " << m << " " << s;
   }
 }
 
 TEST(Requantize, MatchesOracleAtTheDomainEdges) {
-  const int64_t accs[] = {0, 1, -1, 2, -2, (int64_t{1} << 47) - 1, -((int64_t{1} << 47) - 1),
-                          (int64_t{1} << 30), -(int64_t{1} << 30), (int64_t{1} << 30) - 1,
-                          INT32_MAX, INT32_MIN, 12345678901, -12345678901};
+  const int64_t accs[] = {0,
+                          1,
+                          -1,
+                          2,
+                          -2,
+                          (int64_t{1} << 47) - 1,
+                          -((int64_t{1} << 47) - 1),
+                          (int64_t{1} << 30),
+                          -(int64_t{1} << 30),
+                          (int64_t{1} << 30) - 1,
+                          INT32_MAX,
+                          INT32_MIN,
+                          12345678901,
+                          -12345678901};
   const int32_t ms[] = {1 << 30, (1 << 30) + 1, INT32_MAX, INT32_MAX - 1, 1518500250};
   for (int64_t acc : accs) {
     for (int32_t m : ms) {
@@ -87,7 +99,7 @@ TEST(Tables, TanhS16IsOddAndSaturates) {
   const std::vector<int16_t> t = make_table_s16(Activation::kTanh, 1.0 / 4096, 1.0 / 32768);
   ASSERT_EQ(t.size(), 513u);
   EXPECT_EQ(t[256], 0);
-  EXPECT_EQ(t[0], -32768);  // tanh(-8) * 32768 rounds to -32768
+  EXPECT_EQ(t[0], -32768);   // tanh(-8) * 32768 rounds to -32768
   EXPECT_EQ(t[512], 32767);  // clamped
   // odd where the clamp to 32767 does not cut the positive side
   for (int i = 1; i < 256; ++i) EXPECT_EQ(t[256 + i], std::min(32767, -t[256 - i])) << i;

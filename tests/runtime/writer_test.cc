@@ -79,7 +79,8 @@ TEST(Writer, ArenaPlanReusesMemoryOfDeadValues) {
   std::memcpy(words.data(), bytes.data(), bytes.size());
   Model m;
   Error err;
-  ASSERT_EQ(model_load(reinterpret_cast<uint8_t*>(words.data()), bytes.size(), &m, &err), Status::kOk);
+  ASSERT_EQ(model_load(reinterpret_cast<uint8_t*>(words.data()), bytes.size(), &m, &err),
+            Status::kOk);
   uint64_t sum = 0;
   for (uint32_t v = 0; v < m.value_count; ++v) sum += model_value(m, v).bytes;
   // four hidden layers of 512 bytes are never all live: the plan is well below their sum

@@ -15,7 +15,8 @@ using format::OpType;
 
 namespace {
 
-std::vector<uint8_t> random_bytes(Rng& rng, DType dtype, uint64_t elements, int64_t lo, int64_t hi) {
+std::vector<uint8_t> random_bytes(Rng& rng, DType dtype, uint64_t elements, int64_t lo,
+                                  int64_t hi) {
   const size_t size = format::dtype_size(static_cast<uint32_t>(dtype));
   std::vector<uint8_t> b(elements * size);
   for (uint64_t i = 0; i < elements; ++i) {
@@ -68,8 +69,8 @@ uint32_t add_fc(ModelWriter& w, uint32_t g, const std::string& prefix, uint32_t 
   const int64_t bias_range = static_cast<int64_t>(acc_sd);
   const std::vector<uint8_t> bias =
       random_bytes(rng, is16 ? DType::kS64 : DType::kS32, n, -bias_range, bias_range);
-  op.tensors[format::kSlotBias] = w.add_tensor(prefix + ".bias", is16 ? DType::kS64 : DType::kS32,
-                                               {n}, bias.data());
+  op.tensors[format::kSlotBias] =
+      w.add_tensor(prefix + ".bias", is16 ? DType::kS64 : DType::kS32, {n}, bias.data());
   add_requant(w, prefix, n, acc_sd, output_sd, rng, op);
   op.act_min = relu ? out_zp : (is16 ? -32768 : -128);
   op.act_max = is16 ? 32767 : 127;
@@ -118,13 +119,15 @@ void add_mlp_policy(ModelWriter& w, const MlpSpec& spec, uint64_t seed) {
   x = add_fc(w, g, spec.graph + "/fc" + std::to_string(spec.hidden.size()), x, k, spec.out,
              DType::kS16, sd, 8000, false, 0, rng, w16(spec.hidden.size()));
   // tanh of an input with scale 2^-12 (|x| < 8), output scale 2^-15
-  const uint32_t action = add_table_op(w, g, spec.graph + "/tanh.table", OpType::kTanh,
-                                       Activation::kTanh, x, DType::kS16, {1, 1, spec.out},
-                                       1.0 / 4096, 0, 1.0 / 32768, 0);
+  const uint32_t action =
+      add_table_op(w, g, spec.graph + "/tanh.table", OpType::kTanh, Activation::kTanh, x,
+                   DType::kS16, {1, 1, spec.out}, 1.0 / 4096, 0, 1.0 / 32768, 0);
   w.set_graph_io(g, {obs, skill}, {action});
-  w.add_selftest(g, spec.selftest_vectors,
-                 {random_bytes(rng, DType::kS16, uint64_t{spec.selftest_vectors} * spec.obs, -16384, 16384),
-                  random_bytes(rng, DType::kS16, uint64_t{spec.selftest_vectors} * spec.skill, -16384, 16384)});
+  w.add_selftest(
+      g, spec.selftest_vectors,
+      {random_bytes(rng, DType::kS16, uint64_t{spec.selftest_vectors} * spec.obs, -16384, 16384),
+       random_bytes(rng, DType::kS16, uint64_t{spec.selftest_vectors} * spec.skill, -16384,
+                    16384)});
 }
 
 void add_cnn_scorer(ModelWriter& w, const CnnSpec& spec, uint64_t seed) {
@@ -144,8 +147,8 @@ void add_cnn_scorer(ModelWriter& w, const CnnSpec& spec, uint64_t seed) {
     const std::string prefix = spec.graph + "/conv" + std::to_string(l);
     const uint32_t taps = spec.kernel * spec.kernel * c;
     const std::vector<int8_t> weights = random_weights(rng, uint64_t{co} * taps);
-    op.tensors[format::kSlotWeights] = w.add_tensor(prefix + ".weight", DType::kS8,
-                                                    {co, spec.kernel, spec.kernel, c}, weights.data());
+    op.tensors[format::kSlotWeights] = w.add_tensor(
+        prefix + ".weight", DType::kS8, {co, spec.kernel, spec.kernel, c}, weights.data());
     // bias with the input zero point folded in: bias' = bias - zp * sum(w)
     std::vector<int32_t> bias(co);
     for (uint32_t o = 0; o < co; ++o) {
@@ -173,16 +176,17 @@ void add_cnn_scorer(ModelWriter& w, const CnnSpec& spec, uint64_t seed) {
                true, -128, rng);
     k = spec.fc[l];
   }
-  x = add_fc(w, g, spec.graph + "/fc" + std::to_string(spec.fc.size()), x, k, 1, DType::kS8, 50,
-             40, false, 0, rng);
-  const uint32_t score = add_table_op(w, g, spec.graph + "/sigmoid.table", OpType::kSigmoid,
-                                      Activation::kSigmoid, x, DType::kS8, {1, 1, 1}, 1.0 / 16, 0,
-                                      1.0 / 256, -128);
+  x = add_fc(w, g, spec.graph + "/fc" + std::to_string(spec.fc.size()), x, k, 1, DType::kS8, 50, 40,
+             false, 0, rng);
+  const uint32_t score =
+      add_table_op(w, g, spec.graph + "/sigmoid.table", OpType::kSigmoid, Activation::kSigmoid, x,
+                   DType::kS8, {1, 1, 1}, 1.0 / 16, 0, 1.0 / 256, -128);
   w.set_graph_io(g, {image}, {score});
-  w.add_selftest(g, spec.selftest_vectors,
-                 {random_bytes(rng, DType::kS8,
-                               uint64_t{spec.selftest_vectors} * spec.height * spec.width * spec.channels,
-                               -128, 127)});
+  w.add_selftest(
+      g, spec.selftest_vectors,
+      {random_bytes(rng, DType::kS8,
+                    uint64_t{spec.selftest_vectors} * spec.height * spec.width * spec.channels,
+                    -128, 127)});
 }
 
 void add_every_op(ModelWriter& w, uint64_t seed) {
@@ -198,9 +202,12 @@ void add_every_op(ModelWriter& w, uint64_t seed) {
       offset[i] = static_cast<int32_t>(rng.uniform(30000, 35000));
       quantize_multiplier(0.5 + i * 0.1, &mult[i], &shift[i]);
     }
-    op.tensors[format::kSlotInputOffset] = w.add_tensor("safety/in.offset", DType::kS32, {12}, offset.data());
-    op.tensors[format::kSlotMultiplier] = w.add_tensor("safety/in.multiplier", DType::kS32, {12}, mult.data());
-    op.tensors[format::kSlotShift] = w.add_tensor("safety/in.shift", DType::kS32, {12}, shift.data());
+    op.tensors[format::kSlotInputOffset] =
+        w.add_tensor("safety/in.offset", DType::kS32, {12}, offset.data());
+    op.tensors[format::kSlotMultiplier] =
+        w.add_tensor("safety/in.multiplier", DType::kS32, {12}, mult.data());
+    op.tensors[format::kSlotShift] =
+        w.add_tensor("safety/in.shift", DType::kS32, {12}, shift.data());
     op.act_min = -32768;
     op.act_max = 32767;
     w.add_op(g, op);
@@ -208,27 +215,31 @@ void add_every_op(ModelWriter& w, uint64_t seed) {
   const uint32_t skill = w.add_value(g, DType::kS16, {1, 1, 4});
   const uint32_t cat = w.add_value(g, DType::kS16, {1, 1, 16});
   w.add_op(g, OpSpec{OpType::kConcat, {obs, skill}, cat});
-  const uint32_t h0 = add_fc(w, g, "safety/fc0", cat, 16, 32, DType::kS16, 9000, 9000, false, 0, rng);
+  const uint32_t h0 =
+      add_fc(w, g, "safety/fc0", cat, 16, 32, DType::kS16, 9000, 9000, false, 0, rng);
   const uint32_t r0 = w.add_value(g, DType::kS16, {1, 1, 32});
   w.add_op(g, OpSpec{OpType::kRelu, {h0}, r0});
-  const uint32_t t0 = add_table_op(w, g, "safety/tanh16.table", OpType::kTanh, Activation::kTanh, r0,
-                                   DType::kS16, {1, 1, 32}, 1.0 / 4096, 0, 1.0 / 32768, 0);
-  const uint32_t s0 = add_table_op(w, g, "safety/sigmoid16.table", OpType::kSigmoid,
-                                   Activation::kSigmoid, h0, DType::kS16, {1, 1, 32}, 1.0 / 4096, 0,
-                                   1.0 / 32768, 0);
+  const uint32_t t0 = add_table_op(w, g, "safety/tanh16.table", OpType::kTanh, Activation::kTanh,
+                                   r0, DType::kS16, {1, 1, 32}, 1.0 / 4096, 0, 1.0 / 32768, 0);
+  const uint32_t s0 =
+      add_table_op(w, g, "safety/sigmoid16.table", OpType::kSigmoid, Activation::kSigmoid, h0,
+                   DType::kS16, {1, 1, 32}, 1.0 / 4096, 0, 1.0 / 32768, 0);
   const uint32_t e0 = add_table_op(w, g, "safety/elu16.table", OpType::kElu, Activation::kElu, h0,
                                    DType::kS16, {1, 1, 32}, 1.0 / 4096, 0, 1.0 / 4096, 0);
   const uint32_t cat16 = w.add_value(g, DType::kS16, {1, 1, 64});
   w.add_op(g, OpSpec{OpType::kConcat, {t0, s0}, cat16});
-  const uint32_t h1 = add_fc(w, g, "safety/fc1", cat16, 64, 16, DType::kS16, 12000, 9000, false, 0, rng);
+  const uint32_t h1 =
+      add_fc(w, g, "safety/fc1", cat16, 64, 16, DType::kS16, 12000, 9000, false, 0, rng);
   // s16 -> s8 image of 2 x 2 x 4 for the 8x8 ops
   const uint32_t img = w.add_value(g, DType::kS8, {2, 2, 4}, 5);
   {
     OpSpec op{OpType::kRequantize, {h1}, img};
     std::vector<int32_t> mult(16), shift(16);
     for (int i = 0; i < 16; ++i) quantize_multiplier(1.0 / 128, &mult[i], &shift[i]);
-    op.tensors[format::kSlotMultiplier] = w.add_tensor("safety/to8.multiplier", DType::kS32, {16}, mult.data());
-    op.tensors[format::kSlotShift] = w.add_tensor("safety/to8.shift", DType::kS32, {16}, shift.data());
+    op.tensors[format::kSlotMultiplier] =
+        w.add_tensor("safety/to8.multiplier", DType::kS32, {16}, mult.data());
+    op.tensors[format::kSlotShift] =
+        w.add_tensor("safety/to8.shift", DType::kS32, {16}, shift.data());
     op.act_min = -128;
     op.act_max = 127;
     w.add_op(g, op);
@@ -237,7 +248,8 @@ void add_every_op(ModelWriter& w, uint64_t seed) {
   {
     OpSpec op{OpType::kConv2d, {img}, conv};
     const std::vector<int8_t> weights = random_weights(rng, 3 * 3 * 3 * 4);
-    op.tensors[format::kSlotWeights] = w.add_tensor("safety/conv.weight", DType::kS8, {3, 3, 3, 4}, weights.data());
+    op.tensors[format::kSlotWeights] =
+        w.add_tensor("safety/conv.weight", DType::kS8, {3, 3, 3, 4}, weights.data());
     std::vector<int32_t> bias(3);
     for (int o = 0; o < 3; ++o) {
       int32_t sum = 0;
@@ -264,8 +276,10 @@ void add_every_op(ModelWriter& w, uint64_t seed) {
     OpSpec op{OpType::kRequantize, {t8}, t8b};
     std::vector<int32_t> mult(12), shift(12);
     for (int i = 0; i < 12; ++i) quantize_multiplier(0.25, &mult[i], &shift[i]);
-    op.tensors[format::kSlotMultiplier] = w.add_tensor("safety/align.multiplier", DType::kS32, {12}, mult.data());
-    op.tensors[format::kSlotShift] = w.add_tensor("safety/align.shift", DType::kS32, {12}, shift.data());
+    op.tensors[format::kSlotMultiplier] =
+        w.add_tensor("safety/align.multiplier", DType::kS32, {12}, mult.data());
+    op.tensors[format::kSlotShift] =
+        w.add_tensor("safety/align.shift", DType::kS32, {12}, shift.data());
     op.act_min = -128;
     op.act_max = 127;
     w.add_op(g, op);
@@ -273,9 +287,9 @@ void add_every_op(ModelWriter& w, uint64_t seed) {
   const uint32_t cat8 = w.add_value(g, DType::kS8, {1, 1, 24}, -4);
   w.add_op(g, OpSpec{OpType::kConcat, {t8b, e8}, cat8});
   const uint32_t h2 = add_fc(w, g, "safety/fc2", cat8, 24, 1, DType::kS8, 40, 30, false, 0, rng);
-  const uint32_t score = add_table_op(w, g, "safety/sigmoid8.table", OpType::kSigmoid,
-                                      Activation::kSigmoid, h2, DType::kS8, {1, 1, 1}, 1.0 / 16, 0,
-                                      1.0 / 256, -128);
+  const uint32_t score =
+      add_table_op(w, g, "safety/sigmoid8.table", OpType::kSigmoid, Activation::kSigmoid, h2,
+                   DType::kS8, {1, 1, 1}, 1.0 / 16, 0, 1.0 / 256, -128);
   w.set_graph_io(g, {raw, skill}, {score, e0});
   constexpr uint32_t kVectors = 16;
   w.add_selftest(g, kVectors,

@@ -13,11 +13,21 @@ std::vector<double> tensor_as_double(const Model& m, uint32_t tensor) {
   std::vector<double> out(t.elements);
   for (uint64_t i = 0; i < t.elements; ++i) {
     switch (static_cast<DType>(t.dtype)) {
-      case DType::kF32: out[i] = static_cast<const float*>(t.data)[i]; break;
-      case DType::kS8: out[i] = static_cast<const int8_t*>(t.data)[i]; break;
-      case DType::kS16: out[i] = static_cast<const int16_t*>(t.data)[i]; break;
-      case DType::kS32: out[i] = static_cast<const int32_t*>(t.data)[i]; break;
-      case DType::kS64: out[i] = static_cast<double>(static_cast<const int64_t*>(t.data)[i]); break;
+      case DType::kF32:
+        out[i] = static_cast<const float*>(t.data)[i];
+        break;
+      case DType::kS8:
+        out[i] = static_cast<const int8_t*>(t.data)[i];
+        break;
+      case DType::kS16:
+        out[i] = static_cast<const int16_t*>(t.data)[i];
+        break;
+      case DType::kS32:
+        out[i] = static_cast<const int32_t*>(t.data)[i];
+        break;
+      case DType::kS64:
+        out[i] = static_cast<double>(static_cast<const int64_t*>(t.data)[i]);
+        break;
     }
   }
   return out;
@@ -32,7 +42,8 @@ bool FloatGraph::init(const Model& m, uint32_t graph, std::string* error) {
     return false;
   }
   values_.assign(g_.value_count, {});
-  for (uint32_t v = 0; v < g_.value_count; ++v) values_[v].assign(model_value(m, g_.first_value + v).elements, 0.0);
+  for (uint32_t v = 0; v < g_.value_count; ++v)
+    values_[v].assign(model_value(m, g_.first_value + v).elements, 0.0);
   return true;
 }
 

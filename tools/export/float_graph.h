@@ -1,5 +1,5 @@
-// Float evaluation of a checkpoint's float graphs (FORMAT.md §7, float semantics), in double, keeping
-// every value: the exporter's calibration pass and its accuracy report run on this.
+// Float evaluation of a checkpoint's float graphs (FORMAT.md §7, float semantics), in double,
+// keeping every value: the exporter's calibration pass and its accuracy report run on this.
 #pragma once
 
 #include <cstdint>

@@ -47,8 +47,8 @@ bool parse_list(const std::string& text, char sep, std::vector<uint32_t>* out) {
 }
 
 // Xavier (Glorot) uniform weights [n, k] and small uniform biases.
-void add_layer(ModelWriter& w, const std::string& prefix, std::vector<uint32_t> wdims, uint64_t fan_in,
-               uint64_t fan_out, Rng& rng, OpSpec& op) {
+void add_layer(ModelWriter& w, const std::string& prefix, std::vector<uint32_t> wdims,
+               uint64_t fan_in, uint64_t fan_out, Rng& rng, OpSpec& op) {
   uint64_t count = 1;
   for (uint32_t d : wdims) count *= d;
   const double limit = std::sqrt(6.0 / static_cast<double>(fan_in + fan_out));
@@ -66,13 +66,14 @@ OpType output_activation(const std::string& graph, bool* has) {
 
 }  // namespace
 
-bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint, CalibrationSet* calib,
-                      std::string* error) {
+bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint,
+                      CalibrationSet* calib, std::string* error) {
   static const char* kGraphs[] = {"policy", "phi", "instruction", "safety", "controller"};
   bool known = false;
   for (const char* g : kGraphs) known = known || spec.graph == g;
   if (!known) {
-    *error = "--graph must be one of policy, phi, instruction, safety, controller (got '" + spec.graph + "')";
+    *error = "--graph must be one of policy, phi, instruction, safety, controller (got '" +
+             spec.graph + "')";
     return false;
   }
   Rng rng(spec.seed);
@@ -94,11 +95,13 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint, C
   if (spec.arch.rfind("mlp:", 0) == 0) {
     std::vector<uint32_t> dims;
     if (!parse_list(spec.arch.substr(4), '-', &dims) || dims.size() < 2) {
-      *error = "--arch mlp:IN-H1-...-OUT needs at least two positive sizes (got '" + spec.arch + "')";
+      *error =
+          "--arch mlp:IN-H1-...-OUT needs at least two positive sizes (got '" + spec.arch + "')";
       return false;
     }
     if (spec.skill_dim >= dims[0]) {
-      *error = "--skill-dim " + std::to_string(spec.skill_dim) + " must be below the input size " + std::to_string(dims[0]);
+      *error = "--skill-dim " + std::to_string(spec.skill_dim) + " must be below the input size " +
+               std::to_string(dims[0]);
       return false;
     }
     const uint32_t obs_dim = dims[0] - spec.skill_dim;
@@ -115,7 +118,8 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint, C
     for (size_t l = 1; l < dims.size(); ++l) {
       const uint32_t y = w.add_value(g, DType::kF32, {1, 1, dims[l]});
       OpSpec op{OpType::kFullyConnected, {x}, y};
-      add_layer(w, spec.graph + "/fc" + std::to_string(l - 1), {dims[l], dims[l - 1]}, dims[l - 1], dims[l], rng, op);
+      add_layer(w, spec.graph + "/fc" + std::to_string(l - 1), {dims[l], dims[l - 1]}, dims[l - 1],
+                dims[l], rng, op);
       w.add_op(g, op);
       x = y;
       const bool last = l + 1 == dims.size();
@@ -143,8 +147,9 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint, C
     const std::string body = spec.arch.substr(4);
     const size_t a = body.find(':'), b = body.find(':', a == std::string::npos ? 0 : a + 1);
     std::vector<uint32_t> hwc, convs, fcs;
-    if (a == std::string::npos || b == std::string::npos || !parse_list(body.substr(0, a), 'x', &hwc) ||
-        hwc.size() != 3 || !parse_list(body.substr(a + 1, b - a - 1), '-', &convs) ||
+    if (a == std::string::npos || b == std::string::npos ||
+        !parse_list(body.substr(0, a), 'x', &hwc) || hwc.size() != 3 ||
+        !parse_list(body.substr(a + 1, b - a - 1), '-', &convs) ||
         !parse_list(body.substr(b + 1), '-', &fcs)) {
       *error = "--arch cnn:HxWxC:C1-...-Ck:F1-...-OUT (got '" + spec.arch + "')";
       return false;
@@ -161,7 +166,8 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint, C
       const uint32_t ho = (h - 4) / 2 + 1, wo = (wd - 4) / 2 + 1;
       const uint32_t y = w.add_value(g, DType::kF32, {ho, wo, convs[l]});
       OpSpec op{OpType::kConv2d, {x}, y};
-      add_layer(w, spec.graph + "/conv" + std::to_string(l), {convs[l], 4, 4, c}, 16ull * c, 16ull * convs[l], rng, op);
+      add_layer(w, spec.graph + "/conv" + std::to_string(l), {convs[l], 4, 4, c}, 16ull * c,
+                16ull * convs[l], rng, op);
       op.stride_h = op.stride_w = 2;
       w.add_op(g, op);
       x = add_act(OpType::kRelu, y, {ho, wo, convs[l]});
@@ -191,11 +197,13 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint, C
     // frames: smooth random images in [0, 1] (a low-frequency pattern plus pixel noise)
     for (uint32_t r = 0; r < spec.calib_rows; ++r) {
       std::vector<double> img(uint64_t{hwc[0]} * hwc[1] * hwc[2]);
-      const double fx = 0.05 + 0.3 * rng.uniform(), fy = 0.05 + 0.3 * rng.uniform(), ph = 6.28 * rng.uniform();
+      const double fx = 0.05 + 0.3 * rng.uniform(), fy = 0.05 + 0.3 * rng.uniform(),
+                   ph = 6.28 * rng.uniform();
       for (uint32_t y = 0; y < hwc[0]; ++y) {
         for (uint32_t xx = 0; xx < hwc[1]; ++xx) {
           for (uint32_t ch = 0; ch < hwc[2]; ++ch) {
-            const double v = 0.5 + 0.4 * std::sin(fx * xx + fy * y + ph + ch) + 0.1 * (rng.uniform() - 0.5);
+            const double v =
+                0.5 + 0.4 * std::sin(fx * xx + fy * y + ph + ch) + 0.1 * (rng.uniform() - 0.5);
             img[(uint64_t{y} * hwc[1] + xx) * hwc[2] + ch] = std::clamp(v, 0.0, 1.0);
           }
         }

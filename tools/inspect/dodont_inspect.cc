@@ -34,10 +34,14 @@ std::string dims_text(const uint32_t* dims, uint32_t rank) {
 std::string meta_value_text(const MetaView& v) {
   const auto scalar = [](uint32_t type, const uint8_t* p) -> std::string {
     switch (static_cast<MetaType>(type)) {
-      case MetaType::kU32: return std::to_string(load_u32(p));
-      case MetaType::kI32: return std::to_string(load_i32(p));
-      case MetaType::kU64: return std::to_string(load_u64(p));
-      case MetaType::kI64: return std::to_string(load_i64(p));
+      case MetaType::kU32:
+        return std::to_string(load_u32(p));
+      case MetaType::kI32:
+        return std::to_string(load_i32(p));
+      case MetaType::kU64:
+        return std::to_string(load_u64(p));
+      case MetaType::kI64:
+        return std::to_string(load_i64(p));
       case MetaType::kF32: {
         const uint32_t bits = load_u32(p);
         float f;
@@ -54,7 +58,8 @@ std::string meta_value_text(const MetaView& v) {
         o << d;
         return o.str();
       }
-      default: return "?";
+      default:
+        return "?";
     }
   };
   if (v.type == static_cast<uint32_t>(MetaType::kString)) {
@@ -110,14 +115,14 @@ void print_summary(const Model& m) {
   std::printf("\nsections:\n");
   for (uint32_t k = 1; k < kSectionKindCount; ++k) {
     if (!m.sections[k]) continue;
-    std::printf("  %-9s at %8" PRIu64 "  %8" PRIu64 " bytes\n", section_name(k), m.section_offsets[k],
-                m.section_bytes[k]);
+    std::printf("  %-9s at %8" PRIu64 "  %8" PRIu64 " bytes\n", section_name(k),
+                m.section_offsets[k], m.section_bytes[k]);
   }
   std::printf("\nmetadata (%u):\n", m.metadata_count);
   for (uint32_t i = 0; i < m.metadata_count; ++i) {
     const MetaView v = model_meta(m, i);
-    std::printf("  %.*s = %s\n", static_cast<int>(v.key_bytes), reinterpret_cast<const char*>(v.key),
-                meta_value_text(v).c_str());
+    std::printf("  %.*s = %s\n", static_cast<int>(v.key_bytes),
+                reinterpret_cast<const char*>(v.key), meta_value_text(v).c_str());
   }
   std::printf("\ntensors (%u):\n", m.tensor_count);
   for (uint32_t t = 0; t < m.tensor_count; ++t) {
@@ -140,14 +145,14 @@ void print_summary(const Model& m) {
     std::printf("\n  inputs:");
     for (uint32_t i = 0; i < gv.input_count; ++i) {
       const ValueView v = model_value(m, gv.inputs[i]);
-      std::printf(" v%u %s %s zp %d;", gv.inputs[i], dtype_name(v.dtype), dims_text(v.dims, 3).c_str(),
-                  v.zero_point);
+      std::printf(" v%u %s %s zp %d;", gv.inputs[i], dtype_name(v.dtype),
+                  dims_text(v.dims, 3).c_str(), v.zero_point);
     }
     std::printf("\n  outputs:");
     for (uint32_t i = 0; i < gv.output_count; ++i) {
       const ValueView v = model_value(m, gv.outputs[i]);
-      std::printf(" v%u %s %s zp %d;", gv.outputs[i], dtype_name(v.dtype), dims_text(v.dims, 3).c_str(),
-                  v.zero_point);
+      std::printf(" v%u %s %s zp %d;", gv.outputs[i], dtype_name(v.dtype),
+                  dims_text(v.dims, 3).c_str(), v.zero_point);
     }
     std::printf("\n");
     for (uint32_t k = 0; k < gv.op_count; ++k) {
@@ -166,14 +171,15 @@ void print_summary(const Model& m) {
       }
       std::string extra;
       if (o.op == static_cast<uint32_t>(OpType::kConv2d)) {
-        extra = " stride " + std::to_string(o.stride_h) + "x" + std::to_string(o.stride_w) + " pad " +
-                std::to_string(o.pad_h) + "x" + std::to_string(o.pad_w);
+        extra = " stride " + std::to_string(o.stride_h) + "x" + std::to_string(o.stride_w) +
+                " pad " + std::to_string(o.pad_h) + "x" + std::to_string(o.pad_w);
       }
       const bool clamps = o.op == static_cast<uint32_t>(OpType::kFullyConnected) ||
                           o.op == static_cast<uint32_t>(OpType::kConv2d) ||
                           o.op == static_cast<uint32_t>(OpType::kRequantize);
-      const std::string clamp = is_float || !clamps ? "" : " clamp [" + std::to_string(o.act_min) + ", " +
-                                                     std::to_string(o.act_max) + "]";
+      const std::string clamp = is_float || !clamps ? ""
+                                                    : " clamp [" + std::to_string(o.act_min) +
+                                                          ", " + std::to_string(o.act_max) + "]";
       std::printf("  op%-3u %-15s %s -> v%u %s %s zp %d%s%s%s%s\n", k, op_name(o.op), ins.c_str(),
                   o.output, dtype_name(out.dtype), dims_text(out.dims, 3).c_str(), out.zero_point,
                   weights.c_str(), extra.c_str(), quant_text(m, o).c_str(), clamp.c_str());
@@ -194,17 +200,26 @@ std::string tok_text(double x) {
 
 int64_t element(const ValueView& v, const void* p, uint64_t i) {
   switch (static_cast<DType>(v.dtype)) {
-    case DType::kS8: return static_cast<const int8_t*>(p)[i];
-    case DType::kS16: return static_cast<const int16_t*>(p)[i];
-    default: return static_cast<const int32_t*>(p)[i];
+    case DType::kS8:
+      return static_cast<const int8_t*>(p)[i];
+    case DType::kS16:
+      return static_cast<const int16_t*>(p)[i];
+    default:
+      return static_cast<const int32_t*>(p)[i];
   }
 }
 
 void set_element(const ValueView& v, void* p, uint64_t i, int64_t x) {
   switch (static_cast<DType>(v.dtype)) {
-    case DType::kS8: static_cast<int8_t*>(p)[i] = static_cast<int8_t>(x); return;
-    case DType::kS16: static_cast<int16_t*>(p)[i] = static_cast<int16_t>(x); return;
-    default: static_cast<int32_t*>(p)[i] = static_cast<int32_t>(x); return;
+    case DType::kS8:
+      static_cast<int8_t*>(p)[i] = static_cast<int8_t>(x);
+      return;
+    case DType::kS16:
+      static_cast<int16_t*>(p)[i] = static_cast<int16_t>(x);
+      return;
+    default:
+      static_cast<int32_t*>(p)[i] = static_cast<int32_t>(x);
+      return;
   }
 }
 
@@ -216,9 +231,11 @@ bool io_quant(const Model& m, const std::string& key, uint64_t elements, std::ve
   const uint32_t zi = model_find_meta(m, (key + ".zero_point").c_str());
   if (si == kNone || zi == kNone) return false;
   const MetaView sv = model_meta(m, si), zv = model_meta(m, zi);
-  if (sv.type != static_cast<uint32_t>(MetaType::kArray) || sv.array_type != static_cast<uint32_t>(MetaType::kF32) ||
-      zv.type != static_cast<uint32_t>(MetaType::kArray) || zv.array_type != static_cast<uint32_t>(MetaType::kI32) ||
-      sv.count != elements || zv.count != elements) {
+  if (sv.type != static_cast<uint32_t>(MetaType::kArray) ||
+      sv.array_type != static_cast<uint32_t>(MetaType::kF32) ||
+      zv.type != static_cast<uint32_t>(MetaType::kArray) ||
+      zv.array_type != static_cast<uint32_t>(MetaType::kI32) || sv.count != elements ||
+      zv.count != elements) {
     return false;
   }
   scale->clear();
@@ -237,7 +254,8 @@ int run_graph(const Model& m, State& s, const std::string& name, bool real) {
   const uint32_t g = model_find_graph(m, name.c_str());
   if (g == kNone) {
     std::string names;
-    for (uint32_t i = 0; i < m.graph_count; ++i) names += std::string(i ? ", " : "") + model_graph(m, i).name;
+    for (uint32_t i = 0; i < m.graph_count; ++i)
+      names += std::string(i ? ", " : "") + model_graph(m, i).name;
     die("no graph '" + name + "' in the model (it has: " + (names.empty() ? "none" : names) + ")");
   }
   const GraphView gv = model_graph(m, g);
@@ -272,32 +290,39 @@ int run_graph(const Model& m, State& s, const std::string& name, bool real) {
     while (in >> tok) {
       char* end = nullptr;
       errno = 0;
-      const double x = real ? std::strtod(tok.c_str(), &end) : static_cast<double>(std::strtoll(tok.c_str(), &end, 10));
+      const double x = real ? std::strtod(tok.c_str(), &end)
+                            : static_cast<double>(std::strtoll(tok.c_str(), &end, 10));
       if (*end || errno || !std::isfinite(x)) {
-        die("stdin line " + std::to_string(line_no) + ": '" + tok + "' is not " + (real ? "a number" : "an integer"));
+        die("stdin line " + std::to_string(line_no) + ": '" + tok + "' is not " +
+            (real ? "a number" : "an integer"));
       }
       xs.push_back(x);
     }
     if (xs.size() != want) {
       die("stdin line " + std::to_string(line_no) + ": expected " + std::to_string(want) +
-          " values (all inputs of graph '" + name + "' in order), got " + std::to_string(xs.size()));
+          " values (all inputs of graph '" + name + "' in order), got " +
+          std::to_string(xs.size()));
     }
     uint64_t at = 0;
     for (uint32_t i = 0; i < gv.input_count; ++i) {
       const ValueView v = model_value(m, gv.inputs[i]);
-      const int64_t lo = v.dtype == static_cast<uint32_t>(DType::kS8) ? -128
-                         : v.dtype == static_cast<uint32_t>(DType::kS16) ? -32768 : INT32_MIN;
-      const int64_t hi = v.dtype == static_cast<uint32_t>(DType::kS8) ? 127
-                         : v.dtype == static_cast<uint32_t>(DType::kS16) ? 32767 : INT32_MAX;
+      const int64_t lo = v.dtype == static_cast<uint32_t>(DType::kS8)    ? -128
+                         : v.dtype == static_cast<uint32_t>(DType::kS16) ? -32768
+                                                                         : INT32_MIN;
+      const int64_t hi = v.dtype == static_cast<uint32_t>(DType::kS8)    ? 127
+                         : v.dtype == static_cast<uint32_t>(DType::kS16) ? 32767
+                                                                         : INT32_MAX;
       void* dst = graph_input(m, s, g, i);
       for (uint64_t e = 0; e < v.elements; ++e, ++at) {
         // real inputs are rounded and saturated as a robot host would; integers must fit
         const double q = real ? std::round(xs[at] / in_scale[i][e]) + in_zp[i][e] : xs[at];
         if (!real && (q < static_cast<double>(lo) || q > static_cast<double>(hi))) {
-          die("stdin line " + std::to_string(line_no) + ": value " + tok_text(xs[at]) + " of input " +
-              std::to_string(i) + " is outside " + dtype_name(v.dtype));
+          die("stdin line " + std::to_string(line_no) + ": value " + tok_text(xs[at]) +
+              " of input " + std::to_string(i) + " is outside " + dtype_name(v.dtype));
         }
-        set_element(v, dst, e, static_cast<int64_t>(std::clamp(q, static_cast<double>(lo), static_cast<double>(hi))));
+        set_element(
+            v, dst, e,
+            static_cast<int64_t>(std::clamp(q, static_cast<double>(lo), static_cast<double>(hi))));
       }
     }
     graph_run(m, s, g);
@@ -308,7 +333,8 @@ int run_graph(const Model& m, State& s, const std::string& name, bool real) {
       for (uint64_t e = 0; e < v.elements; ++e) {
         const int64_t q = element(v, src, e);
         out += (out.empty() ? "" : " ") +
-               (real ? tok_text((static_cast<double>(q) - out_zp[o][e]) * out_scale[o][e]) : std::to_string(q));
+               (real ? tok_text((static_cast<double>(q) - out_zp[o][e]) * out_scale[o][e])
+                     : std::to_string(q));
       }
     }
     std::printf("%s\n", out.c_str());
@@ -335,9 +361,11 @@ int main(int argc, char** argv) {
   bool self_test = false, real = false;
   std::string kernels = "auto";
   app.add_option("MODEL", path, "model file")->required();
-  app.add_flag("--self-test", self_test, "run the self-test vectors; prints 'self-test: pass' or the first mismatch");
+  app.add_flag("--self-test", self_test,
+               "run the self-test vectors; prints 'self-test: pass' or the first mismatch");
   app.add_option("--run", run, "run GRAPH on integer inputs from stdin");
-  app.add_flag("--real", real, "with --run: inputs and outputs in real units (the exported quantisation)");
+  app.add_flag("--real", real,
+               "with --run: inputs and outputs in real units (the exported quantisation)");
   app.add_option("--kernels", kernels, "kernel set: auto (fastest this CPU runs) or reference")
       ->check(CLI::IsMember({"auto", "reference"}));
   try {
@@ -358,9 +386,11 @@ int main(int argc, char** argv) {
     die(path + ": " + err.message);
   }
   std::vector<uint64_t> arena_storage(m.arena_bytes / 8 + 16);
-  uint8_t* arena = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(arena_storage.data()) + 63) / 64 * 64);
+  uint8_t* arena = reinterpret_cast<uint8_t*>(
+      (reinterpret_cast<uintptr_t>(arena_storage.data()) + 63) / 64 * 64);
   State s;
-  const KernelChoice choice = kernels == "reference" ? KernelChoice::kReference : KernelChoice::kAuto;
+  const KernelChoice choice =
+      kernels == "reference" ? KernelChoice::kReference : KernelChoice::kAuto;
   if (state_init(m, arena, m.arena_bytes, choice, &s, &err) != Status::kOk) die(err.message);
   if (self_test) {
     if (m.selftest_count == 0) die(path + ": the model has no self-test vectors");
@@ -371,7 +401,8 @@ int main(int argc, char** argv) {
     uint64_t vectors = 0;
     for (uint32_t i = 0; i < m.selftest_count; ++i) vectors += model_selftest(m, i).vector_count;
     std::printf("self-test: pass (%" PRIu64 " vectors over %u graphs, kernels %s)\n", vectors,
-                m.selftest_count, choice == KernelChoice::kReference ? "reference" : kernels_auto_name());
+                m.selftest_count,
+                choice == KernelChoice::kReference ? "reference" : kernels_auto_name());
     return 0;
   }
   if (!run.empty()) return run_graph(m, s, run, real);

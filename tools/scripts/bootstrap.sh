@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   # build and test
-  cmake ninja-build g++ clang libclang-rt-14-dev googletest libgtest-dev libgmock-dev
+  cmake ninja-build g++ clang clang-format libclang-rt-14-dev googletest libgtest-dev libgmock-dev
   libbenchmark-dev libcli11-dev nlohmann-json3-dev
   # bit-exact checks on other architectures
   qemu-user g++-aarch64-linux-gnu g++-arm-linux-gnueabihf

@@ -32,8 +32,8 @@ struct SkillsConfig {
   // rollouts of the policy at each checkpoint whose states (calibration_rows of them) follow the
   // replay rows in the calibration file; 0 = replay rows only
   int calibration_rollouts = 96;
-  int eval_every = 50;          // epochs between the 48-trajectory evaluations in the metrics
-  std::string instruction;      // scorer checkpoint ("" = none: p_hat = 1)
+  int eval_every = 50;      // epochs between the 48-trajectory evaluations in the metrics
+  std::string instruction;  // scorer checkpoint ("" = none: p_hat = 1)
   metra::MetraConfig metra;
   DodontConfig dodont;
 };

@@ -23,9 +23,9 @@ inline constexpr size_t kOpRecordBytes = 64;
 inline constexpr size_t kGraphRecordBytes = 96;
 inline constexpr size_t kSelftestRecordBytes = 48;
 
-inline constexpr size_t kDataAlignment = 64;     // tensor data and arena offsets
-inline constexpr size_t kSectionAlignment = 8;   // every section offset
-inline constexpr size_t kTensorNameBytes = 64;   // including the NUL padding
+inline constexpr size_t kDataAlignment = 64;    // tensor data and arena offsets
+inline constexpr size_t kSectionAlignment = 8;  // every section offset
+inline constexpr size_t kTensorNameBytes = 64;  // including the NUL padding
 inline constexpr size_t kGraphNameBytes = 32;
 inline constexpr size_t kMaxKeyBytes = 255;
 inline constexpr size_t kMaxStringBytes = 65535;
@@ -33,7 +33,7 @@ inline constexpr uint32_t kMaxArrayCount = 1u << 20;
 inline constexpr uint32_t kMaxSections = 64;
 inline constexpr uint32_t kMaxGraphOps = 256;
 inline constexpr uint32_t kMaxGraphValues = 256;
-inline constexpr uint32_t kMaxIo = 4;            // graph inputs/outputs, op inputs
+inline constexpr uint32_t kMaxIo = 4;  // graph inputs/outputs, op inputs
 inline constexpr uint32_t kMaxSelftestVectors = 4096;
 inline constexpr uint64_t kMaxValueElements = 1u << 24;
 inline constexpr uint64_t kMaxTensorElements = 1ull << 32;
@@ -123,11 +123,16 @@ inline constexpr int32_t kWeightMax16x16 = 32767;
 // Bytes per element, 0 for an unknown dtype.
 constexpr size_t dtype_size(uint32_t dtype) {
   switch (static_cast<DType>(dtype)) {
-    case DType::kF32: return 4;
-    case DType::kS8: return 1;
-    case DType::kS16: return 2;
-    case DType::kS32: return 4;
-    case DType::kS64: return 8;
+    case DType::kF32:
+      return 4;
+    case DType::kS8:
+      return 1;
+    case DType::kS16:
+      return 2;
+    case DType::kS32:
+      return 4;
+    case DType::kS64:
+      return 8;
   }
   return 0;
 }
@@ -138,7 +143,9 @@ const char* op_name(uint32_t op);
 const char* section_name(uint32_t kind);
 
 // Little-endian byte loads and stores: every field of the file is read through these.
-inline uint16_t load_u16(const uint8_t* p) { return static_cast<uint16_t>(p[0] | (p[1] << 8)); }
+inline uint16_t load_u16(const uint8_t* p) {
+  return static_cast<uint16_t>(p[0] | (p[1] << 8));
+}
 inline uint32_t load_u32(const uint8_t* p) {
   return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
          (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
@@ -146,8 +153,12 @@ inline uint32_t load_u32(const uint8_t* p) {
 inline uint64_t load_u64(const uint8_t* p) {
   return static_cast<uint64_t>(load_u32(p)) | (static_cast<uint64_t>(load_u32(p + 4)) << 32);
 }
-inline int32_t load_i32(const uint8_t* p) { return static_cast<int32_t>(load_u32(p)); }
-inline int64_t load_i64(const uint8_t* p) { return static_cast<int64_t>(load_u64(p)); }
+inline int32_t load_i32(const uint8_t* p) {
+  return static_cast<int32_t>(load_u32(p));
+}
+inline int64_t load_i64(const uint8_t* p) {
+  return static_cast<int64_t>(load_u64(p));
+}
 inline void store_u16(uint8_t* p, uint16_t v) {
   p[0] = static_cast<uint8_t>(v);
   p[1] = static_cast<uint8_t>(v >> 8);

@@ -18,9 +18,8 @@ struct OpSpec {
   format::OpType op;
   std::vector<uint32_t> inputs;  // graph-local value indices
   uint32_t output;               // graph-local value index
-  std::array<uint32_t, format::kOpTensorSlots> tensors = {format::kNone, format::kNone,
-                                                          format::kNone, format::kNone,
-                                                          format::kNone, format::kNone};
+  std::array<uint32_t, format::kOpTensorSlots> tensors = {
+      format::kNone, format::kNone, format::kNone, format::kNone, format::kNone, format::kNone};
   int32_t act_min = 0, act_max = 0;  // integer graphs: the output clamp
   uint8_t stride_h = 0, stride_w = 0, pad_h = 0, pad_w = 0;
 };

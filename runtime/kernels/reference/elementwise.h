@@ -10,8 +10,8 @@ namespace dodont::ref {
 // relu in the integer domain: max(x, zero point); input and output share scale and zero point.
 template <typename T>
 inline void relu(const T* input, T* output, uint64_t n, int32_t zero_point) {
-  for (uint64_t i = 0; i < n; ++i) output[i] = input[i] < zero_point ? static_cast<T>(zero_point)
-                                                                     : input[i];
+  for (uint64_t i = 0; i < n; ++i)
+    output[i] = input[i] < zero_point ? static_cast<T>(zero_point) : input[i];
 }
 
 // int8 activation through a 256-entry table indexed by x + 128.

@@ -8,8 +8,8 @@ namespace dodont::ref {
 // floor((acc * m + 2^(s-1)) / 2^s), exact, ties up.
 // Domain (checked by the loader): |acc| < 2^47, m in [2^30, 2^31), s in [30, 62].
 // acc * m can need 79 bits, so acc is split as ah * 2^30 + al (0 <= al < 2^30) and
-// floor((ah*m*2^30 + al*m + 2^(s-1)) / 2^s) = floor((ah*m + floor((al*m + 2^(s-1)) / 2^30)) / 2^(s-30)),
-// where every intermediate fits in int64: |ah*m| < 2^48 and al*m + 2^(s-1) < 2^62.
+// floor((ah*m*2^30 + al*m + 2^(s-1)) / 2^s) = floor((ah*m + floor((al*m + 2^(s-1)) / 2^30)) /
+// 2^(s-30)), where every intermediate fits in int64: |ah*m| < 2^48 and al*m + 2^(s-1) < 2^62.
 // `>>` on negative values is the arithmetic shift (floor), guaranteed since C++20.
 inline int64_t requantize(int64_t acc, int32_t m, int32_t s) {
   const int64_t ah = acc >> 30;

@@ -13,13 +13,15 @@ int main(int argc, char** argv) {
   std::fclose(f);
   dodont::Model m;
   dodont::Error err;
-  if (dodont::model_load(reinterpret_cast<const uint8_t*>(words.data()), n, &m, &err) != dodont::Status::kOk) {
+  if (dodont::model_load(reinterpret_cast<const uint8_t*>(words.data()), n, &m, &err) !=
+      dodont::Status::kOk) {
     std::printf("load failed: %s\n", err.message);
     return 1;
   }
   alignas(64) static uint8_t arena[1 << 16];
   dodont::State s;
-  if (dodont::state_init(m, arena, sizeof arena, dodont::KernelChoice::kAuto, &s, &err) != dodont::Status::kOk ||
+  if (dodont::state_init(m, arena, sizeof arena, dodont::KernelChoice::kAuto, &s, &err) !=
+          dodont::Status::kOk ||
       dodont::model_selftest(m, s, &err) != dodont::Status::kOk) {
     std::printf("self-test failed: %s\n", err.message);
     return 1;

@@ -56,7 +56,8 @@ TEST(StepAllocation, SacMetraStepAllocatesNothing) {
       s.step();
       const long before = heap_allocations();
       for (int i = 0; i < 3; ++i) s.step();
-      EXPECT_EQ(heap_allocations() - before, 0) << "width " << width << ", " << threads << " threads";
+      EXPECT_EQ(heap_allocations() - before, 0)
+          << "width " << width << ", " << threads << " threads";
     }
   }
   nn::set_num_threads(1);
