@@ -13,6 +13,8 @@ add_library(dodont_host STATIC
   protocol/body_state/receiver.cc
   profile/profile.cc
   bridge/bridge.cc
+  bridge/safety/raw_limits.cc
+  bridge/safety/encoder_check.cc
   bridge/setpoint_line.cc)
 add_library(dodont::host ALIAS dodont_host)
 target_include_directories(dodont_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -17,58 +17,7 @@ int severity(State target) {
   return target == State::kEstop ? 2 : target == State::kFault ? 1 : 0;
 }
 
-// Inclusive codes of [lo, hi] (lo <= hi inside [-range_lo.. range_hi]): the smallest code whose
-// value is >= lo and the largest whose value is <= hi (never outside the interval).
-void code_bounds(float lo, float hi, float r_lo, float r_hi, int bits, uint16_t* c_lo,
-                 uint16_t* c_hi) {
-  uint32_t a = mit::float_to_uint(lo, r_lo, r_hi, bits);
-  if (mit::uint_to_float(a, r_lo, r_hi, bits) < lo) ++a;
-  uint32_t b = mit::float_to_uint(hi, r_lo, r_hi, bits);
-  while (b > a && mit::uint_to_float(b, r_lo, r_hi, bits) > hi) --b;
-  *c_lo = static_cast<uint16_t>(a);
-  *c_hi = static_cast<uint16_t>(b < a ? a : b);
-}
-
-uint16_t clamp_code(uint16_t v, uint16_t lo, uint16_t hi, uint32_t bit, uint32_t* bits) {
-  if (v < lo) {
-    *bits |= bit;
-    return lo;
-  }
-  if (v > hi) {
-    *bits |= bit;
-    return hi;
-  }
-  return v;
-}
-
 }  // namespace
-
-RawLimits raw_limits(const profile::MotorProfile& m) {
-  const mit::Ranges& r = m.ranges;
-  const float d = static_cast<float>(m.direction);
-  const float pa = d * (m.position_min_rad - m.offset_rad);
-  const float pb = d * (m.position_max_rad - m.offset_rad);
-  RawLimits l;
-  code_bounds(std::min(pa, pb), std::max(pa, pb), -r.p_max, r.p_max, mit::kPositionBits, &l.p_lo,
-              &l.p_hi);
-  code_bounds(-r.v_max, r.v_max, -r.v_max, r.v_max, mit::kVelocityBits, &l.v_lo, &l.v_hi);
-  uint16_t zero = 0;
-  code_bounds(0, r.kp_max, 0, r.kp_max, mit::kGainBits, &zero, &l.kp_hi);
-  code_bounds(0, r.kd_max, 0, r.kd_max, mit::kGainBits, &zero, &l.kd_hi);
-  code_bounds(-m.torque_limit_nm, m.torque_limit_nm, -r.t_max, r.t_max, mit::kTorqueBits, &l.t_lo,
-              &l.t_hi);
-  return l;
-}
-
-uint32_t enforce_raw(const RawLimits& l, mit::CommandRaw* c) {
-  uint32_t bits = 0;
-  c->p = clamp_code(c->p, l.p_lo, l.p_hi, kLimitQ, &bits);
-  c->v = clamp_code(c->v, l.v_lo, l.v_hi, kLimitQd, &bits);
-  c->kp = clamp_code(c->kp, 0, l.kp_hi, kLimitKp, &bits);
-  c->kd = clamp_code(c->kd, 0, l.kd_hi, kLimitKd, &bits);
-  c->t = clamp_code(c->t, l.t_lo, l.t_hi, kLimitTau, &bits);
-  return bits;
-}
 
 const char* state_name(State s) {
   switch (s) {
@@ -529,60 +478,14 @@ void Bridge::encoder_fault(int i, EventKind why, int32_t detail, int64_t now_ns)
 }
 
 void Bridge::check_encoder(int i, const mit::ReplyRaw& raw, int64_t t_ns, int64_t now_ns) {
-  const profile::EncoderChecks& ec = profile_.encoder;
-  const mit::Ranges& r = profile_.motors[i].ranges;
-  EncoderTrack& e = encoder_[i];
-  const float p = mit::uint_to_float(raw.p, -r.p_max, r.p_max, mit::kPositionBits);
-  const float v = mit::uint_to_float(raw.v, -r.v_max, r.v_max, mit::kVelocityBits);
-  const mit::CommandRaw& sent = last_sent_[i];
-  const float cmd_p = mit::uint_to_float(sent.p, -r.p_max, r.p_max, mit::kPositionBits);
-  const bool active = state_ == State::kActive;
-  if (!e.have) {
-    e = {true, raw.p, p, v, t_ns, 0, cmd_p, std::fabs(v), 0};
-    return;
-  }
-  const int64_t dt_ns = t_ns - e.t_ns;
-  const double dt = static_cast<double>(dt_ns) * 1e-9;
-  const float jump = p - e.p_rad;
-  // Implausible: a jump no motor can make in dt, or dp/dt disagreeing with the reported velocity.
-  bool bad = false;
-  bool impossible = false;
-  if (dt_ns > 0 && std::fabs(jump) > r.v_max * dt + ec.jump_margin_rad) impossible = bad = true;
-  const int64_t period = profile_.timing.period_ns;
-  if (!bad && 2 * dt_ns >= period && dt_ns <= 4 * period) {
-    const double mean_v = 0.5 * (double{v} + e.v);
-    if (std::fabs(jump / dt - mean_v) > ec.velocity_error_rad_s) bad = true;
-  }
-  const uint32_t mask =
-      ec.implausible_window >= 32 ? 0xFFFFFFFFu : (1u << ec.implausible_window) - 1u;
-  e.bad = ((e.bad << 1) | (bad ? 1u : 0u)) & mask;
-  if (bad) ++motors_[i].implausible_replies;
-  // Stuck: same code while the command or the reported velocity says the shaft is moving.
-  if (raw.p != e.p) {
-    e.unchanged = 0;
-    e.cmd_ref = cmd_p;
-    e.min_abs_v = std::fabs(v);
-  } else {
-    ++e.unchanged;
-    e.min_abs_v = std::min(e.min_abs_v, std::fabs(v));
-  }
-  e.p = raw.p;
-  e.p_rad = p;
-  e.v = v;
-  e.t_ns = t_ns;
-  if (!active) return;
-  if (impossible) {
-    encoder_fault(i, EventKind::kEncoderImplausible, static_cast<int32_t>(jump * 1000.0f), now_ns);
-    return;
-  }
-  if (ec.implausible_count > 0 && std::popcount(e.bad) >= ec.implausible_count) {
-    encoder_fault(i, EventKind::kEncoderImplausible, std::popcount(e.bad), now_ns);
-    return;
-  }
-  if (ec.stuck_replies > 0 && e.unchanged >= ec.stuck_replies) {
-    const bool commanded = sent.kp > 0 && std::fabs(cmd_p - e.cmd_ref) > ec.stuck_motion_rad;
-    const bool reported = e.min_abs_v >= ec.stuck_velocity_rad_s;
-    if (commanded || reported) encoder_fault(i, EventKind::kEncoderStuck, e.unchanged, now_ns);
+  const EncoderVerdict v =
+      check_encoder_reply(profile_.encoder, profile_.motors[i].ranges, profile_.timing.period_ns,
+                          last_sent_[i], raw, t_ns, state_ == State::kActive, &encoder_[i]);
+  if (v.inconsistent) ++motors_[i].implausible_replies;
+  if (v.fault == EncoderFault::kImplausible) {
+    encoder_fault(i, EventKind::kEncoderImplausible, v.detail, now_ns);
+  } else if (v.fault == EncoderFault::kStuck) {
+    encoder_fault(i, EventKind::kEncoderStuck, v.detail, now_ns);
   }
 }
 
@@ -645,15 +548,19 @@ void Bridge::run_watchdogs(int64_t now_ns) {
   }
   if (state_ != State::kActive) return;
   // Upstream staleness: damping first, exit after setpoint_exit more.
-  if (!stale_ && now_ns - last_setpoint_ns_ > t.setpoint_timeout_ns) {
-    stale_ = true;
-    stale_since_ns_ = now_ns;
-    ++counters_.stale_trips;
-    push_event(now_ns, EventKind::kSetpointStale);
-  }
-  if (stale_ && now_ns - stale_since_ns_ > t.setpoint_exit_ns) {
-    begin_disable(State::kInactive, now_ns);
-    return;
+  switch (setpoint_watchdog(now_ns, last_setpoint_ns_, stale_, stale_since_ns_, t)) {
+    case SetpointAge::kGoesStale:
+      stale_ = true;
+      stale_since_ns_ = now_ns;
+      ++counters_.stale_trips;
+      push_event(now_ns, EventKind::kSetpointStale);
+      break;
+    case SetpointAge::kExit:
+      begin_disable(State::kInactive, now_ns);
+      return;
+    case SetpointAge::kFresh:
+    case SetpointAge::kStillStale:
+      break;
   }
   // Body state: missing or stale (faults trip at the frame, in handle_frame()).
   if (body_required_ && !body_damping_) {
@@ -672,9 +579,10 @@ void Bridge::run_watchdogs(int64_t now_ns) {
     if (bs.mode == BusMode::kStopped) continue;
     const int64_t ref = std::max(motors_[i].reply_mono_ns, active_since_ns_);
     const int64_t age = now_ns - ref;
-    if (age > t.bus_lost_ns) {
+    const FeedbackAge fa = feedback_watchdog(age, t);
+    if (fa == FeedbackAge::kLost) {
       stop_bus(b, EventKind::kBusLost, now_ns, i);
-    } else if (age > t.reply_timeout_ns && bs.mode == BusMode::kNormal) {
+    } else if (fa == FeedbackAge::kTimedOut && bs.mode == BusMode::kNormal) {
       bs.mode = BusMode::kDamping;
       ++motors_[i].reply_timeouts;
       push_event(now_ns, EventKind::kReplyTimeout, i, -1, static_cast<int32_t>(age / 1000));

@@ -35,7 +35,8 @@
 // in the integer domain to the codes of the profile's limits (raw_limits()) and ramped with an
 // integer gain factor, so the runner's integer commands reach the wire unchanged when inside.
 //
-// Encoder faults (kActive, from each reply with a valid position, motor space):
+// Encoder faults (kActive, from each reply with a valid position, motor space; the rule is
+// safety/encoder_check.h, the watchdogs' ages safety/watchdog.h):
 //   stuck        the position code is identical in encoder.stuck_replies replies in a row while
 //                the joint must be moving: the commanded target moved more than stuck_motion_rad
 //                since the code froze (with kp > 0), or every frozen reply reported |v| >=
@@ -57,7 +58,10 @@
 #include <string>
 
 #include "bridge/joint_map.h"
+#include "bridge/safety/encoder_check.h"
 #include "bridge/safety/limiter.h"
+#include "bridge/safety/raw_limits.h"
+#include "bridge/safety/watchdog.h"
 #include "can/socketcan.h"
 #include "can/transport.h"
 #include "profile/profile.h"
@@ -159,16 +163,6 @@ struct BridgeCounters {
   uint64_t body_trips = 0;  // body-state faults or staleness that damped the robot
 };
 
-// Integer bounds of each MIT command field (inclusive codes, motor space): the codes whose values
-// lie inside the profile's joint limits, |v| <= v_max, gains in range, |t| <= torque_limit_nm.
-struct RawLimits {
-  uint16_t p_lo = 0, p_hi = 0xFFFF, v_lo = 0, v_hi = 0xFFF, kp_hi = 0xFFF, kd_hi = 0xFFF;
-  uint16_t t_lo = 0, t_hi = 0xFFF;
-};
-RawLimits raw_limits(const profile::MotorProfile& m);
-// Clamps every field into l; returns the LimitBit mask of the fields it changed.
-uint32_t enforce_raw(const RawLimits& l, mit::CommandRaw* c);
-
 // Socket options of a host program on the profile's buses: kernel filters that pass the motor
 // replies (host id) and the body-state node's frames, CAN FD when the node sends FD.
 can::SocketCanOptions host_socket_options(const profile::RobotProfile& p);
@@ -245,17 +239,6 @@ class Bridge {
     bool is_raw = false;
     bool pending_zero = false;
   };
-  struct EncoderTrack {
-    bool have = false;  // a previous valid reply exists
-    uint16_t p = 0;     // its position code
-    float p_rad = 0, v = 0;
-    int64_t t_ns = 0;
-    int unchanged = 0;    // replies in a row with the same code
-    float cmd_ref = 0;    // commanded p (motor rad) when the code froze
-    float min_abs_v = 0;  // smallest |v| since the code froze
-    uint32_t bad = 0;     // last implausible_window replies, 1 = inconsistent
-  };
-
   void push_event(int64_t t, EventKind k, int motor = -1, int bus = -1, int32_t detail = 0);
   void handle_frame(int b, const can::CanFrame& f, int64_t now_ns);
   void check_encoder(int i, const mit::ReplyRaw& raw, int64_t t_ns, int64_t now_ns);

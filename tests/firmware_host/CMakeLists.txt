@@ -16,6 +16,9 @@ dodont_test(dodont_bridge_cli_test SOURCES dodont_bridge_cli_test.cc LIBS dodont
             LABELS unit firmware_host)
 add_dependencies(dodont_bridge_cli_test dodont-bridge dodont-run)
 
+dodont_test(bridge_safety_test SOURCES bridge_safety_test.cc LIBS dodont::host
+            LABELS unit firmware_host)
+
 # Camera frames (firmware_host/camera/); real V4L2 capture runs in the VM (tests/integration/camera).
 dodont_test(pixel_convert_test SOURCES pixel_convert_test.cc LIBS dodont::camera
             LABELS unit firmware_host)
