@@ -7,9 +7,11 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <array>
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -217,67 +219,264 @@ replies damp the bus, then stop it; bus-off or persistent ENOBUFS stop the bus a
 SIGINT/SIGTERM latch an e-stop (damp, exit motor mode, exit code 3).
 Log (--log FILE): candump -l format, '(sec.usec) iface ID#DATA', replay with canplayer -I FILE.)";
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"dodont-bridge: MIT-protocol motor bridge with a safety layer over SocketCAN"};
-  app.footer(std::string(kFooter) + "\n" + bridge::kExitHelp);
+struct Options {
   std::string can_list, profile_path, log_path, command, arg;
   int count = 10;
   double timeout_s = -1;
   bool quiet = false;
-  app.add_option("--can", can_list, "CAN interfaces, one per profile bus: IFACE[,IFACE...]")
+};
+
+// The command line, checked as far as it can be without the profile.
+Options parse_options(int argc, char** argv) {
+  CLI::App app{"dodont-bridge: MIT-protocol motor bridge with a safety layer over SocketCAN"};
+  app.footer(std::string(kFooter) + "\n" + bridge::kExitHelp);
+  Options o;
+  app.add_option("--can", o.can_list, "CAN interfaces, one per profile bus: IFACE[,IFACE...]")
       ->required();
-  app.add_option("--profile", profile_path, "robot profile JSON (models/profiles/*.json)")
+  app.add_option("--profile", o.profile_path, "robot profile JSON (models/profiles/*.json)")
       ->required();
-  app.add_option("--log", log_path, "write every frame sent and received, candump -l format");
-  app.add_option("--count", count, "status: periods to poll (default 10)")
+  app.add_option("--log", o.log_path, "write every frame sent and received, candump -l format");
+  app.add_option("--count", o.count, "status: periods to poll (default 10)")
       ->check(CLI::Range(1, 100000));
   app.add_option(
-         "--timeout", timeout_s,
+         "--timeout", o.timeout_s,
          "seconds: enable holds this long (default 5); stream stops after it (default none)")
       ->check(CLI::Range(0.0, 86400.0));
-  app.add_flag("--quiet", quiet, "do not print events");
-  app.add_option("command", command, "status | zero | disable | enable | stream")->required();
-  app.add_option("arg", arg, "zero: JOINT or all; stream: FILE or - (stdin)");
+  app.add_flag("--quiet", o.quiet, "do not print events");
+  app.add_option("command", o.command, "status | zero | disable | enable | stream")->required();
+  app.add_option("arg", o.arg, "zero: JOINT or all; stream: FILE or - (stdin)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
+    std::exit(app.exit(e));
   } catch (const CLI::ParseError& e) {
     std::string msg = e.what();
     die(kExitUsage, msg + " (see --help)");
   }
-  if (command != "status" && command != "zero" && command != "disable" && command != "enable" &&
-      command != "stream") {
-    die(kExitUsage, "unknown command '" + command + "' (status, zero, disable, enable, stream)");
+  const std::string& c = o.command;
+  if (c != "status" && c != "zero" && c != "disable" && c != "enable" && c != "stream") {
+    die(kExitUsage, "unknown command '" + c + "' (status, zero, disable, enable, stream)");
   }
-  if (command == "zero" && arg.empty()) die(kExitUsage, "zero: needs a joint name or 'all'");
-  if ((command == "status" || command == "disable" || command == "enable") && !arg.empty()) {
-    die(kExitUsage, command + ": unexpected argument '" + arg + "'");
+  if (c == "zero" && o.arg.empty()) die(kExitUsage, "zero: needs a joint name or 'all'");
+  if ((c == "status" || c == "disable" || c == "enable") && !o.arg.empty()) {
+    die(kExitUsage, c + ": unexpected argument '" + o.arg + "'");
+  }
+  return o;
+}
+
+// One run of a command over a configured bridge: what each period does, the operator's held
+// setpoints, the stream's input, and the exit code. Every way out of an active run goes through
+// the bridge (deactivate or e-stop), whose write() of the last periods sends damping and exit
+// motor mode before cycle() reports done.
+class Session {
+ public:
+  Session(const Options& o, const profile::RobotProfile& p, std::vector<std::string> ifaces,
+          bridge::Bridge* br, LineReader* reader)
+      : o_(o), prof_(p), ifaces_(std::move(ifaces)), br_(*br), reader_(reader) {}
+
+  void start(int64_t t0, int zero_motor) {
+    t0_ = t0;
+    deadline_ = o_.timeout_s >= 0 ? t0 + static_cast<int64_t>(o_.timeout_s * 1e9)
+                                  : (o_.command == "enable" ? t0 + 5000000000LL : INT64_MAX);
+    if (o_.command == "zero") br_.zero(zero_motor, t0);
+    if (o_.command == "enable" || o_.command == "stream") br_.activate(t0);
+    if (o_.command == "disable") {
+      // Nothing of ours is enabled: send exit-motor-mode through the e-stop-free disable path.
+      br_.activate(t0);
+      br_.deactivate(t0);
+    }
   }
 
+  // One period after read(): events, then what the command does; true when the run is over (the
+  // caller still writes this period).
+  bool cycle(int64_t now) {
+    drain_events();
+    const bridge::State st = br_.state();
+    if (st == bridge::State::kActive) was_active_ = true;
+    // Entering ACTIVE starts from the measured pose: hold it until the input says otherwise.
+    if (st == bridge::State::kActive && !held_init_) {
+      for (int i = 0; i < prof_.motor_count; ++i) {
+        held_[i] = {br_.motor(i).joint.q, 0.0f, prof_.motors[i].default_kp,
+                    prof_.motors[i].default_kd, 0.0f};
+      }
+      held_init_ = true;
+    }
+    if (st == bridge::State::kInactive) held_init_ = false;
+    const int cycle = cycles_++;
+    if (st == bridge::State::kEstop) {
+      if (exit_code_ == kExitOk) exit_code_ = kExitStopped;  // a bad input line keeps exit 1
+      return true;
+    }
+    if (st == bridge::State::kFault) {
+      exit_code_ = kExitFault;
+      return true;
+    }
+    const std::string& c = o_.command;
+    if (c == "status") return cycle + 1 >= o_.count;
+    if (c == "zero")
+      return now - t0_ > bridge::Bridge::kZeroSilenceNs + 10 * prof_.timing.period_ns;
+    if (c == "disable") return st == bridge::State::kInactive && cycle > 0;
+    if (c == "enable") {
+      if (st == bridge::State::kActive) {
+        if (now >= deadline_) {
+          br_.deactivate(now);
+        } else {
+          hold(now);
+        }
+      }
+      return st == bridge::State::kInactive && cycle > 0;
+    }
+    return stream_cycle(now, st);
+  }
+
+  // The status table for status and zero, and the exit code.
+  int finish(int64_t end) {
+    const std::string& c = o_.command;
+    if (c == "status" || c == "zero") {
+      print_status(br_, ifaces_, end);
+      for (int i = 0; i < prof_.motor_count; ++i) {
+        if (br_.motor(i).replies == 0) {
+          const profile::MotorProfile& m = prof_.motors[i];
+          std::fprintf(stderr, "dodont-bridge: motor '%s' (bus %d %s id %d) did not reply\n",
+                       m.joint, m.bus, ifaces_[m.bus].c_str(), m.can_id);
+          if (exit_code_ == kExitOk) exit_code_ = kExitFault;
+          break;
+        }
+      }
+    }
+    if ((c == "enable" || c == "stream") && (enable_failed_ || !was_active_) &&
+        exit_code_ == kExitOk) {
+      exit_code_ = kExitFault;
+    }
+    return exit_code_;
+  }
+
+ private:
+  void hold(int64_t now) {
+    br_.set_setpoints({held_.data(), static_cast<size_t>(prof_.motor_count)}, now);
+  }
+
+  void drain_events() {
+    bridge::Event ev;
+    char line[256];
+    while (br_.pop_event(&ev)) {
+      if (ev.kind == bridge::EventKind::kEnableFailedNoReply ||
+          ev.kind == bridge::EventKind::kEnableFailedOutOfLimits ||
+          ev.kind == bridge::EventKind::kEnableFailedMotorError) {
+        enable_failed_ = true;
+      }
+      if (!o_.quiet) {
+        br_.format_event(ev, line, sizeof line);
+        std::fprintf(stderr, "dodont-bridge: %s\n", line);
+      }
+    }
+  }
+
+  // stream: one input line per period (none while a `wait` runs), disable at the end of input
+  // or the --timeout.
+  bool stream_cycle(int64_t now, bridge::State st) {
+    if (now >= deadline_ && st == bridge::State::kActive) br_.deactivate(now);
+    if (now < wait_until_ && st == bridge::State::kActive) {
+      hold(now);
+    } else if (!input_done_ && (st == bridge::State::kActive || st == bridge::State::kInactive)) {
+      std::string_view text;
+      bool too_long = false;
+      const int r = reader_->next(&text, &too_long);
+      if (r < 0) {
+        input_done_ = true;
+        br_.deactivate(now);
+      } else if (r > 0) {
+        apply_line(text, too_long, now, st);
+      }
+    }
+    return (input_done_ || now >= deadline_) && st == bridge::State::kInactive;
+  }
+
+  void apply_line(std::string_view text, bool too_long, int64_t now, bridge::State st) {
+    // Bad input is never turned into a command: e-stop (damping, then exit motor mode before the
+    // loop ends), then report. An over-long line is bad input like any other.
+    std::string error;
+    const bool bad = too_long || !bridge::parse_setpoint_line(text, prof_, &parsed_, &error);
+    if (bad) {
+      if (too_long) {
+        error = "line longer than 8191 bytes";
+        parsed_.kind = bridge::LineKind::kEmpty;
+      }
+      br_.estop(now);
+      std::fprintf(stderr, "dodont-bridge: input: %s\n", error.c_str());
+      exit_code_ = kExitUsage;
+    }
+    switch (parsed_.kind) {
+      case bridge::LineKind::kEmpty:
+        break;
+      case bridge::LineKind::kSetpoints:
+        for (int i = 0; i < prof_.motor_count; ++i) {
+          if (parsed_.set[i]) held_[i] = parsed_.command[i];
+        }
+        if (st == bridge::State::kActive) hold(now);
+        break;
+      case bridge::LineKind::kEnable:
+        br_.activate(now);
+        break;
+      case bridge::LineKind::kDisable:
+        br_.deactivate(now);
+        break;
+      case bridge::LineKind::kEstop:
+        br_.estop(now);
+        break;
+      case bridge::LineKind::kRearm:
+        br_.rearm(now);
+        break;
+      case bridge::LineKind::kStatus:
+        print_status(br_, ifaces_, now);
+        break;
+      case bridge::LineKind::kZero:
+        br_.zero(parsed_.zero_motor, now);
+        break;
+      case bridge::LineKind::kWait:
+        wait_until_ = now + parsed_.wait_ns;
+        break;
+    }
+  }
+
+  const Options& o_;
+  const profile::RobotProfile& prof_;
+  const std::vector<std::string> ifaces_;
+  bridge::Bridge& br_;
+  LineReader* reader_;
+  bridge::ParsedLine parsed_;
+  std::array<bridge::JointCommand, profile::kMaxMotors> held_{};
+  int64_t t0_ = 0, deadline_ = INT64_MAX, wait_until_ = 0;
+  bool input_done_ = false, was_active_ = false, held_init_ = false, enable_failed_ = false;
+  int exit_code_ = kExitOk;
+  int cycles_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options o = parse_options(argc, argv);
   profile::RobotProfile prof;
   std::string error;
-  if (!profile::load_profile(profile_path, &prof, &error)) die(kExitUsage, error);
-  const std::vector<std::string> ifaces = split_ifaces(can_list);
+  if (!profile::load_profile(o.profile_path, &prof, &error)) die(kExitUsage, error);
+  const std::vector<std::string> ifaces = split_ifaces(o.can_list);
   if (static_cast<int>(ifaces.size()) != prof.bus_count) {
     die(kExitUsage, "--can lists " + std::to_string(ifaces.size()) + " interface(s) but profile '" +
                         prof.name + "' has " + std::to_string(prof.bus_count) + " bus(es)");
   }
   int zero_motor = -1;
-  if (command == "zero" && arg != "all") {
-    zero_motor = prof.find_joint(arg);
-    if (zero_motor < 0) die(kExitUsage, "zero: unknown joint '" + arg + "'");
+  if (o.command == "zero" && o.arg != "all") {
+    zero_motor = prof.find_joint(o.arg);
+    if (zero_motor < 0) die(kExitUsage, "zero: unknown joint '" + o.arg + "'");
   }
-  int input_fd = -1;
-  if (command == "stream") {
-    if (arg.empty() || arg == "-") {
-      input_fd = STDIN_FILENO;
-    } else {
-      input_fd = ::open(arg.c_str(), O_RDONLY | O_CLOEXEC);
-      if (input_fd < 0) die(kExitUsage, arg + ": " + std::strerror(errno));
+  std::unique_ptr<LineReader> reader;
+  if (o.command == "stream") {
+    int fd = STDIN_FILENO;
+    if (!o.arg.empty() && o.arg != "-") {
+      fd = ::open(o.arg.c_str(), O_RDONLY | O_CLOEXEC);
+      if (fd < 0) die(kExitUsage, o.arg + ": " + std::strerror(errno));
     }
+    reader = std::make_unique<LineReader>(fd);
   }
 
   // Open every bus; only replies (host id) and error frames pass the kernel filter.
@@ -289,8 +488,8 @@ int main(int argc, char** argv) {
   if (!br.configure(prof, transports, &error)) die(kExitUsage, error);
   can::CandumpWriter log;
   std::unique_ptr<LogSink> sink;
-  if (!log_path.empty()) {
-    if (!log.open(log_path, &error)) die(kExitUsage, "--log " + error);
+  if (!o.log_path.empty()) {
+    if (!log.open(o.log_path, &error)) die(kExitUsage, "--log " + error);
     sink = std::make_unique<LogSink>(&log, ifaces);
     br.set_frame_sink(sink.get());
   }
@@ -301,145 +500,20 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
+  Session session(o, prof, ifaces, &br, reader.get());
+  session.start(clock_ns(CLOCK_MONOTONIC), zero_motor);
   const int64_t period = prof.timing.period_ns;
-  const int64_t t0 = clock_ns(CLOCK_MONOTONIC);
-  const int64_t deadline = timeout_s >= 0 ? t0 + static_cast<int64_t>(timeout_s * 1e9)
-                                          : (command == "enable" ? t0 + 5000000000LL : INT64_MAX);
-  std::unique_ptr<LineReader> reader;
-  if (input_fd >= 0) reader = std::make_unique<LineReader>(input_fd);
-  bridge::ParsedLine parsed;
-  std::array<bridge::JointCommand, profile::kMaxMotors> held{};
-  int64_t wait_until = 0;
-  bool input_done = false, was_active = false, held_init = false, enable_failed = false,
-       signalled = false;
-  int exit_code = kExitOk;
-  int cycles = 0;
-
-  if (command == "zero") br.zero(zero_motor, t0);
-  if (command == "enable" || command == "stream") br.activate(t0);
-  if (command == "disable") {
-    // Nothing of ours is enabled: send exit-motor-mode through the e-stop-free disable path.
-    br.activate(t0);
-    br.deactivate(t0);
-  }
-
+  bool signalled = false;
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
-  for (;; ++cycles) {
+  for (;;) {
     const int64_t now = clock_ns(CLOCK_MONOTONIC);
     if (g_signal != 0 && !signalled) {
       signalled = true;
       br.estop(now);
     }
     br.read(now);
-    bridge::Event ev;
-    char line[256];
-    while (br.pop_event(&ev)) {
-      if (ev.kind == bridge::EventKind::kEnableFailedNoReply ||
-          ev.kind == bridge::EventKind::kEnableFailedOutOfLimits ||
-          ev.kind == bridge::EventKind::kEnableFailedMotorError) {
-        enable_failed = true;
-      }
-      if (!quiet) {
-        br.format_event(ev, line, sizeof line);
-        std::fprintf(stderr, "dodont-bridge: %s\n", line);
-      }
-    }
-    const bridge::State st = br.state();
-    if (st == bridge::State::kActive) was_active = true;
-    // Entering ACTIVE starts from the measured pose: hold it until the input says otherwise.
-    if (st == bridge::State::kActive && !held_init) {
-      for (int i = 0; i < prof.motor_count; ++i) {
-        held[i] = {br.motor(i).joint.q, 0.0f, prof.motors[i].default_kp, prof.motors[i].default_kd,
-                   0.0f};
-      }
-      held_init = true;
-    }
-    if (st == bridge::State::kInactive) held_init = false;
-
-    // What this command does this cycle; `done` ends the loop after the write.
-    bool done = false;
-    if (st == bridge::State::kEstop) {
-      if (exit_code == kExitOk) exit_code = kExitStopped;  // a bad input line keeps exit 1
-      done = true;
-    } else if (st == bridge::State::kFault) {
-      exit_code = kExitFault;
-      done = true;
-    } else if (command == "status") {
-      done = cycles + 1 >= count;
-    } else if (command == "zero") {
-      done = now - t0 > bridge::Bridge::kZeroSilenceNs + 10 * period;
-    } else if (command == "disable") {
-      done = st == bridge::State::kInactive && cycles > 0;
-    } else if (command == "enable") {
-      if (st == bridge::State::kActive) {
-        if (now >= deadline)
-          br.deactivate(now);
-        else
-          br.set_setpoints({held.data(), static_cast<size_t>(prof.motor_count)}, now);
-      }
-      done = st == bridge::State::kInactive && cycles > 0;
-    } else {  // stream
-      if (now >= deadline && st == bridge::State::kActive) br.deactivate(now);
-      if (now < wait_until && st == bridge::State::kActive) {
-        br.set_setpoints({held.data(), static_cast<size_t>(prof.motor_count)}, now);
-      } else if (!input_done && (st == bridge::State::kActive || st == bridge::State::kInactive)) {
-        std::string_view text;
-        bool too_long = false;
-        const int r = reader->next(&text, &too_long);
-        if (r < 0) {
-          input_done = true;
-          br.deactivate(now);
-        } else if (r > 0) {
-          // Bad input is never turned into a command: e-stop (damping, then exit motor mode
-          // before the loop ends), then report. An over-long line is bad input like any other.
-          const bool bad = too_long || !bridge::parse_setpoint_line(text, prof, &parsed, &error);
-          if (bad) {
-            if (too_long) {
-              error = "line longer than 8191 bytes";
-              parsed.kind = bridge::LineKind::kEmpty;
-            }
-            br.estop(now);
-            std::fprintf(stderr, "dodont-bridge: input: %s\n", error.c_str());
-            exit_code = kExitUsage;
-          }
-          switch (parsed.kind) {
-            case bridge::LineKind::kEmpty:
-              break;
-            case bridge::LineKind::kSetpoints:
-              for (int i = 0; i < prof.motor_count; ++i) {
-                if (parsed.set[i]) held[i] = parsed.command[i];
-              }
-              if (st == bridge::State::kActive) {
-                br.set_setpoints({held.data(), static_cast<size_t>(prof.motor_count)}, now);
-              }
-              break;
-            case bridge::LineKind::kEnable:
-              br.activate(now);
-              break;
-            case bridge::LineKind::kDisable:
-              br.deactivate(now);
-              break;
-            case bridge::LineKind::kEstop:
-              br.estop(now);
-              break;
-            case bridge::LineKind::kRearm:
-              br.rearm(now);
-              break;
-            case bridge::LineKind::kStatus:
-              print_status(br, ifaces, now);
-              break;
-            case bridge::LineKind::kZero:
-              br.zero(parsed.zero_motor, now);
-              break;
-            case bridge::LineKind::kWait:
-              wait_until = now + parsed.wait_ns;
-              break;
-          }
-        }
-      }
-      done = (input_done || now >= deadline) && st == bridge::State::kInactive;
-    }
+    const bool done = session.cycle(now);
     br.write(now);
     if (done) break;
     // Absolute-time sleep to the next period: no drift, no busy wait.
@@ -452,24 +526,7 @@ int main(int argc, char** argv) {
       if (g_signal != 0) break;
     }
   }
-
-  const int64_t end = clock_ns(CLOCK_MONOTONIC);
-  if (command == "status" || command == "zero") {
-    print_status(br, ifaces, end);
-    for (int i = 0; i < prof.motor_count; ++i) {
-      if (br.motor(i).replies == 0) {
-        std::fprintf(stderr, "dodont-bridge: motor '%s' (bus %d %s id %d) did not reply\n",
-                     prof.motors[i].joint, prof.motors[i].bus, ifaces[prof.motors[i].bus].c_str(),
-                     prof.motors[i].can_id);
-        if (exit_code == kExitOk) exit_code = kExitFault;
-        break;
-      }
-    }
-  }
-  if ((command == "enable" || command == "stream") && (enable_failed || !was_active) &&
-      exit_code == kExitOk) {
-    exit_code = kExitFault;
-  }
+  const int exit_code = session.finish(clock_ns(CLOCK_MONOTONIC));
   if (log.is_open() && !log.close(&error)) die(kExitFault, "--log " + error);
   return exit_code;
 }
