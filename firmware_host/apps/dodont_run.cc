@@ -176,144 +176,118 @@ std::unique_ptr<camera::FrameSource> open_camera(const std::string& spec,
   return nullptr;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"dodont-run: run learned skills on the robot (or replay a feedback log)"};
-  app.footer(std::string(kFooter) + "\n" + bridge::kExitHelp);
+struct Options {
   std::string model_path, profile_path, can_list, replay_path, out_path = "-", log_path, skill,
                                                                goal;
   std::string kernels = "auto", camera_spec, camera_size = "640x480", frames_log_path, frames_path;
   bool controller = false, lock = false, quiet = false;
   int fifo = 0;
   double duration = 0;
-  app.add_option("--model", model_path, "deployable model file (dodont-export quantize)")
+};
+
+// The command line; exits on --help and on a usage error.
+Options parse_options(int argc, char** argv) {
+  CLI::App app{"dodont-run: run learned skills on the robot (or replay a feedback log)"};
+  app.footer(std::string(kFooter) + "\n" + bridge::kExitHelp);
+  Options o;
+  app.add_option("--model", o.model_path, "deployable model file (dodont-export quantize)")
       ->required();
-  app.add_option("--profile", profile_path, "robot profile JSON (models/profiles/)")->required();
-  app.add_option("--can", can_list, "interfaces, one per profile bus: can0[,can1...]");
-  app.add_option("--replay", replay_path, "replay this candump -l feedback log instead of a bus");
-  app.add_option("-o,--out", out_path,
+  app.add_option("--profile", o.profile_path, "robot profile JSON (models/profiles/)")->required();
+  app.add_option("--can", o.can_list, "interfaces, one per profile bus: can0[,can1...]");
+  app.add_option("--replay", o.replay_path, "replay this candump -l feedback log instead of a bus");
+  app.add_option("-o,--out", o.out_path,
                  "replay: write command frames here (candump -l; - = stdout)");
-  app.add_option("--log", log_path, "live: log every frame sent and received (candump -l)");
-  app.add_option("--skill", skill, "fixed skill: z1,z2,... or a skill name from the model");
-  app.add_option("--goal", goal,
+  app.add_option("--log", o.log_path, "live: log every frame sent and received (candump -l)");
+  app.add_option("--skill", o.skill, "fixed skill: z1,z2,... or a skill name from the model");
+  app.add_option("--goal", o.goal,
                  "goal-directed: x,y (z = normalise(phi(g) - phi(s)) every step); with "
                  "--controller, the goal a goal-conditioned controller steers to");
-  app.add_flag("--controller", controller,
+  app.add_flag("--controller", o.controller,
                "let the model's controller graph choose z every runner.controller_interval steps");
-  app.add_option("--kernels", kernels, "auto or reference")
+  app.add_option("--kernels", o.kernels, "auto or reference")
       ->check(CLI::IsMember({"auto", "reference"}));
-  app.add_option("--fifo", fifo, "live: SCHED_FIFO priority (1..99), 0 = normal scheduling")
+  app.add_option("--fifo", o.fifo, "live: SCHED_FIFO priority (1..99), 0 = normal scheduling")
       ->check(CLI::Range(0, 99));
-  app.add_flag("--mlock", lock, "live: mlockall(MCL_CURRENT | MCL_FUTURE) before the loop");
-  app.add_option("--duration", duration,
+  app.add_flag("--mlock", o.lock, "live: mlockall(MCL_CURRENT | MCL_FUTURE) before the loop");
+  app.add_option("--duration", o.duration,
                  "live: stop (deactivate) after this many seconds, 0 = until SIGINT");
-  app.add_flag("-q,--quiet", quiet, "do not print the statistics line on exit");
-  app.add_option("--camera", camera_spec,
+  app.add_flag("-q,--quiet", o.quiet, "do not print the statistics line on exit");
+  app.add_option("--camera", o.camera_spec,
                  "live: frames for the instruction graph's safety score: v4l2:/dev/videoN or "
                  "simbus:PATH");
-  app.add_option("--camera-size", camera_size,
+  app.add_option("--camera-size", o.camera_size,
                  "live, v4l2: the capture size (YUYV), converted to the network's input");
-  app.add_option("--frames-log", frames_log_path,
+  app.add_option("--frames-log", o.frames_log_path,
                  "live: record the camera's input to every runner step (for --replay --frames)");
-  app.add_option("--frames", frames_path, "replay: the live run's --frames-log");
+  app.add_option("--frames", o.frames_path, "replay: the live run's --frames-log");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
+    std::exit(app.exit(e));
   } catch (const CLI::ParseError& e) {
-    return fail(std::string(e.what()) + " (see --help)");
+    std::exit(fail(std::string(e.what()) + " (see --help)"));
   }
   const int modes =
-      (skill.empty() ? 0 : 1) + (goal.empty() || controller ? 0 : 1) + (controller ? 1 : 0);
-  if (modes > 1) return fail("choose one of --skill, --goal and --controller");
-  if (replay_path.empty() && can_list.empty())
-    return fail("give --can IFACE[,IFACE...] or --replay LOG");
+      (o.skill.empty() ? 0 : 1) + (o.goal.empty() || o.controller ? 0 : 1) + (o.controller ? 1 : 0);
+  if (modes > 1) std::exit(fail("choose one of --skill, --goal and --controller"));
+  if (o.replay_path.empty() && o.can_list.empty())
+    std::exit(fail("give --can IFACE[,IFACE...] or --replay LOG"));
+  return o;
+}
 
+// --replay: the recorded feedback (and frame) log through the same runner, no bus.
+int run_replay_mode(const Options& o, const profile::RobotProfile& prof,
+                    const std::vector<std::string>& ifaces, runner::Runner* run,
+                    runner::LoopStats* stats) {
   std::string error;
-  profile::RobotProfile prof;
-  if (!profile::load_profile(profile_path, &prof, &error)) return fail(error);
-  const std::vector<std::string> ifaces =
-      can_list.empty() ? std::vector<std::string>{} : split(can_list);
-  if (replay_path.empty() && static_cast<int>(ifaces.size()) != prof.bus_count) {
-    return fail("--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
-                prof.name + "' has " + std::to_string(prof.bus_count) + " buses");
-  }
-  std::vector<uint64_t> storage;
-  Model model{};
-  if (!runner::load_model_file(model_path, &storage, &model, &error)) return fail(error);
-  runner::RunnerOptions opt;
-  opt.camera = !camera_spec.empty() || !frames_path.empty();
-  if (!replay_path.empty() && !camera_spec.empty())
-    return fail("--camera is for live runs; replay takes --frames");
-  if (replay_path.empty() && !frames_path.empty())
-    return fail("--frames is for --replay; live runs take --camera");
-  if (camera_spec.empty() && !frames_log_path.empty()) return fail("--frames-log needs --camera");
-  opt.kernels = kernels == "reference" ? KernelChoice::kReference : KernelChoice::kAuto;
-  if (!skill.empty()) {
-    if (!parse_reals(skill, &opt.skill)) {
-      opt.skill.clear();
-      opt.skill_name = skill;
-    }
-  } else {
-    if (!goal.empty() && !parse_reals(goal, &opt.goal))
-      return fail("--goal " + goal + ": expected numbers x,y");
-    if (controller) {
-      opt.mode = runner::SkillMode::kController;
-    } else if (!goal.empty()) {
-      opt.mode = runner::SkillMode::kGoal;
-    }
-  }
-  auto run = std::make_unique<runner::Runner>();
-  if (!run->configure(model, prof, opt, &error)) return fail(model_path + ": " + error);
-  auto stats = std::make_unique<runner::LoopStats>();
+  runner::ReplayLog log;
+  if (!runner::read_replay_log(o.replay_path, &log, stderr, &error)) return fail(error);
+  can::CandumpWriter out;
+  if (!out.open(o.out_path == "-" ? "/dev/stdout" : o.out_path, &error)) return fail(error);
+  std::fprintf(stderr, "dodont-run: %s\n", run->describe().c_str());
+  runner::FrameLog frames;
+  if (!o.frames_path.empty() && !runner::read_frame_log(o.frames_path, &frames, &error))
+    return fail(error);
+  runner::ReplayResult res;
+  if (!runner::run_replay(*run, prof, log, ifaces, &out, stderr, stats, &res, &error,
+                          o.frames_path.empty() ? nullptr : &frames))
+    return fail(error);
+  if (!out.close(&error)) return fail(error);
+  std::fprintf(
+      stderr,
+      "dodont-run: replay ticks %llu steps %llu waiting %llu frames %llu bad-lines %llu "
+      "foreign-iface %llu fallback-steps %llu clamped %llu\n",
+      static_cast<unsigned long long>(res.ticks), static_cast<unsigned long long>(res.steps),
+      static_cast<unsigned long long>(res.waiting), static_cast<unsigned long long>(res.frames_out),
+      static_cast<unsigned long long>(log.bad_lines),
+      static_cast<unsigned long long>(res.foreign_iface),
+      static_cast<unsigned long long>(run->counters().fallback_steps),
+      static_cast<unsigned long long>(run->counters().clamped));
+  print_feedback(res.feedback);
+  if (prof.body.present) print_body(res.body, res.body_damped, res.body_fault);
+  if (!o.quiet) stats->print(stderr, "dodont-run: replay compute");
+  return bridge::kExitOk;
+}
 
-  // ---- replay ----
-  if (!replay_path.empty()) {
-    runner::ReplayLog log;
-    if (!runner::read_replay_log(replay_path, &log, stderr, &error)) return fail(error);
-    can::CandumpWriter out;
-    if (!out.open(out_path == "-" ? "/dev/stdout" : out_path, &error)) return fail(error);
-    std::fprintf(stderr, "dodont-run: %s\n", run->describe().c_str());
-    runner::FrameLog frames;
-    if (!frames_path.empty() && !runner::read_frame_log(frames_path, &frames, &error))
-      return fail(error);
-    runner::ReplayResult res;
-    if (!runner::run_replay(*run, prof, log, ifaces, &out, stderr, stats.get(), &res, &error,
-                            frames_path.empty() ? nullptr : &frames))
-      return fail(error);
-    if (!out.close(&error)) return fail(error);
-    std::fprintf(stderr,
-                 "dodont-run: replay ticks %llu steps %llu waiting %llu frames %llu bad-lines %llu "
-                 "foreign-iface %llu fallback-steps %llu clamped %llu\n",
-                 static_cast<unsigned long long>(res.ticks),
-                 static_cast<unsigned long long>(res.steps),
-                 static_cast<unsigned long long>(res.waiting),
-                 static_cast<unsigned long long>(res.frames_out),
-                 static_cast<unsigned long long>(log.bad_lines),
-                 static_cast<unsigned long long>(res.foreign_iface),
-                 static_cast<unsigned long long>(run->counters().fallback_steps),
-                 static_cast<unsigned long long>(run->counters().clamped));
-    print_feedback(res.feedback);
-    if (prof.body.present) print_body(res.body, res.body_damped, res.body_fault);
-    if (!quiet) stats->print(stderr, "dodont-run: replay compute");
-    return bridge::kExitOk;
-  }
-
-  // ---- live ----
+// Live: the runner over SocketCAN through the command bridge, until --duration or a signal.
+int run_live_mode(const Options& o, const profile::RobotProfile& prof,
+                  const std::vector<std::string>& ifaces, const Model& model, runner::Runner* run,
+                  runner::LoopStats* stats) {
+  std::string error;
   std::vector<std::unique_ptr<can::SocketCan>> sockets;
   std::vector<can::CanTransport*> transports;
   // replies (host id), the body-state node's frames and error frames only
   const can::SocketCanOptions so = bridge::host_socket_options(prof);
   if (!can::open_buses(ifaces, so, &sockets, &transports, &error)) return fail(error);
   can::CandumpWriter log;
-  if (!log_path.empty() && !log.open(log_path, &error)) return fail(error);
+  if (!o.log_path.empty() && !log.open(o.log_path, &error)) return fail(error);
   std::unique_ptr<camera::FrameSource> cam;
-  if (!camera_spec.empty() && !(cam = open_camera(camera_spec, camera_size, *run, model, &error)))
+  if (!o.camera_spec.empty() &&
+      !(cam = open_camera(o.camera_spec, o.camera_size, *run, model, &error)))
     return fail(error);
   runner::FrameLogWriter frames_log;
-  if (!frames_log_path.empty() &&
-      !frames_log.open(frames_log_path, run->frame_width(), run->frame_height(), &error))
+  if (!o.frames_log_path.empty() &&
+      !frames_log.open(o.frames_log_path, run->frame_width(), run->frame_height(), &error))
     return fail(error);
 
   struct sigaction sa {};
@@ -322,18 +296,19 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
   sa.sa_handler = on_usr1;
   sigaction(SIGUSR1, &sa, nullptr);
-  if (std::string rt_error; !runner::enter_realtime(lock, fifo, &rt_error)) return fail(rt_error);
+  if (std::string rt_error; !runner::enter_realtime(o.lock, o.fifo, &rt_error))
+    return fail(rt_error);
 
   std::fprintf(stderr, "dodont-run: %s\n", run->describe().c_str());
   runner::RealTimeHost host(&g_stop, &g_stats);
   runner::LiveOptions lo;
-  lo.duration_ns = duration > 0 ? static_cast<int64_t>(duration * 1e9) : 0;
+  lo.duration_ns = o.duration > 0 ? static_cast<int64_t>(o.duration * 1e9) : 0;
   lo.log = &log;
   lo.ifaces = ifaces;
   lo.camera = cam.get();
   lo.frame_log = &frames_log;
   runner::LiveResult res;
-  const int rc = runner::run_live(*run, prof, transports, host, lo, stats.get(), &res, &error);
+  const int rc = runner::run_live(*run, prof, transports, host, lo, stats, &res, &error);
   if (rc < 0) return fail(error);
   if (!log.close(&error)) std::fprintf(stderr, "dodont-run: %s\n", error.c_str());
   if (!frames_log.close(&error)) std::fprintf(stderr, "dodont-run: %s\n", error.c_str());
@@ -345,6 +320,52 @@ int main(int argc, char** argv) {
   }
   print_feedback(res.feedback);
   if (prof.body.present) print_body(res.body, res.bridge.body_trips, body_state::Fault::kNone);
-  if (!quiet) stats->print(stderr, "dodont-run: loop");
+  if (!o.quiet) stats->print(stderr, "dodont-run: loop");
   return runner::live_exit_status(rc, res);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options o = parse_options(argc, argv);
+  std::string error;
+  profile::RobotProfile prof;
+  if (!profile::load_profile(o.profile_path, &prof, &error)) return fail(error);
+  const std::vector<std::string> ifaces =
+      o.can_list.empty() ? std::vector<std::string>{} : split(o.can_list);
+  if (o.replay_path.empty() && static_cast<int>(ifaces.size()) != prof.bus_count) {
+    return fail("--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
+                prof.name + "' has " + std::to_string(prof.bus_count) + " buses");
+  }
+  std::vector<uint64_t> storage;
+  Model model{};
+  if (!runner::load_model_file(o.model_path, &storage, &model, &error)) return fail(error);
+  runner::RunnerOptions opt;
+  opt.camera = !o.camera_spec.empty() || !o.frames_path.empty();
+  if (!o.replay_path.empty() && !o.camera_spec.empty())
+    return fail("--camera is for live runs; replay takes --frames");
+  if (o.replay_path.empty() && !o.frames_path.empty())
+    return fail("--frames is for --replay; live runs take --camera");
+  if (o.camera_spec.empty() && !o.frames_log_path.empty())
+    return fail("--frames-log needs --camera");
+  opt.kernels = o.kernels == "reference" ? KernelChoice::kReference : KernelChoice::kAuto;
+  if (!o.skill.empty()) {
+    if (!parse_reals(o.skill, &opt.skill)) {
+      opt.skill.clear();
+      opt.skill_name = o.skill;
+    }
+  } else {
+    if (!o.goal.empty() && !parse_reals(o.goal, &opt.goal))
+      return fail("--goal " + o.goal + ": expected numbers x,y");
+    if (o.controller) {
+      opt.mode = runner::SkillMode::kController;
+    } else if (!o.goal.empty()) {
+      opt.mode = runner::SkillMode::kGoal;
+    }
+  }
+  auto run = std::make_unique<runner::Runner>();
+  if (!run->configure(model, prof, opt, &error)) return fail(o.model_path + ": " + error);
+  auto stats = std::make_unique<runner::LoopStats>();
+  return o.replay_path.empty() ? run_live_mode(o, prof, ifaces, model, run.get(), stats.get())
+                               : run_replay_mode(o, prof, ifaces, run.get(), stats.get());
 }
