@@ -48,18 +48,23 @@ bool seen_name(const std::vector<std::string>& names, const std::string& n) {
   return false;
 }
 
-}  // namespace
+// What the sections of check_runner_metadata pass on to the later ones.
+struct Keys {
+  std::vector<std::string> obs;  // runner.observation
+  bool has_obs = false;
+  int64_t skill_dim = -1;          // runner.skill_dim, else the policy's skill input
+  uint64_t actions = 0;            // policy.output0's elements
+  std::vector<std::string> names;  // runner.skill_names
+};
 
-bool check_runner_metadata(const Model& m, std::string* error) {
-  error->clear();
-  Checker c{m, error};
-  const uint32_t policy = c.graph("policy"), phi = c.graph("phi"), safety = c.graph("safety"),
-                 controller = c.graph("controller");
-
-  std::vector<std::string> obs, units;
-  const bool has_obs = c.strings("runner.observation", &obs);
+// runner.observation (KIND:NAME entries) and runner.observation_unit (one per entry).
+bool check_observation(Checker& c, Keys* keys) {
+  std::string* error = c.error;
+  std::vector<std::string>& obs = keys->obs;
+  std::vector<std::string> units;
+  keys->has_obs = c.strings("runner.observation", &obs);
   if (!error->empty()) return false;
-  if (has_obs) {
+  if (keys->has_obs) {
     if (obs.empty()) return c.fail("runner.observation is empty");
     for (size_t k = 0; k < obs.size(); ++k) {
       const size_t colon = obs[k].find(':');
@@ -70,22 +75,32 @@ bool check_runner_metadata(const Model& m, std::string* error) {
     }
   }
   if (c.strings("runner.observation_unit", &units)) {
-    if (!has_obs) return c.fail("runner.observation_unit without runner.observation");
+    if (!keys->has_obs) return c.fail("runner.observation_unit without runner.observation");
     if (units.size() != obs.size()) {
       return c.fail("runner.observation_unit has " + num(units.size()) + " entries, " +
                     "runner.observation " + num(obs.size()));
     }
   }
-  if (!error->empty()) return false;
+  return error->empty();
+}
 
-  int64_t skill_dim = -1;
+// runner.skill_dim and the graphs' sizes against the observation: the policy's (obs, z), phi,
+// the safety scorer's (s, s'), the controller's z. Sets keys->skill_dim and keys->actions.
+bool check_graph_sizes(Checker& c, Keys* keys) {
+  std::string* error = c.error;
+  const Model& m = c.m;
+  const uint32_t policy = c.graph("policy"), phi = c.graph("phi"), safety = c.graph("safety"),
+                 controller = c.graph("controller");
+  const std::vector<std::string>& obs = keys->obs;
+  const bool has_obs = keys->has_obs;
+  int64_t& skill_dim = keys->skill_dim;
+  uint64_t& actions = keys->actions;
   if (c.integer("runner.skill_dim", &skill_dim) && (skill_dim < 1 || skill_dim > 64)) {
     return c.fail("runner.skill_dim " + std::to_string(skill_dim) + " outside 1..64");
   }
   if (!error->empty()) return false;
 
   // policy: (obs, z) as two inputs, or one obs ++ z input
-  uint64_t actions = 0;
   if (policy != format::kNone) {
     const GraphView g = model_graph(m, policy);
     const uint64_t in0 = c.elements(policy, true, 0);
@@ -127,6 +142,15 @@ bool check_runner_metadata(const Model& m, std::string* error) {
                   " elements, runner.skill_dim is " + std::to_string(skill_dim));
   }
 
+  return true;
+}
+
+// runner.action, runner.action_mode and each mode's keys (servo transmission, offsets, scales),
+// runner.period_ns.
+bool check_actions(Checker& c, const Keys& keys) {
+  std::string* error = c.error;
+  const uint32_t policy = c.graph("policy");
+  const uint64_t actions = keys.actions;
   // actions
   std::vector<std::string> action, mode_v;
   const bool has_action = c.strings("runner.action", &action);
@@ -196,10 +220,15 @@ bool check_runner_metadata(const Model& m, std::string* error) {
   if (c.integer("runner.period_ns", &period) && (period < 100'000 || period > 1'000'000'000)) {
     return c.fail("runner.period_ns " + std::to_string(period) + " outside [100 us, 1 s]");
   }
-  if (!error->empty()) return false;
+  return error->empty();
+}
 
+// runner.skill_names with runner.skills: unique names, finite values, names x skill_dim.
+bool check_named_skills(Checker& c, Keys* keys) {
+  std::string* error = c.error;
+  const int64_t skill_dim = keys->skill_dim;
+  std::vector<std::string>& names = keys->names;
   // named skills
-  std::vector<std::string> names;
   std::vector<double> table;
   const bool has_names = c.strings("runner.skill_names", &names);
   if (!error->empty()) return false;
@@ -225,6 +254,15 @@ bool check_runner_metadata(const Model& m, std::string* error) {
     }
   }
 
+  return true;
+}
+
+// The safety monitor's keys, the goal indices and the controller interval.
+bool check_monitor_and_goals(Checker& c, const Keys& keys) {
+  std::string* error = c.error;
+  const std::vector<std::string>& names = keys.names;
+  const std::vector<std::string>& obs = keys.obs;
+  const bool has_obs = keys.has_obs;
   // safety monitor
   double threshold = 0.5, recover = 0.6;
   const bool has_threshold = c.real("runner.safety_threshold", &threshold);
@@ -271,6 +309,16 @@ bool check_runner_metadata(const Model& m, std::string* error) {
     return c.fail("runner.controller_interval " + std::to_string(interval) + " outside 1..100000");
   }
   return error->empty();
+}
+
+}  // namespace
+
+bool check_runner_metadata(const Model& m, std::string* error) {
+  error->clear();
+  Checker c{m, error};
+  Keys k;
+  return check_observation(c, &k) && check_graph_sizes(c, &k) && check_actions(c, k) &&
+         check_named_skills(c, &k) && check_monitor_and_goals(c, k);
 }
 
 bool read_named_skills(const std::string& path, NamedSkills* out, std::string* error) {
