@@ -13,9 +13,185 @@
 
 namespace {
 
+using namespace dodont;
+using namespace dodont::exporter;
+
 int fail(const std::string& message) {
   std::fprintf(stderr, "dodont-export: %s\n", message.c_str());
   return 1;
+}
+
+// dodont-export synth: a random checkpoint of --arch, with matching calibration rows.
+int run_synth(const exporter::SynthSpec& spec, const std::string& out,
+              const std::string& calib_out) {
+  std::string error;
+  std::vector<uint8_t> bytes;
+  CalibrationSet calib;
+  if (!synth_checkpoint(spec, &bytes, calib_out.empty() ? nullptr : &calib, &error))
+    return fail(error);
+  if (!write_file_atomic(out, bytes, &error)) return fail(error);
+  if (!calib_out.empty() && !write_calibration(calib_out, calib, &error)) return fail(error);
+  std::printf("wrote %s (%zu bytes)%s\n", out.c_str(), bytes.size(),
+              calib_out.empty() ? "" : (" and " + calib_out).c_str());
+  return 0;
+}
+
+// dodont-export onnx: a float checkpoint's graph out as an ONNX model.
+int run_onnx_out(const std::string& onnx_ckpt, std::string onnx_out_graph, const std::string& out) {
+  std::string error;
+  std::vector<uint64_t> storage;
+  size_t size = 0;
+  Model m{};
+  Error err;
+  if (!read_file_aligned(onnx_ckpt, &storage, &size, &error)) return fail(error);
+  if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), size, &m, &err) != Status::kOk)
+    return fail(onnx_ckpt + ": " + err.message);
+  if (onnx_out_graph.empty()) {
+    if (m.graph_count == 0) return fail(onnx_ckpt + ": the file has no graphs");
+    onnx_out_graph =
+        model_find_graph(m, "policy") != format::kNone ? "policy" : model_graph(m, 0).name;
+  }
+  if (!export_onnx(m, onnx_out_graph, out, &error)) return fail(onnx_ckpt + ": " + error);
+  std::printf("wrote %s (graph '%s')\n", out.c_str(), onnx_out_graph.c_str());
+  return 0;
+}
+
+// dodont-export import: an ONNX model into a float checkpoint (with --with's layout metadata).
+int run_import(const std::string& import_path, const std::string& import_graph,
+               const std::string& with_path, const std::string& out) {
+  std::string error;
+  std::vector<uint64_t> storage;
+  size_t size = 0;
+  Model with{};
+  if (!with_path.empty()) {
+    Error err;
+    if (!read_file_aligned(with_path, &storage, &size, &error)) return fail(error);
+    if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), size, &with, &err) !=
+        Status::kOk) {
+      return fail(with_path + ": " + err.message);
+    }
+  }
+  std::vector<uint8_t> bytes;
+  OnnxInputs onnx_inputs;
+  if (!import_onnx(import_path, import_graph, &bytes, &onnx_inputs, &error,
+                   with_path.empty() ? nullptr : &with)) {
+    return fail(error);
+  }
+  if (!write_file_atomic(out, bytes, &error)) return fail(error);
+  std::printf("wrote %s (graph '%s', %zu input(s), %zu bytes)\n", out.c_str(), import_graph.c_str(),
+              onnx_inputs.dims.size(), bytes.size());
+  return 0;
+}
+
+// --precision LAYER=16x8|16x16 into options.
+bool parse_precision(const std::vector<std::string>& precision, exporter::ExportOptions* options,
+                     std::string* error) {
+  for (const std::string& p : precision) {
+    const size_t eq = p.find('=');
+    const std::string layer = p.substr(0, eq),
+                      value = eq == std::string::npos ? "" : p.substr(eq + 1);
+    if (eq == std::string::npos || layer.empty() || (value != "16x8" && value != "16x16")) {
+      *error = "--precision " + p + ": expected LAYER=16x8 or LAYER=16x16";
+      return false;
+    }
+    options->precision[layer] = value;
+  }
+  return true;
+}
+
+// The checkpoints (or one ONNX model, imported as graph --graph); for .npy calibration of a
+// checkpoint's graph (--graph without an ONNX model) the inputs' dims from the graph itself, in
+// its own element order.
+bool read_inputs(const std::vector<std::string>& checkpoints, const std::string& onnx_graph,
+                 std::vector<exporter::Checkpoint>* inputs, exporter::OnnxInputs* onnx_inputs,
+                 std::string* onnx_path, std::string* error) {
+  const auto is_onnx = [](const std::string& p) {
+    return p.size() > 5 && p.compare(p.size() - 5, 5, ".onnx") == 0;
+  };
+  for (const std::string& path : checkpoints) {
+    if (is_onnx(path)) {
+      if (!onnx_path->empty()) {
+        *error = path + ": one ONNX model per export (" + *onnx_path + " too)";
+        return false;
+      }
+      if (onnx_graph.empty()) {
+        *error = path + ": an ONNX model needs --graph NAME";
+        return false;
+      }
+      std::vector<uint8_t> bytes;
+      if (!import_onnx(path, onnx_graph, &bytes, onnx_inputs, error)) return false;
+      *onnx_path = path;
+      inputs->push_back({path, std::move(bytes)});
+      continue;
+    }
+    std::vector<uint64_t> storage;
+    size_t size = 0;
+    if (!read_file_aligned(path, &storage, &size, error)) return false;
+    const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
+    inputs->push_back({path, std::vector<uint8_t>(p, p + size)});
+  }
+  // .npy rows for a checkpoint's graph (--graph without an ONNX model): the inputs' dims from the
+  // graph itself, in its own element order.
+  if (onnx_path->empty() && !onnx_graph.empty()) {
+    for (const Checkpoint& c : *inputs) {
+      std::vector<uint64_t> words(c.bytes.size() / 8 + 1);
+      std::memcpy(words.data(), c.bytes.data(), c.bytes.size());
+      Model m{};
+      Error err;
+      if (model_load(reinterpret_cast<const uint8_t*>(words.data()), c.bytes.size(), &m, &err) !=
+          Status::kOk) {
+        continue;  // export_model names the bad file below
+      }
+      const uint32_t g = model_find_graph(m, onnx_graph.c_str());
+      if (g == format::kNone) continue;
+      const GraphView gv = model_graph(m, g);
+      for (uint32_t k = 0; k < gv.input_count; ++k) {
+        const ValueView v = model_value(m, gv.inputs[k]);
+        onnx_inputs->dims.push_back({v.dims[0], v.dims[1], v.dims[2]});
+        onnx_inputs->image.push_back(false);
+      }
+    }
+    if (onnx_inputs->dims.empty()) {
+      *error = "--graph " + onnx_graph + ": no checkpoint has that graph";
+      return false;
+    }
+  }
+  return true;
+}
+
+// Every --calib file into one set: calibration containers (one graph once), or one .npy array
+// per input of graph --graph.
+bool read_calibrations(const std::vector<std::string>& calib_paths, const std::string& onnx_graph,
+                       const std::string& onnx_path, const exporter::OnnxInputs& onnx_inputs,
+                       exporter::CalibrationSet* calib, std::string* error) {
+  uint32_t npy_inputs = 0;
+  for (const std::string& path : calib_paths) {
+    if (path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0) {
+      if (onnx_graph.empty()) {
+        *error = path + ": .npy calibration needs --graph NAME (the graph it feeds)";
+        return false;
+      }
+      if (!read_npy_rows(path, onnx_graph, npy_inputs++, onnx_inputs, calib, error)) return false;
+      continue;
+    }
+    CalibrationSet one;
+    if (!read_calibration(path, &one, error)) return false;
+    for (auto& [graph, rows] : one.graphs) {
+      if (!calib->graphs.emplace(graph, std::move(rows)).second) {
+        *error = path + ": graph '" + graph + "' is calibrated by an earlier --calib file too";
+        return false;
+      }
+    }
+    calib->labels.merge(one.labels);
+  }
+  if (npy_inputs > 0 && npy_inputs != onnx_inputs.dims.size()) {
+    *error = (onnx_path.empty() ? "--graph " + onnx_graph : onnx_path) + ": graph '" + onnx_graph +
+             "' has " + std::to_string(onnx_inputs.dims.size()) + " inputs, " +
+             std::to_string(npy_inputs) +
+             " .npy calibration file(s) given (one per input, in order)";
+    return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -143,138 +319,18 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::string error;
-  if (synth->parsed()) {
-    std::vector<uint8_t> bytes;
-    CalibrationSet calib;
-    if (!synth_checkpoint(spec, &bytes, calib_out.empty() ? nullptr : &calib, &error))
-      return fail(error);
-    if (!write_file_atomic(out, bytes, &error)) return fail(error);
-    if (!calib_out.empty() && !write_calibration(calib_out, calib, &error)) return fail(error);
-    std::printf("wrote %s (%zu bytes)%s\n", out.c_str(), bytes.size(),
-                calib_out.empty() ? "" : (" and " + calib_out).c_str());
-    return 0;
-  }
-  if (onnx_cmd->parsed()) {
-    std::vector<uint64_t> storage;
-    size_t size = 0;
-    Model m{};
-    Error err;
-    if (!read_file_aligned(onnx_ckpt, &storage, &size, &error)) return fail(error);
-    if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), size, &m, &err) != Status::kOk)
-      return fail(onnx_ckpt + ": " + err.message);
-    if (onnx_out_graph.empty()) {
-      if (m.graph_count == 0) return fail(onnx_ckpt + ": the file has no graphs");
-      onnx_out_graph =
-          model_find_graph(m, "policy") != format::kNone ? "policy" : model_graph(m, 0).name;
-    }
-    if (!export_onnx(m, onnx_out_graph, out, &error)) return fail(onnx_ckpt + ": " + error);
-    std::printf("wrote %s (graph '%s')\n", out.c_str(), onnx_out_graph.c_str());
-    return 0;
-  }
-  if (import_cmd->parsed()) {
-    std::vector<uint64_t> storage;
-    size_t size = 0;
-    Model with{};
-    if (!with_path.empty()) {
-      Error err;
-      if (!read_file_aligned(with_path, &storage, &size, &error)) return fail(error);
-      if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), size, &with, &err) !=
-          Status::kOk) {
-        return fail(with_path + ": " + err.message);
-      }
-    }
-    std::vector<uint8_t> bytes;
-    OnnxInputs onnx_inputs;
-    if (!import_onnx(import_path, import_graph, &bytes, &onnx_inputs, &error,
-                     with_path.empty() ? nullptr : &with)) {
-      return fail(error);
-    }
-    if (!write_file_atomic(out, bytes, &error)) return fail(error);
-    std::printf("wrote %s (graph '%s', %zu input(s), %zu bytes)\n", out.c_str(),
-                import_graph.c_str(), onnx_inputs.dims.size(), bytes.size());
-    return 0;
-  }
-  for (const std::string& p : precision) {
-    const size_t eq = p.find('=');
-    const std::string layer = p.substr(0, eq),
-                      value = eq == std::string::npos ? "" : p.substr(eq + 1);
-    if (eq == std::string::npos || layer.empty() || (value != "16x8" && value != "16x16")) {
-      return fail("--precision " + p + ": expected LAYER=16x8 or LAYER=16x16");
-    }
-    options.precision[layer] = value;
-  }
+  if (synth->parsed()) return run_synth(spec, out, calib_out);
+  if (onnx_cmd->parsed()) return run_onnx_out(onnx_ckpt, onnx_out_graph, out);
+  if (import_cmd->parsed()) return run_import(import_path, import_graph, with_path, out);
+  if (!parse_precision(precision, &options, &error)) return fail(error);
   std::vector<Checkpoint> inputs;
-  const auto is_onnx = [](const std::string& p) {
-    return p.size() > 5 && p.compare(p.size() - 5, 5, ".onnx") == 0;
-  };
   OnnxInputs onnx_inputs;
   std::string onnx_path;
-  for (const std::string& path : checkpoints) {
-    if (is_onnx(path)) {
-      if (!onnx_path.empty())
-        return fail(path + ": one ONNX model per export (" + onnx_path + " too)");
-      if (onnx_graph.empty()) return fail(path + ": an ONNX model needs --graph NAME");
-      std::vector<uint8_t> bytes;
-      if (!import_onnx(path, onnx_graph, &bytes, &onnx_inputs, &error)) return fail(error);
-      onnx_path = path;
-      inputs.push_back({path, std::move(bytes)});
-      continue;
-    }
-    std::vector<uint64_t> storage;
-    size_t size = 0;
-    if (!read_file_aligned(path, &storage, &size, &error)) return fail(error);
-    const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());
-    inputs.push_back({path, std::vector<uint8_t>(p, p + size)});
-  }
-  // .npy rows for a checkpoint's graph (--graph without an ONNX model): the inputs' dims from the
-  // graph itself, in its own element order.
-  if (onnx_path.empty() && !onnx_graph.empty()) {
-    for (const Checkpoint& c : inputs) {
-      std::vector<uint64_t> words(c.bytes.size() / 8 + 1);
-      std::memcpy(words.data(), c.bytes.data(), c.bytes.size());
-      Model m{};
-      Error err;
-      if (model_load(reinterpret_cast<const uint8_t*>(words.data()), c.bytes.size(), &m, &err) !=
-          Status::kOk) {
-        continue;  // export_model names the bad file below
-      }
-      const uint32_t g = model_find_graph(m, onnx_graph.c_str());
-      if (g == format::kNone) continue;
-      const GraphView gv = model_graph(m, g);
-      for (uint32_t k = 0; k < gv.input_count; ++k) {
-        const ValueView v = model_value(m, gv.inputs[k]);
-        onnx_inputs.dims.push_back({v.dims[0], v.dims[1], v.dims[2]});
-        onnx_inputs.image.push_back(false);
-      }
-    }
-    if (onnx_inputs.dims.empty())
-      return fail("--graph " + onnx_graph + ": no checkpoint has that graph");
-  }
+  if (!read_inputs(checkpoints, onnx_graph, &inputs, &onnx_inputs, &onnx_path, &error))
+    return fail(error);
   CalibrationSet calib;
-  uint32_t npy_inputs = 0;
-  for (const std::string& path : calib_paths) {
-    if (path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0) {
-      if (onnx_graph.empty())
-        return fail(path + ": .npy calibration needs --graph NAME (the graph it feeds)");
-      if (!read_npy_rows(path, onnx_graph, npy_inputs++, onnx_inputs, &calib, &error))
-        return fail(error);
-      continue;
-    }
-    CalibrationSet one;
-    if (!read_calibration(path, &one, &error)) return fail(error);
-    for (auto& [graph, rows] : one.graphs) {
-      if (!calib.graphs.emplace(graph, std::move(rows)).second) {
-        return fail(path + ": graph '" + graph + "' is calibrated by an earlier --calib file too");
-      }
-    }
-    calib.labels.merge(one.labels);
-  }
-  if (npy_inputs > 0 && npy_inputs != onnx_inputs.dims.size()) {
-    return fail((onnx_path.empty() ? "--graph " + onnx_graph : onnx_path) + ": graph '" +
-                onnx_graph + "' has " + std::to_string(onnx_inputs.dims.size()) + " inputs, " +
-                std::to_string(npy_inputs) +
-                " .npy calibration file(s) given (one per input, in order)");
-  }
+  if (!read_calibrations(calib_paths, onnx_graph, onnx_path, onnx_inputs, &calib, &error))
+    return fail(error);
   if (!skills_path.empty() && !read_named_skills(skills_path, &options.skills, &error)) {
     return fail(error);
   }
