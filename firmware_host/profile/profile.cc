@@ -449,6 +449,106 @@ bool parse_profile(const std::string& text, const std::string& source, RobotProf
 }
 
 namespace {
+
+// "watchdog": the bridge's timeouts (us), over the defaults already in *t.
+void parse_watchdog(const json& w, const std::string& source, Timing* t_out) {
+  Timing& t = *t_out;
+  const std::string ww = source + ": watchdog";
+  if (!w.is_object()) fail(ww, "must be an object");
+  reject_unknown_keys(
+      w,
+      {"setpoint_timeout_us", "setpoint_exit_us", "reply_timeout_us", "bus_lost_us",
+       "enable_reply_timeout_us", "gain_ramp_us", "damp_before_exit_us", "enobufs_fault_cycles"},
+      ww);
+  t.setpoint_timeout_ns = us_or(w, "setpoint_timeout_us", t.setpoint_timeout_ns, ww);
+  t.setpoint_exit_ns = us_or(w, "setpoint_exit_us", t.setpoint_exit_ns, ww);
+  t.reply_timeout_ns = us_or(w, "reply_timeout_us", t.reply_timeout_ns, ww);
+  t.bus_lost_ns = us_or(w, "bus_lost_us", t.bus_lost_ns, ww);
+  t.enable_reply_timeout_ns = us_or(w, "enable_reply_timeout_us", t.enable_reply_timeout_ns, ww);
+  t.gain_ramp_ns = us_or(w, "gain_ramp_us", t.gain_ramp_ns, ww);
+  t.damp_before_exit_ns = us_or(w, "damp_before_exit_us", t.damp_before_exit_ns, ww);
+  if (w.contains("enobufs_fault_cycles")) {
+    t.enobufs_fault_cycles = int32(w, "enobufs_fault_cycles", ww);
+  }
+}
+
+// "encoder_checks": the bridge's encoder plausibility thresholds, over the defaults in *c.
+void parse_encoder_checks(const json& e, const std::string& source, EncoderChecks* c_out) {
+  EncoderChecks& c = *c_out;
+  const std::string ew = source + ": encoder_checks";
+  if (!e.is_object()) fail(ew, "must be an object");
+  reject_unknown_keys(
+      e,
+      {"stuck_replies", "stuck_motion_rad", "stuck_velocity_rad_s", "jump_margin_rad",
+       "velocity_error_rad_s", "implausible_window", "implausible_count"},
+      ew);
+  if (e.contains("stuck_replies")) {
+    c.stuck_replies = int32(e, "stuck_replies", ew);
+  }
+  c.stuck_motion_rad = static_cast<float>(number_or(e, "stuck_motion_rad", c.stuck_motion_rad, ew));
+  c.stuck_velocity_rad_s =
+      static_cast<float>(number_or(e, "stuck_velocity_rad_s", c.stuck_velocity_rad_s, ew));
+  c.jump_margin_rad = static_cast<float>(number_or(e, "jump_margin_rad", c.jump_margin_rad, ew));
+  c.velocity_error_rad_s =
+      static_cast<float>(number_or(e, "velocity_error_rad_s", c.velocity_error_rad_s, ew));
+  if (e.contains("implausible_window")) {
+    c.implausible_window = int32(e, "implausible_window", ew);
+  }
+  if (e.contains("implausible_count")) {
+    c.implausible_count = int32(e, "implausible_count", ew);
+  }
+}
+
+// motors[i]: the joint, CAN id and bus, direction and offset, ranges (inline or a motor_types
+// name), limits and gains.
+void parse_motor(const json& m, int i, const std::string& source,
+                 const std::map<std::string, mit::Ranges>& types, MotorProfile* mp_out) {
+  MotorProfile& mp = *mp_out;
+  std::string w = source + ": motors[" + std::to_string(i) + "]";
+  if (!m.is_object()) fail(w, "must be an object");
+  reject_unknown_keys(
+      m,
+      {"joint", "can_id", "bus", "direction", "offset_rad", "ranges", "position_limits_rad",
+       "torque_limit_nm", "default_kp", "default_kd", "damping_kd", "comment"},
+      w);
+  const json& joint = field(m, "joint", w);
+  if (!joint.is_string()) fail(w, "'joint' must be a string");
+  const std::string jn = joint.get<std::string>();
+  if (jn.empty() || jn.size() >= static_cast<size_t>(kMaxJointName)) {
+    fail(w, "joint name must be 1.." + std::to_string(kMaxJointName - 1) + " characters");
+  }
+  std::snprintf(mp.joint, sizeof mp.joint, "%s", jn.c_str());
+  w += " '" + jn + "'";
+  const int64_t id = integer(m, "can_id", w);
+  const int64_t bus = integer(m, "bus", w);
+  if (id < 0 || id > 255) fail(w, "can_id " + std::to_string(id) + " outside 1..127");
+  if (bus < 0 || bus >= kMaxBuses) fail(w, "bus " + std::to_string(bus) + " outside 0..7");
+  mp.can_id = static_cast<uint8_t>(id);
+  mp.bus = static_cast<uint8_t>(bus);
+  const int64_t dir = m.contains("direction") ? integer(m, "direction", w) : 1;
+  if (dir != 1 && dir != -1) fail(w, "direction must be 1 or -1");
+  mp.direction = static_cast<int8_t>(dir);
+  mp.offset_rad = static_cast<float>(number_or(m, "offset_rad", 0.0, w));
+  const json& r = field(m, "ranges", w);
+  if (r.is_string()) {
+    const auto t = types.find(r.get<std::string>());
+    if (t == types.end()) fail(w, "ranges '" + r.get<std::string>() + "' not in motor_types");
+    mp.ranges = t->second;
+  } else {
+    mp.ranges = parse_ranges(r, w + ": ranges");
+  }
+  const json& lim = field(m, "position_limits_rad", w);
+  if (!lim.is_array() || lim.size() != 2 || !lim[0].is_number() || !lim[1].is_number()) {
+    fail(w, "'position_limits_rad' must be [min, max]");
+  }
+  mp.position_min_rad = lim[0].get<float>();
+  mp.position_max_rad = lim[1].get<float>();
+  mp.torque_limit_nm = static_cast<float>(number(m, "torque_limit_nm", w));
+  mp.default_kp = static_cast<float>(number(m, "default_kp", w));
+  mp.default_kd = static_cast<float>(number(m, "default_kd", w));
+  mp.damping_kd = static_cast<float>(number(m, "damping_kd", w));
+}
+
 bool parse_profile_unchecked(const std::string& text, const std::string& source, RobotProfile* out,
                              std::string* error) {
   RobotProfile p;
@@ -482,55 +582,9 @@ bool parse_profile_unchecked(const std::string& text, const std::string& source,
     p.timing.period_ns = us_or(doc, "period_us", p.timing.period_ns, source);
     p.enable_tolerance_rad =
         static_cast<float>(number_or(doc, "enable_tolerance_rad", p.enable_tolerance_rad, source));
-    if (doc.contains("watchdog")) {
-      const json& w = doc.at("watchdog");
-      const std::string ww = source + ": watchdog";
-      if (!w.is_object()) fail(ww, "must be an object");
-      reject_unknown_keys(w,
-                          {"setpoint_timeout_us", "setpoint_exit_us", "reply_timeout_us",
-                           "bus_lost_us", "enable_reply_timeout_us", "gain_ramp_us",
-                           "damp_before_exit_us", "enobufs_fault_cycles"},
-                          ww);
-      Timing& t = p.timing;
-      t.setpoint_timeout_ns = us_or(w, "setpoint_timeout_us", t.setpoint_timeout_ns, ww);
-      t.setpoint_exit_ns = us_or(w, "setpoint_exit_us", t.setpoint_exit_ns, ww);
-      t.reply_timeout_ns = us_or(w, "reply_timeout_us", t.reply_timeout_ns, ww);
-      t.bus_lost_ns = us_or(w, "bus_lost_us", t.bus_lost_ns, ww);
-      t.enable_reply_timeout_ns =
-          us_or(w, "enable_reply_timeout_us", t.enable_reply_timeout_ns, ww);
-      t.gain_ramp_ns = us_or(w, "gain_ramp_us", t.gain_ramp_ns, ww);
-      t.damp_before_exit_ns = us_or(w, "damp_before_exit_us", t.damp_before_exit_ns, ww);
-      if (w.contains("enobufs_fault_cycles")) {
-        t.enobufs_fault_cycles = int32(w, "enobufs_fault_cycles", ww);
-      }
-    }
+    if (doc.contains("watchdog")) parse_watchdog(doc.at("watchdog"), source, &p.timing);
     if (doc.contains("encoder_checks")) {
-      const json& e = doc.at("encoder_checks");
-      const std::string ew = source + ": encoder_checks";
-      if (!e.is_object()) fail(ew, "must be an object");
-      reject_unknown_keys(
-          e,
-          {"stuck_replies", "stuck_motion_rad", "stuck_velocity_rad_s", "jump_margin_rad",
-           "velocity_error_rad_s", "implausible_window", "implausible_count"},
-          ew);
-      EncoderChecks& c = p.encoder;
-      if (e.contains("stuck_replies")) {
-        c.stuck_replies = int32(e, "stuck_replies", ew);
-      }
-      c.stuck_motion_rad =
-          static_cast<float>(number_or(e, "stuck_motion_rad", c.stuck_motion_rad, ew));
-      c.stuck_velocity_rad_s =
-          static_cast<float>(number_or(e, "stuck_velocity_rad_s", c.stuck_velocity_rad_s, ew));
-      c.jump_margin_rad =
-          static_cast<float>(number_or(e, "jump_margin_rad", c.jump_margin_rad, ew));
-      c.velocity_error_rad_s =
-          static_cast<float>(number_or(e, "velocity_error_rad_s", c.velocity_error_rad_s, ew));
-      if (e.contains("implausible_window")) {
-        c.implausible_window = int32(e, "implausible_window", ew);
-      }
-      if (e.contains("implausible_count")) {
-        c.implausible_count = int32(e, "implausible_count", ew);
-      }
+      parse_encoder_checks(doc.at("encoder_checks"), source, &p.encoder);
     }
     std::map<std::string, mit::Ranges> types;
     if (doc.contains("motor_types")) {
@@ -548,51 +602,7 @@ bool parse_profile_unchecked(const std::string& text, const std::string& source,
     }
     p.motor_count = static_cast<int>(motors.size());
     for (int i = 0; i < p.motor_count; ++i) {
-      const json& m = motors[static_cast<size_t>(i)];
-      std::string w = source + ": motors[" + std::to_string(i) + "]";
-      if (!m.is_object()) fail(w, "must be an object");
-      reject_unknown_keys(
-          m,
-          {"joint", "can_id", "bus", "direction", "offset_rad", "ranges", "position_limits_rad",
-           "torque_limit_nm", "default_kp", "default_kd", "damping_kd", "comment"},
-          w);
-      MotorProfile& mp = p.motors[i];
-      const json& joint = field(m, "joint", w);
-      if (!joint.is_string()) fail(w, "'joint' must be a string");
-      const std::string jn = joint.get<std::string>();
-      if (jn.empty() || jn.size() >= static_cast<size_t>(kMaxJointName)) {
-        fail(w, "joint name must be 1.." + std::to_string(kMaxJointName - 1) + " characters");
-      }
-      std::snprintf(mp.joint, sizeof mp.joint, "%s", jn.c_str());
-      w += " '" + jn + "'";
-      const int64_t id = integer(m, "can_id", w);
-      const int64_t bus = integer(m, "bus", w);
-      if (id < 0 || id > 255) fail(w, "can_id " + std::to_string(id) + " outside 1..127");
-      if (bus < 0 || bus >= kMaxBuses) fail(w, "bus " + std::to_string(bus) + " outside 0..7");
-      mp.can_id = static_cast<uint8_t>(id);
-      mp.bus = static_cast<uint8_t>(bus);
-      const int64_t dir = m.contains("direction") ? integer(m, "direction", w) : 1;
-      if (dir != 1 && dir != -1) fail(w, "direction must be 1 or -1");
-      mp.direction = static_cast<int8_t>(dir);
-      mp.offset_rad = static_cast<float>(number_or(m, "offset_rad", 0.0, w));
-      const json& r = field(m, "ranges", w);
-      if (r.is_string()) {
-        const auto t = types.find(r.get<std::string>());
-        if (t == types.end()) fail(w, "ranges '" + r.get<std::string>() + "' not in motor_types");
-        mp.ranges = t->second;
-      } else {
-        mp.ranges = parse_ranges(r, w + ": ranges");
-      }
-      const json& lim = field(m, "position_limits_rad", w);
-      if (!lim.is_array() || lim.size() != 2 || !lim[0].is_number() || !lim[1].is_number()) {
-        fail(w, "'position_limits_rad' must be [min, max]");
-      }
-      mp.position_min_rad = lim[0].get<float>();
-      mp.position_max_rad = lim[1].get<float>();
-      mp.torque_limit_nm = static_cast<float>(number(m, "torque_limit_nm", w));
-      mp.default_kp = static_cast<float>(number(m, "default_kp", w));
-      mp.default_kd = static_cast<float>(number(m, "default_kd", w));
-      mp.damping_kd = static_cast<float>(number(m, "damping_kd", w));
+      parse_motor(motors[static_cast<size_t>(i)], i, source, types, &p.motors[i]);
     }
     if (doc.contains("body_state")) parse_body_state(doc.at("body_state"), source, &p.body);
   } catch (const ProfileError& e) {
