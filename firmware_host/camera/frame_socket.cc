@@ -96,7 +96,8 @@ bool FrameSocketReceiver::activate(std::string* error) {
 
 ReadResult FrameSocketReceiver::read(Frame* out) {
   bool got = false;
-  for (;;) {
+  // Bounded work per control step: a sender far ahead is drained over several reads.
+  for (int k = 0; k < kMaxMessagesPerRead; ++k) {
     const ssize_t n = ::recv(fd_, msg_.data(), msg_.size(), MSG_DONTWAIT);
     if (n < 0) {
       if (errno == EAGAIN || errno == EWOULDBLOCK) break;

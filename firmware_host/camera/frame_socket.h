@@ -19,6 +19,7 @@
 namespace dodont::camera {
 
 inline constexpr size_t kFrameMessageHeader = 40;
+inline constexpr int kMaxMessagesPerRead = 64;  // FrameSocketReceiver::read() reads at most these
 
 // The robot host's side.
 class FrameSocketReceiver final : public FrameSource {

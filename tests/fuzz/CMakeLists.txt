@@ -27,9 +27,12 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND DODONT_FUZZ)
   file(GLOB profiles ${PROJECT_SOURCE_DIR}/models/profiles/*.json)
   file(GLOB candump_logs ${PROJECT_SOURCE_DIR}/tests/firmware_host/testdata/*.log)
   dodont_fuzz(model_file_fuzz 60 LIBS dodont::runtime SEEDS ${golden_models})
-  # regressions/: inputs the fuzzers once crashed on, kept as seeds so they are run every time
+  # regressions/: inputs the fuzzers once crashed on, kept as seeds so they are run every time;
+  # seeds/: inputs that reach a path no other seed does (runner_pixel.ddnt: a 16x8 policy with an
+  # 8x8 instruction CNN on 16x16 frames, dodont-export synth + quantize)
   dodont_fuzz(runner_config_fuzz 60 LIBS dodont_runner
               SEEDS ${runner_models} ${golden_models}
+                    ${CMAKE_CURRENT_SOURCE_DIR}/seeds/runner_pixel.ddnt
                     ${CMAKE_CURRENT_SOURCE_DIR}/regressions/runner_config_servo_ctrl_overflow
                     ${CMAKE_CURRENT_SOURCE_DIR}/regressions/runner_config_servo_torque_nan)
   target_compile_definitions(runner_config_fuzz PRIVATE

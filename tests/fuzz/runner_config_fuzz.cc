@@ -3,7 +3,8 @@
 // configures, stepped on moving feedback: the runner.* metadata and the quantisation records
 // are the robot host's attack surface (a NaN goal index once wrote outside its buffer), so
 // nothing may crash, overflow or read out of bounds, and every command stays inside the
-// limiter's codes.
+// limiter's codes. A model with an 'instruction' graph is also configured with a camera and
+// stepped on new, missing and stale frames (the pixel safety path).
 #include <array>
 #include <cstdint>
 #include <cstdlib>
@@ -43,8 +44,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return 0;
   }
   const profile::RobotProfile& prof = cheetah();
-  for (int mode = 0; mode < 3; ++mode) {
+  static std::vector<uint8_t> rgb(512 * 512 * 3);  // the largest frame a runner accepts
+  for (int pass = 0; pass < 4; ++pass) {
+    const int mode = pass % 3;
     runner::RunnerOptions o;
+    o.camera = pass == 3;
     o.mode = static_cast<runner::SkillMode>(mode);
     if (o.mode == runner::SkillMode::kGoal) o.goal = {0.5, -0.5};
     runner::Runner r;
@@ -61,7 +65,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
       for (size_t k = 0; k < body.size(); ++k)
         body[k] = static_cast<int16_t>((step * 1237 + static_cast<int>(k) * 311) % 65536 - 32768);
-      r.step(fb.data(), body.data(), cmd.data());
+      for (size_t k = 0; k < rgb.size(); k += 97) rgb[k] = static_cast<uint8_t>(step * 31 + k);
+      // a new frame, none new, then a stale one, in turn
+      const runner::FrameInput frame{step % 3 == 1 ? nullptr : rgb.data(),
+                                     step % 3 == 2 ? INT64_MAX : 1000000};
+      r.step(fb.data(), body.data(), o.camera ? &frame : nullptr, cmd.data());
       if (r.has_servo()) r.servo_tick(fb.data(), cmd.data());
       for (int i = 0; i < prof.motor_count; ++i) {
         const bridge::RawLimits l = bridge::raw_limits(prof.motors[static_cast<size_t>(i)]);
