@@ -82,7 +82,6 @@ bool read_frame_log(const std::string& path, FrameLog* log, std::string* error) 
   log->width = static_cast<int>(w);
   log->height = static_cast<int>(h);
   const size_t fb = static_cast<size_t>(w) * h * 3;
-  size_t frames = 0;
   for (size_t at = kFrameLogHeaderBytes; at < bytes.size();) {
     if (bytes.size() - at < kFrameLogRecordBytes)
       return fail("truncated record at byte " + std::to_string(at));
@@ -99,20 +98,12 @@ bool read_frame_log(const std::string& path, FrameLog* log, std::string* error) 
     at += kFrameLogRecordBytes;
     if ((flags & 1u) != 0) {
       if (bytes.size() - at < fb) return fail("truncated frame at byte " + std::to_string(at));
-      s.frame = frames++ * fb;
-      at += fb;
-    }
-    log->steps.push_back(s);
-  }
-  log->pixels.reserve(frames * fb);
-  for (size_t at = kFrameLogHeaderBytes; at < bytes.size();) {
-    const bool has = (load_u32(&bytes[at + 16]) & 1u) != 0;
-    at += kFrameLogRecordBytes;
-    if (has) {
+      s.frame = log->pixels.size();
       log->pixels.insert(log->pixels.end(), bytes.begin() + static_cast<std::ptrdiff_t>(at),
                          bytes.begin() + static_cast<std::ptrdiff_t>(at + fb));
       at += fb;
     }
+    log->steps.push_back(s);
   }
   return true;
 }

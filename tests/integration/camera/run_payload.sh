@@ -7,14 +7,8 @@ rc=0
 . /payload/payload_lib.sh
 
 [ -c /dev/video0 ] || { echo "FAIL no /dev/video0"; exit 1; }
-# The host VM tests' slowed profile (tests/integration/host/host_payload.sh says why): 100 Hz.
-sed -e 's/"period_us": 2000,/"period_us": 10000,/' \
-    -e 's/"setpoint_timeout_us": 6000,/"setpoint_timeout_us": 100000,/' \
-    -e 's/"reply_timeout_us": 6000,/"reply_timeout_us": 200000,/' \
-    -e 's/"bus_lost_us": 100000,/"bus_lost_us": 1000000,/' \
-    -e 's/"enable_reply_timeout_us": 100000,/"enable_reply_timeout_us": 1000000,/' \
-    -e 's/"rate_hz": 500,/"rate_hz": 100,/' -e 's/"timeout_us": 6000,/"timeout_us": 100000,/' \
-    /payload/cheetah.json > /tmp/vm.json
+# The host VM tests' slowed profile (payload_lib.sh; tests/integration/host/host_payload.sh says why).
+slowed_cheetah_profile /tmp/vm.json
 PROF=/tmp/vm.json
 export DODONT_MODELS_DIR=/payload
 dodont-simbus --robot cheetah --profile $PROF --can vcan0,vcan1 --physics-dt-us 2000 \

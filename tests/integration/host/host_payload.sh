@@ -40,13 +40,7 @@ export DODONT_MODELS_DIR=/payload
 # their own (replies measured 30-40 ms late). The VM profile keeps cheetah.json's motors and limits
 # and slows its timing: 100 Hz, setpoint 100 ms, reply 200 ms, bus lost and enable reply 1 s; a
 # copy of it tolerates persistent drops so they can be counted.
-sed -e 's/"period_us": 2000,/"period_us": 10000,/' \
-    -e 's/"setpoint_timeout_us": 6000,/"setpoint_timeout_us": 100000,/' \
-    -e 's/"reply_timeout_us": 6000,/"reply_timeout_us": 200000,/' \
-    -e 's/"bus_lost_us": 100000,/"bus_lost_us": 1000000,/' \
-    -e 's/"enable_reply_timeout_us": 100000,/"enable_reply_timeout_us": 1000000,/' \
-    -e 's/"rate_hz": 500,/"rate_hz": 100,/' -e 's/"timeout_us": 6000,/"timeout_us": 100000,/' \
-    /payload/cheetah.json > /tmp/vm.json
+slowed_cheetah_profile /tmp/vm.json
 PROF=/tmp/vm.json
 check "VM profile: 5 timing values scaled" [ "$(grep -Ec '"(period_us": 10000|setpoint_timeout_us": 100000|reply_timeout_us": 200000|bus_lost_us": 1000000|enable_reply_timeout_us": 1000000),' $PROF)" = 5 ]
 # The body-state node (dodont-simbus emulates it on vcan0) slowed alike: 100 Hz, timeout 100 ms

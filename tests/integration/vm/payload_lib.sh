@@ -30,3 +30,15 @@ reap() {
   if alive $1; then fail "pid $1 still running $2 s after the stop: killed"; kill -KILL $1; fi
   wait $1; s=$?
 }
+# slowed_cheetah_profile OUT: cheetah.json (in /payload) with the timing TCG can keep (the host VM
+# tests say why): 100 Hz, setpoint 100 ms, reply 200 ms, bus lost and enable reply 1 s, the
+# body-state node at 100 Hz with a 100 ms timeout.
+slowed_cheetah_profile() {
+  sed -e 's/"period_us": 2000,/"period_us": 10000,/' \
+      -e 's/"setpoint_timeout_us": 6000,/"setpoint_timeout_us": 100000,/' \
+      -e 's/"reply_timeout_us": 6000,/"reply_timeout_us": 200000,/' \
+      -e 's/"bus_lost_us": 100000,/"bus_lost_us": 1000000,/' \
+      -e 's/"enable_reply_timeout_us": 100000,/"enable_reply_timeout_us": 1000000,/' \
+      -e 's/"rate_hz": 500,/"rate_hz": 100,/' -e 's/"timeout_us": 6000,/"timeout_us": 100000,/' \
+      /payload/cheetah.json > "$1"
+}
