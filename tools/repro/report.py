@@ -9,9 +9,9 @@ mean over seeds and a 95 % confidence interval (Student's t, n - 1 degrees of fr
 seed's value, so a reader sees both the spread and the effect.
 
 With --svg, the learning curves too: RESULTS_DIR's `METHOD_sSEED.curve.csv` (the training run's
-periodic evaluations: epoch, env_steps, coverage, run, run_backward, flip, from its metrics.jsonl;
-`curve` below writes them) become one SVG per metric (coverage.svg, run.svg, run_backward.svg,
-flip.svg): each method's mean over seeds with its 95 % interval shaded. Standard library only.
+periodic evaluations: epoch, env_steps, coverage and the best return of each task, from its
+metrics.jsonl; `curve` below writes them) become one SVG per metric (coverage.svg, and run.svg,
+run_backward.svg, flip.svg for the cheetah, walk.svg, run.svg, upright.svg for the quadruped): each method's mean over seeds with its 95 % interval shaded. Standard library only.
 
     tools/repro/report.py curve RUN_DIR/metrics.jsonl OUT.curve.csv
 """
@@ -25,15 +25,23 @@ import sys
 # Two-sided 95 % Student-t quantiles by degrees of freedom (from tables, so no scipy is needed).
 T95 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262}
 
-METRICS = [  # (column, getter)
+def task(name, key):
+    return lambda e: e["tasks"].get(name, {}).get(key)
+
+
+# (column, getter); a getter gives None where a run has no such value (the cheetah's tasks are run,
+# run_backward and flip, the quadruped's walk, run and upright; hazard and goal metrics may be absent).
+METRICS = [
     ("coverage (bins)", lambda e: e["coverage"]),
     ("safe bins", lambda e: e["safe_bins"]),
     ("hazardous bins", lambda e: e["hazardous_bins"]),
     ("safe coverage", lambda e: e["safe_coverage"]),
-    ("run best", lambda e: e["tasks"]["run"]["best_return"]),
-    ("run mean", lambda e: e["tasks"]["run"]["mean_return"]),
-    ("run backward best", lambda e: e["tasks"]["run_backward"]["best_return"]),
-    ("flip best", lambda e: e["tasks"]["flip"]["best_return"]),
+    ("run best", task("run", "best_return")),
+    ("run mean", task("run", "mean_return")),
+    ("run backward best", task("run_backward", "best_return")),
+    ("flip best", task("flip", "best_return")),
+    ("walk best", task("walk", "best_return")),
+    ("upright best", task("upright", "best_return")),
     ("goal success", lambda e: e.get("goal_reaching", {}).get("success_rate")),
 ]
 
@@ -65,7 +73,7 @@ def fmt(v):
 
 
 def table(runs):
-    # Only the columns every run has (hazard and goal metrics may be absent).
+    # Only the columns every run has.
     cols = [(name, get) for name, get in METRICS
             if all(get(e) is not None for seeds in runs.values() for e in seeds.values())]
     lines = ["| method | seeds | " + " | ".join(name for name, _ in cols) + " |",
@@ -80,25 +88,24 @@ def table(runs):
     return "\n".join(lines)
 
 
-CURVE_COLUMNS = ("epoch", "env_steps", "coverage", "run", "run_backward", "flip")
-CURVE_TITLES = {"coverage": "x coverage of the evaluation's skills (1 m bins)",
+CURVE_TITLES = {"coverage": "coverage of the evaluation's skills (1 m bins: x for the cheetah, x-y for the quadruped)",
                 "run": "best zero-shot run return", "run_backward": "best zero-shot run-backward return",
-                "flip": "best zero-shot flip return"}
+                "flip": "best zero-shot flip return", "walk": "best zero-shot walk return",
+                "upright": "best zero-shot upright return"}
 COLOURS = {"metra": "#1f77b4", "dodont": "#d62728", "oracle": "#2ca02c"}
 
 
 def write_curve(metrics, out):
-    """The periodic evaluations of a training run's metrics.jsonl, as a small CSV."""
-    rows = []
-    for line in metrics.read_text().splitlines():
-        m = json.loads(line)
-        if "eval_coverage" in m:
-            rows.append((m["epoch"], m["env_steps"], m["eval_coverage"], m["eval_best_run"],
-                         m["eval_best_run_backward"], m["eval_best_flip"]))
-    if not rows:
+    """The periodic evaluations of a training run's metrics.jsonl, as a small CSV: epoch, env_steps,
+    coverage, then the best return of each of the robot's tasks (the eval_best_TASK fields)."""
+    evals = [m for m in map(json.loads, metrics.read_text().splitlines()) if "eval_coverage" in m]
+    if not evals:
         sys.exit(f"report.py: {metrics}: no evaluation lines (eval_coverage)")
-    out.write_text(",".join(CURVE_COLUMNS) + "\n" +
-                   "".join(",".join(f"{v:g}" for v in r) + "\n" for r in rows))
+    tasks = [k[len("eval_best_"):] for k in evals[0] if k.startswith("eval_best_")]
+    head = ["epoch", "env_steps", "coverage"] + tasks
+    rows = [[m["epoch"], m["env_steps"], m["eval_coverage"]] + [m["eval_best_" + t] for t in tasks]
+            for m in evals]
+    out.write_text(",".join(head) + "\n" + "".join(",".join(f"{v:g}" for v in r) + "\n" for r in rows))
 
 
 def load_curves(results):
@@ -176,8 +183,10 @@ def main():
         curves = load_curves(a.results)
         if not curves:
             sys.exit(f"report.py: {a.results}: no METHOD_sSEED.curve.csv files for --svg")
-        for metric in CURVE_TITLES:
-            (a.results / f"{metric}.svg").write_text(svg_curves(curves, metric))
+        columns = [set(row) for seeds in curves.values() for rows in seeds.values() for row in rows.values()]
+        for metric in CURVE_TITLES:  # the metrics every curve has
+            if all(metric in c for c in columns):
+                (a.results / f"{metric}.svg").write_text(svg_curves(curves, metric))
 
 
 if __name__ == "__main__":
