@@ -160,8 +160,9 @@ std::unique_ptr<camera::FrameSource> open_camera(const std::string& spec,
       char buf[200];
       std::snprintf(buf, sizeof buf,
                     "--camera %s delivers a frame every %.1f ms, longer than the model's "
-                    "runner.frame_max_age_ms %.1f (dodont-export --frame-max-age-ms)",
+                    "%s %.1f (dodont-export --frame-max-age-ms)",
                     spec.c_str(), 1e-6 * static_cast<double>(v4l2.frame_period_ns()),
+                    runner_keys::kFrameMaxAgeMs.name,
                     1e-6 * static_cast<double>(run.frame_max_age_ns()));
       *error = buf;
       return nullptr;
@@ -203,7 +204,8 @@ Options parse_options(int argc, char** argv) {
                  "goal-directed: x,y (z = normalise(phi(g) - phi(s)) every step); with "
                  "--controller, the goal a goal-conditioned controller steers to");
   app.add_flag("--controller", o.controller,
-               "let the model's controller graph choose z every runner.controller_interval steps");
+               std::string("let the model's controller graph choose z every ") +
+                   runner_keys::kControllerInterval.name + " steps");
   app.add_option("--kernels", o.kernels, "auto or reference")
       ->check(CLI::IsMember({"auto", "reference"}));
   app.add_option("--fifo", o.fifo, "live: SCHED_FIFO priority (1..99), 0 = normal scheduling")

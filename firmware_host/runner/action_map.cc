@@ -17,10 +17,11 @@ bool read_action_spec(const Model& model, const profile::RobotProfile& profile, 
   std::vector<std::string> mode_meta;
   spec->mode = ActionMode::kPosition;
   spec->names.clear();
-  if (metadata::read_strings(model, "runner.action_mode", &mode_meta, error)) {
+  if (metadata::read_strings(model, runner_keys::kActionMode.name, &mode_meta, error)) {
     if (mode_meta.size() != 1 ||
         (mode_meta[0] != "position" && mode_meta[0] != "torque" && mode_meta[0] != "servo")) {
-      *error = "runner.action_mode '" + (mode_meta.empty() ? std::string() : mode_meta[0]) +
+      *error = std::string(runner_keys::kActionMode.name) + " '" +
+               (mode_meta.empty() ? std::string() : mode_meta[0]) +
                "': expected 'position', 'torque' or 'servo'";
       return false;
     }
@@ -29,10 +30,11 @@ bool read_action_spec(const Model& model, const profile::RobotProfile& profile, 
   } else if (!error->empty()) {
     return false;
   }
-  if (!metadata::read_strings(model, "runner.action", &spec->names, error)) {
+  if (!metadata::read_strings(model, runner_keys::kAction.name, &spec->names, error)) {
     if (!error->empty()) return false;
     if (spec->mode == ActionMode::kServo) {
-      *error = "runner.action_mode 'servo' needs runner.action (the servos' names)";
+      *error = std::string(runner_keys::kActionMode.name) + " 'servo' needs " +
+               runner_keys::kAction.name + " (the servos' names)";
       return false;
     }
     for (int i = 0; i < profile.motor_count; ++i) spec->names.push_back(profile.motors[i].joint);
@@ -62,7 +64,8 @@ bool ActionMap::configure(const Model& model, const profile::RobotProfile& profi
     *error = "policy.output0 has " + std::to_string(n_) + " actions but profile '" + profile.name +
              "' has " + std::to_string(motors_) + " motors" +
              (spec.names.size() != static_cast<size_t>(motors_)
-                  ? " (runner.action lists " + std::to_string(spec.names.size()) + ")"
+                  ? std::string(" (") + runner_keys::kAction.name + " lists " +
+                        std::to_string(spec.names.size()) + ")"
                   : "");
     return false;
   }
@@ -104,20 +107,21 @@ void ActionMap::configure_limits() {
 bool ActionMap::configure_servos(const Model& model, const ActionSpec& spec, const Quant& q,
                                  int64_t runner_period_ns, std::string* error) {
   const profile::RobotProfile& profile = *profile_;
-  for (const char* key : {"runner.action_offset_rad", "runner.action_scale_rad",
-                          "runner.action_offset_nm", "runner.action_scale_nm"}) {
+  for (const char* key : {runner_keys::kActionOffsetRad.name, runner_keys::kActionScaleRad.name,
+                          runner_keys::kActionOffsetNm.name, runner_keys::kActionScaleNm.name}) {
     if (model_find_meta(model, key) != format::kNone) {
-      *error = std::string(key) + " does not apply to runner.action_mode 'servo'";
+      *error =
+          std::string(key) + " does not apply to " + runner_keys::kActionMode.name + " 'servo'";
       return false;
     }
   }
   if (spec.names.size() != static_cast<size_t>(n_)) {
-    *error = "policy.output0 has " + std::to_string(n_) + " actions, runner.action " +
-             std::to_string(spec.names.size()) + " servos";
+    *error = "policy.output0 has " + std::to_string(n_) + " actions, " + runner_keys::kAction.name +
+             " " + std::to_string(spec.names.size()) + " servos";
     return false;
   }
   if (runner_period_ns % profile.timing.period_ns != 0) {
-    *error = "runner.period_ns " + std::to_string(runner_period_ns) +
+    *error = std::string(runner_keys::kPeriodNs.name) + " " + std::to_string(runner_period_ns) +
              " is not a multiple of the profile period " +
              std::to_string(profile.timing.period_ns) +
              " (servos are computed every bridge period)";
@@ -137,25 +141,28 @@ bool ActionMap::configure_joint_maps(const Model& model, const std::vector<std::
   const bool torque = mode_ == ActionMode::kTorque;
   // The other mode's keys mean the writer and the mode disagree: refuse rather than guess.
   const char* unit = torque ? "nm" : "rad";
-  for (const char* key : {"runner.action_offset_rad", "runner.action_scale_rad",
-                          "runner.action_offset_nm", "runner.action_scale_nm"}) {
+  for (const char* key : {runner_keys::kActionOffsetRad.name, runner_keys::kActionScaleRad.name,
+                          runner_keys::kActionOffsetNm.name, runner_keys::kActionScaleNm.name}) {
     const bool own = std::string(key).ends_with(unit);
     if (!own && model_find_meta(model, key) != format::kNone) {
       return fail(std::string(key) + " belongs to action mode '" +
-                  (torque ? "position" : "torque") + "', the model's runner.action_mode is '" +
-                  (torque ? "torque" : "position") + "'");
+                  (torque ? "position" : "torque") + "', the model's " +
+                  runner_keys::kActionMode.name + " is '" + (torque ? "torque" : "position") + "'");
     }
   }
-  const std::string off_key = std::string("runner.action_offset_") + unit;
-  const std::string scale_key = std::string("runner.action_scale_") + unit;
+  const std::string off_key =
+      torque ? runner_keys::kActionOffsetNm.name : runner_keys::kActionOffsetRad.name;
+  const std::string scale_key =
+      torque ? runner_keys::kActionScaleNm.name : runner_keys::kActionScaleRad.name;
   std::vector<double> act_off, act_scale;
   const bool has_off = metadata::read_numbers(model, off_key, &act_off, error);
   if (!error->empty()) return false;
   const bool has_scale = metadata::read_numbers(model, scale_key, &act_scale, error);
   if (!error->empty()) return false;
   if (torque && !has_scale) {
-    return fail("runner.action_mode 'torque' needs runner.action_scale_nm (N m per unit action, " +
-                std::to_string(n_) + " entries)");
+    return fail(std::string(runner_keys::kActionMode.name) + " 'torque' needs " +
+                runner_keys::kActionScaleNm.name + " (N m per unit action, " + std::to_string(n_) +
+                " entries)");
   }
   if ((has_off && act_off.size() != static_cast<size_t>(n_)) ||
       (has_scale && act_scale.size() != static_cast<size_t>(n_))) {
@@ -175,8 +182,8 @@ bool ActionMap::configure_joint_maps(const Model& model, const std::vector<std::
     const auto ks = static_cast<size_t>(k);
     const int i = profile.find_joint(joints[ks]);
     if (i < 0 || used[static_cast<size_t>(i)]) {
-      return fail("runner.action[" + std::to_string(k) + "] '" + joints[ks] +
-                  "': unknown or repeated joint");
+      return fail(std::string(runner_keys::kAction.name) + "[" + std::to_string(k) + "] '" +
+                  joints[ks] + "': unknown or repeated joint");
     }
     used[static_cast<size_t>(i)] = true;
     motor_[ks] = static_cast<int8_t>(i);

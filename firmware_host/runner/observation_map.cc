@@ -17,22 +17,24 @@ bool ObservationMap::configure(const Model& model, const profile::RobotProfile& 
   profile_ = &profile;
   const int motors = profile.motor_count;
   std::vector<std::string> layout;
-  if (!metadata::read_strings(model, "runner.observation", &layout, error)) {
+  if (!metadata::read_strings(model, runner_keys::kObservation.name, &layout, error)) {
     if (!error->empty()) return false;
     for (int i = 0; i < motors; ++i) layout.push_back(std::string("q:") + profile.motors[i].joint);
     for (int i = 0; i < motors; ++i) layout.push_back(std::string("qd:") + profile.motors[i].joint);
   }
+  static_assert(runner_keys::kObservation.hi == kMaxObs);
   if (layout.empty() || layout.size() > kMaxObs) {
-    *error = "runner.observation: 1 to 256 entries";
+    *error = std::string(runner_keys::kObservation.name) + ": 1 to 256 entries";
     return false;
   }
   n_ = static_cast<int>(layout.size());
   std::vector<std::string> units;
-  if (!metadata::read_strings(model, "runner.observation_unit", &units, error)) {
+  if (!metadata::read_strings(model, runner_keys::kObservationUnit.name, &units, error)) {
     if (!error->empty()) return false;
   } else if (units.size() != layout.size()) {
-    *error = "runner.observation_unit has " + std::to_string(units.size()) +
-             " entries, runner.observation " + std::to_string(layout.size());
+    *error = std::string(runner_keys::kObservationUnit.name) + " has " +
+             std::to_string(units.size()) + std::string(" entries, ") +
+             runner_keys::kObservation.name + " " + std::to_string(layout.size());
     return false;
   }
   body_n_ = 0;
@@ -53,7 +55,8 @@ bool ObservationMap::source(int k, const std::string& e, const std::string& unit
   const profile::BodyStateNode& body = profile.body;
   const bool servo = servos != nullptr;
   const auto ks = static_cast<size_t>(k);
-  const std::string where = "runner.observation[" + std::to_string(k) + "] '" + e + "'";
+  const std::string where =
+      std::string(runner_keys::kObservation.name) + "[" + std::to_string(k) + "] '" + e + "'";
   const size_t colon = e.find(':');
   const std::string f = colon == std::string::npos ? e : e.substr(0, colon);
   const std::string joint = colon == std::string::npos ? std::string() : e.substr(colon + 1);
@@ -63,8 +66,8 @@ bool ObservationMap::source(int k, const std::string& e, const std::string& unit
     motor_[ks] = static_cast<int8_t>(j);
     const char* want = f == "q" ? "rad" : (f == "qd" ? "rad/s" : "N m");
     if (!unit.empty() && unit != want) {
-      *error = where + ": runner.observation_unit says '" + unit + "', motor feedback gives '" +
-               want + "'";
+      *error = where + ": " + runner_keys::kObservationUnit.name + " says '" + unit +
+               "', motor feedback gives '" + want + "'";
       return false;
     }
     return true;
@@ -72,7 +75,7 @@ bool ObservationMap::source(int k, const std::string& e, const std::string& unit
   if (servo && f == "act") {
     const auto it = std::find(servos->begin(), servos->end(), joint);
     if (it == servos->end()) {
-      *error = where + ": no servo of that name in runner.action";
+      *error = where + ": no servo of that name in " + runner_keys::kAction.name;
       return false;
     }
     field_[ks] = Field::kAct;
@@ -83,14 +86,15 @@ bool ObservationMap::source(int k, const std::string& e, const std::string& unit
   const int bi = body.present ? body.find_field(e) : -1;
   if (bi < 0) {
     *error = where + ": neither a motor's feedback (q, qd, tau of profile '" + profile.name +
-             "''s motors)" + (servo ? ", a servo's act (runner.action)" : "") +
+             "''s motors)" +
+             (servo ? std::string(", a servo's act (") + runner_keys::kAction.name + ")" : "") +
              " nor a field of its body_state node" +
              (body.present ? "" : " (the profile has none)") + ", so the runner cannot source it";
     return false;
   }
   const profile::BodyField& bf = body.fields[static_cast<size_t>(bi)];
   if (!unit.empty() && unit != bf.unit) {
-    *error = where + ": runner.observation_unit says '" + unit +
+    *error = where + ": " + runner_keys::kObservationUnit.name + " says '" + unit +
              "', the profile's body_state field gives '" + bf.unit + "'";
     return false;
   }
@@ -158,9 +162,9 @@ bool ObservationMap::bind_element(int k, const std::string& input, const Quant& 
     if (range < need) {
       char buf[96];
       std::snprintf(buf, sizeof buf, "+-%g %s cannot hold ", range, bf.unit);
-      std::string msg = "runner.observation[" + std::to_string(k) + "] '" + bf.name +
-                        "': body_state range " + buf + input + "[" + std::to_string(e) +
-                        "]'s calibrated range ";
+      std::string msg = std::string(runner_keys::kObservation.name) + "[" + std::to_string(k) +
+                        "] '" + bf.name + "': body_state range " + buf + input + "[" +
+                        std::to_string(e) + "]'s calibrated range ";
       std::snprintf(buf, sizeof buf, "+-%g %s", need + s, bf.unit);
       *error = msg + buf + " (widen the field's range in the profile)";
       return false;

@@ -54,11 +54,13 @@ bool Runner::configure(const Model& model, const profile::RobotProfile& profile,
   model_ = &model;
   profile_ = &profile;
   if (!configure_graphs(options.kernels, options.camera, error)) return false;
+  if (!metadata::check_runner_keys(model, error)) return false;
   int64_t period = profile.timing.period_ns;
-  metadata::read_int(model, "runner.period_ns", &period, error);
+  metadata::read_int(model, runner_keys::kPeriodNs, &period, error);
   if (!error->empty()) return false;
-  if (period < 100000 || period > 1000000000) {
-    *error = "runner.period_ns " + std::to_string(period) + " outside [100 us, 1 s]";
+  if (!runner_keys::kPeriodNs.in_range(period)) {
+    *error = std::string(runner_keys::kPeriodNs.name) + " " + std::to_string(period) +
+             " outside [100 us, 1 s]";
     return false;
   }
   period_ns_ = period;
@@ -164,9 +166,9 @@ bool Runner::configure_policy(SkillInput* z, std::string* error) {
     policy_concat_ = false;
     if (in0 != static_cast<uint64_t>(obs_n)) {
       return fail("observation: policy.input0 has " + std::to_string(in0) +
-                  " elements, the layout gives " + std::to_string(obs_n) +
-                  " (runner.observation or the profile's " + std::to_string(profile_->motor_count) +
-                  " motors x q, qd)");
+                  " elements, the layout gives " + std::to_string(obs_n) + std::string(" (") +
+                  runner_keys::kObservation.name + " or the profile's " +
+                  std::to_string(profile_->motor_count) + " motors x q, qd)");
     }
     const uint64_t zn = model_value(model, pg.inputs[1]).elements;
     skill_n = static_cast<int>(zn);
@@ -189,8 +191,8 @@ bool Runner::configure_policy(SkillInput* z, std::string* error) {
                 " inputs; expected (obs, z) or one obs+z input");
   }
   int64_t meta_d = 0;
-  if (metadata::read_int(model, "runner.skill_dim", &meta_d, error) && meta_d != skill_n) {
-    return fail("runner.skill_dim is " + std::to_string(meta_d) +
+  if (metadata::read_int(model, runner_keys::kSkillDim.name, &meta_d, error) && meta_d != skill_n) {
+    return fail(std::string(runner_keys::kSkillDim.name) + " is " + std::to_string(meta_d) +
                 " but the policy's skill input has " + std::to_string(skill_n) + " elements");
   }
   if (!error->empty()) return false;

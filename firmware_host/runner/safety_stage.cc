@@ -42,10 +42,10 @@ bool SafetyStage::configure_pixels(const Model& model, uint32_t graph, const Nam
     return false;
   }
   double max_age_ms = 3e-6 * static_cast<double>(period_ns);
-  metadata::read_real(model, "runner.frame_max_age_ms", &max_age_ms, error);
+  metadata::read_real(model, runner_keys::kFrameMaxAgeMs.name, &max_age_ms, error);
   if (!error->empty()) return false;
-  if (!(max_age_ms > 0 && max_age_ms <= 1000)) {
-    *error = "runner.frame_max_age_ms must be in (0, 1000]";
+  if (!runner_keys::kFrameMaxAgeMs.in_range(max_age_ms)) {
+    *error = std::string(runner_keys::kFrameMaxAgeMs.name) + " must be in (0, 1000]";
     return false;
   }
   frame_max_age_ns_ = static_cast<int64_t>(std::llround(max_age_ms * 1e6));
@@ -56,11 +56,12 @@ bool SafetyStage::configure_pixels(const Model& model, uint32_t graph, const Nam
 bool SafetyStage::configure_fallback(const Model& model, const NamedSkills& named,
                                      const SkillInput& z, std::string* error) {
   std::vector<std::string> fb;
-  if (metadata::read_strings(model, "runner.safety_fallback", &fb, error) && !fb.empty() &&
+  if (metadata::read_strings(model, runner_keys::kSafetyFallback.name, &fb, error) && !fb.empty() &&
       fb[0] != "damp") {
     std::vector<double> zf;
     if (!named.find(fb[0], &zf)) {
-      *error = "runner.safety_fallback '" + fb[0] + "' is neither 'damp' nor a named skill";
+      *error = std::string(runner_keys::kSafetyFallback.name) + " '" + fb[0] +
+               "' is neither 'damp' nor a named skill";
       return false;
     }
     z.quantize(zf, z_fallback_.data());
@@ -108,18 +109,20 @@ bool SafetyStage::configure_monitor(const Model& model, const char* graph_name,
   score_scale_ = sq.scale[0];
   score_zp_ = sq.zero_point[0];
   trip_real_ = 0.5;
-  metadata::read_real(model, "runner.safety_threshold", &trip_real_, error);
+  metadata::read_real(model, runner_keys::kSafetyThreshold.name, &trip_real_, error);
   recover_real_ = trip_real_ + 0.1;
-  metadata::read_real(model, "runner.safety_recover", &recover_real_, error);
+  metadata::read_real(model, runner_keys::kSafetyRecover.name, &recover_real_, error);
   int64_t window = 10;
-  metadata::read_int(model, "runner.safety_window", &window, error);
+  metadata::read_int(model, runner_keys::kSafetyWindow.name, &window, error);
   if (!error->empty()) return false;
-  if (window < 1 || window > SafetyMonitor::kMaxWindow) {
-    *error = "runner.safety_window must be 1..256";
+  static_assert(runner_keys::kSafetyWindow.hi == SafetyMonitor::kMaxWindow);
+  if (!runner_keys::kSafetyWindow.in_range(window)) {
+    *error = std::string(runner_keys::kSafetyWindow.name) + " must be 1..256";
     return false;
   }
   if (!(recover_real_ >= trip_real_)) {
-    *error = "runner.safety_recover must be >= runner.safety_threshold";
+    *error = std::string(runner_keys::kSafetyRecover.name) +
+             " must be >= " + runner_keys::kSafetyThreshold.name;
     return false;
   }
   // A threshold at or below the lowest score the output can represent (-inf, say) would
@@ -131,9 +134,9 @@ bool SafetyStage::configure_monitor(const Model& model, const char* graph_name,
   if (!(trip_real_ > lo) || !std::isfinite(trip_real_) || !std::isfinite(recover_real_)) {
     char buf[200];
     std::snprintf(buf, sizeof buf,
-                  "runner.safety_threshold %g (recover %g) is not a finite level above the "
+                  "%s %g (recover %g) is not a finite level above the "
                   "lowest score the output represents (%g): the monitor could never trip",
-                  trip_real_, recover_real_, lo);
+                  runner_keys::kSafetyThreshold.name, trip_real_, recover_real_, lo);
     *error = buf;
     return false;
   }

@@ -17,12 +17,13 @@ constexpr int kFilterBits = 24;
 bool read_per_servo(const Model& m, const std::string& key, size_t n, std::vector<double>* out,
                     std::string* error) {
   if (!metadata::read_numbers(m, key, out, error)) {
-    if (error->empty()) *error = "runner.action_mode 'servo' needs " + key;
+    if (error->empty())
+      *error = std::string(runner_keys::kActionMode.name) + " 'servo' needs " + key;
     return false;
   }
   if (out->size() != n) {
-    *error = key + " has " + std::to_string(out->size()) + " entries, runner.action " +
-             std::to_string(n);
+    *error = key + " has " + std::to_string(out->size()) + " entries, " +
+             runner_keys::kAction.name + " " + std::to_string(n);
     return false;
   }
   for (double v : *out) {
@@ -51,7 +52,8 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
   error->clear();
   const size_t n = actuators.size();
   if (n < 1 || n > static_cast<size_t>(kMaxServos)) {
-    *error = "runner.action_mode 'servo': 1 to 32 actuators in runner.action";
+    *error = std::string(runner_keys::kActionMode.name) + " 'servo': 1 to 32 actuators in " +
+             runner_keys::kAction.name;
     return false;
   }
   n_ = static_cast<int>(n);
@@ -59,8 +61,10 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
   for (size_t a = 0; a < n; ++a) names_[a] = actuators[a];
 
   std::vector<std::string> joints;
-  if (!metadata::read_strings(model, "runner.servo_joints", &joints, error)) {
-    if (error->empty()) *error = "runner.action_mode 'servo' needs runner.servo_joints";
+  if (!metadata::read_strings(model, runner_keys::kServoJoints.name, &joints, error)) {
+    if (error->empty())
+      *error = std::string(runner_keys::kActionMode.name) + " 'servo' needs " +
+               runner_keys::kServoJoints.name;
     return false;
   }
   std::vector<int> motor_of(joints.size(), -1);
@@ -68,8 +72,8 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
   for (size_t k = 0; k < joints.size(); ++k) {
     motor_of[k] = profile.find_joint(joints[k]);
     if (motor_of[k] < 0 || driven[static_cast<size_t>(motor_of[k])]) {
-      *error = "runner.servo_joints[" + std::to_string(k) + "] '" + joints[k] +
-               "': not a motor of profile '" + profile.name + "', or repeated";
+      *error = std::string(runner_keys::kServoJoints.name) + "[" + std::to_string(k) + "] '" +
+               joints[k] + "': not a motor of profile '" + profile.name + "', or repeated";
       return false;
     }
     driven[static_cast<size_t>(motor_of[k])] = true;
@@ -77,31 +81,36 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
   for (int i = 0; i < motors_; ++i) {
     if (!driven[static_cast<size_t>(i)]) {
       *error = std::string("profile '") + profile.name + "' motor '" + profile.motors[i].joint +
-               "' is in no servo's transmission (runner.servo_joints): nothing would command it";
+               std::string("' is in no servo's transmission (") + runner_keys::kServoJoints.name +
+               "): nothing would command it";
       return false;
     }
   }
   std::vector<double> trn, kp, tau, off, scale;
-  if (!metadata::read_numbers(model, "runner.servo_transmission", &trn, error)) {
-    if (error->empty()) *error = "runner.action_mode 'servo' needs runner.servo_transmission";
+  if (!metadata::read_numbers(model, runner_keys::kServoTransmission.name, &trn, error)) {
+    if (error->empty())
+      *error = std::string(runner_keys::kActionMode.name) + " 'servo' needs " +
+               runner_keys::kServoTransmission.name;
     return false;
   }
   for (double v : trn) {
     if (!(std::fabs(v) <= 1000)) {
-      *error = "runner.servo_transmission has an entry that is not finite or above 1000";
+      *error = std::string(runner_keys::kServoTransmission.name) +
+               " has an entry that is not finite or above 1000";
       return false;
     }
   }
   if (trn.size() != n * joints.size()) {
-    *error = "runner.servo_transmission has " + std::to_string(trn.size()) +
-             " entries, runner.action x runner.servo_joints is " + std::to_string(n) + " x " +
+    *error = std::string(runner_keys::kServoTransmission.name) + " has " +
+             std::to_string(trn.size()) + std::string(" entries, ") + runner_keys::kAction.name +
+             " x " + runner_keys::kServoJoints.name + " is " + std::to_string(n) + " x " +
              std::to_string(joints.size());
     return false;
   }
-  if (!read_per_servo(model, "runner.servo_kp", n, &kp, error) ||
-      !read_per_servo(model, "runner.servo_tau_s", n, &tau, error) ||
-      !read_per_servo(model, "runner.servo_ctrl_offset", n, &off, error) ||
-      !read_per_servo(model, "runner.servo_ctrl_scale", n, &scale, error)) {
+  if (!read_per_servo(model, runner_keys::kServoKp.name, n, &kp, error) ||
+      !read_per_servo(model, runner_keys::kServoTauS.name, n, &tau, error) ||
+      !read_per_servo(model, runner_keys::kServoCtrlOffset.name, n, &off, error) ||
+      !read_per_servo(model, runner_keys::kServoCtrlScale.name, n, &scale, error)) {
     return false;
   }
   const double h = static_cast<double>(tick_ns) * 1e-9;
@@ -109,12 +118,13 @@ bool ServoModel::configure(const Model& model, const profile::RobotProfile& prof
   for (size_t a = 0; a < n; ++a) {
     if (!(kp[a] >= 0) || !(tau[a] >= 0) || !(scale[a] >= 0) ||
         std::fabs(off[a]) + scale[a] > 1000) {
-      *error = "runner.servo_kp / tau_s / ctrl_scale of '" + actuators[a] +
-               "' must be >= 0, |ctrl| <= 1000";
+      *error = std::string(runner_keys::kServoKp.name) + " / tau_s / ctrl_scale of '" +
+               actuators[a] + "' must be >= 0, |ctrl| <= 1000";
       return false;
     }
     if (tau[a] > 0 && tau[a] < h) {
-      *error = "runner.servo_tau_s of '" + actuators[a] + "' is shorter than the bridge period";
+      *error = std::string(runner_keys::kServoTauS.name) + " of '" + actuators[a] +
+               "' is shorter than the bridge period";
       return false;
     }
     filter_mul_[a] =

@@ -36,22 +36,23 @@ bool read_named_skills(const Model& model, int skill_n, NamedSkills* named, std:
   named->names.clear();
   named->table.clear();
   named->dim = skill_n;
-  if (!metadata::read_strings(model, "runner.skill_names", &named->names, error) &&
+  if (!metadata::read_strings(model, runner_keys::kSkillNames.name, &named->names, error) &&
       !error->empty()) {
     return false;
   }
   if (named->names.empty()) return true;
-  if (!metadata::read_numbers(model, "runner.skills", &named->table, error) ||
+  if (!metadata::read_numbers(model, runner_keys::kSkills.name, &named->table, error) ||
       named->table.size() != named->names.size() * static_cast<size_t>(skill_n)) {
     if (error->empty()) {
-      *error = "runner.skills must hold " + std::to_string(named->names.size()) + " x " +
-               std::to_string(skill_n) + " values for runner.skill_names";
+      *error = std::string(runner_keys::kSkills.name) + " must hold " +
+               std::to_string(named->names.size()) + " x " + std::to_string(skill_n) +
+               " values for " + runner_keys::kSkillNames.name;
     }
     return false;
   }
   for (double v : named->table) {
     if (!std::isfinite(v)) {
-      *error = "runner.skills has a non-finite value";
+      *error = std::string(runner_keys::kSkills.name) + " has a non-finite value";
       return false;
     }
   }
@@ -190,22 +191,23 @@ bool GoalSkill::configure(const Model& model, ObservationMap& obs, uint32_t phi_
     z_zp_[ks] = static_cast<int32_t>(z.q.zero_point[ks]);
   }
   std::vector<double> idx = {0, 1};
-  metadata::read_numbers(model, "runner.goal_indices", &idx, error);
+  metadata::read_numbers(model, runner_keys::kGoalIndices.name, &idx, error);
   if (!error->empty()) return false;
   if (idx.size() > goal_index_.size()) {  // the goal's arrays hold one entry per observation
-    return fail("runner.goal_indices has " + std::to_string(idx.size()) + " entries, more than " +
-                std::to_string(goal_index_.size()) + " (the most observation elements)");
+    return fail(std::string(runner_keys::kGoalIndices.name) + " has " + std::to_string(idx.size()) +
+                " entries, more than " + std::to_string(goal_index_.size()) +
+                " (the most observation elements)");
   }
   if (goal.size() != idx.size()) {
-    return fail("--goal has " + std::to_string(goal.size()) +
-                " values, the model's runner.goal_indices " + std::to_string(idx.size()));
+    return fail("--goal has " + std::to_string(goal.size()) + std::string(" values, the model's ") +
+                runner_keys::kGoalIndices.name + " " + std::to_string(idx.size()));
   }
   goal_n_ = static_cast<int>(idx.size());
   for (int k = 0; k < goal_n_; ++k) {
     const auto ks = static_cast<size_t>(k);
     const double ix = idx[ks];
     if (!(ix >= 0 && ix < obs_n) || ix != std::floor(ix)) {  // NaN fails both comparisons
-      return fail("runner.goal_indices[" + std::to_string(k) +
+      return fail(std::string(runner_keys::kGoalIndices.name) + "[" + std::to_string(k) +
                   "] is not an index into the observation");
     }
     goal_index_[ks] = static_cast<int>(ix);
@@ -292,9 +294,10 @@ bool ControllerSkill::configure(const Model& model, ObservationMap& obs, uint32_
       return fail("controller output scale gives no integer map");
   }
   int64_t k_int = 50;
-  metadata::read_int(model, "runner.controller_interval", &k_int, error);
+  metadata::read_int(model, runner_keys::kControllerInterval.name, &k_int, error);
   if (!error->empty()) return false;
-  if (k_int < 1 || k_int > 100000) return fail("runner.controller_interval must be 1..100000");
+  if (!runner_keys::kControllerInterval.in_range(k_int))
+    return fail(std::string(runner_keys::kControllerInterval.name) + " must be 1..100000");
   interval_ = static_cast<int>(k_int);
   return true;
 }

@@ -110,4 +110,47 @@ bool read_strings(const Model& m, const std::string& key, std::vector<std::strin
   return true;
 }
 
+bool check_runner_keys(const Model& m, std::string* error) {
+  using runner_keys::Type;
+  for (uint32_t i = 0; i < m.metadata_count; ++i) {
+    const MetaView v = model_meta(m, i);
+    const std::string key(reinterpret_cast<const char*>(v.key), v.key_bytes);
+    if (key.compare(0, runner_keys::kPrefix.size(), runner_keys::kPrefix) != 0) continue;
+    const runner_keys::Key* row = runner_keys::find(key);
+    if (row == nullptr) {
+      *error = "metadata " + key + ": not a runner key (models/FORMAT.md §10.1 lists them)";
+      return false;
+    }
+    int64_t i64 = 0;
+    double real = 0;
+    std::vector<double> numbers;
+    std::vector<std::string> strings;
+    std::string e;  // the caller's *error stays untouched on success
+    switch (row->type) {
+      case Type::kInt:
+        read_int(m, key, &i64, &e);
+        break;
+      case Type::kReal:
+        read_real(m, key, &real, &e);
+        break;
+      case Type::kNumbers:
+        read_numbers(m, key, &numbers, &e);
+        break;
+      case Type::kStrings:
+        read_strings(m, key, &strings, &e);
+        break;
+      case Type::kString:
+        if (read_strings(m, key, &strings, &e) && strings.size() != 1) {
+          wrong(key, "one string", &e);
+        }
+        break;
+    }
+    if (!e.empty()) {
+      *error = e;
+      return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace dodont::metadata

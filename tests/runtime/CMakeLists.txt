@@ -4,6 +4,8 @@ dodont_test(requantize_test SOURCES requantize_test.cc LIBS ${RT_LIBS} LABELS un
 dodont_test(model_file_test SOURCES model_file_test.cc LIBS ${RT_LIBS} LABELS unit runtime)
 dodont_test(executor_test SOURCES executor_test.cc LIBS ${RT_LIBS} LABELS unit runtime)
 dodont_test(writer_test SOURCES writer_test.cc LIBS ${RT_LIBS} LABELS unit runtime)
+dodont_test(runner_keys_test SOURCES runner_keys_test.cc
+            LIBS ${RT_LIBS} dodont::metadata dodont::model_writer LABELS unit runtime)
 dodont_test(kernel_equivalence_test SOURCES kernel_equivalence_test.cc LIBS ${RT_LIBS}
             LABELS unit bitexact runtime)
 

@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "dodont/runner_keys.h"
 #include "export/runner_metadata.h"
 
 namespace dodont::exporter {
@@ -88,7 +89,7 @@ bool kept_training_key(const std::string& key) {
 
 // Keys two checkpoints must agree on: what the robot host reads, and the robot trained on.
 bool must_agree(const std::string& key) {
-  return key.rfind("runner.", 0) == 0 || key == "dodont.train.env";
+  return key.starts_with(runner_keys::kPrefix) || key == "dodont.train.env";
 }
 
 struct MetaEntry {
@@ -340,15 +341,15 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
   w.set_string("dodont.exporter", kExporterVersion);
   w.set_array_string("dodont.source_checkpoint_crc32c", crcs);
   if (!options.skills.names.empty()) {
-    w.set_array_string("runner.skill_names", options.skills.names);
-    w.set_array_f32("runner.skills", options.skills.values);
+    w.set_array_string(runner_keys::kSkillNames.name, options.skills.names);
+    w.set_array_f32(runner_keys::kSkills.name, options.skills.values);
   }
   // The decision threshold: the user's, else the checkpoints' (runner.safety_threshold, or the
   // scorer's own dodont.safety_threshold), else the runner's default; written out whenever a
   // decision graph is exported, so the host and this report use the same number.
   double threshold = 0.5;
   bool has_threshold = false;
-  for (const char* key : {"runner.safety_threshold", "dodont.safety_threshold"}) {
+  for (const char* key : {runner_keys::kSafetyThreshold.name, "dodont.safety_threshold"}) {
     const auto it = meta.find(key);
     if (has_threshold || it == meta.end() ||
         it->second.type != static_cast<uint32_t>(MetaType::kF32)) {
@@ -366,10 +367,10 @@ bool export_model(const std::vector<Checkpoint>& checkpoints, const CalibrationS
     has_decision_graph = has_decision_graph || gname == "safety" || gname == "instruction";
   }
   if (has_decision_graph || options.safety_threshold >= 0) {
-    w.set_f32("runner.safety_threshold", static_cast<float>(threshold));
+    w.set_f32(runner_keys::kSafetyThreshold.name, static_cast<float>(threshold));
   }
   if (options.frame_max_age_ms > 0) {
-    w.set_f32("runner.frame_max_age_ms", static_cast<float>(options.frame_max_age_ms));
+    w.set_f32(runner_keys::kFrameMaxAgeMs.name, static_cast<float>(options.frame_max_age_ms));
   }
 
   // every --precision layer must exist

@@ -62,23 +62,26 @@ bool check_observation(Checker& c, Keys* keys) {
   std::string* error = c.error;
   std::vector<std::string>& obs = keys->obs;
   std::vector<std::string> units;
-  keys->has_obs = c.strings("runner.observation", &obs);
+  keys->has_obs = c.strings(runner_keys::kObservation.name, &obs);
   if (!error->empty()) return false;
   if (keys->has_obs) {
-    if (obs.empty()) return c.fail("runner.observation is empty");
+    if (obs.empty()) return c.fail(std::string(runner_keys::kObservation.name) + " is empty");
     for (size_t k = 0; k < obs.size(); ++k) {
       const size_t colon = obs[k].find(':');
       if (colon == 0 || colon == std::string::npos || colon + 1 == obs[k].size()) {
-        return c.fail("runner.observation[" + num(k) + "] '" + obs[k] +
+        return c.fail(std::string(runner_keys::kObservation.name) + "[" + num(k) + "] '" + obs[k] +
                       "': expected KIND:NAME (q:JOINT, qd:JOINT, tau:JOINT, ...)");
       }
     }
   }
-  if (c.strings("runner.observation_unit", &units)) {
-    if (!keys->has_obs) return c.fail("runner.observation_unit without runner.observation");
+  if (c.strings(runner_keys::kObservationUnit.name, &units)) {
+    if (!keys->has_obs)
+      return c.fail(std::string(runner_keys::kObservationUnit.name) + " without " +
+                    runner_keys::kObservation.name);
     if (units.size() != obs.size()) {
-      return c.fail("runner.observation_unit has " + num(units.size()) + " entries, " +
-                    "runner.observation " + num(obs.size()));
+      return c.fail(std::string(runner_keys::kObservationUnit.name) + " has " + num(units.size()) +
+                    " entries, " + std::string(runner_keys::kObservation.name) + " " +
+                    num(obs.size()));
     }
   }
   return error->empty();
@@ -95,8 +98,9 @@ bool check_graph_sizes(Checker& c, Keys* keys) {
   const bool has_obs = keys->has_obs;
   int64_t& skill_dim = keys->skill_dim;
   uint64_t& actions = keys->actions;
-  if (c.integer("runner.skill_dim", &skill_dim) && (skill_dim < 1 || skill_dim > 64)) {
-    return c.fail("runner.skill_dim " + std::to_string(skill_dim) + " outside 1..64");
+  if (c.integer(runner_keys::kSkillDim.name, &skill_dim) && (skill_dim < 1 || skill_dim > 64)) {
+    return c.fail(std::string(runner_keys::kSkillDim.name) + " " + std::to_string(skill_dim) +
+                  " outside 1..64");
   }
   if (!error->empty()) return false;
 
@@ -108,13 +112,13 @@ bool check_graph_sizes(Checker& c, Keys* keys) {
                        : skill_dim > 0    ? static_cast<uint64_t>(skill_dim)
                                           : 0;
     if (g.input_count == 2 && skill_dim > 0 && z != static_cast<uint64_t>(skill_dim)) {
-      return c.fail("runner.skill_dim is " + std::to_string(skill_dim) +
+      return c.fail(std::string(runner_keys::kSkillDim.name) + " is " + std::to_string(skill_dim) +
                     ", the policy's skill input has " + num(z) + " elements");
     }
     if (has_obs && z > 0) {
       const uint64_t want = g.input_count == 2 ? obs.size() : obs.size() + z;
       if (in0 != want) {
-        return c.fail("runner.observation names " + num(obs.size()) +
+        return c.fail(std::string(runner_keys::kObservation.name) + " names " + num(obs.size()) +
                       " elements, policy.input0 has " + num(in0) +
                       (g.input_count == 2 ? "" : " (observation then " + num(z) + " skill)"));
       }
@@ -123,8 +127,8 @@ bool check_graph_sizes(Checker& c, Keys* keys) {
     if (skill_dim < 0 && z > 0) skill_dim = static_cast<int64_t>(z);  // for the named skills
   }
   if (has_obs && phi != format::kNone && c.elements(phi, true, 0) != obs.size()) {
-    return c.fail("runner.observation names " + num(obs.size()) + " elements, phi.input0 has " +
-                  num(c.elements(phi, true, 0)));
+    return c.fail(std::string(runner_keys::kObservation.name) + " names " + num(obs.size()) +
+                  " elements, phi.input0 has " + num(c.elements(phi, true, 0)));
   }
   if (has_obs && safety != format::kNone) {
     const GraphView g = model_graph(m, safety);
@@ -133,13 +137,15 @@ bool check_graph_sizes(Checker& c, Keys* keys) {
                                              c.elements(safety, true, 1) == obs.size();
     if (!ok) {
       return c.fail("safety graph does not score (s, s') over the " + num(obs.size()) +
-                    " observation elements runner.observation names");
+                    std::string(" observation elements ") + runner_keys::kObservation.name +
+                    " names");
     }
   }
   if (controller != format::kNone && skill_dim > 0 &&
       c.elements(controller, false, 0) != static_cast<uint64_t>(skill_dim)) {
     return c.fail("controller.output0 has " + num(c.elements(controller, false, 0)) +
-                  " elements, runner.skill_dim is " + std::to_string(skill_dim));
+                  std::string(" elements, ") + runner_keys::kSkillDim.name + " is " +
+                  std::to_string(skill_dim));
   }
 
   return true;
@@ -153,32 +159,38 @@ bool check_actions(Checker& c, const Keys& keys) {
   const uint64_t actions = keys.actions;
   // actions
   std::vector<std::string> action, mode_v;
-  const bool has_action = c.strings("runner.action", &action);
+  const bool has_action = c.strings(runner_keys::kAction.name, &action);
   if (!error->empty()) return false;
   if (has_action && policy != format::kNone && action.size() != actions) {
-    return c.fail("runner.action names " + num(action.size()) + " joints, policy.output0 has " +
-                  num(actions) + " actions");
+    return c.fail(std::string(runner_keys::kAction.name) + " names " + num(action.size()) +
+                  " joints, policy.output0 has " + num(actions) + " actions");
   }
   std::string mode = "position";
-  if (c.strings("runner.action_mode", &mode_v)) mode = mode_v.empty() ? "" : mode_v[0];
+  if (c.strings(runner_keys::kActionMode.name, &mode_v)) mode = mode_v.empty() ? "" : mode_v[0];
   if (!error->empty()) return false;
   if (mode != "position" && mode != "torque" && mode != "servo") {
-    return c.fail("runner.action_mode '" + mode + "': expected position, torque or servo");
+    return c.fail(std::string(runner_keys::kActionMode.name) + " '" + mode +
+                  "': expected position, torque or servo");
   }
   if (mode == "servo") {
     // Host-side servos (firmware_host/runner/servo_model.h): one entry per actuator, and the
     // transmission over the named hinges.
     std::vector<std::string> joints;
-    if (!c.strings("runner.servo_joints", &joints) || joints.empty())
-      return error->empty() ? c.fail("runner.action_mode servo needs runner.servo_joints") : false;
+    if (!c.strings(runner_keys::kServoJoints.name, &joints) || joints.empty())
+      return error->empty() ? c.fail(std::string(runner_keys::kActionMode.name) + " servo needs " +
+                                     runner_keys::kServoJoints.name)
+                            : false;
     const uint64_t n = has_action ? action.size() : actions;
-    for (const char* key : {"runner.servo_kp", "runner.servo_tau_s", "runner.servo_ctrl_offset",
-                            "runner.servo_ctrl_scale", "runner.servo_transmission"}) {
+    for (const char* key : {runner_keys::kServoKp.name, runner_keys::kServoTauS.name,
+                            runner_keys::kServoCtrlOffset.name, runner_keys::kServoCtrlScale.name,
+                            runner_keys::kServoTransmission.name}) {
       std::vector<double> v;
       if (!c.numbers(key, &v))
-        return error->empty() ? c.fail(std::string("runner.action_mode servo needs ") + key)
-                              : false;
-      const uint64_t want = std::string(key) == "runner.servo_transmission" ? n * joints.size() : n;
+        return error->empty()
+                   ? c.fail(std::string(runner_keys::kActionMode.name) + " servo needs " + key)
+                   : false;
+      const uint64_t want =
+          std::string(key) == runner_keys::kServoTransmission.name ? n * joints.size() : n;
       if (v.size() != want) {
         return c.fail(std::string(key) + " has " + num(v.size()) + " entries, " + num(want) +
                       " expected");
@@ -188,37 +200,50 @@ bool check_actions(Checker& c, const Keys& keys) {
       }
     }
   }
-  const std::string unit = mode == "torque" ? "_nm" : "_rad",
-                    other = mode == "torque" ? "_rad" : "_nm";
-  for (const char* what : {"runner.action_offset", "runner.action_scale"}) {
+  // Each of offset and scale: the mode's own key, and the other mode's, which must be absent.
+  namespace rk = runner_keys;
+  const bool torque = mode == "torque";
+  const struct {
+    const rk::Key& own;
+    const rk::Key& other;
+    bool scale;
+  } joint_maps[] = {
+      {torque ? rk::kActionOffsetNm : rk::kActionOffsetRad,
+       torque ? rk::kActionOffsetRad : rk::kActionOffsetNm, false},
+      {torque ? rk::kActionScaleNm : rk::kActionScaleRad,
+       torque ? rk::kActionScaleRad : rk::kActionScaleNm, true},
+  };
+  for (const auto& key : joint_maps) {
     std::vector<double> v;
-    if (c.numbers((what + other).c_str(), &v)) {
-      return c.fail(std::string(what) + other + " given, but runner.action_mode is " + mode);
+    if (c.numbers(key.other.name, &v)) {
+      return c.fail(std::string(key.other.name) + " given, but " + rk::kActionMode.name + " is " +
+                    mode);
     }
     if (!error->empty()) return false;
-    const bool present = c.numbers((what + unit).c_str(), &v);
+    const bool present = c.numbers(key.own.name, &v);
     if (!error->empty()) return false;
     if (!present) {
-      if (mode == "torque")
-        return c.fail(std::string("runner.action_mode torque needs ") + what + unit);
+      if (torque)
+        return c.fail(std::string(rk::kActionMode.name) + " torque needs " + key.own.name);
       continue;
     }
     const uint64_t n = has_action ? action.size() : actions;
     if (n > 0 && v.size() != n) {
-      return c.fail(std::string(what) + unit + " has " + num(v.size()) + " entries for " + num(n) +
+      return c.fail(std::string(key.own.name) + " has " + num(v.size()) + " entries for " + num(n) +
                     " actions");
     }
     for (double x : v) {
-      if (!std::isfinite(x) || (std::string(what) == "runner.action_scale" && x == 0)) {
-        return c.fail(std::string(what) + unit + " has a " +
+      if (!std::isfinite(x) || (key.scale && x == 0)) {
+        return c.fail(std::string(key.own.name) + " has a " +
                       (std::isfinite(x) ? "zero" : "non-finite") + " entry");
       }
     }
   }
 
   int64_t period = 0;
-  if (c.integer("runner.period_ns", &period) && (period < 100'000 || period > 1'000'000'000)) {
-    return c.fail("runner.period_ns " + std::to_string(period) + " outside [100 us, 1 s]");
+  if (c.integer(runner_keys::kPeriodNs.name, &period) && !runner_keys::kPeriodNs.in_range(period)) {
+    return c.fail(std::string(runner_keys::kPeriodNs.name) + " " + std::to_string(period) +
+                  " outside [100 us, 1 s]");
   }
   return error->empty();
 }
@@ -230,27 +255,32 @@ bool check_named_skills(Checker& c, Keys* keys) {
   std::vector<std::string>& names = keys->names;
   // named skills
   std::vector<double> table;
-  const bool has_names = c.strings("runner.skill_names", &names);
+  const bool has_names = c.strings(runner_keys::kSkillNames.name, &names);
   if (!error->empty()) return false;
-  const bool has_table = c.numbers("runner.skills", &table);
+  const bool has_table = c.numbers(runner_keys::kSkills.name, &table);
   if (!error->empty()) return false;
-  if (has_names != has_table) return c.fail("runner.skill_names and runner.skills come together");
+  if (has_names != has_table)
+    return c.fail(std::string(runner_keys::kSkillNames.name) + " and " + runner_keys::kSkills.name +
+                  " come together");
   if (has_names) {
     std::set<std::string> seen;
     for (const auto& n : names) {
       if (n.empty() || !seen.insert(n).second)
-        return c.fail("runner.skill_names: empty or repeated name '" + n + "'");
+        return c.fail(std::string(runner_keys::kSkillNames.name) + ": empty or repeated name '" +
+                      n + "'");
     }
     if (skill_dim < 1) {
-      return c.fail(
-          "runner.skills needs the skill dimension: runner.skill_dim or a policy (obs, z)");
+      return c.fail(std::string(runner_keys::kSkills.name) + " needs the skill dimension: " +
+                    runner_keys::kSkillDim.name + " or a policy (obs, z)");
     }
     if (table.size() != names.size() * static_cast<size_t>(skill_dim)) {
-      return c.fail("runner.skills has " + num(table.size()) + " values, " + num(names.size()) +
-                    " skills x " + std::to_string(skill_dim) + " expected");
+      return c.fail(std::string(runner_keys::kSkills.name) + " has " + num(table.size()) +
+                    " values, " + num(names.size()) + " skills x " + std::to_string(skill_dim) +
+                    " expected");
     }
     for (double x : table) {
-      if (!std::isfinite(x)) return c.fail("runner.skills has a non-finite value");
+      if (!std::isfinite(x))
+        return c.fail(std::string(runner_keys::kSkills.name) + " has a non-finite value");
     }
   }
 
@@ -265,48 +295,58 @@ bool check_monitor_and_goals(Checker& c, const Keys& keys) {
   const bool has_obs = keys.has_obs;
   // safety monitor
   double threshold = 0.5, recover = 0.6;
-  const bool has_threshold = c.real("runner.safety_threshold", &threshold);
+  const bool has_threshold = c.real(runner_keys::kSafetyThreshold.name, &threshold);
   if (!error->empty()) return false;
   if (has_threshold && !(threshold >= 0 && threshold <= 1)) {
-    return c.fail("runner.safety_threshold " + std::to_string(threshold) + " outside [0, 1]");
+    return c.fail(std::string(runner_keys::kSafetyThreshold.name) + " " +
+                  std::to_string(threshold) + " outside [0, 1]");
   }
-  if (!c.real("runner.safety_recover", &recover)) {
+  if (!c.real(runner_keys::kSafetyRecover.name, &recover)) {
     if (!error->empty()) return false;
     recover = threshold + 0.1;
   }
   if (!(recover >= threshold))
-    return c.fail("runner.safety_recover is below runner.safety_threshold");
+    return c.fail(std::string(runner_keys::kSafetyRecover.name) + " is below " +
+                  runner_keys::kSafetyThreshold.name);
   double max_age_ms = 0;
-  if (c.real("runner.frame_max_age_ms", &max_age_ms) && !(max_age_ms > 0 && max_age_ms <= 1000)) {
-    return c.fail("runner.frame_max_age_ms " + std::to_string(max_age_ms) + " outside (0, 1000]");
+  if (c.real(runner_keys::kFrameMaxAgeMs.name, &max_age_ms) &&
+      !runner_keys::kFrameMaxAgeMs.in_range(max_age_ms)) {
+    return c.fail(std::string(runner_keys::kFrameMaxAgeMs.name) + " " + std::to_string(max_age_ms) +
+                  " outside (0, 1000]");
   }
   if (!error->empty()) return false;
   int64_t window = 10;
-  if (c.integer("runner.safety_window", &window) && (window < 1 || window > 256)) {
-    return c.fail("runner.safety_window " + std::to_string(window) + " outside 1..256");
+  if (c.integer(runner_keys::kSafetyWindow.name, &window) &&
+      !runner_keys::kSafetyWindow.in_range(window)) {
+    return c.fail(std::string(runner_keys::kSafetyWindow.name) + " " + std::to_string(window) +
+                  " outside 1..256");
   }
   if (!error->empty()) return false;
   std::vector<std::string> fallback;
-  if (c.strings("runner.safety_fallback", &fallback)) {
+  if (c.strings(runner_keys::kSafetyFallback.name, &fallback)) {
     const std::string f = fallback.empty() ? "" : fallback[0];
     if (f != "damp" && !seen_name(names, f)) {
-      return c.fail("runner.safety_fallback '" + f + "' is neither damp nor a named skill");
+      return c.fail(std::string(runner_keys::kSafetyFallback.name) + " '" + f +
+                    "' is neither damp nor a named skill");
     }
   }
   if (!error->empty()) return false;
 
   std::vector<double> goal;
-  if (c.numbers("runner.goal_indices", &goal)) {
+  if (c.numbers(runner_keys::kGoalIndices.name, &goal)) {
     for (double g : goal) {
       if (g < 0 || (has_obs && g >= static_cast<double>(obs.size())) || g != std::floor(g)) {
-        return c.fail("runner.goal_indices: " + std::to_string(g) + " is not an observation index");
+        return c.fail(std::string(runner_keys::kGoalIndices.name) + ": " + std::to_string(g) +
+                      " is not an observation index");
       }
     }
   }
   if (!error->empty()) return false;
   int64_t interval = 50;
-  if (c.integer("runner.controller_interval", &interval) && (interval < 1 || interval > 100000)) {
-    return c.fail("runner.controller_interval " + std::to_string(interval) + " outside 1..100000");
+  if (c.integer(runner_keys::kControllerInterval.name, &interval) &&
+      !runner_keys::kControllerInterval.in_range(interval)) {
+    return c.fail(std::string(runner_keys::kControllerInterval.name) + " " +
+                  std::to_string(interval) + " outside 1..100000");
   }
   return error->empty();
 }
@@ -315,6 +355,7 @@ bool check_monitor_and_goals(Checker& c, const Keys& keys) {
 
 bool check_runner_metadata(const Model& m, std::string* error) {
   error->clear();
+  if (!metadata::check_runner_keys(m, error)) return false;
   Checker c{m, error};
   Keys k;
   return check_observation(c, &k) && check_graph_sizes(c, &k) && check_actions(c, k) &&

@@ -75,14 +75,14 @@ bool policy_checkpoint(int n_obs, int n_z, int n_act, const ReturnGapOptions& o,
   ModelWriter w;
   w.set_string("dodont.kind", "checkpoint");
   w.set_string("dodont.producer", "tools/simbus/return_gap");
-  w.set_u32("runner.period_ns", static_cast<uint32_t>(period_ns));
-  w.set_array_string("runner.skill_names", {"probe"});
-  w.set_array_f32("runner.skills", std::vector<float>(o.skill.begin(), o.skill.end()));
+  w.set_u32(runner_keys::kPeriodNs.name, static_cast<uint32_t>(period_ns));
+  w.set_array_string(runner_keys::kSkillNames.name, {"probe"});
+  w.set_array_f32(runner_keys::kSkills.name, std::vector<float>(o.skill.begin(), o.skill.end()));
   if (o.torque) {
     // The trainer's native actuation: t = gear * a (the lead's convention for the cheetah).
-    w.set_string("runner.action_mode", "torque");
-    w.set_array_f32("runner.action_offset_nm", std::vector<float>(gears.size(), 0.0f));
-    w.set_array_f32("runner.action_scale_nm", gears);
+    w.set_string(runner_keys::kActionMode.name, "torque");
+    w.set_array_f32(runner_keys::kActionOffsetNm.name, std::vector<float>(gears.size(), 0.0f));
+    w.set_array_f32(runner_keys::kActionScaleNm.name, gears);
   }
   const uint32_t g = w.add_graph("policy", true);
   const auto u = [](int v) { return static_cast<uint32_t>(v); };
@@ -790,8 +790,8 @@ bool load_file(const std::string& path, const char* what, LoadedModel* out, std:
 bool widen_body_ranges(const Model& dep, profile::RobotProfile* prof,
                        std::vector<std::string>* widened, std::string* error) {
   std::vector<std::string> layout;
-  if (!metadata::read_strings(dep, "runner.observation", &layout, error)) {
-    if (error->empty()) *error = "model has no runner.observation";
+  if (!metadata::read_strings(dep, runner_keys::kObservation.name, &layout, error)) {
+    if (error->empty()) *error = std::string("model has no ") + runner_keys::kObservation.name;
     return false;
   }
   for (const char* graph : {"policy", "safety"}) {
@@ -927,9 +927,10 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   }
   // The deployable must come from this checkpoint: the training provenance the exporter keeps
   // and the runner's layout agree.
-  for (const char* key : {"dodont.train.env", "dodont.train.variant", "dodont.train.seed",
-                          "dodont.train.epoch", "dodont.train.skill_dim", "runner.observation",
-                          "runner.action", "runner.action_mode", "runner.period_ns"}) {
+  for (const char* key :
+       {"dodont.train.env", "dodont.train.variant", "dodont.train.seed", "dodont.train.epoch",
+        "dodont.train.skill_dim", runner_keys::kObservation.name, runner_keys::kAction.name,
+        runner_keys::kActionMode.name, runner_keys::kPeriodNs.name}) {
     const uint32_t ia = model_find_meta(ckpt.model, key), ib = model_find_meta(dep.model, key);
     bool same = ia == format::kNone && ib == format::kNone;
     if (ia != format::kNone && ib != format::kNone) {
@@ -944,10 +945,10 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
     }
   }
   std::vector<std::string> mode;
-  if (!metadata::read_strings(ckpt.model, "runner.action_mode", &mode, &e2) || mode.size() != 1 ||
-      (mode[0] != "torque" && mode[0] != "servo")) {
-    *error = "checkpoint " + o.checkpoint_path +
-             ": runner.action_mode is neither 'torque' (the cheetah's motors) nor 'servo' (the "
+  if (!metadata::read_strings(ckpt.model, runner_keys::kActionMode.name, &mode, &e2) ||
+      mode.size() != 1 || (mode[0] != "torque" && mode[0] != "servo")) {
+    *error = "checkpoint " + o.checkpoint_path + std::string(": ") + runner_keys::kActionMode.name +
+             " is neither 'torque' (the cheetah's motors) nor 'servo' (the "
              "quadruped's position servos)";
     return false;
   }
@@ -959,26 +960,26 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   std::vector<std::string> action;
   if (!servo) {
     std::vector<double> scale, offset;
-    if (!metadata::read_strings(ckpt.model, "runner.action", &action, &e2) ||
-        !metadata::read_numbers(ckpt.model, "runner.action_scale_nm", &scale, &e2) ||
+    if (!metadata::read_strings(ckpt.model, runner_keys::kAction.name, &action, &e2) ||
+        !metadata::read_numbers(ckpt.model, runner_keys::kActionScaleNm.name, &scale, &e2) ||
         scale.size() != action.size()) {
-      *error =
-          "checkpoint " + o.checkpoint_path + ": runner.action / runner.action_scale_nm missing";
+      *error = "checkpoint " + o.checkpoint_path + ": " + runner_keys::kAction.name + " / " +
+               runner_keys::kActionScaleNm.name + " missing";
       return false;
     }
-    metadata::read_numbers(ckpt.model, "runner.action_offset_nm", &offset, &e2);
+    metadata::read_numbers(ckpt.model, runner_keys::kActionOffsetNm.name, &offset, &e2);
     std::vector<EnvJoint> by_motor;
     if (!bind_env_joints(s.fine.get(), s.prof, &by_motor, error)) return false;
     for (size_t k = 0; k < action.size(); ++k) {
       const int i = s.prof.find_joint(action[k]);
       if (i < 0) {
-        *error = "runner.action[" + std::to_string(k) + "] '" + action[k] +
-                 "' is not a motor of profile '" + s.prof.name + "'";
+        *error = std::string(runner_keys::kAction.name) + "[" + std::to_string(k) + "] '" +
+                 action[k] + "' is not a motor of profile '" + s.prof.name + "'";
         return false;
       }
       EnvJoint j = by_motor[static_cast<size_t>(i)];
       if (std::fabs(scale[k] - j.gear) > 1e-3 * j.gear || (k < offset.size() && offset[k] != 0.0)) {
-        *error = "runner.action_scale_nm / offset_nm of '" + action[k] +
+        *error = std::string(runner_keys::kActionScaleNm.name) + " / offset_nm of '" + action[k] +
                  "' is not the trainer's gear * a (the env side applies ctrl = a)";
         return false;
       }
@@ -993,8 +994,8 @@ bool compare_trained(const ReturnGapOptions& o, ReturnGapResult* result, std::st
   if (!o.skill_name.empty()) {
     std::vector<std::string> names;
     std::vector<double> table;
-    metadata::read_strings(dep.model, "runner.skill_names", &names, &e2);
-    metadata::read_numbers(dep.model, "runner.skills", &table, &e2);
+    metadata::read_strings(dep.model, runner_keys::kSkillNames.name, &names, &e2);
+    metadata::read_numbers(dep.model, runner_keys::kSkills.name, &table, &e2);
     const auto it = std::find(names.begin(), names.end(), o.skill_name);
     if (it == names.end() || names.empty() || table.size() % names.size() != 0) {
       std::string list;

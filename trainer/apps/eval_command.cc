@@ -11,6 +11,7 @@
 #include "dodont/evaluate.h"
 #include "dodont/goals.h"
 #include "dodont/plots.h"
+#include "dodont/runner_keys.h"
 #include "nn/checkpoint.h"
 #include "render/renderer.h"
 #include "video/video_io.h"
@@ -160,7 +161,7 @@ void register_eval_command(CLI::App& app) {
         if (has_controller) {
           int64_t k = 50;
           uint32_t k32 = 0;
-          if (model_meta_u32(f.model, "runner.controller_interval", &k32)) k = k32;
+          if (model_meta_u32(f.model, runner_keys::kControllerInterval.name, &k32)) k = k32;
           json += ",\"controller\":" +
                   dodont::to_json(dodont::evaluate_controller(
                       *robot, policy, controller, static_cast<int>(k), args->goals, args->seed));

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "dodont/runner_keys.h"
+
 namespace dodont::dodont {
 
 void load_file(const std::string& path, LoadedFile* out) {
@@ -212,29 +214,31 @@ void read_replay_file(const std::string& path, const std::string& counter_key, i
 }
 
 void add_runner_metadata(ModelWriter& w, const envs::HostLayout& h, int skill_dim) {
-  w.set_array_string("runner.observation", h.observation);
-  w.set_array_string("runner.observation_unit", h.observation_unit);
-  w.set_array_string("runner.action", h.action);
-  w.set_string("runner.action_mode", h.action_mode);
+  w.set_array_string(runner_keys::kObservation.name, h.observation);
+  w.set_array_string(runner_keys::kObservationUnit.name, h.observation_unit);
+  w.set_array_string(runner_keys::kAction.name, h.action);
+  w.set_string(runner_keys::kActionMode.name, h.action_mode);
   if (h.action_mode == "servo") {
-    w.set_array_f32("runner.servo_ctrl_offset", h.action_offset);
-    w.set_array_f32("runner.servo_ctrl_scale", h.action_scale);
-    w.set_array_string("runner.servo_joints", h.servo_joints);
-    w.set_array_f32("runner.servo_transmission", h.servo_transmission);
-    w.set_array_f32("runner.servo_kp", h.servo_kp);
-    w.set_array_f32("runner.servo_tau_s", h.servo_tau_s);
+    w.set_array_f32(runner_keys::kServoCtrlOffset.name, h.action_offset);
+    w.set_array_f32(runner_keys::kServoCtrlScale.name, h.action_scale);
+    w.set_array_string(runner_keys::kServoJoints.name, h.servo_joints);
+    w.set_array_f32(runner_keys::kServoTransmission.name, h.servo_transmission);
+    w.set_array_f32(runner_keys::kServoKp.name, h.servo_kp);
+    w.set_array_f32(runner_keys::kServoTauS.name, h.servo_tau_s);
   } else {
-    const std::string unit = h.action_mode == "torque" ? "_nm" : "_rad";
-    w.set_array_f32("runner.action_offset" + unit, h.action_offset);
-    w.set_array_f32("runner.action_scale" + unit, h.action_scale);
+    const bool torque = h.action_mode == "torque";
+    w.set_array_f32(torque ? runner_keys::kActionOffsetNm.name : runner_keys::kActionOffsetRad.name,
+                    h.action_offset);
+    w.set_array_f32(torque ? runner_keys::kActionScaleNm.name : runner_keys::kActionScaleRad.name,
+                    h.action_scale);
   }
-  w.set_i64("runner.period_ns", h.period_ns);
-  w.set_u32("runner.skill_dim", static_cast<uint32_t>(skill_dim));
+  w.set_i64(runner_keys::kPeriodNs.name, h.period_ns);
+  w.set_u32(runner_keys::kSkillDim.name, static_cast<uint32_t>(skill_dim));
   // The monitor's defaults, written out so the host never has to guess them (DESIGN.md).
-  w.set_f32("runner.safety_threshold", 0.5f);
-  w.set_f32("runner.safety_recover", 0.6f);
-  w.set_u32("runner.safety_window", 10);
-  w.set_string("runner.safety_fallback", "damp");
+  w.set_f32(runner_keys::kSafetyThreshold.name, 0.5f);
+  w.set_f32(runner_keys::kSafetyRecover.name, 0.6f);
+  w.set_u32(runner_keys::kSafetyWindow.name, 10);
+  w.set_string(runner_keys::kSafetyFallback.name, "damp");
 }
 
 int64_t meta_i64(const Model& m, const std::string& key) {

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "dodont/checkpoint_io.h"
+#include "dodont/runner_keys.h"
 #include "envs/host_layout.h"
 #include "nn/checkpoint.h"
 
@@ -272,7 +273,7 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
     if (!same_parameters(had_policy, policy) || !same_parameters(had_phi, phi))
       throw std::runtime_error("trained on other skills than " + c.skills);
     uint32_t interval = 0;
-    if (!model_meta_u32(m, "runner.controller_interval", &interval) ||
+    if (!model_meta_u32(m, runner_keys::kControllerInterval.name, &interval) ||
         static_cast<int>(interval) != c.interval)
       throw std::runtime_error("trained with --interval " + std::to_string(interval) + ", not " +
                                std::to_string(c.interval));
@@ -292,7 +293,7 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
     w.set_array_i32("dodont.train.goal_indices", idx);
     w.set_i64("dodont.train.seed", static_cast<int64_t>(c.sac.seed));
     add_runner_metadata(w, envs::host_layout(*envs::load_robot(*robot)), d);
-    w.set_u32("runner.controller_interval", static_cast<uint32_t>(c.interval));
+    w.set_u32(runner_keys::kControllerInterval.name, static_cast<uint32_t>(c.interval));
     std::string err;
     if (!nn::write_sequential(w, "policy", policy, &err) ||
         !nn::write_sequential(w, "phi", phi, &err) ||

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "dodont/runner_keys.h"
 #include "dodont/runtime.h"
 
 namespace dodont::metadata {
@@ -22,5 +23,26 @@ bool read_numbers(const Model& m, const std::string& key, std::vector<double>* o
                   std::string* error);  // array of f32, i32 or u32
 bool read_strings(const Model& m, const std::string& key, std::vector<std::string>* out,
                   std::string* error);  // a string (one element) or an array of strings
+
+// The same reads of a runner.* key, named by its row of dodont/runner_keys.h.
+inline bool read_int(const Model& m, const runner_keys::Key& k, int64_t* out, std::string* error) {
+  return read_int(m, k.name, out, error);
+}
+inline bool read_real(const Model& m, const runner_keys::Key& k, double* out, std::string* error) {
+  return read_real(m, k.name, out, error);
+}
+inline bool read_numbers(const Model& m, const runner_keys::Key& k, std::vector<double>* out,
+                         std::string* error) {
+  return read_numbers(m, k.name, out, error);
+}
+inline bool read_strings(const Model& m, const runner_keys::Key& k, std::vector<std::string>* out,
+                         std::string* error) {
+  return read_strings(m, k.name, out, error);
+}
+
+// Every metadata key of the file that starts with "runner." must be a row of runner_keys.h and
+// have that row's type (a kString one string): a typo'd key would otherwise be ignored and its
+// default used, e.g. a safety threshold the author never meant. False with one line in *error.
+bool check_runner_keys(const Model& m, std::string* error);
 
 }  // namespace dodont::metadata
