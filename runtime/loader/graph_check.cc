@@ -392,7 +392,7 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
   }
   if ((g.flags & ~kGraphFlagFloat) ||
       load_u32(m.sections[static_cast<uint32_t>(SectionKind::kGraphs)] +
-               uint64_t{gi} * kGraphRecordBytes + 92) != 0) {
+               uint64_t{gi} * kGraphRecordBytes + graph_record::kReserved) != 0) {
     return Fail(err, Status::kBadGraph).s("graph '").s(g.name).s("': unknown flags");
   }
   if (g.op_count == 0 || g.op_count > kMaxGraphOps || g.value_count == 0 ||
@@ -452,8 +452,8 @@ Status check_graph(const Model& m, uint32_t gi, Error* err) {
     const bool zp_ok = val.dtype == static_cast<uint32_t>(DType::kS8)
                            ? val.zero_point >= -128 && val.zero_point <= 127
                            : val.zero_point == 0;
-    if (val.graph != gi || !dims_ok || !dtype_ok || !zp_ok || load_u32(r + 28) != 0 ||
-        (is_float && val.arena_offset != 0)) {
+    if (val.graph != gi || !dims_ok || !dtype_ok || !zp_ok ||
+        load_u32(r + value_record::kReserved) != 0 || (is_float && val.arena_offset != 0)) {
       return Fail(err, Status::kBadValue)
           .s("value ")
           .u(v)
@@ -655,7 +655,8 @@ Status check_selftest(const Model& m, uint32_t si, Error* err) {
   const uint8_t* r = m.sections[static_cast<uint32_t>(SectionKind::kSelftest)] +
                      uint64_t{si} * kSelftestRecordBytes;
   if (st.graph >= m.graph_count || (model_graph(m, st.graph).flags & kGraphFlagFloat) ||
-      st.vector_count == 0 || st.vector_count > kMaxSelftestVectors || load_u64(r + 40) != 0) {
+      st.vector_count == 0 || st.vector_count > kMaxSelftestVectors ||
+      load_u64(r + selftest_record::kReserved) != 0) {
     return Fail(err, Status::kBadSelftest)
         .s("self-test ")
         .u(si)

@@ -411,8 +411,8 @@ Status check_tensors(const Model& m, Error* err) {
             .s("' is duplicated or out of sorted order");
       }
     }
-    const uint32_t dtype = load_u32(r + 64);
-    const uint32_t rank = load_u32(r + 68);
+    const uint32_t dtype = load_u32(r + tensor_record::kDtype);
+    const uint32_t rank = load_u32(r + tensor_record::kRank);
     if (dtype_size(dtype) == 0) {
       return Fail(err, Status::kBadTensor)
           .s("tensor '")
@@ -430,7 +430,7 @@ Status check_tensors(const Model& m, Error* err) {
     }
     uint64_t elements = 1;
     for (uint32_t d = 0; d < 4; ++d) {
-      const uint32_t dim = load_u32(r + 72 + 4 * d);
+      const uint32_t dim = load_u32(r + tensor_record::kDims + 4 * d);
       if (d < rank ? dim == 0 : dim != 0) {
         return Fail(err, Status::kBadTensor)
             .s("tensor '")
@@ -449,7 +449,7 @@ Status check_tensors(const Model& m, Error* err) {
             .s("': more than 2^32 elements");
       }
     }
-    const uint64_t offset = load_u64(r + 88);
+    const uint64_t offset = load_u64(r + tensor_record::kDataOffset);
     const uint64_t bytes = elements * dtype_size(dtype);
     if (offset % kDataAlignment != 0 || offset < data_end ||
         !range_inside(offset, bytes, data_bytes)) {

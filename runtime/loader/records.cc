@@ -31,17 +31,18 @@ int compare_name(const uint8_t* field, size_t field_bytes, const char* name) {
 TensorView model_tensor(const Model& m, uint32_t index) {
   const uint8_t* r = record(m, SectionKind::kTensors, kTensorRecordBytes, index);
   TensorView t{};
-  std::memcpy(t.name, r, kTensorNameBytes);
+  std::memcpy(t.name, r + tensor_record::kName, kTensorNameBytes);
   t.name[kTensorNameBytes - 1] = '\0';
-  t.dtype = load_u32(r + 64);
-  t.rank = load_u32(r + 68);
+  t.dtype = load_u32(r + tensor_record::kDtype);
+  t.rank = load_u32(r + tensor_record::kRank);
   t.elements = 1;
   for (uint32_t d = 0; d < 4; ++d) {
-    t.dims[d] = load_u32(r + 72 + 4 * d);
+    t.dims[d] = load_u32(r + tensor_record::kDims + 4 * d);
     if (d < t.rank) t.elements *= t.dims[d];
   }
   t.bytes = t.elements * dtype_size(t.dtype);
-  t.file_offset = m.section_offsets[static_cast<uint32_t>(SectionKind::kData)] + load_u64(r + 88);
+  t.file_offset = m.section_offsets[static_cast<uint32_t>(SectionKind::kData)] +
+                  load_u64(r + tensor_record::kDataOffset);
   t.data = m.file + t.file_offset;
   return t;
 }
@@ -49,11 +50,11 @@ TensorView model_tensor(const Model& m, uint32_t index) {
 ValueView model_value(const Model& m, uint32_t index) {
   const uint8_t* r = record(m, SectionKind::kValues, kValueRecordBytes, index);
   ValueView v{};
-  v.dtype = load_u32(r);
-  for (uint32_t d = 0; d < 3; ++d) v.dims[d] = load_u32(r + 4 + 4 * d);
-  v.zero_point = load_i32(r + 16);
-  v.arena_offset = load_u32(r + 20);
-  v.graph = load_u32(r + 24);
+  v.dtype = load_u32(r + value_record::kDtype);
+  for (uint32_t d = 0; d < 3; ++d) v.dims[d] = load_u32(r + value_record::kDims + 4 * d);
+  v.zero_point = load_i32(r + value_record::kZeroPoint);
+  v.arena_offset = load_u32(r + value_record::kArenaOffset);
+  v.graph = load_u32(r + value_record::kGraph);
   v.elements = uint64_t{v.dims[0]} * v.dims[1] * v.dims[2];
   v.bytes = v.elements * dtype_size(v.dtype);
   return v;
@@ -62,47 +63,48 @@ ValueView model_value(const Model& m, uint32_t index) {
 OpView model_op(const Model& m, uint32_t index) {
   const uint8_t* r = record(m, SectionKind::kOps, kOpRecordBytes, index);
   OpView o{};
-  o.op = load_u32(r);
-  o.input_count = load_u32(r + 4);
-  for (uint32_t i = 0; i < kMaxIo; ++i) o.inputs[i] = load_u32(r + 8 + 4 * i);
-  o.output = load_u32(r + 24);
-  for (uint32_t i = 0; i < kOpTensorSlots; ++i) o.tensors[i] = load_u32(r + 28 + 4 * i);
-  o.act_min = load_i32(r + 52);
-  o.act_max = load_i32(r + 56);
-  o.stride_h = r[60];
-  o.stride_w = r[61];
-  o.pad_h = r[62];
-  o.pad_w = r[63];
+  o.op = load_u32(r + op_record::kOp);
+  o.input_count = load_u32(r + op_record::kInputCount);
+  for (uint32_t i = 0; i < kMaxIo; ++i) o.inputs[i] = load_u32(r + op_record::kInputs + 4 * i);
+  o.output = load_u32(r + op_record::kOutput);
+  for (uint32_t i = 0; i < kOpTensorSlots; ++i)
+    o.tensors[i] = load_u32(r + op_record::kTensors + 4 * i);
+  o.act_min = load_i32(r + op_record::kActMin);
+  o.act_max = load_i32(r + op_record::kActMax);
+  o.stride_h = r[op_record::kStrideH];
+  o.stride_w = r[op_record::kStrideW];
+  o.pad_h = r[op_record::kPadH];
+  o.pad_w = r[op_record::kPadW];
   return o;
 }
 
 GraphView model_graph(const Model& m, uint32_t index) {
   const uint8_t* r = record(m, SectionKind::kGraphs, kGraphRecordBytes, index);
   GraphView g{};
-  std::memcpy(g.name, r, kGraphNameBytes);
+  std::memcpy(g.name, r + graph_record::kName, kGraphNameBytes);
   g.name[kGraphNameBytes - 1] = '\0';
-  g.first_op = load_u32(r + 32);
-  g.op_count = load_u32(r + 36);
-  g.first_value = load_u32(r + 40);
-  g.value_count = load_u32(r + 44);
-  g.input_count = load_u32(r + 48);
-  g.output_count = load_u32(r + 52);
+  g.first_op = load_u32(r + graph_record::kFirstOp);
+  g.op_count = load_u32(r + graph_record::kOpCount);
+  g.first_value = load_u32(r + graph_record::kFirstValue);
+  g.value_count = load_u32(r + graph_record::kValueCount);
+  g.input_count = load_u32(r + graph_record::kInputCount);
+  g.output_count = load_u32(r + graph_record::kOutputCount);
   for (uint32_t i = 0; i < kMaxIo; ++i) {
-    g.inputs[i] = load_u32(r + 56 + 4 * i);
-    g.outputs[i] = load_u32(r + 72 + 4 * i);
+    g.inputs[i] = load_u32(r + graph_record::kInputs + 4 * i);
+    g.outputs[i] = load_u32(r + graph_record::kOutputs + 4 * i);
   }
-  g.flags = load_u32(r + 88);
+  g.flags = load_u32(r + graph_record::kFlags);
   return g;
 }
 
 SelftestView model_selftest(const Model& m, uint32_t index) {
   const uint8_t* r = record(m, SectionKind::kSelftest, kSelftestRecordBytes, index);
   SelftestView s{};
-  s.graph = load_u32(r);
-  s.vector_count = load_u32(r + 4);
+  s.graph = load_u32(r + selftest_record::kGraph);
+  s.vector_count = load_u32(r + selftest_record::kVectorCount);
   for (uint32_t i = 0; i < kMaxIo; ++i) {
-    s.input_tensors[i] = load_u32(r + 8 + 4 * i);
-    s.output_tensors[i] = load_u32(r + 24 + 4 * i);
+    s.input_tensors[i] = load_u32(r + selftest_record::kInputTensors + 4 * i);
+    s.output_tensors[i] = load_u32(r + selftest_record::kOutputTensors + 4 * i);
   }
   return s;
 }

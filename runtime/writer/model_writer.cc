@@ -24,14 +24,17 @@ void put_u32(std::vector<uint8_t>& b, uint32_t v) {
   b.resize(n + 4);
   store_u32(b.data() + n, v);
 }
-void put_u64(std::vector<uint8_t>& b, uint64_t v) {
+// One zeroed record of `bytes` at the end of b, whose fields are then stored at their named
+// offsets (model_file.h). The pointer is valid until b grows again.
+uint8_t* add_record(std::vector<uint8_t>& b, size_t bytes) {
   const size_t n = b.size();
-  b.resize(n + 8);
-  store_u64(b.data() + n, v);
+  b.resize(n + bytes, 0);
+  return b.data() + n;
 }
-void put_name(std::vector<uint8_t>& b, const std::string& name, size_t field) {
-  for (size_t i = 0; i < field; ++i)
-    b.push_back(i < name.size() ? static_cast<uint8_t>(name[i]) : 0);
+// A name field of `field_bytes`, NUL-padded (add_record zeroed it); a longer name is cut, and
+// the loader then refuses the file as it refused the old writer's.
+void store_name(uint8_t* field, size_t field_bytes, const std::string& name) {
+  std::memcpy(field, name.data(), std::min(name.size(), field_bytes));
 }
 uint64_t align_up(uint64_t v, uint64_t a) {
   return (v + a - 1) / a * a;
@@ -241,11 +244,13 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
   for (uint32_t h : order) {
     const Tensor& t = tensors[h];
     pad_to(data, kDataAlignment);
-    put_name(trecords, t.name, kTensorNameBytes);
-    put_u32(trecords, static_cast<uint32_t>(t.dtype));
-    put_u32(trecords, static_cast<uint32_t>(t.dims.size()));
-    for (size_t d = 0; d < 4; ++d) put_u32(trecords, d < t.dims.size() ? t.dims[d] : 0);
-    put_u64(trecords, data.size());
+    uint8_t* r = add_record(trecords, kTensorRecordBytes);
+    store_name(r + tensor_record::kName, kTensorNameBytes, t.name);
+    store_u32(r + tensor_record::kDtype, static_cast<uint32_t>(t.dtype));
+    store_u32(r + tensor_record::kRank, static_cast<uint32_t>(t.dims.size()));
+    for (size_t d = 0; d < t.dims.size(); ++d)
+      store_u32(r + tensor_record::kDims + 4 * d, t.dims[d]);
+    store_u64(r + tensor_record::kDataOffset, data.size());
     data.insert(data.end(), t.bytes.begin(), t.bytes.end());
   }
   std::vector<uint8_t> vrecords, orecords, grecords;
@@ -253,38 +258,48 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
   for (size_t gi = 0; gi < graphs_.size(); ++gi) {
     const Graph& g = graphs_[gi];
     for (size_t v = 0; v < g.values.size(); ++v) {
-      put_u32(vrecords, static_cast<uint32_t>(g.values[v].dtype));
-      for (uint32_t d : g.values[v].dims) put_u32(vrecords, d);
-      put_u32(vrecords, static_cast<uint32_t>(g.values[v].zero_point));
-      put_u32(vrecords, static_cast<uint32_t>(offsets[gi][v]));
-      put_u32(vrecords, static_cast<uint32_t>(gi));
-      put_u32(vrecords, 0);
+      uint8_t* r = add_record(vrecords, kValueRecordBytes);
+      store_u32(r + value_record::kDtype, static_cast<uint32_t>(g.values[v].dtype));
+      for (size_t d = 0; d < 3; ++d)
+        store_u32(r + value_record::kDims + 4 * d, g.values[v].dims[d]);
+      store_u32(r + value_record::kZeroPoint, static_cast<uint32_t>(g.values[v].zero_point));
+      store_u32(r + value_record::kArenaOffset, static_cast<uint32_t>(offsets[gi][v]));
+      store_u32(r + value_record::kGraph, static_cast<uint32_t>(gi));
     }
     for (const OpSpec& o : g.ops) {
-      put_u32(orecords, static_cast<uint32_t>(o.op));
-      put_u32(orecords, static_cast<uint32_t>(o.inputs.size()));
+      uint8_t* r = add_record(orecords, kOpRecordBytes);
+      store_u32(r + op_record::kOp, static_cast<uint32_t>(o.op));
+      store_u32(r + op_record::kInputCount, static_cast<uint32_t>(o.inputs.size()));
       for (size_t i = 0; i < kMaxIo; ++i) {
-        put_u32(orecords, i < o.inputs.size() ? o.inputs[i] + value_base : kNone);
+        store_u32(r + op_record::kInputs + 4 * i,
+                  i < o.inputs.size() ? o.inputs[i] + value_base : kNone);
       }
-      put_u32(orecords, o.output + value_base);
-      for (uint32_t t : o.tensors) put_u32(orecords, map_tensor(t));
-      put_u32(orecords, static_cast<uint32_t>(o.act_min));
-      put_u32(orecords, static_cast<uint32_t>(o.act_max));
-      for (uint8_t b : {o.stride_h, o.stride_w, o.pad_h, o.pad_w}) orecords.push_back(b);
+      store_u32(r + op_record::kOutput, o.output + value_base);
+      for (size_t i = 0; i < kOpTensorSlots; ++i) {
+        store_u32(r + op_record::kTensors + 4 * i, map_tensor(o.tensors[i]));
+      }
+      store_u32(r + op_record::kActMin, static_cast<uint32_t>(o.act_min));
+      store_u32(r + op_record::kActMax, static_cast<uint32_t>(o.act_max));
+      r[op_record::kStrideH] = o.stride_h;
+      r[op_record::kStrideW] = o.stride_w;
+      r[op_record::kPadH] = o.pad_h;
+      r[op_record::kPadW] = o.pad_w;
     }
-    put_name(grecords, g.name, kGraphNameBytes);
-    put_u32(grecords, op_base);
-    put_u32(grecords, static_cast<uint32_t>(g.ops.size()));
-    put_u32(grecords, value_base);
-    put_u32(grecords, static_cast<uint32_t>(g.values.size()));
-    put_u32(grecords, static_cast<uint32_t>(g.inputs.size()));
-    put_u32(grecords, static_cast<uint32_t>(g.outputs.size()));
-    for (size_t i = 0; i < kMaxIo; ++i)
-      put_u32(grecords, i < g.inputs.size() ? g.inputs[i] + value_base : kNone);
-    for (size_t i = 0; i < kMaxIo; ++i)
-      put_u32(grecords, i < g.outputs.size() ? g.outputs[i] + value_base : kNone);
-    put_u32(grecords, g.is_float ? kGraphFlagFloat : 0);
-    put_u32(grecords, 0);
+    uint8_t* r = add_record(grecords, kGraphRecordBytes);
+    store_name(r + graph_record::kName, kGraphNameBytes, g.name);
+    store_u32(r + graph_record::kFirstOp, op_base);
+    store_u32(r + graph_record::kOpCount, static_cast<uint32_t>(g.ops.size()));
+    store_u32(r + graph_record::kFirstValue, value_base);
+    store_u32(r + graph_record::kValueCount, static_cast<uint32_t>(g.values.size()));
+    store_u32(r + graph_record::kInputCount, static_cast<uint32_t>(g.inputs.size()));
+    store_u32(r + graph_record::kOutputCount, static_cast<uint32_t>(g.outputs.size()));
+    for (size_t i = 0; i < kMaxIo; ++i) {
+      store_u32(r + graph_record::kInputs + 4 * i,
+                i < g.inputs.size() ? g.inputs[i] + value_base : kNone);
+      store_u32(r + graph_record::kOutputs + 4 * i,
+                i < g.outputs.size() ? g.outputs[i] + value_base : kNone);
+    }
+    store_u32(r + graph_record::kFlags, g.is_float ? kGraphFlagFloat : 0);
     value_base += static_cast<uint32_t>(g.values.size());
     op_base += static_cast<uint32_t>(g.ops.size());
   }
@@ -293,7 +308,8 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
     srecords = *selftests;
     for (uint32_t s = 0; s < selftest_count; ++s) {
       for (size_t slot = 0; slot < 2 * kMaxIo; ++slot) {
-        uint8_t* p = srecords.data() + s * kSelftestRecordBytes + 8 + 4 * slot;
+        uint8_t* p = srecords.data() + s * kSelftestRecordBytes + selftest_record::kInputTensors +
+                     4 * slot;  // the input and then the output tensor slots
         store_u32(p, map_tensor(load_u32(p)));
       }
     }
@@ -450,29 +466,29 @@ bool ModelWriter::finish(std::vector<uint8_t>* out, std::string* error) const {
           outputs[o].insert(outputs[o].end(), y, y + n);
         }
       }
-      std::vector<uint8_t> rec;
-      put_u32(rec, gi);
-      put_u32(rec, st.vector_count);
+      uint8_t* rec = add_record(records, kSelftestRecordBytes);
+      store_u32(rec + selftest_record::kGraph, gi);
+      store_u32(rec + selftest_record::kVectorCount, st.vector_count);
       const std::string prefix = "selftest/" + g.name + "/" + std::to_string(si) + "/";
       for (size_t side = 0; side < 2; ++side) {
         const auto& ids = side == 0 ? g.inputs : g.outputs;
+        uint8_t* slots =
+            rec + (side == 0 ? selftest_record::kInputTensors : selftest_record::kOutputTensors);
         for (size_t i = 0; i < kMaxIo; ++i) {
           if (i >= ids.size()) {
-            put_u32(rec, kNone);
+            store_u32(slots + 4 * i, kNone);
             continue;
           }
           const Value& v = g.values[ids[i]];
           const uint32_t elements = v.dims[0] * v.dims[1] * v.dims[2];
           const std::vector<uint8_t>& src = side == 0 ? st.inputs[i] : outputs[i];
-          put_u32(rec, static_cast<uint32_t>(tensors.size()));
+          store_u32(slots + 4 * i, static_cast<uint32_t>(tensors.size()));
           tensors.push_back(Tensor{prefix + (side == 0 ? "in" : "out") + std::to_string(i),
                                    v.dtype,
                                    {st.vector_count, elements},
                                    src});
         }
       }
-      put_u64(rec, 0);
-      records.insert(records.end(), rec.begin(), rec.end());
       ++count;
     }
   }

@@ -45,6 +45,30 @@ inline constexpr size_t kMagic = 0, kVersionMajor = 4, kVersionMinor = 6, kHeade
                         kFlags = 36, kArenaBytes = 40;
 }
 
+// Record field offsets (FORMAT.md §5.2-5.6). The loader reads and the writer writes every field
+// at these names, so the two cannot drift apart; arrays are consecutive u32 from their offset.
+namespace tensor_record {  // §5.2, kTensorRecordBytes
+inline constexpr size_t kName = 0, kDtype = 64, kRank = 68, kDims = 72, kDataOffset = 88;
+}
+namespace value_record {  // §5.3, kValueRecordBytes
+inline constexpr size_t kDtype = 0, kDims = 4, kZeroPoint = 16, kArenaOffset = 20, kGraph = 24,
+                        kReserved = 28;
+}
+namespace op_record {  // §5.4, kOpRecordBytes
+inline constexpr size_t kOp = 0, kInputCount = 4, kInputs = 8, kOutput = 24, kTensors = 28,
+                        kActMin = 52, kActMax = 56, kStrideH = 60, kStrideW = 61, kPadH = 62,
+                        kPadW = 63;
+}
+namespace graph_record {  // §5.5, kGraphRecordBytes
+inline constexpr size_t kName = 0, kFirstOp = 32, kOpCount = 36, kFirstValue = 40, kValueCount = 44,
+                        kInputCount = 48, kOutputCount = 52, kInputs = 56, kOutputs = 72,
+                        kFlags = 88, kReserved = 92;
+}
+namespace selftest_record {  // §5.6, kSelftestRecordBytes
+inline constexpr size_t kGraph = 0, kVectorCount = 4, kInputTensors = 8, kOutputTensors = 24,
+                        kReserved = 40;
+}
+
 // Section kinds (FORMAT.md §4). Numbers are never reused.
 enum class SectionKind : uint32_t {
   kMetadata = 1,

@@ -22,12 +22,12 @@
 // clang-format off
 #define DODONT_RUNNER_KEYS(X)                                                                      \
   X(kPeriodNs, "runner.period_ns", kInt, 100000, 1000000000, "the profile's timing.period_ns",     \
-    "control period of the policy in ns (100 us to 1 s), a multiple of the profile period")         \
+    "control period of the policy in ns (100 us to 1 s), a multiple of the profile period")        \
   X(kObservation, "runner.observation", kStrings, 1, 256,                                          \
     "q of every motor, then qd (profile order)",                                                   \
     "the policy's observation, one entry an element: q:JOINT, qd:JOINT, tau:JOINT (JOINT a "       \
     "profile motor), act:ACTUATOR (servo mode), or a field of the profile's body_state node "      \
-    "(q:rootx, xpos:torso:0, sensor:imu_gyro:2, ...)")                           \
+    "(q:rootx, xpos:torso:0, sensor:imu_gyro:2, ...)")                                             \
   X(kObservationUnit, "runner.observation_unit", kStrings, 0, 0, "not checked",                    \
     "one unit per observation element, which must be the unit its source gives: rad, rad/s, "      \
     "N m for motor feedback, the field's unit for the body state")                                 \
@@ -47,8 +47,7 @@
   X(kServoJoints, "runner.servo_joints", kStrings, 0, 0, "required in servo mode",                 \
     "the hinges the servos' transmissions span, each a profile motor, every motor listed")         \
   X(kServoTransmission, "runner.servo_transmission", kNumbers, 0, 0, "required in servo mode",     \
-    "actions x servo_joints, row-major: length_a = sum_j T_aj q_j, each entry at most 1000 "
-    "in magnitude")                   \
+    "actions x servo_joints, row-major: length_a = sum_j T_aj q_j; entries within +-1000")         \
   X(kServoKp, "runner.servo_kp", kNumbers, 0, 0, "required in servo mode",                         \
     "one per action: force = kp (act - length)")                                                   \
   X(kServoTauS, "runner.servo_tau_s", kNumbers, 0, 0, "required in servo mode",                    \
@@ -68,11 +67,11 @@
   X(kSafetyRecover, "runner.safety_recover", kReal, 0, 0, "threshold + 0.1",                       \
     "a full window at or above this ends the fallback; at least the threshold")                    \
   X(kSafetyWindow, "runner.safety_window", kInt, 1, 256, "10",                                     \
-    "how many scores the monitor averages")                                                       \
+    "how many scores the monitor averages")                                                        \
   X(kSafetyFallback, "runner.safety_fallback", kString, 0, 0, "damp",                              \
     "what a trip does: damp, or run the named skill")                                              \
   X(kFrameMaxAgeMs, "runner.frame_max_age_ms", kReal, 0, 1000, "three runner periods",             \
-    "a camera frame older than this at a step is stale and trips the monitor")          \
+    "a camera frame older than this at a step is stale and trips the monitor")                     \
   X(kGoalIndices, "runner.goal_indices", kNumbers, 0, 0, "[0, 1]",                                 \
     "the observation indices dodont-run --goal sets, integers inside the observation, at most "    \
     "256")                                                                                         \
@@ -81,41 +80,41 @@
 // clang-format on
 
 namespace dodont::runner_keys {
-      enum class Type { kInt, kReal, kString, kStrings, kNumbers };
+enum class Type { kInt, kReal, kString, kStrings, kNumbers };
 
-      struct Key {
-        const char* name;
-        Type type;
-        double lo, hi;  // see the header comment; 0, 0 when the rule is not a range
-        const char* default_value;
-        const char* meaning;
+struct Key {
+  const char* name;
+  Type type;
+  double lo, hi;  // see the header comment; 0, 0 when the rule is not a range
+  const char* default_value;
+  const char* meaning;
 
-        // kInt: lo <= v <= hi (a huge integer rounds to a double still outside); kReal: lo < v <=
-        // hi.
-        constexpr bool in_range(int64_t v) const {
-          const double d = static_cast<double>(v);
-          return d >= lo && d <= hi;
-        }
-        constexpr bool in_range(double v) const { return v > lo && v <= hi; }
-      };
+  // kInt: lo <= v <= hi (a huge integer rounds to a double still outside); kReal: lo < v <=
+  // hi.
+  constexpr bool in_range(int64_t v) const {
+    const double d = static_cast<double>(v);
+    return d >= lo && d <= hi;
+  }
+  constexpr bool in_range(double v) const { return v > lo && v <= hi; }
+};
 
 #define DODONT_RUNNER_KEY_DEFINE(id, key, type, lo, hi, def, meaning) \
   inline constexpr Key id{key, Type::type, lo, hi, def, meaning};
-      DODONT_RUNNER_KEYS(DODONT_RUNNER_KEY_DEFINE)
+DODONT_RUNNER_KEYS(DODONT_RUNNER_KEY_DEFINE)
 #undef DODONT_RUNNER_KEY_DEFINE
 
 #define DODONT_RUNNER_KEY_ENTRY(id, key, type, lo, hi, def, meaning) id,
-      inline constexpr Key kAll[] = {DODONT_RUNNER_KEYS(DODONT_RUNNER_KEY_ENTRY)};
+inline constexpr Key kAll[] = {DODONT_RUNNER_KEYS(DODONT_RUNNER_KEY_ENTRY)};
 #undef DODONT_RUNNER_KEY_ENTRY
 
-      inline constexpr std::string_view kPrefix = "runner.";
+inline constexpr std::string_view kPrefix = "runner.";
 
-      // The row of a key, or nullptr when it is not a runner key.
-      inline const Key* find(std::string_view name) {
-        for (const Key& k : kAll) {
-          if (name == k.name) return &k;
-        }
-        return nullptr;
-      }
+// The row of a key, or nullptr when it is not a runner key.
+inline const Key* find(std::string_view name) {
+  for (const Key& k : kAll) {
+    if (name == k.name) return &k;
+  }
+  return nullptr;
+}
 
-    }  // namespace dodont::runner_keys
+}  // namespace dodont::runner_keys
