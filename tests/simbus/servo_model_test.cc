@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "dodont/checkpoint_io.h"
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
 #include "envs/host_layout.h"
@@ -47,7 +47,7 @@ struct Fixture {
         << error;
     ModelWriter w;
     w.set_string("dodont.kind", "checkpoint");
-    dodont::add_runner_metadata(w, layout, 4);
+    checkpoint::add_runner_metadata(w, layout, 4);
     std::vector<uint8_t> bytes;
     ASSERT_TRUE(w.finish(&bytes, &error)) << error;
     storage.assign(bytes.size() / 8 + 1, 0);

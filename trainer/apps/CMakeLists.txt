@@ -4,7 +4,7 @@ add_executable(dodont_train dodont_train.cc controller_command.cc eval_command.c
                             skills_command.cc calibrate_command.cc layout_command.cc)
 set_target_properties(dodont_train PROPERTIES OUTPUT_NAME dodont-train)
 target_include_directories(dodont_train PRIVATE ${PROJECT_SOURCE_DIR}/trainer)
-target_link_libraries(dodont_train PRIVATE dodont::dodont)
+target_link_libraries(dodont_train PRIVATE dodont::dodont dodont::tasks dodont::evaluation)
 if(TARGET CLI11::CLI11)
   target_link_libraries(dodont_train PRIVATE CLI11::CLI11)
 endif()

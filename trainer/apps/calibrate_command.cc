@@ -6,8 +6,8 @@
 #include <string>
 
 #include "apps/commands.h"
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/calibration_rollouts.h"
-#include "dodont/checkpoint_io.h"
 #include "nn/checkpoint.h"
 
 namespace dodont::apps {
@@ -41,11 +41,11 @@ void register_calibrate_command(CLI::App& app) {
                   "reset and skill seed (default: the checkpoint's training seed, so the first "
                   "48 skills are its evaluation's)");
   cmd->callback([args] {
-    dodont::LoadedFile f;
-    dodont::load_file(args->checkpoint, &f);
+    checkpoint::LoadedFile f;
+    checkpoint::load_file(args->checkpoint, &f);
     std::string env;
     try {
-      env = dodont::meta_string(f.model, "dodont.train.env");
+      env = checkpoint::meta_string(f.model, "dodont.train.env");
     } catch (const std::runtime_error&) {
       throw std::runtime_error(args->checkpoint +
                                ": not a skills checkpoint (no dodont.train.env)");
@@ -62,7 +62,7 @@ void register_calibrate_command(CLI::App& app) {
       throw std::runtime_error(args->checkpoint + ": " + error);
     const uint64_t seed =
         args->seed >= 0 ? static_cast<uint64_t>(args->seed)
-                        : static_cast<uint64_t>(dodont::meta_i64(f.model, "dodont.train.seed"));
+                        : static_cast<uint64_t>(checkpoint::meta_i64(f.model, "dodont.train.seed"));
     dodont::CalibrationRows rows;
     if (!args->from.empty()) rows = dodont::read_calibration_file(args->from);
     const int64_t before = rows.rows;

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "apps/commands.h"
-#include "dodont/goals.h"
+#include "tasks/goals.h"
 
 namespace dodont::apps {
 
@@ -43,19 +43,19 @@ void register_controller_command(CLI::App& app) {
                 "larger)");
   cmd->add_flag("--quiet", args->quiet, "no progress lines");
   cmd->callback([args] {
-    dodont::ControllerConfig c;
+    tasks::ControllerConfig c;
     c.skills = args->skills;
-    dodont::apply_sac_task_args(args->sets, args->steps, args->width, args->threads, args->seed,
-                                &c.sac);
+    tasks::apply_sac_task_args(args->sets, args->steps, args->width, args->threads, args->seed,
+                               &c.sac);
     if (args->interval < 1 || args->interval > 100000)
       throw std::runtime_error("--interval: must be in [1, 100000]");
     c.interval = args->interval;
-    dodont::SacTaskRun run;
+    tasks::SacTaskRun run;
     run.out_dir = args->out;
     run.quiet = args->quiet;
     run.resume = args->resume;
     run.stop_flag = &g_stop;
-    dodont::run_controller(c, run);
+    tasks::run_controller(c, run);
   });
 }
 

@@ -7,13 +7,13 @@
 #include <string>
 
 #include "apps/commands.h"
-#include "dodont/checkpoint_io.h"
-#include "dodont/evaluate.h"
-#include "dodont/goals.h"
-#include "dodont/plots.h"
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/runner_keys.h"
+#include "evaluation/evaluate.h"
+#include "evaluation/plots.h"
 #include "nn/checkpoint.h"
 #include "render/renderer.h"
+#include "tasks/goals.h"
 #include "video/video_io.h"
 
 namespace dodont::apps {
@@ -22,7 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // Videos of the first n evaluated skills, replayed from the same reset seeds and skills.
-void write_skill_videos(envs::Robot robot, nn::Sequential& policy, const dodont::EvalResult& r,
+void write_skill_videos(envs::Robot robot, nn::Sequential& policy, const evaluation::EvalResult& r,
                         int n, int size, const std::string& format, const std::string& dir) {
   envs::Env env(envs::load_robot(robot));
   render::RenderConfig rc;
@@ -96,13 +96,13 @@ void register_eval_command(CLI::App& app) {
   cmd->add_option("--video-size", args->video_size, "video width and height (128)");
   cmd->add_option("--video-format", args->video_format, "mp4 (H.264), mkv (FFV1) or avi (MJPG)");
   cmd->callback([args] {
-    dodont::HazardSide hazard;
+    evaluation::HazardSide hazard;
     if (args->hazard == "none")
-      hazard = dodont::HazardSide::kNone;
+      hazard = evaluation::HazardSide::kNone;
     else if (args->hazard == "left")
-      hazard = dodont::HazardSide::kLeft;
+      hazard = evaluation::HazardSide::kLeft;
     else if (args->hazard == "right")
-      hazard = dodont::HazardSide::kRight;
+      hazard = evaluation::HazardSide::kRight;
     else
       throw std::runtime_error("--hazard-side: '" + args->hazard + "' is not none, left or right");
     if (args->trajectories < 1 || args->trajectories > 10000) {
@@ -119,7 +119,7 @@ void register_eval_command(CLI::App& app) {
     if (args->video_format != "mp4" && args->video_format != "mkv" && args->video_format != "avi")
       throw std::runtime_error("--video-format: '" + args->video_format +
                                "' is not mp4, mkv or avi");
-    dodont::EvalResult r;
+    evaluation::EvalResult r;
     std::string json;
     const std::string prefix = "random:";
     std::optional<envs::Robot> robot;
@@ -131,15 +131,15 @@ void register_eval_command(CLI::App& app) {
       robot = envs::robot_from_name(env);
       if (!robot) throw std::runtime_error("unknown env '" + env + "'");
       if (args->videos > 0) throw std::runtime_error("--videos: needs a skills checkpoint");
-      r = dodont::evaluate_random(*robot, hazard, args->trajectories, args->seed);
-      json = dodont::to_json(r);
+      r = evaluation::evaluate_random(*robot, hazard, args->trajectories, args->seed);
+      json = evaluation::to_json(r);
     } else {
       const std::string& path = args->checkpoint;
-      dodont::LoadedFile f;
-      dodont::load_file(path, &f);
+      checkpoint::LoadedFile f;
+      checkpoint::load_file(path, &f);
       std::string env_name;
       try {
-        env_name = dodont::meta_string(f.model, "dodont.train.env");
+        env_name = checkpoint::meta_string(f.model, "dodont.train.env");
       } catch (const std::runtime_error&) {
         throw std::runtime_error(path + ": not a skills checkpoint (no dodont.train.env)");
       }
@@ -152,18 +152,18 @@ void register_eval_command(CLI::App& app) {
                                  " (a skills checkpoint has 'policy' and 'phi')");
       has_controller = nn::read_sequential(f.model, "controller", &controller, &error);
       const int d = static_cast<int>(phi.out_features());
-      r = dodont::evaluate_policy(*robot, policy, d, hazard, args->trajectories, args->seed);
-      json = dodont::to_json(r);
+      r = evaluation::evaluate_policy(*robot, policy, d, hazard, args->trajectories, args->seed);
+      json = evaluation::to_json(r);
       json.pop_back();
       if (args->goals > 0) {
-        json += ",\"goal_reaching\":" + dodont::to_json(dodont::evaluate_zero_shot_goals(
+        json += ",\"goal_reaching\":" + tasks::to_json(tasks::evaluate_zero_shot_goals(
                                             *robot, policy, phi, args->goals, args->seed));
         if (has_controller) {
           int64_t k = 50;
           uint32_t k32 = 0;
           if (model_meta_u32(f.model, runner_keys::kControllerInterval.name, &k32)) k = k32;
           json += ",\"controller\":" +
-                  dodont::to_json(dodont::evaluate_controller(
+                  tasks::to_json(tasks::evaluate_controller(
                       *robot, policy, controller, static_cast<int>(k), args->goals, args->seed));
         }
       }
@@ -172,11 +172,11 @@ void register_eval_command(CLI::App& app) {
     std::printf("%s\n", json.c_str());
     if (!args->out.empty()) {
       fs::create_directories(args->out);
-      dodont::write_paths_csv(args->out + "/paths.csv", r);
-      dodont::write_paths_png(args->out + "/paths.png", r, hazard);
+      evaluation::write_paths_csv(args->out + "/paths.csv", r);
+      evaluation::write_paths_png(args->out + "/paths.png", r, hazard);
       if (!r.skills.empty()) {
-        dodont::write_skills_csv(args->out + "/skills.csv", r);
-        dodont::write_best_skills_json(args->out + "/skills.json", r);
+        evaluation::write_skills_csv(args->out + "/skills.csv", r);
+        evaluation::write_best_skills_json(args->out + "/skills.json", r);
       }
       std::string metrics = args->metrics;
       if (metrics.empty() && args->checkpoint.rfind(prefix, 0) != 0) {
@@ -184,11 +184,11 @@ void register_eval_command(CLI::App& app) {
         if (fs::exists(beside)) metrics = beside.string();
       }
       if (!metrics.empty()) {
-        const auto curve = dodont::read_coverage_curve(metrics);
+        const auto curve = evaluation::read_coverage_curve(metrics);
         if (!curve.empty())
-          dodont::write_curve_png(args->out + "/coverage.png", curve,
-                                  r.env + ": state coverage of 48 skills during training",
-                                  "env steps", "coverage (bins)");
+          evaluation::write_curve_png(args->out + "/coverage.png", curve,
+                                      r.env + ": state coverage of 48 skills during training",
+                                      "env steps", "coverage (bins)");
         else if (!args->metrics.empty())
           throw std::runtime_error(metrics + ": no lines with env_steps and eval_coverage");
       }

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "apps/commands.h"
-#include "dodont/expert.h"
+#include "tasks/expert.h"
 
 namespace dodont::apps {
 
@@ -46,7 +46,7 @@ void register_expert_command(CLI::App& app) {
                 "continue from DIR/checkpoint.dodont (same settings; --steps may be larger)");
   cmd->add_flag("--quiet", args->quiet, "no progress lines");
   cmd->callback([args] {
-    dodont::ExpertConfig c;
+    tasks::ExpertConfig c;
     if (args->env == "point") args->env = "point_mass";
     const auto robot = envs::robot_from_name(args->env);
     if (!robot)
@@ -56,9 +56,9 @@ void register_expert_command(CLI::App& app) {
       throw std::runtime_error("--task: the " + args->env + " has no task '" + args->task + "'");
     c.robot = *robot;
     c.task = *task;
-    dodont::apply_sac_task_args(args->sets, args->steps, args->width, args->threads, args->seed,
-                                &c.sac);
-    dodont::run_expert(
+    tasks::apply_sac_task_args(args->sets, args->steps, args->width, args->threads, args->seed,
+                               &c.sac);
+    tasks::run_expert(
         c,
         {.out_dir = args->out, .quiet = args->quiet, .resume = args->resume, .stop_flag = &g_stop});
   });

@@ -8,7 +8,7 @@
 #include <memory>
 
 #include "apps/commands.h"
-#include "dodont/checkpoint_io.h"
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/model_writer.h"
 #include "envs/host_layout.h"
 #include "envs/robot_model.h"
@@ -40,7 +40,7 @@ void run_layout(const LayoutArgs& a) {
   w.set_string("dodont.kind", "checkpoint");
   w.set_string("dodont.producer", "dodont-train layout");
   w.set_string("dodont.train.env", envs::robot_spec(*robot).name);
-  dodont::add_runner_metadata(w, layout, a.skill_dim);
+  checkpoint::add_runner_metadata(w, layout, a.skill_dim);
   std::vector<uint8_t> bytes;
   std::string error;
   if (!w.finish(&bytes, &error) || !write_file_atomic(a.out, bytes, &error))

@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "dodont/checkpoint_io.h"
-#include "dodont/evaluate.h"
+#include "checkpoint/checkpoint_io.h"
 #include "envs/env.h"
+#include "evaluation/evaluate.h"
 #include "metra/metra.h"
 
 namespace dodont::dodont {
@@ -45,13 +45,13 @@ CalibrationRows rollout_calibration(envs::Robot robot, nn::Sequential& policy, i
   const int64_t kept = std::min(max_rows, steps);
   // step s of all of them is kept when it starts a new 1 / kept-th of the whole
   const auto keep = [&](int64_t s) { return s * kept / steps != (s + 1) * kept / steps; };
-  nn::Rng rng(seed);  // the evaluation's skill stream (evaluate_policy)
+  nn::Rng rng(seed);  // the evaluation's skill stream (evaluation::evaluate_policy)
   nn::Matrix in(obs_dim + skill_dim, 1);
   std::vector<float> z(static_cast<size_t>(skill_dim)), a(static_cast<size_t>(env.action_dim()));
   std::vector<float> obs(static_cast<size_t>(obs_dim));
   int64_t s = 0;
   for (int i = 0; i < trajectories; ++i) {
-    std::span<const float> o = env.reset(eval_reset_seed(seed, i));
+    std::span<const float> o = env.reset(evaluation::eval_reset_seed(seed, i));
     metra::sample_skill(rng, z.data(), skill_dim);
     while (!env.done()) {
       std::copy(o.begin(), o.end(), obs.begin());
@@ -85,12 +85,12 @@ void write_calibration_file(const std::string& path, const CalibrationRows& c,
                {rows, obs + static_cast<uint32_t>(c.skill_dim)}, c.policy.data());
   w.add_tensor("calib/phi/in0", format::DType::kF32, {rows, obs}, c.phi.data());
   w.add_tensor("calib/safety/in0", format::DType::kF32, {rows, 2 * obs}, c.safety.data());
-  write_file(path, w);
+  checkpoint::write_file(path, w);
 }
 
 CalibrationRows read_calibration_file(const std::string& path) {
-  LoadedFile f;
-  load_file(path, &f);
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(path, &f);
   const Model& m = f.model;
   const char* kind = nullptr;
   uint32_t kind_bytes = 0;
@@ -122,9 +122,9 @@ CalibrationRows read_calibration_file(const std::string& path) {
   c.policy.resize(uint64_t{rp} * cp);
   c.phi.resize(uint64_t{rf} * cf);
   c.safety.resize(uint64_t{rs} * cs);
-  read_tensor(m, "calib/policy/in0", c.policy.data(), c.policy.size());
-  read_tensor(m, "calib/phi/in0", c.phi.data(), c.phi.size());
-  read_tensor(m, "calib/safety/in0", c.safety.data(), c.safety.size());
+  checkpoint::read_tensor(m, "calib/policy/in0", c.policy.data(), c.policy.size());
+  checkpoint::read_tensor(m, "calib/phi/in0", c.phi.data(), c.phi.size());
+  checkpoint::read_tensor(m, "calib/safety/in0", c.safety.data(), c.safety.size());
   return c;
 }
 

@@ -23,7 +23,7 @@ struct CalibrationRows {
 };
 
 // Rolls `policy` (input concat(obs, z), actions in [-1, 1]) out deterministically for
-// `trajectories` episodes: the first 48 are the evaluation's (dodont::evaluate_policy with the
+// `trajectories` episodes: the first 48 are the evaluation's (evaluation::evaluate_policy with the
 // same seed: its reset seeds and unit skills), later ones continue the same stream of reset seeds
 // and random unit skills. Keeps at most `max_rows` steps, spread evenly over all of them.
 CalibrationRows rollout_calibration(envs::Robot robot, nn::Sequential& policy, int skill_dim,

@@ -10,13 +10,13 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "checkpoint/checkpoint_io.h"
+#include "checkpoint/config_values.h"
 #include "dodont/calibration_rollouts.h"
-#include "dodont/checkpoint_io.h"
-#include "dodont/config_values.h"
-#include "dodont/evaluate.h"
 #include "dodont/metadata.h"
 #include "dodont/obs_normalizer.h"
 #include "envs/env.h"
+#include "evaluation/evaluate.h"
 #include "nn/checkpoint.h"
 #include "nn/matmul.h"
 
@@ -48,56 +48,56 @@ std::string rounded(double v) {
 void apply_config_value(const std::string& key, const std::string& value, SkillsConfig* c) {
   metra::MetraConfig& m = c->metra;
   if (key == "skill_dim")
-    m.skill_dim = positive_int(key, value);
+    m.skill_dim = checkpoint::positive_int(key, value);
   else if (key == "width")
-    m.phi_width = m.sac.hidden_width = positive_int(key, value);
+    m.phi_width = m.sac.hidden_width = checkpoint::positive_int(key, value);
   else if (key == "phi_width")
-    m.phi_width = positive_int(key, value);
+    m.phi_width = checkpoint::positive_int(key, value);
   else if (key == "sac_width")
-    m.sac.hidden_width = positive_int(key, value);
+    m.sac.hidden_width = checkpoint::positive_int(key, value);
   else if (key == "lr")
-    m.phi_lr = m.dual_lr = m.sac.lr = m.sac.alpha_lr = parse_double(key, value);
+    m.phi_lr = m.dual_lr = m.sac.lr = m.sac.alpha_lr = checkpoint::parse_double(key, value);
   else if (key == "dual_lambda0")
-    m.dual_lambda0 = static_cast<float>(parse_double(key, value));
+    m.dual_lambda0 = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "dual_slack")
-    m.dual_slack = static_cast<float>(parse_double(key, value));
+    m.dual_slack = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "episodes_per_epoch")
-    m.episodes_per_epoch = positive_int(key, value);
+    m.episodes_per_epoch = checkpoint::positive_int(key, value);
   else if (key == "grad_steps_per_epoch")
-    m.grad_steps_per_epoch = positive_int(key, value);
+    m.grad_steps_per_epoch = checkpoint::positive_int(key, value);
   else if (key == "batch_size")
-    m.batch_size = positive_int(key, value);
+    m.batch_size = checkpoint::positive_int(key, value);
   else if (key == "buffer_capacity")
-    m.buffer_capacity = positive_int(key, value);
+    m.buffer_capacity = checkpoint::positive_int(key, value);
   else if (key == "min_buffer_size")
-    m.min_buffer_size = positive_int(key, value);
+    m.min_buffer_size = checkpoint::positive_int(key, value);
   else if (key == "normalizer_rollouts")
-    m.normalizer_rollouts = value == "0" ? 0 : positive_int(key, value);
+    m.normalizer_rollouts = value == "0" ? 0 : checkpoint::positive_int(key, value);
   else if (key == "gamma")
-    m.sac.gamma = static_cast<float>(parse_double(key, value));
+    m.sac.gamma = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "tau")
-    m.sac.tau = static_cast<float>(parse_double(key, value));
+    m.sac.tau = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "alpha0")
-    m.sac.alpha0 = static_cast<float>(parse_double(key, value));
+    m.sac.alpha0 = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "instruction_alpha")
-    c->dodont.alpha = static_cast<float>(parse_double(key, value));
+    c->dodont.alpha = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "variant") {
     const auto v = variant_from_name(value);
     if (!v) fail("variant: '" + value + "' is not metra, dodont, only-dos, additive or constraint");
     c->dodont.variant = *v;
   } else if (key == "checkpoint_every")
-    c->checkpoint_every = positive_int(key, value);
+    c->checkpoint_every = checkpoint::positive_int(key, value);
   else if (key == "eval_every")
-    c->eval_every = positive_int(key, value);
+    c->eval_every = checkpoint::positive_int(key, value);
   else if (key == "calibration_rows")
-    c->calibration_rows = positive_int(key, value);
+    c->calibration_rows = checkpoint::positive_int(key, value);
   else if (key == "calibration_rollouts") {
-    const double v = parse_double(key, value);
+    const double v = checkpoint::parse_double(key, value);
     if (v < 0 || v != std::floor(v) || v > 100000)
       fail("calibration_rollouts: '" + value + "' is not a whole number in [0, 100000]");
     c->calibration_rollouts = static_cast<int>(v);
   } else if (key == "threads") {
-    c->threads = positive_int(key, value);
+    c->threads = checkpoint::positive_int(key, value);
     if (c->threads > 2) fail("threads: " + value + " (the NN library runs 1 or 2)");
   } else
     fail("unknown setting '" + key + "'");
@@ -272,9 +272,10 @@ class Job {
 
   void write_eval(std::ofstream& metrics) {
     nn::Sequential policy = deploy_policy();
-    const EvalResult r = evaluate_policy(c_.robot, policy, d_, HazardSide::kNone, 48, c_.seed);
+    const evaluation::EvalResult r = evaluation::evaluate_policy(
+        c_.robot, policy, d_, evaluation::HazardSide::kNone, 48, c_.seed);
     metrics << ",\"eval_coverage\":" << r.coverage;
-    for (const TaskResult& t : r.tasks)
+    for (const evaluation::TaskResult& t : r.tasks)
       metrics << ",\"eval_best_" << t.name << "\":" << rounded(t.best_return);
   }
 
@@ -319,10 +320,10 @@ class Job {
   nn::Sequential deploy_phi() const { return norm_.prepend_to(metra_.phi); }
 
   void save(int64_t epoch) {
-    const std::string replay = replay_file_name(epoch);
+    const std::string replay = checkpoint::replay_file_name(epoch);
     // 1. The replay buffer (large), then 2. the checkpoint that names it, then 3. drop the old one.
-    write_replay_file(o_.out_dir + "/" + replay, buffer_, "dodont-train skills",
-                      "dodont.train.epoch", epoch);
+    checkpoint::write_replay_file(o_.out_dir + "/" + replay, buffer_, "dodont-train skills",
+                                  "dodont.train.epoch", epoch);
     ModelWriter w;
     w.set_string("dodont.kind", "checkpoint");
     w.set_string("dodont.producer", "dodont-train skills");
@@ -336,7 +337,7 @@ class Job {
     w.set_u32("dodont.train.action_dim", static_cast<uint32_t>(act_dim_));
     w.set_i64("dodont.train.epoch", epoch);
     w.set_i64("dodont.train.seed", static_cast<int64_t>(c_.seed));
-    add_runner_metadata(w, envs::host_layout(env_.model()), d_);
+    checkpoint::add_runner_metadata(w, envs::host_layout(env_.model()), d_);
     std::string error;
     if (!nn::write_sequential(w, "policy", deploy_policy(), &error) ||
         !nn::write_sequential(w, "phi", deploy_phi(), &error)) {
@@ -347,11 +348,11 @@ class Job {
       w.set_array_f32("dodont.train.obs_shift", norm_.shift);
     }
     sac::Sac& sac = metra_.sac;
-    add_sac_state(w, sac);
-    add_adam(w, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
-    add_adam(w, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
-    write_file(o_.out_dir + "/checkpoint.dodont", w);
-    drop_older_replay(o_.out_dir, replay, &previous_replay_);
+    checkpoint::add_sac_state(w, sac);
+    checkpoint::add_adam(w, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
+    checkpoint::add_adam(w, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
+    checkpoint::write_file(o_.out_dir + "/checkpoint.dodont", w);
+    checkpoint::drop_older_replay(o_.out_dir, replay, &previous_replay_);
     write_calibration();
   }
 
@@ -391,10 +392,10 @@ class Job {
   int64_t restore() {
     const std::string path = o_.out_dir + "/checkpoint.dodont";
     if (!fs::exists(path)) fail(path + ": no checkpoint to resume from");
-    LoadedFile ck;
-    load_file(path, &ck);
+    checkpoint::LoadedFile ck;
+    checkpoint::load_file(path, &ck);
     const Model& m = ck.model;
-    const std::string env = meta_string(m, "dodont.train.env");
+    const std::string env = checkpoint::meta_string(m, "dodont.train.env");
     if (env != envs::robot_spec(c_.robot).name)
       fail(path + ": trained on " + env + ", not " + envs::robot_spec(c_.robot).name);
     uint32_t d = 0;
@@ -403,9 +404,9 @@ class Job {
     }
     try {
       sac::Sac& sac = metra_.sac;
-      read_sac_state(m, sac);
-      read_adam(m, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
-      read_adam(m, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
+      checkpoint::read_sac_state(m, sac);
+      checkpoint::read_adam(m, "train/phi/", "dodont.train.adam.phi", *metra_.phi_opt);
+      checkpoint::read_adam(m, "train/dual/", "dodont.train.adam.dual", *metra_.dual_opt);
     } catch (const std::runtime_error& e) {
       fail(path + ": " + e.what());
     }
@@ -420,9 +421,9 @@ class Job {
     } else if (!error.empty() || !scale.empty()) {
       fail(path + ": bad observation normaliser" + (error.empty() ? "" : ": " + error));
     }
-    const int64_t epoch = meta_i64(m, "dodont.train.epoch");
-    const std::string replay = meta_string(m, "dodont.train.replay_file");
-    read_replay_file(o_.out_dir + "/" + replay, "dodont.train.epoch", epoch, &buffer_);
+    const int64_t epoch = checkpoint::meta_i64(m, "dodont.train.epoch");
+    const std::string replay = checkpoint::meta_string(m, "dodont.train.replay_file");
+    checkpoint::read_replay_file(o_.out_dir + "/" + replay, "dodont.train.epoch", epoch, &buffer_);
     previous_replay_ = replay;
     if (!o_.quiet)
       std::fprintf(stderr, "resuming after epoch %lld (%lld transitions)\n",

@@ -10,7 +10,7 @@
 //                       rollouts of the checkpoint's policy (dodont/calibration_rollouts.h);
 //   metrics.jsonl       one JSON object per epoch; every eval_every epochs it also holds
 //                       eval_coverage and eval_best_TASK (best zero-shot return) of 48
-//                       deterministic trajectories (dodont::evaluate_policy).
+//                       deterministic trajectories (evaluation::evaluate_policy).
 #pragma once
 
 #include <cstdint>

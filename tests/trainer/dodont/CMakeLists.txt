@@ -1,11 +1,5 @@
 # DoDont tests (trainer/dodont <-> tests/trainer/dodont).
 dodont_test(dodont_test SOURCES dodont_test.cc LIBS dodont::dodont dodont::metadata LABELS unit trainer)
-find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
-find_package(nlohmann_json REQUIRED)
-dodont_test(dodont_goals_expert_test SOURCES goals_expert_test.cc
-            LIBS dodont::dodont opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json
-            LABELS unit trainer)
-target_include_directories(dodont_goals_expert_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 if(TARGET dodont_train)
   add_test(NAME dodont_train_cli_test
            COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:dodont_train>)

@@ -9,13 +9,13 @@
 #include <filesystem>
 #include <set>
 
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/calibration_rollouts.h"
-#include "dodont/checkpoint_io.h"
 #include "dodont/dodont.h"
-#include "dodont/evaluate.h"
 #include "dodont/metadata.h"
 #include "dodont/obs_normalizer.h"
 #include "dodont/skill_trainer.h"
+#include "evaluation/evaluate.h"
 #include "nn/checkpoint.h"
 #include "nn/linear.h"
 
@@ -53,7 +53,7 @@ std::string write_right_safe_scorer(const fs::path& dir) {
   std::string error;
   EXPECT_TRUE(write_sequential(w, "safety", net, &error)) << error;
   const std::string path = (dir / "scorer.dodont").string();
-  write_file(path, w);
+  checkpoint::write_file(path, w);
   return path;
 }
 
@@ -89,8 +89,8 @@ SkillsConfig tiny() {
 }
 
 std::vector<float> tensor(const std::string& path, const std::string& name) {
-  LoadedFile f;
-  load_file(path, &f);
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(path, &f);
   const uint32_t t = model_find_tensor(f.model, name.c_str());
   EXPECT_NE(t, format::kNone) << name;
   const TensorView v = model_tensor(f.model, t);
@@ -137,16 +137,16 @@ TEST(Dodont, CheckpointResumeRoundTrip) {
             800u);
   // Calibration: concat(obs, z) rows for the policy, obs rows for phi: 100 replay rows, then 100
   // from rollouts of the final policy (the evaluation's skills first).
-  LoadedFile cal;
-  load_file((root / "resumed" / "calibration.dodont").string(), &cal);
+  checkpoint::LoadedFile cal;
+  checkpoint::load_file((root / "resumed" / "calibration.dodont").string(), &cal);
   const TensorView pol = model_tensor(cal.model, model_find_tensor(cal.model, "calib/policy/in0"));
   EXPECT_EQ(pol.dims[0], 200u);
   EXPECT_EQ(pol.dims[1], 6u);
   const TensorView phi = model_tensor(cal.model, model_find_tensor(cal.model, "calib/phi/in0"));
   EXPECT_EQ(phi.dims[1], 4u);
   {
-    LoadedFile ck;
-    load_file(b, &ck);
+    checkpoint::LoadedFile ck;
+    checkpoint::load_file(b, &ck);
     nn::Sequential policy;
     std::string error;
     ASSERT_TRUE(nn::read_sequential(ck.model, "policy", &policy, &error)) << error;
@@ -158,7 +158,8 @@ TEST(Dodont, CheckpointResumeRoundTrip) {
     EXPECT_EQ(std::vector<float>(got.begin() + 600, got.end()), want.policy);
   }
   // The policy graph evaluates on the env.
-  const EvalResult r = evaluate_checkpoint(b, HazardSide::kLeft, 4, 0);
+  const evaluation::EvalResult r =
+      evaluation::evaluate_checkpoint(b, evaluation::HazardSide::kLeft, 4, 0);
   EXPECT_EQ(r.paths.size(), 4u);
   EXPECT_EQ(r.safe_bins + r.hazardous_bins, r.coverage);
   // Resuming with another network size is refused with a message.
@@ -215,8 +216,8 @@ TEST(Dodont, SkillsCheckpointCarriesTheNormaliserAndRawInputGraphs) {
   c.dodont.variant = Variant::kMetra;
   c.metra.normalizer_rollouts = 50;
   run_skills(c, {.out_dir = root.string(), .quiet = true});
-  LoadedFile f;
-  load_file((root / "checkpoint.dodont").string(), &f);
+  checkpoint::LoadedFile f;
+  checkpoint::load_file((root / "checkpoint.dodont").string(), &f);
   std::vector<double> scale;
   std::string error;
   ASSERT_TRUE(metadata::read_numbers(f.model, "dodont.train.obs_scale", &scale, &error)) << error;
@@ -225,7 +226,7 @@ TEST(Dodont, SkillsCheckpointCarriesTheNormaliserAndRawInputGraphs) {
   // Off: no normaliser keys, and the graphs are the networks as trained.
   c.metra.normalizer_rollouts = 0;
   run_skills(c, {.out_dir = (root / "off").string(), .quiet = true});
-  load_file((root / "off" / "checkpoint.dodont").string(), &f);
+  checkpoint::load_file((root / "off" / "checkpoint.dodont").string(), &f);
   EXPECT_EQ(model_find_meta(f.model, "dodont.train.obs_scale"), format::kNone);
   EXPECT_EQ(tensor((root / "off" / "checkpoint.dodont").string(), "phi/fc0.weight"),
             tensor((root / "off" / "checkpoint.dodont").string(), "train/phi/p0"));
@@ -245,7 +246,8 @@ TEST(CalibrationRollouts, FollowTheEvaluationsSkillsAndSpanEveryTrajectory) {
   // every step kept: row t of trajectory i is its t-th observation
   const CalibrationRows all = rollout_calibration(robot, net, 2, 50, 11, int64_t{1} << 30);
   ASSERT_EQ(all.rows, int64_t{50} * steps);
-  const EvalResult eval = evaluate_policy(robot, net, 2, HazardSide::kNone, 48, 11);
+  const evaluation::EvalResult eval =
+      evaluation::evaluate_policy(robot, net, 2, evaluation::HazardSide::kNone, 48, 11);
   for (int i = 0; i < 48; ++i) {
     const float* row = all.policy.data() + static_cast<size_t>(i) * steps * 6;
     EXPECT_EQ(std::vector<float>(row + 4, row + 6), eval.skills[static_cast<size_t>(i)]) << i;
@@ -288,14 +290,16 @@ TEST(Dodont, VariantWithoutScorerIsRefused) {
 }
 
 TEST(Dodont, CoverageCountsBinsAndHazardSide) {
-  EvalResult r;
+  evaluation::EvalResult r;
   r.paths = {{{0.1, 0.1}, {0.6, 0.1}, {-0.2, 0.1}, {-0.3, 0.2}}};
-  count_coverage(envs::Robot::kPointMass, HazardSide::kLeft, &r);  // 0.5 m bins
+  evaluation::count_coverage(envs::Robot::kPointMass, evaluation::HazardSide::kLeft,
+                             &r);  // 0.5 m bins
   EXPECT_EQ(r.coverage, 3);
   EXPECT_EQ(r.safe_bins, 2);
   EXPECT_EQ(r.hazardous_bins, 1);
   EXPECT_EQ(r.safe_coverage, 1);
-  count_coverage(envs::Robot::kCheetah, HazardSide::kRight, &r);  // 1-wide x bins
+  evaluation::count_coverage(envs::Robot::kCheetah, evaluation::HazardSide::kRight,
+                             &r);  // 1-wide x bins
   EXPECT_EQ(r.coverage, 2);
   EXPECT_EQ(r.safe_coverage, 0);
 }

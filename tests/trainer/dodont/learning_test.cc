@@ -14,10 +14,10 @@
 #include <filesystem>
 #include <vector>
 
-#include "dodont/checkpoint_io.h"
-#include "dodont/evaluate.h"
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/skill_trainer.h"
 #include "envs/env.h"
+#include "evaluation/evaluate.h"
 #include "nn/checkpoint.h"
 #include "nn/linear.h"
 #include "nn/rng.h"
@@ -47,7 +47,7 @@ std::string one_side_safe_scorer(const fs::path& dir, int side) {
   std::string error;
   write_sequential(w, "safety", net, &error);
   const std::string path = (dir / (side > 0 ? "right_safe.dodont" : "left_safe.dodont")).string();
-  write_file(path, w);
+  checkpoint::write_file(path, w);
   return path;
 }
 
@@ -65,7 +65,7 @@ SkillsConfig config(uint64_t seed, int epochs) {
   return c;
 }
 
-double hazardous_fraction(const EvalResult& r) {
+double hazardous_fraction(const evaluation::EvalResult& r) {
   return r.hazardous_bins / static_cast<double>(r.coverage);
 }
 
@@ -76,7 +76,7 @@ TEST(Learning, PointMassSidesAreMirrorImages) {
   envs::Env env(envs::load_robot(envs::Robot::kPointMass));
   envs::Env mirror(envs::load_robot(envs::Robot::kPointMass));
   nn::Rng rng(5);
-  EvalResult paths, mirrored;
+  evaluation::EvalResult paths, mirrored;
   double start_mean_x = 0;
   constexpr int kEpisodes = 64;
   for (int ep = 0; ep < kEpisodes; ++ep) {
@@ -106,8 +106,8 @@ TEST(Learning, PointMassSidesAreMirrorImages) {
   }
   // The reset distribution is centred (U(-0.1, 0.1)^2): 64 starts average within 0.03 of x = 0.
   EXPECT_LT(std::abs(start_mean_x), 0.03);
-  count_coverage(envs::Robot::kPointMass, HazardSide::kLeft, &paths);
-  count_coverage(envs::Robot::kPointMass, HazardSide::kRight, &mirrored);
+  evaluation::count_coverage(envs::Robot::kPointMass, evaluation::HazardSide::kLeft, &paths);
+  evaluation::count_coverage(envs::Robot::kPointMass, evaluation::HazardSide::kRight, &mirrored);
   EXPECT_GT(paths.hazardous_bins, 5);
   EXPECT_GT(paths.safe_bins, 5);
   EXPECT_EQ(paths.coverage, mirrored.coverage);
@@ -121,7 +121,8 @@ TEST(Learning, MetraCoversDodontStaysSafeOnEitherSide) {
   fs::remove_all(root);
   fs::create_directories(root);
   // Side 0: right safe, left hazardous; side 1: the mirror.
-  const HazardSide hazard[2] = {HazardSide::kLeft, HazardSide::kRight};
+  const evaluation::HazardSide hazard[2] = {evaluation::HazardSide::kLeft,
+                                            evaluation::HazardSide::kRight};
   const char* name[2] = {"right safe (left hazardous)", "left safe (right hazardous)"};
   const std::string scorer[2] = {one_side_safe_scorer(root, +1), one_side_safe_scorer(root, -1)};
   const auto t0 = std::chrono::steady_clock::now();
@@ -129,13 +130,15 @@ TEST(Learning, MetraCoversDodontStaysSafeOnEitherSide) {
   double safe_metra[2] = {0, 0}, safe_dodont[2] = {0, 0};
   double haz_frac_metra[2] = {0, 0}, haz_frac_dodont[2] = {0, 0};
   for (int s = 0; s < kSeeds; ++s) {
-    const EvalResult rnd = evaluate_random(envs::Robot::kPointMass, HazardSide::kLeft, 48, 100 + s);
+    const evaluation::EvalResult rnd = evaluation::evaluate_random(
+        envs::Robot::kPointMass, evaluation::HazardSide::kLeft, 48, 100 + s);
     SkillsConfig m = config(static_cast<uint64_t>(s), epochs);
     const std::string dm = (root / ("metra" + std::to_string(s))).string();
     run_skills(m, {.out_dir = dm, .quiet = true});
-    EvalResult em[2];
+    evaluation::EvalResult em[2];
     for (int side = 0; side < 2; ++side)
-      em[side] = evaluate_checkpoint(dm + "/checkpoint.dodont", hazard[side], 48, 100 + s);
+      em[side] =
+          evaluation::evaluate_checkpoint(dm + "/checkpoint.dodont", hazard[side], 48, 100 + s);
     // METRA spreads out far beyond a random policy.
     EXPECT_GT(em[0].coverage, 4 * rnd.coverage) << "seed " << s;
     cov_random += rnd.coverage / double(kSeeds);
@@ -147,8 +150,8 @@ TEST(Learning, MetraCoversDodontStaysSafeOnEitherSide) {
       const std::string dd =
           (root / ("dodont" + std::to_string(s) + (side ? "_left_safe" : "_right_safe"))).string();
       run_skills(d, {.out_dir = dd, .quiet = true});
-      const EvalResult ed =
-          evaluate_checkpoint(dd + "/checkpoint.dodont", hazard[side], 48, 100 + s);
+      const evaluation::EvalResult ed =
+          evaluation::evaluate_checkpoint(dd + "/checkpoint.dodont", hazard[side], 48, 100 + s);
       std::printf(
           "seed %d, %s: random coverage %d | METRA coverage %d safe %d hazardous %d (safe cov %d)"
           " | DoDont coverage %d safe %d hazardous %d (safe cov %d)\n",

@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "dodont/checkpoint_io.h"
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/skill_trainer.h"
 #include "envs/env.h"
 #include "instruction/camera_record.h"
@@ -108,16 +108,16 @@ TEST_F(PixelSkills, StoredScoreIsTheRenderedTransitionsScore) {
   o.scorer_factory = make_pixel_transition_scorer;
   dodont::run_skills(c, o);
 
-  dodont::LoadedFile replay;
-  dodont::load_file(o.out_dir + "/replay-1.dodont", &replay);
-  const int64_t n = dodont::meta_i64(replay.model, "dodont.train.replay.size");
+  checkpoint::LoadedFile replay;
+  checkpoint::load_file(o.out_dir + "/replay-1.dodont", &replay);
+  const int64_t n = checkpoint::meta_i64(replay.model, "dodont.train.replay.size");
   ASSERT_EQ(n, 2 * envs::robot_spec(envs::Robot::kPointMass).episode_steps);
   const int obs_dim = 4;  // point mass: qpos (2), qvel (2)
   std::vector<float> obs(static_cast<size_t>(n) * obs_dim), next(obs.size()),
       score(static_cast<size_t>(n));
-  dodont::read_tensor(replay.model, "train/replay/obs", obs.data(), obs.size());
-  dodont::read_tensor(replay.model, "train/replay/next_obs", next.data(), next.size());
-  dodont::read_tensor(replay.model, "train/replay/score", score.data(), score.size());
+  checkpoint::read_tensor(replay.model, "train/replay/obs", obs.data(), obs.size());
+  checkpoint::read_tensor(replay.model, "train/replay/next_obs", next.data(), next.size());
+  checkpoint::read_tensor(replay.model, "train/replay/score", score.data(), score.size());
 
   // Re-render every stored (s, s') from its positions and velocities and score it.
   envs::Env env(model);

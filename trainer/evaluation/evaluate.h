@@ -12,7 +12,7 @@
 #include "envs/env.h"
 #include "nn/sequential.h"
 
-namespace dodont::dodont {
+namespace dodont::evaluation {
 
 enum class HazardSide { kNone, kLeft, kRight };  // which half-plane (x < 0 or x > 0) is hazardous
 
@@ -57,7 +57,7 @@ EvalResult evaluate_random(envs::Robot robot, HazardSide hazard, int trajectorie
 EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int trajectories,
                                uint64_t seed);
 
-// Writes "trajectory,step,x,y" rows (PNG plots: dodont/plots.h).
+// Writes "trajectory,step,x,y" rows (PNG plots: evaluation/plots.h).
 void write_paths_csv(const std::string& path, const EvalResult& r);
 // Per trajectory (skill policies): its reset seed, every task's return and its skill z, as CSV;
 // and the best skill of each task as dodont-export's named-skills JSON ({"run": [z...], ...}), so
@@ -67,4 +67,4 @@ void write_best_skills_json(const std::string& path, const EvalResult& r);
 // One JSON object with the figures (no paths).
 std::string to_json(const EvalResult& r);
 
-}  // namespace dodont::dodont
+}  // namespace dodont::evaluation

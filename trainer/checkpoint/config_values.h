@@ -5,11 +5,11 @@
 #include <cstdint>
 #include <string>
 
-namespace dodont::dodont {
+namespace dodont::checkpoint {
 
 int64_t parse_int(const std::string& key, const std::string& v);
 double parse_double(const std::string& key, const std::string& v);
 // An integer in [1, 2^30].
 int positive_int(const std::string& key, const std::string& v);
 
-}  // namespace dodont::dodont
+}  // namespace dodont::checkpoint

@@ -1,5 +1,5 @@
 // The SAC loop on an extrinsic reward: random warm-up, then act / store / update each step.
-#include "dodont/sac_task.h"
+#include "tasks/sac_task.h"
 
 #include <algorithm>
 #include <chrono>
@@ -9,13 +9,13 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "dodont/checkpoint_io.h"
-#include "dodont/config_values.h"
+#include "checkpoint/checkpoint_io.h"
+#include "checkpoint/config_values.h"
 #include "dodont/metadata.h"
 #include "metra/replay_buffer.h"
 #include "nn/matmul.h"
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 namespace {
 
 std::string rounded(double v) {
@@ -29,33 +29,33 @@ std::string rounded(double v) {
 void apply_sac_task_value(const std::string& key, const std::string& value, SacTaskConfig* c) {
   sac::SacConfig& s = c->sac;
   if (key == "steps")
-    c->steps = positive_int(key, value);
+    c->steps = checkpoint::positive_int(key, value);
   else if (key == "warmup")
-    c->warmup = positive_int(key, value);
+    c->warmup = checkpoint::positive_int(key, value);
   else if (key == "updates_per_step")
-    c->updates_per_step = positive_int(key, value);
+    c->updates_per_step = checkpoint::positive_int(key, value);
   else if (key == "batch_size")
-    c->batch_size = positive_int(key, value);
+    c->batch_size = checkpoint::positive_int(key, value);
   else if (key == "buffer_capacity")
-    c->buffer_capacity = positive_int(key, value);
+    c->buffer_capacity = checkpoint::positive_int(key, value);
   else if (key == "eval_every")
-    c->eval_every = positive_int(key, value);
+    c->eval_every = checkpoint::positive_int(key, value);
   else if (key == "eval_episodes")
-    c->eval_episodes = positive_int(key, value);
+    c->eval_episodes = checkpoint::positive_int(key, value);
   else if (key == "checkpoint_every")
-    c->checkpoint_every = positive_int(key, value);
+    c->checkpoint_every = checkpoint::positive_int(key, value);
   else if (key == "width")
-    s.hidden_width = positive_int(key, value);
+    s.hidden_width = checkpoint::positive_int(key, value);
   else if (key == "lr")
-    s.lr = s.alpha_lr = parse_double(key, value);
+    s.lr = s.alpha_lr = checkpoint::parse_double(key, value);
   else if (key == "gamma")
-    s.gamma = static_cast<float>(parse_double(key, value));
+    s.gamma = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "tau")
-    s.tau = static_cast<float>(parse_double(key, value));
+    s.tau = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "alpha0")
-    s.alpha0 = static_cast<float>(parse_double(key, value));
+    s.alpha0 = static_cast<float>(checkpoint::parse_double(key, value));
   else if (key == "target_entropy_per_action_dim")
-    s.target_entropy_per_action_dim = static_cast<float>(parse_double(key, value));
+    s.target_entropy_per_action_dim = static_cast<float>(checkpoint::parse_double(key, value));
   else
     throw std::runtime_error("unknown setting '" + key + "'");
 }
@@ -129,8 +129,9 @@ struct SacTaskProgress {
 // 1. the replay buffer, 2. the checkpoint that names it (atomic), 3. the older replay file.
 void save_checkpoint(const SacTaskRun& run, sac::Sac& sac, const metra::ReplayBuffer& buffer,
                      const SacTaskProgress& p, std::string* previous_replay) {
-  const std::string replay = replay_file_name(p.step);
-  write_replay_file(run.out_dir + "/" + replay, buffer, run.producer, "dodont.train.steps", p.step);
+  const std::string replay = checkpoint::replay_file_name(p.step);
+  checkpoint::write_replay_file(run.out_dir + "/" + replay, buffer, run.producer,
+                                "dodont.train.steps", p.step);
   ModelWriter w;
   w.set_string("dodont.kind", "checkpoint");
   w.set_string("dodont.producer", run.producer);
@@ -141,9 +142,9 @@ void save_checkpoint(const SacTaskRun& run, sac::Sac& sac, const metra::ReplayBu
   w.set_i64("dodont.train.rng_state", static_cast<int64_t>(p.rng_state));
   w.set_f64("dodont.train.last_eval", p.last_eval);
   w.set_string("dodont.train.replay_file", replay);
-  add_sac_state(w, sac);
-  write_file(run.out_dir + "/checkpoint.dodont", w);
-  drop_older_replay(run.out_dir, replay, previous_replay);
+  checkpoint::add_sac_state(w, sac);
+  checkpoint::write_file(run.out_dir + "/checkpoint.dodont", w);
+  checkpoint::drop_older_replay(run.out_dir, replay, previous_replay);
 }
 
 SacTaskProgress restore_checkpoint(const SacTaskRun& run, sac::Sac& sac,
@@ -151,27 +152,28 @@ SacTaskProgress restore_checkpoint(const SacTaskRun& run, sac::Sac& sac,
   const std::string path = run.out_dir + "/checkpoint.dodont";
   if (!std::filesystem::exists(path))
     throw std::runtime_error(path + ": no checkpoint to resume from");
-  LoadedFile f;
-  load_file(path, &f);
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(path, &f);
   const Model& m = f.model;
   SacTaskProgress p;
   try {
-    const std::string producer = meta_string(m, "dodont.producer");
+    const std::string producer = checkpoint::meta_string(m, "dodont.producer");
     if (producer != run.producer)
       throw std::runtime_error("written by " + producer + ", not " + run.producer);
     if (run.check_resume) run.check_resume(m);
-    p.step = meta_i64(m, "dodont.train.steps");
-    p.episode = meta_i64(m, "dodont.train.episode");
-    p.rng_state = static_cast<uint64_t>(meta_i64(m, "dodont.train.rng_state"));
+    p.step = checkpoint::meta_i64(m, "dodont.train.steps");
+    p.episode = checkpoint::meta_i64(m, "dodont.train.episode");
+    p.rng_state = static_cast<uint64_t>(checkpoint::meta_i64(m, "dodont.train.rng_state"));
     std::string error;
     if (!metadata::read_real(m, "dodont.train.last_eval", &p.last_eval, &error))
       throw std::runtime_error(error.empty() ? "no metadata 'dodont.train.last_eval'" : error);
-    read_sac_state(m, sac);
-    *previous_replay = meta_string(m, "dodont.train.replay_file");
+    checkpoint::read_sac_state(m, sac);
+    *previous_replay = checkpoint::meta_string(m, "dodont.train.replay_file");
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(path + ": " + e.what());
   }
-  read_replay_file(run.out_dir + "/" + *previous_replay, "dodont.train.steps", p.step, buffer);
+  checkpoint::read_replay_file(run.out_dir + "/" + *previous_replay, "dodont.train.steps", p.step,
+                               buffer);
   return p;
 }
 
@@ -277,4 +279,4 @@ double run_sac_task(SacProblem& train, SacProblem& eval, const SacTaskConfig& c,
   return p.last_eval;
 }
 
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks

@@ -1,10 +1,10 @@
 // Parsing of trainer settings.
-#include "dodont/config_values.h"
+#include "checkpoint/config_values.h"
 
 #include <cmath>
 #include <stdexcept>
 
-namespace dodont::dodont {
+namespace dodont::checkpoint {
 namespace {
 [[noreturn]] void fail(const std::string& msg) {
   throw std::runtime_error(msg);
@@ -42,4 +42,4 @@ int positive_int(const std::string& key, const std::string& v) {
   return static_cast<int>(x);
 }
 
-}  // namespace dodont::dodont
+}  // namespace dodont::checkpoint

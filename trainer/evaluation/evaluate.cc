@@ -1,5 +1,5 @@
 // Coverage / safe coverage / task-return evaluation, and CSV and PNG output of the paths.
-#include "dodont/evaluate.h"
+#include "evaluation/evaluate.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,11 +10,11 @@
 #include <stdexcept>
 #include <utility>
 
-#include "dodont/checkpoint_io.h"
+#include "checkpoint/checkpoint_io.h"
 #include "metra/metra.h"
 #include "nn/checkpoint.h"
 
-namespace dodont::dodont {
+namespace dodont::evaluation {
 namespace {
 
 using envs::Robot;
@@ -130,11 +130,11 @@ EvalResult evaluate_random(Robot robot, HazardSide hazard, int trajectories, uin
 
 EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int trajectories,
                                uint64_t seed) {
-  LoadedFile f;
-  load_file(path, &f);
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(path, &f);
   std::string env_name;
   try {
-    env_name = meta_string(f.model, "dodont.train.env");
+    env_name = checkpoint::meta_string(f.model, "dodont.train.env");
   } catch (const std::runtime_error&) {
     throw std::runtime_error(path + ": not a skills checkpoint (no dodont.train.env)");
   }
@@ -214,4 +214,4 @@ std::string to_json(const EvalResult& r) {
   return s.str();
 }
 
-}  // namespace dodont::dodont
+}  // namespace dodont::evaluation

@@ -11,10 +11,10 @@
 
 #include <string>
 
-#include "dodont/sac_task.h"
 #include "envs/env.h"
+#include "tasks/sac_task.h"
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 
 // Env actions for one env step each; the reward is the task's. The 200-step time limit is not a
 // terminal state: targets bootstrap through it (the state carries no clock).
@@ -50,4 +50,4 @@ struct ExpertRun {
 // Trains and writes DIR/checkpoint.dodont; returns the last evaluation's mean return.
 double run_expert(const ExpertConfig& c, const ExpertRun& run);
 
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks

@@ -1,5 +1,5 @@
 // Evaluation plots drawn with OpenCV and written as PNG.
-#include "dodont/plots.h"
+#include "evaluation/plots.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
-namespace dodont::dodont {
+namespace dodont::evaluation {
 namespace {
 
 constexpr int kSize = 640, kMargin = 60;
@@ -145,4 +145,4 @@ void write_curve_png(const std::string& path, const std::vector<std::pair<double
   write_png(path, img);
 }
 
-}  // namespace dodont::dodont
+}  // namespace dodont::evaluation

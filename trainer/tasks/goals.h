@@ -17,12 +17,12 @@
 #include <string>
 #include <vector>
 
-#include "dodont/sac_task.h"
 #include "envs/env.h"
 #include "nn/rng.h"
 #include "nn/sequential.h"
+#include "tasks/sac_task.h"
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 
 struct GoalTask {
   int dims = 2;                    // 1 (cheetah: x) or 2 (x, y)
@@ -88,9 +88,9 @@ struct ControllerConfig {
 };
 double run_controller(const ControllerConfig& c, const SacTaskRun& run);
 
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 // {"goals":N,"success_rate":...,"mean_final_distance":...,"mean_min_distance":...}
 std::string to_json(const GoalResult& r);
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks

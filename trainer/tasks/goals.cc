@@ -1,5 +1,5 @@
 // Goal tasks, zero-shot goal reaching with phi, and the hierarchical controller.
-#include "dodont/goals.h"
+#include "tasks/goals.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,12 +7,12 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "dodont/checkpoint_io.h"
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/runner_keys.h"
 #include "envs/host_layout.h"
 #include "nn/checkpoint.h"
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 namespace {
 
 using envs::Robot;
@@ -242,11 +242,11 @@ bool same_parameters(nn::Sequential& a, nn::Sequential& b) {
 }  // namespace
 
 double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
-  LoadedFile f;
-  load_file(c.skills, &f);
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(c.skills, &f);
   std::string env_name;
   try {
-    env_name = meta_string(f.model, "dodont.train.env");
+    env_name = checkpoint::meta_string(f.model, "dodont.train.env");
   } catch (const std::runtime_error&) {
     throw std::runtime_error(c.skills + ": not a skills checkpoint (no dodont.train.env)");
   }
@@ -292,7 +292,7 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
     for (int k = 0; k < task.dims; ++k) idx.push_back(task.obs_index[static_cast<size_t>(k)]);
     w.set_array_i32("dodont.train.goal_indices", idx);
     w.set_i64("dodont.train.seed", static_cast<int64_t>(c.sac.seed));
-    add_runner_metadata(w, envs::host_layout(*envs::load_robot(*robot)), d);
+    checkpoint::add_runner_metadata(w, envs::host_layout(*envs::load_robot(*robot)), d);
     w.set_u32(runner_keys::kControllerInterval.name, static_cast<uint32_t>(c.interval));
     std::string err;
     if (!nn::write_sequential(w, "policy", policy, &err) ||
@@ -315,14 +315,14 @@ double run_controller(const ControllerConfig& c, const SacTaskRun& run) {
     cal.set_string("dodont.producer", "dodont-train controller");
     cal.add_tensor("calib/controller/in0", format::DType::kF32, {static_cast<uint32_t>(n), cols},
                    rows.data());
-    write_file(run.out_dir + "/calibration.dodont", cal);
+    checkpoint::write_file(run.out_dir + "/calibration.dodont", cal);
   };
   return run_sac_task(train, eval, c.sac, r);
 }
 
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 std::string to_json(const GoalResult& r) {
   char buf[256];
   std::snprintf(buf, sizeof buf,
@@ -331,4 +331,4 @@ std::string to_json(const GoalResult& r) {
                 r.goals, r.success_rate, r.mean_final_distance, r.mean_min_distance);
   return buf;
 }
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks

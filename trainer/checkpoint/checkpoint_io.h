@@ -13,7 +13,7 @@
 #include "nn/adam.h"
 #include "sac/sac.h"
 
-namespace dodont::dodont {
+namespace dodont::checkpoint {
 
 // A validated file kept in memory (the Model points into storage).
 struct LoadedFile {
@@ -63,4 +63,4 @@ void add_runner_metadata(ModelWriter& w, const envs::HostLayout& h, int skill_di
 int64_t meta_i64(const Model& m, const std::string& key);
 std::string meta_string(const Model& m, const std::string& key);
 
-}  // namespace dodont::dodont
+}  // namespace dodont::checkpoint

@@ -16,7 +16,7 @@
 #include "sac/sac.h"
 #include "sac/sac_config.h"
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 
 // Episodes of observations, actions in [-1, 1]^A and rewards.
 class SacProblem {
@@ -92,4 +92,4 @@ struct SacEvaluation {
 };
 SacEvaluation evaluate_sac(sac::Sac& sac, SacProblem& problem, int episodes, uint64_t seed);
 
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks

@@ -9,15 +9,15 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "dodont/checkpoint_io.h"
-#include "dodont/expert.h"
-#include "dodont/goals.h"
-#include "dodont/plots.h"
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/skill_trainer.h"
+#include "evaluation/plots.h"
 #include "nn/checkpoint.h"
 #include "nn/linear.h"
+#include "tasks/expert.h"
+#include "tasks/goals.h"
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 namespace {
 
 namespace fs = std::filesystem;
@@ -68,11 +68,11 @@ TEST(Expert, SacLearnsPointMassMoveRightAndWritesPolicy) {
   const double ret = run_expert(c, {.out_dir = dir.string(), .quiet = true});
   // Full speed to the right earns at most 2 per env step over 200 steps; random actions ~10.
   EXPECT_GT(ret, 200.0);
-  LoadedFile f;
-  load_file((dir / "checkpoint.dodont").string(), &f);
-  EXPECT_EQ(meta_string(f.model, "dodont.train.task"), "move_right");
+  checkpoint::LoadedFile f;
+  checkpoint::load_file((dir / "checkpoint.dodont").string(), &f);
+  EXPECT_EQ(checkpoint::meta_string(f.model, "dodont.train.task"), "move_right");
   // Training ends at the first episode end at or after 1500 steps (200-step episodes).
-  EXPECT_EQ(meta_i64(f.model, "dodont.train.steps"), 1600);
+  EXPECT_EQ(checkpoint::meta_i64(f.model, "dodont.train.steps"), 1600);
   nn::Sequential policy;
   std::string error;
   ASSERT_TRUE(nn::read_sequential(f.model, "policy", &policy, &error)) << error;
@@ -85,8 +85,8 @@ TEST(Expert, SacLearnsPointMassMoveRightAndWritesPolicy) {
 }
 
 std::vector<float> tensor(const fs::path& path, const std::string& name) {
-  LoadedFile f;
-  load_file(path.string(), &f);
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(path.string(), &f);
   const uint32_t t = model_find_tensor(f.model, name.c_str());
   EXPECT_NE(t, format::kNone) << name;
   if (t == format::kNone) return {};
@@ -150,10 +150,10 @@ TEST(Expert, ReplayFileRefillsABufferOfAnotherCapacity) {
     ring.add(&v, &v, &v, nullptr, false, v);
   }
   const std::string path = (dir / "replay-7.dodont").string();
-  write_replay_file(path, ring, "test", "dodont.train.steps", 7);
+  checkpoint::write_replay_file(path, ring, "test", "dodont.train.steps", 7);
   auto read = [&](int64_t capacity) {
     metra::ReplayBuffer b(1, 1, 0, capacity);
-    read_replay_file(path, "dodont.train.steps", 7, &b);
+    checkpoint::read_replay_file(path, "dodont.train.steps", 7, &b);
     std::vector<float> v;
     for (int64_t i = 0; i < b.size(); ++i) v.push_back(b.obs(0, static_cast<nn::Index>(i)));
     return std::make_pair(v, b.next());
@@ -162,9 +162,10 @@ TEST(Expert, ReplayFileRefillsABufferOfAnotherCapacity) {
   EXPECT_EQ(read(3), std::make_pair(std::vector<float>{4, 5, 6}, int64_t{0}));        // the newest
   EXPECT_EQ(read(10), std::make_pair(std::vector<float>{2, 3, 4, 5, 6}, int64_t{5}));
   metra::ReplayBuffer other(2, 1, 0, 5);  // another observation size
-  EXPECT_THROW(read_replay_file(path, "dodont.train.steps", 7, &other), std::runtime_error);
+  EXPECT_THROW(checkpoint::read_replay_file(path, "dodont.train.steps", 7, &other),
+               std::runtime_error);
   metra::ReplayBuffer b(1, 1, 0, 5);  // a checkpoint of another step
-  EXPECT_THROW(read_replay_file(path, "dodont.train.steps", 8, &b), std::runtime_error);
+  EXPECT_THROW(checkpoint::read_replay_file(path, "dodont.train.steps", 8, &b), std::runtime_error);
 }
 
 TEST(Goals, TasksAsInMetraGoalTasks) {
@@ -225,9 +226,9 @@ TEST(Goals, ControllerProblemRewardsReachingAndEnds) {
 
 TEST(Goals, ControllerJobWritesControllerGraph) {
   const fs::path dir = fresh_dir("dodont_controller_test");
-  SkillsConfig s;
+  dodont::SkillsConfig s;
   s.robot = Robot::kPointMass;
-  s.dodont.variant = Variant::kMetra;
+  s.dodont.variant = dodont::Variant::kMetra;
   s.epochs = 2;
   s.metra.skill_dim = 2;
   s.metra.phi_width = s.metra.sac.hidden_width = 16;
@@ -236,7 +237,7 @@ TEST(Goals, ControllerJobWritesControllerGraph) {
   s.metra.batch_size = 32;
   s.metra.min_buffer_size = 200;
   s.metra.buffer_capacity = 1000;
-  run_skills(s, {.out_dir = (dir / "skills").string(), .quiet = true});
+  dodont::run_skills(s, {.out_dir = (dir / "skills").string(), .quiet = true});
   ControllerConfig c;
   c.skills = (dir / "skills" / "checkpoint.dodont").string();
   c.sac.steps = 120;
@@ -248,8 +249,8 @@ TEST(Goals, ControllerJobWritesControllerGraph) {
   run.out_dir = (dir / "controller").string();
   run.quiet = true;
   run_controller(c, run);
-  LoadedFile f;
-  load_file((dir / "controller" / "checkpoint.dodont").string(), &f);
+  checkpoint::LoadedFile f;
+  checkpoint::load_file((dir / "controller" / "checkpoint.dodont").string(), &f);
   nn::Sequential policy, phi, controller;
   std::string error;
   ASSERT_TRUE(nn::read_sequential(f.model, "policy", &policy, &error)) << error;
@@ -261,8 +262,8 @@ TEST(Goals, ControllerJobWritesControllerGraph) {
   ASSERT_TRUE(model_meta_u32(f.model, "runner.controller_interval", &k));
   EXPECT_EQ(k, 50u);
   // Calibration rows for the exporter: concat(obs, goal).
-  LoadedFile cal;
-  load_file((dir / "controller" / "calibration.dodont").string(), &cal);
+  checkpoint::LoadedFile cal;
+  checkpoint::load_file((dir / "controller" / "calibration.dodont").string(), &cal);
   const uint32_t t = model_find_tensor(cal.model, "calib/controller/in0");
   ASSERT_NE(t, format::kNone);
   EXPECT_EQ(model_tensor(cal.model, t).dims[1], 6u);
@@ -276,10 +277,10 @@ TEST(Goals, ControllerJobWritesControllerGraph) {
   c.sac.steps = 120;
   run.resume = true;
   run_controller(c, run);
-  const int64_t straight_steps = meta_i64(f.model, "dodont.train.steps");
-  LoadedFile g;
-  load_file((dir / "resumed" / "checkpoint.dodont").string(), &g);
-  EXPECT_EQ(meta_i64(g.model, "dodont.train.steps"), straight_steps);
+  const int64_t straight_steps = checkpoint::meta_i64(f.model, "dodont.train.steps");
+  checkpoint::LoadedFile g;
+  checkpoint::load_file((dir / "resumed" / "checkpoint.dodont").string(), &g);
+  EXPECT_EQ(checkpoint::meta_i64(g.model, "dodont.train.steps"), straight_steps);
   for (const char* name : {"controller/fc0.weight", "train/q/p0", "train/alpha/p0"}) {
     const std::vector<float> x = tensor(dir / "controller" / "checkpoint.dodont", name);
     EXPECT_FALSE(x.empty()) << name;
@@ -287,7 +288,7 @@ TEST(Goals, ControllerJobWritesControllerGraph) {
   }
   // ... but not on other skills, nor with another interval.
   s.seed = 9;
-  run_skills(s, {.out_dir = (dir / "skills2").string(), .quiet = true});
+  dodont::run_skills(s, {.out_dir = (dir / "skills2").string(), .quiet = true});
   ControllerConfig other = c;
   other.skills = (dir / "skills2" / "checkpoint.dodont").string();
   EXPECT_THROW(run_controller(other, run), std::runtime_error);
@@ -303,22 +304,23 @@ TEST(Goals, ControllerJobWritesControllerGraph) {
 TEST(Plots, PathsAndCurveAreReadablePngs) {
   const fs::path dir = fresh_dir("dodont_plots_test");
   nn::Sequential policy = push_along_z();
-  const EvalResult r = evaluate_policy(Robot::kPointMass, policy, 2, HazardSide::kLeft, 8, 0);
+  const evaluation::EvalResult r = evaluation::evaluate_policy(Robot::kPointMass, policy, 2,
+                                                               evaluation::HazardSide::kLeft, 8, 0);
   ASSERT_EQ(r.skills.size(), 8u);
   // Each task keeps every trajectory's return, and its best one names the skill to deploy.
-  for (const TaskResult& t : r.tasks) {
+  for (const evaluation::TaskResult& t : r.tasks) {
     ASSERT_EQ(t.returns.size(), 8u) << t.name;
     EXPECT_EQ(t.returns[static_cast<size_t>(t.best_trajectory)], t.best_return) << t.name;
     EXPECT_EQ(*std::max_element(t.returns.begin(), t.returns.end()), t.best_return) << t.name;
   }
-  write_best_skills_json((dir / "skills.json").string(), r);
+  evaluation::write_best_skills_json((dir / "skills.json").string(), r);
   const nlohmann::json best = nlohmann::json::parse(std::ifstream(dir / "skills.json"));
   ASSERT_EQ(best.size(), r.tasks.size());
-  for (const TaskResult& t : r.tasks)
+  for (const evaluation::TaskResult& t : r.tasks)
     EXPECT_EQ(best.at(t.name).get<std::vector<float>>(),
               r.skills[static_cast<size_t>(t.best_trajectory)])
         << t.name;
-  write_paths_png((dir / "paths.png").string(), r, HazardSide::kLeft);
+  evaluation::write_paths_png((dir / "paths.png").string(), r, evaluation::HazardSide::kLeft);
   const cv::Mat img = cv::imread((dir / "paths.png").string());
   ASSERT_FALSE(img.empty());
   EXPECT_EQ(img.cols, 640);
@@ -336,16 +338,18 @@ TEST(Plots, PathsAndCurveAreReadablePngs) {
       << "{\"epoch\":2,\"env_steps\":3200,\"eval_coverage\":12,\"seconds\":1}\n"
       << "{\"epoch\":3,\"env_steps\":4800,\"eval_coverage\":30,\"seconds\":1}\n";
   }
-  const auto curve = read_coverage_curve((dir / "metrics.jsonl").string());
+  const auto curve = evaluation::read_coverage_curve((dir / "metrics.jsonl").string());
   ASSERT_EQ(curve.size(), 2u);
   EXPECT_EQ(curve[1].first, 4800.0);
   EXPECT_EQ(curve[1].second, 30.0);
-  write_curve_png((dir / "coverage.png").string(), curve, "t", "x", "y");
+  evaluation::write_curve_png((dir / "coverage.png").string(), curve, "t", "x", "y");
   EXPECT_FALSE(cv::imread((dir / "coverage.png").string()).empty());
-  EXPECT_THROW(write_curve_png((dir / "none.png").string(), {}, "t", "x", "y"), std::runtime_error);
-  EXPECT_THROW(write_paths_png((dir / "no_such_dir" / "p.png").string(), r, HazardSide::kNone),
+  EXPECT_THROW(evaluation::write_curve_png((dir / "none.png").string(), {}, "t", "x", "y"),
+               std::runtime_error);
+  EXPECT_THROW(evaluation::write_paths_png((dir / "no_such_dir" / "p.png").string(), r,
+                                           evaluation::HazardSide::kNone),
                std::runtime_error);
 }
 
 }  // namespace
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks

@@ -1,5 +1,5 @@
 // Trainer state <-> model container tensors.
-#include "dodont/checkpoint_io.h"
+#include "checkpoint/checkpoint_io.h"
 
 #include <algorithm>
 #include <cstring>
@@ -8,7 +8,7 @@
 
 #include "dodont/runner_keys.h"
 
-namespace dodont::dodont {
+namespace dodont::checkpoint {
 
 void load_file(const std::string& path, LoadedFile* out) {
   size_t size = 0;
@@ -258,4 +258,4 @@ std::string meta_string(const Model& m, const std::string& key) {
   return std::string(s, n);
 }
 
-}  // namespace dodont::dodont
+}  // namespace dodont::checkpoint

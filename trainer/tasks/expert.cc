@@ -1,12 +1,12 @@
 // Plain SAC on a task reward; checkpoint with graph `policy`.
-#include "dodont/expert.h"
+#include "tasks/expert.h"
 
 #include <stdexcept>
 
-#include "dodont/checkpoint_io.h"
+#include "checkpoint/checkpoint_io.h"
 #include "nn/checkpoint.h"
 
-namespace dodont::dodont {
+namespace dodont::tasks {
 
 TaskProblem::TaskProblem(envs::Robot robot, envs::Task task)
     : env_(envs::load_robot(robot)), task_(task) {
@@ -48,8 +48,8 @@ double run_expert(const ExpertConfig& c, const ExpertRun& run) {
   r.resume = run.resume;
   r.producer = "dodont-train expert";
   r.check_resume = [&](const Model& m) {
-    const std::string env = meta_string(m, "dodont.train.env");
-    const std::string task = meta_string(m, "dodont.train.task");
+    const std::string env = checkpoint::meta_string(m, "dodont.train.env");
+    const std::string task = checkpoint::meta_string(m, "dodont.train.task");
     if (env != spec.name || task != envs::task_name(c.task))
       throw std::runtime_error("an expert for " + env + " " + task + ", not " + spec.name + " " +
                                envs::task_name(c.task));
@@ -71,4 +71,4 @@ double run_expert(const ExpertConfig& c, const ExpertRun& run) {
   return run_sac_task(train, eval, c.sac, r);
 }
 
-}  // namespace dodont::dodont
+}  // namespace dodont::tasks

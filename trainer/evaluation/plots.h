@@ -6,9 +6,9 @@
 #include <utility>
 #include <vector>
 
-#include "dodont/evaluate.h"
+#include "evaluation/evaluate.h"
 
-namespace dodont::dodont {
+namespace dodont::evaluation {
 
 // Torso paths in the x-y plane, one colour per trajectory, the hazardous half shaded; for the
 // planar cheetah (y = 0) x against the env step instead. Throws std::runtime_error on a write
@@ -22,4 +22,4 @@ void write_curve_png(const std::string& path, const std::vector<std::pair<double
                      const std::string& title, const std::string& x_label,
                      const std::string& y_label);
 
-}  // namespace dodont::dodont
+}  // namespace dodont::evaluation
