@@ -58,11 +58,14 @@ int64_t mono_now() {
 }
 }  // namespace
 
-bool run_replay(Runner& runner, const profile::RobotProfile& profile, const ReplayLog& log,
-                std::vector<std::string> ifaces, can::CandumpWriter* out, std::FILE* diag,
-                LoopStats* stats, ReplayResult* result, std::string* error,
-                const FrameLog* frames) {
-  *result = {};
+namespace {
+
+// Everything about the inputs that can be refused, before anything is written: the frame log,
+// the interfaces (learnt from the log when --can is not given), the body-state node, and the
+// log's continuity.
+bool check_replay_inputs(const Runner& runner, const profile::RobotProfile& profile,
+                         const ReplayLog& log, const FrameLog* frames,
+                         std::vector<std::string>* ifaces, std::string* error) {
   if (runner.needs_frames()) {
     if (frames == nullptr) {
       *error = "the model scores safety from camera frames: replay needs the run's frame log";
@@ -75,20 +78,20 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
       return false;
     }
   }
-  const bool learn = ifaces.empty();
-  if (!learn && static_cast<int>(ifaces.size()) != profile.bus_count) {
-    *error = "--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
+  const bool learn = ifaces->empty();
+  if (!learn && static_cast<int>(ifaces->size()) != profile.bus_count) {
+    *error = "--can lists " + std::to_string(ifaces->size()) + " interfaces, profile '" +
              profile.name + "' has " + std::to_string(profile.bus_count) + " buses";
     return false;
   }
   if (learn) {
     for (const auto& rec : log.records) {
       bool seen = false;
-      for (const auto& n : ifaces) seen = seen || n == rec.iface;
-      if (!seen) ifaces.emplace_back(rec.iface);
+      for (const auto& n : *ifaces) seen = seen || n == rec.iface;
+      if (!seen) ifaces->emplace_back(rec.iface);
     }
-    if (static_cast<int>(ifaces.size()) > profile.bus_count) {
-      *error = "log uses " + std::to_string(ifaces.size()) + " interfaces, profile '" +
+    if (static_cast<int>(ifaces->size()) > profile.bus_count) {
+      *error = "log uses " + std::to_string(ifaces->size()) + " interfaces, profile '" +
                profile.name + "' has " + std::to_string(profile.bus_count) +
                " buses (name them with --can)";
       return false;
@@ -98,79 +101,11 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
     *error = "replay log holds no frames";
     return false;
   }
-  FeedbackDecoder decoder;
-  decoder.configure(profile);
   if (runner.needs_body() && !profile.body.present) {
     *error = "the policy observes the body state but profile '" + profile.name +
              "' has no body_state node";
     return false;
   }
-  body_state::Receiver body;
-  if (profile.body.present) {
-    body.configure(profile.body.layout, profile.body.max_delta_counter, profile.body.timeout_ns);
-  }
-  std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
-  // Servo action mode: ticks every profile period, the runner steps every `every` of them and the
-  // servos command the periods in between, as in the live loop.
-  const bool servo = runner.has_servo();
-  const int64_t period = servo ? profile.timing.period_ns : runner.period_ns();
-  const int64_t every = servo ? std::max<int64_t>(1, runner.period_ns() / period) : 1;
-  int64_t ready_ticks = 0;
-  bool damped = false;
-
-  auto tick = [&](int64_t t) {
-    ++result->ticks;
-    const bool need_body = runner.needs_body();
-    if (!decoder.complete() || (need_body && !body.has_sample())) {
-      ++result->waiting;
-      return;
-    }
-    if (need_body && !damped && body.health(t) != body_state::Fault::kNone) {
-      damped = true;
-      result->body_fault = body.health(t);
-      std::fprintf(diag, "replay: t %lld.%06lld: body state %s -> damping\n",
-                   static_cast<long long>(t / 1000000000),
-                   static_cast<long long>((t % 1000000000) / 1000),
-                   body_state::fault_name(result->body_fault));
-    }
-    if (damped) {
-      for (int i = 0; i < profile.motor_count; ++i) {
-        const profile::MotorProfile& m = profile.motors[static_cast<size_t>(i)];
-        out->write(command_frame(m, runner.damping(i, decoder.latest()[i])), t,
-                   ifaces[m.bus].c_str());
-        ++result->frames_out;
-      }
-      ++result->body_damped;
-      return;
-    }
-    const int64_t t0 = mono_now();
-    if (ready_ticks++ % every != 0) {
-      runner.servo_tick(decoder.latest(), cmd.data());
-      if (stats != nullptr) stats->compute.add(mono_now() - t0);
-    } else {
-      const size_t k = static_cast<size_t>(result->steps);
-      if (runner.needs_frames() && k >= frames->steps.size()) {
-        // The recording ends here: without the camera's input the decisions are unknown.
-        if (result->after_frames++ == 0) {
-          std::fprintf(diag, "replay: the frame log ends at step %zu: no further steps\n", k);
-        }
-        return;
-      }
-      const FrameInput fin = runner.needs_frames() ? frames->input(k) : FrameInput{};
-      runner.step(decoder.latest(), need_body ? body.latest().value.data() : nullptr,
-                  runner.needs_frames() ? &fin : nullptr, cmd.data());
-      if (stats != nullptr) stats->compute.add(mono_now() - t0);
-      ++result->steps;
-    }
-    DecisionRecord d;
-    while (runner.pop_decision(&d)) print_decision(diag, runner, d, t);
-    for (int i = 0; i < profile.motor_count; ++i) {
-      const profile::MotorProfile& m = profile.motors[static_cast<size_t>(i)];
-      out->write(command_frame(m, cmd[static_cast<size_t>(i)]), t, ifaces[m.bus].c_str());
-      ++result->frames_out;
-    }
-  };
-
   // A log is one continuous run: frames at least every bus_lost_us (a live bridge faults on a
   // longer silence); a received frame's kernel stamp may precede a sent frame logged just before
   // it, by less than that. A larger jump either way is refused before anything is written, so a
@@ -188,10 +123,120 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
       return false;
     }
   }
+  return true;
+}
+
+// One control tick of the replay at log time t, as the live loop's: wait for complete feedback,
+// damp on a body-state fault, else a runner step (or, in servo mode, a servo tick between steps),
+// then the commands to the log.
+struct ReplayTicker {
+  Runner& runner;
+  const profile::RobotProfile& profile;
+  const std::vector<std::string>& ifaces;
+  can::CandumpWriter* out;
+  std::FILE* diag;
+  LoopStats* stats;
+  const FrameLog* frames;
+  ReplayResult* result;
+  FeedbackDecoder decoder;
+  body_state::Receiver body;
+  std::array<mit::CommandRaw, profile::kMaxMotors> cmd{};
+  int64_t every = 1;  // runner steps every `every` ticks (servo mode: ticks are profile periods)
+  int64_t ready_ticks = 0;
+  bool damped = false;
+
+  void write_commands(int64_t t) {
+    for (int i = 0; i < profile.motor_count; ++i) {
+      const profile::MotorProfile& m = profile.motors[static_cast<size_t>(i)];
+      out->write(command_frame(m, cmd[static_cast<size_t>(i)]), t, ifaces[m.bus].c_str());
+      ++result->frames_out;
+    }
+  }
+
+  void damp(int64_t t) {
+    for (int i = 0; i < profile.motor_count; ++i) {
+      const profile::MotorProfile& m = profile.motors[static_cast<size_t>(i)];
+      out->write(command_frame(m, runner.damping(i, decoder.latest()[i])), t,
+                 ifaces[m.bus].c_str());
+      ++result->frames_out;
+    }
+    ++result->body_damped;
+  }
+
+  // false: no commands this tick (the frame log has ended).
+  bool step() {
+    const int64_t t0 = mono_now();
+    if (ready_ticks++ % every != 0) {
+      runner.servo_tick(decoder.latest(), cmd.data());
+      if (stats != nullptr) stats->compute.add(mono_now() - t0);
+      return true;
+    }
+    const size_t k = static_cast<size_t>(result->steps);
+    if (runner.needs_frames() && k >= frames->steps.size()) {
+      // The recording ends here: without the camera's input the decisions are unknown.
+      if (result->after_frames++ == 0) {
+        std::fprintf(diag, "replay: the frame log ends at step %zu: no further steps\n", k);
+      }
+      return false;
+    }
+    const FrameInput fin = runner.needs_frames() ? frames->input(k) : FrameInput{};
+    runner.step(decoder.latest(), runner.needs_body() ? body.latest().value.data() : nullptr,
+                runner.needs_frames() ? &fin : nullptr, cmd.data());
+    if (stats != nullptr) stats->compute.add(mono_now() - t0);
+    ++result->steps;
+    return true;
+  }
+
+  void tick(int64_t t) {
+    ++result->ticks;
+    const bool need_body = runner.needs_body();
+    if (!decoder.complete() || (need_body && !body.has_sample())) {
+      ++result->waiting;
+      return;
+    }
+    if (need_body && !damped && body.health(t) != body_state::Fault::kNone) {
+      damped = true;
+      result->body_fault = body.health(t);
+      std::fprintf(diag, "replay: t %lld.%06lld: body state %s -> damping\n",
+                   static_cast<long long>(t / 1000000000),
+                   static_cast<long long>((t % 1000000000) / 1000),
+                   body_state::fault_name(result->body_fault));
+    }
+    if (damped) {
+      damp(t);
+      return;
+    }
+    if (!step()) return;
+    DecisionRecord d;
+    while (runner.pop_decision(&d)) print_decision(diag, runner, d, t);
+    write_commands(t);
+  }
+};
+
+}  // namespace
+
+bool run_replay(Runner& runner, const profile::RobotProfile& profile, const ReplayLog& log,
+                std::vector<std::string> ifaces, can::CandumpWriter* out, std::FILE* diag,
+                LoopStats* stats, ReplayResult* result, std::string* error,
+                const FrameLog* frames) {
+  *result = {};
+  if (!check_replay_inputs(runner, profile, log, frames, &ifaces, error)) return false;
+  ReplayTicker ticker{runner, profile, ifaces, out, diag, stats, frames, result, {}, {}};
+  ticker.decoder.configure(profile);
+  if (profile.body.present) {
+    ticker.body.configure(profile.body.layout, profile.body.max_delta_counter,
+                          profile.body.timeout_ns);
+  }
+  // Servo action mode: ticks every profile period, the runner steps every `every` of them and the
+  // servos command the periods in between, as in the live loop.
+  const bool servo = runner.has_servo();
+  const int64_t period = servo ? profile.timing.period_ns : runner.period_ns();
+  ticker.every = servo ? std::max<int64_t>(1, runner.period_ns() / period) : 1;
+
   int64_t next = log.records.front().wall_ns + period;
   for (const auto& rec : log.records) {
     while (rec.wall_ns > next) {
-      tick(next);
+      ticker.tick(next);
       next += period;
     }
     int bus = -1;
@@ -203,13 +248,13 @@ bool run_replay(Runner& runner, const profile::RobotProfile& profile, const Repl
       continue;
     }
     if (profile.body.present && bus == profile.body.bus) {
-      body.handle(rec.frame, rec.wall_ns);  // refused frames latch a fault (counted)
+      ticker.body.handle(rec.frame, rec.wall_ns);  // refused frames latch a fault (counted)
     }
-    decoder.handle(bus, rec.frame);
+    ticker.decoder.handle(bus, rec.frame);
   }
-  tick(next);  // the replies after the last tick
-  result->feedback = decoder.counters();
-  result->body = body.counters();
+  ticker.tick(next);  // the replies after the last tick
+  result->feedback = ticker.decoder.counters();
+  result->body = ticker.body.counters();
   return true;
 }
 

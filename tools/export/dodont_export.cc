@@ -194,48 +194,43 @@ bool read_calibrations(const std::vector<std::string>& calib_paths, const std::s
   return true;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  using namespace dodont;
-  using namespace dodont::exporter;
-  CLI::App app{
-      "dodont-export: turn float checkpoints into fixed-point model files.\n\n"
-      "Examples:\n"
-      "  dodont-export synth --graph policy --arch mlp:85-1024-1024-12 --skill-dim 2 --seed 1 \\\n"
-      "      -o policy.ckpt --calib-out policy.calib\n"
-      "  dodont-export quantize policy.ckpt --calib policy.calib -o policy.ddnt --report "
-      "report.json\n"
-      "  dodont-export quantize run/checkpoint.dodont safety.ckpt --calib run/calibration.dodont "
-      "\\\n"
-      "      --calib safety.calib --skills skills.json -o robot.ddnt\n"
-      "  dodont-export synth --graph instruction --arch cnn:64x64x6:32-64-128-256:256-256-1 \\\n"
-      "      -o scorer.ckpt --calib-out scorer.calib --calib-rows 64\n"
-      "  dodont-export quantize policy.onnx --graph policy --calib obs.npy --calib z.npy \\\n"
-      "      -o policy.ddnt --report report.json"};
-  app.require_subcommand(1);
-
-  ExportOptions options;
-  std::vector<std::string> checkpoints, calib_paths;
+// The arguments of each subcommand, filled by CLI11.
+struct QuantizeArgs {
+  dodont::exporter::ExportOptions options;
+  std::vector<std::string> checkpoints, calib_paths, precision;
   std::string out, report_path, skills_path, onnx_graph;
   bool force = false;
+};
+struct SynthArgs {
+  dodont::exporter::SynthSpec spec;
+  std::string out, calib_out;
+};
+struct ImportArgs {
+  std::string model, graph, with, out;
+};
+struct OnnxOutArgs {
+  std::string checkpoint, graph, out;
+};
+
+CLI::App* add_quantize_command(CLI::App& app, QuantizeArgs* a) {
+  dodont::exporter::ExportOptions& options = a->options;
   CLI::App* quantize = app.add_subcommand(
       "quantize", "quantise every float graph of the checkpoints into one model file");
   quantize
-      ->add_option("CHECKPOINT", checkpoints,
+      ->add_option("CHECKPOINT", a->checkpoints,
                    "f32 checkpoints (dodont.kind = checkpoint), e.g. skills and safety scorer; or "
                    "one ONNX model (.onnx, with --graph)")
       ->required();
   quantize
-      ->add_option("--calib", calib_paths,
+      ->add_option("--calib", a->calib_paths,
                    "calibration data (dodont.kind = calibration), one file or one per checkpoint; "
                    "for an ONNX model, one NumPy .npy array (rows x input) per graph input")
       ->required();
-  quantize->add_option("--graph", onnx_graph,
+  quantize->add_option("--graph", a->onnx_graph,
                        "the graph an ONNX model becomes: policy, phi, safety, instruction or "
                        "controller");
-  quantize->add_option("-o,--output", out, "deployable model file to write")->required();
-  quantize->add_option("--report", report_path, "also write the accuracy report as JSON");
+  quantize->add_option("-o,--output", a->out, "deployable model file to write")->required();
+  quantize->add_option("--report", a->report_path, "also write the accuracy report as JSON");
   quantize
       ->add_option("--percentile", options.quantize.percentile,
                    "calibration range: percentile of |x| (100 = min/max)")
@@ -258,7 +253,7 @@ int main(int argc, char** argv) {
                    "safety/instruction with labelled calibration rows: the integer graph's AUC "
                    "at most this far below the float one's (default 0.005)")
       ->check(CLI::Range(0.0, 1.0));
-  quantize->add_option("--skills", skills_path,
+  quantize->add_option("--skills", a->skills_path,
                        "named skills for the robot host: JSON {\"name\": [z1, ...], ...}");
   quantize
       ->add_option("--safety-threshold", options.safety_threshold,
@@ -270,46 +265,113 @@ int main(int argc, char** argv) {
                    "pixel safety (graph 'instruction'): a camera frame older than this at a "
                    "runner step puts the robot in its fallback (default: three runner periods)")
       ->check(CLI::Range(0.1, 1000.0));
-  std::vector<std::string> precision;
-  quantize->add_option("--precision", precision,
+  quantize->add_option("--precision", a->precision,
                        "LAYER=16x8|16x16: fix a fully connected layer's weights (e.g. "
                        "policy/fc0=16x16); policy and controller layers not given are chosen to "
                        "meet --max-action-error with the fewest extra weight bytes");
-  quantize->add_flag("--force", force, "write the model even when the accuracy check fails");
+  quantize->add_flag("--force", a->force, "write the model even when the accuracy check fails");
+  return quantize;
+}
 
-  SynthSpec spec;
-  std::string calib_out;
+CLI::App* add_synth_command(CLI::App& app, SynthArgs* a) {
   CLI::App* synth =
       app.add_subcommand("synth", "write a random f32 checkpoint of a given architecture");
-  synth->add_option("--graph", spec.graph, "policy, phi, instruction, safety or controller");
-  synth->add_option("--arch", spec.arch, "mlp:IN-H1-...-OUT or cnn:HxWxC:C1-...-Ck:F1-...-OUT")
+  synth->add_option("--graph", a->spec.graph, "policy, phi, instruction, safety or controller");
+  synth->add_option("--arch", a->spec.arch, "mlp:IN-H1-...-OUT or cnn:HxWxC:C1-...-Ck:F1-...-OUT")
       ->required();
-  synth->add_option("--skill-dim", spec.skill_dim,
+  synth->add_option("--skill-dim", a->spec.skill_dim,
                     "mlp: the last D inputs form a second input (the skill)");
-  synth->add_option("--seed", spec.seed, "random seed");
-  synth->add_option("-o,--output", out, "checkpoint file to write")->required();
-  synth->add_option("--calib-out", calib_out, "also write matching random calibration data");
-  synth->add_option("--calib-rows", spec.calib_rows, "calibration rows (default 512)")
+  synth->add_option("--seed", a->spec.seed, "random seed");
+  synth->add_option("-o,--output", a->out, "checkpoint file to write")->required();
+  synth->add_option("--calib-out", a->calib_out, "also write matching random calibration data");
+  synth->add_option("--calib-rows", a->spec.calib_rows, "calibration rows (default 512)")
       ->check(CLI::Range(1u, 1u << 20));
+  return synth;
+}
 
-  std::string import_path, import_graph, with_path;
+CLI::App* add_import_command(CLI::App& app, ImportArgs* a) {
   CLI::App* import_cmd = app.add_subcommand(
       "import", "write an ONNX model as a float checkpoint (for dodont-simbus-compare, inspect)");
-  import_cmd->add_option("MODEL", import_path, "the .onnx file")->required();
-  import_cmd->add_option("--graph", import_graph, "policy, phi, safety, instruction or controller")
+  import_cmd->add_option("MODEL", a->model, "the .onnx file")->required();
+  import_cmd->add_option("--graph", a->graph, "policy, phi, safety, instruction or controller")
       ->required();
-  import_cmd->add_option("--with", with_path,
+  import_cmd->add_option("--with", a->with,
                          "a checkpoint whose metadata to carry, e.g. dodont-train layout's "
                          "runner.* keys");
-  import_cmd->add_option("-o,--output", out, "checkpoint file to write")->required();
+  import_cmd->add_option("-o,--output", a->out, "checkpoint file to write")->required();
+  return import_cmd;
+}
 
-  std::string onnx_ckpt, onnx_out_graph;
+CLI::App* add_onnx_command(CLI::App& app, OnnxOutArgs* a) {
   CLI::App* onnx_cmd =
       app.add_subcommand("onnx", "write a float graph of a checkpoint as an ONNX model");
-  onnx_cmd->add_option("CHECKPOINT", onnx_ckpt, "f32 checkpoint")->required();
-  onnx_cmd->add_option("--graph", onnx_out_graph, "the graph (default: policy, else the first)");
-  onnx_cmd->add_option("-o,--output", out, "the .onnx file to write")->required();
+  onnx_cmd->add_option("CHECKPOINT", a->checkpoint, "f32 checkpoint")->required();
+  onnx_cmd->add_option("--graph", a->graph, "the graph (default: policy, else the first)");
+  onnx_cmd->add_option("-o,--output", a->out, "the .onnx file to write")->required();
+  return onnx_cmd;
+}
 
+// dodont-export quantize: read the inputs, export, print the report, write the model if it
+// passed (or --force). Exit 0 written and passed, 3 written with --force, 1 on error.
+int run_quantize(QuantizeArgs& a) {
+  using namespace dodont::exporter;
+  std::string error;
+  if (!parse_precision(a.precision, &a.options, &error)) return fail(error);
+  std::vector<Checkpoint> inputs;
+  OnnxInputs onnx_inputs;
+  std::string onnx_path;
+  if (!read_inputs(a.checkpoints, a.onnx_graph, &inputs, &onnx_inputs, &onnx_path, &error))
+    return fail(error);
+  CalibrationSet calib;
+  if (!read_calibrations(a.calib_paths, a.onnx_graph, onnx_path, onnx_inputs, &calib, &error))
+    return fail(error);
+  if (!a.skills_path.empty() && !read_named_skills(a.skills_path, &a.options.skills, &error)) {
+    return fail(error);
+  }
+  std::vector<uint8_t> model;
+  Report report;
+  if (!export_model(inputs, calib, a.options, &model, &report, &error)) return fail(error);
+  std::fputs(report.to_table().c_str(), stdout);
+  if (!a.report_path.empty()) {
+    std::ofstream f(a.report_path);
+    f << report.to_json();
+    if (!f) return fail(a.report_path + ": cannot write the report");
+  }
+  if (!report.pass && !a.force) {
+    return fail("accuracy check failed; " + a.out +
+                " not written (use --force to write it anyway)");
+  }
+  if (!dodont::write_file_atomic(a.out, model, &error)) return fail(error);
+  std::printf("wrote %s (%zu bytes)\n", a.out.c_str(), model.size());
+  return report.pass ? 0 : 3;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "dodont-export: turn float checkpoints into fixed-point model files.\n\n"
+      "Examples:\n"
+      "  dodont-export synth --graph policy --arch mlp:85-1024-1024-12 --skill-dim 2 --seed 1 \\\n"
+      "      -o policy.ckpt --calib-out policy.calib\n"
+      "  dodont-export quantize policy.ckpt --calib policy.calib -o policy.ddnt --report "
+      "report.json\n"
+      "  dodont-export quantize run/checkpoint.dodont safety.ckpt --calib run/calibration.dodont "
+      "\\\n"
+      "      --calib safety.calib --skills skills.json -o robot.ddnt\n"
+      "  dodont-export synth --graph instruction --arch cnn:64x64x6:32-64-128-256:256-256-1 \\\n"
+      "      -o scorer.ckpt --calib-out scorer.calib --calib-rows 64\n"
+      "  dodont-export quantize policy.onnx --graph policy --calib obs.npy --calib z.npy \\\n"
+      "      -o policy.ddnt --report report.json"};
+  app.require_subcommand(1);
+  QuantizeArgs quantize_args;
+  SynthArgs synth_args;
+  ImportArgs import_args;
+  OnnxOutArgs onnx_args;
+  add_quantize_command(app, &quantize_args);
+  CLI::App* synth = add_synth_command(app, &synth_args);
+  CLI::App* import_cmd = add_import_command(app, &import_args);
+  CLI::App* onnx_cmd = add_onnx_command(app, &onnx_args);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -318,35 +380,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "dodont-export: %s (see --help)\n", e.what());
     return 2;
   }
-  std::string error;
-  if (synth->parsed()) return run_synth(spec, out, calib_out);
-  if (onnx_cmd->parsed()) return run_onnx_out(onnx_ckpt, onnx_out_graph, out);
-  if (import_cmd->parsed()) return run_import(import_path, import_graph, with_path, out);
-  if (!parse_precision(precision, &options, &error)) return fail(error);
-  std::vector<Checkpoint> inputs;
-  OnnxInputs onnx_inputs;
-  std::string onnx_path;
-  if (!read_inputs(checkpoints, onnx_graph, &inputs, &onnx_inputs, &onnx_path, &error))
-    return fail(error);
-  CalibrationSet calib;
-  if (!read_calibrations(calib_paths, onnx_graph, onnx_path, onnx_inputs, &calib, &error))
-    return fail(error);
-  if (!skills_path.empty() && !read_named_skills(skills_path, &options.skills, &error)) {
-    return fail(error);
+  if (synth->parsed()) return run_synth(synth_args.spec, synth_args.out, synth_args.calib_out);
+  if (onnx_cmd->parsed()) return run_onnx_out(onnx_args.checkpoint, onnx_args.graph, onnx_args.out);
+  if (import_cmd->parsed()) {
+    return run_import(import_args.model, import_args.graph, import_args.with, import_args.out);
   }
-  std::vector<uint8_t> model;
-  Report report;
-  if (!export_model(inputs, calib, options, &model, &report, &error)) return fail(error);
-  std::fputs(report.to_table().c_str(), stdout);
-  if (!report_path.empty()) {
-    std::ofstream f(report_path);
-    f << report.to_json();
-    if (!f) return fail(report_path + ": cannot write the report");
-  }
-  if (!report.pass && !force) {
-    return fail("accuracy check failed; " + out + " not written (use --force to write it anyway)");
-  }
-  if (!write_file_atomic(out, model, &error)) return fail(error);
-  std::printf("wrote %s (%zu bytes)\n", out.c_str(), model.size());
-  return report.pass ? 0 : 3;
+  return run_quantize(quantize_args);  // require_subcommand(1): the only one left
 }
