@@ -24,8 +24,14 @@ dodont_target_options(dodont_host)
 set_source_files_properties(protocol/mit/codec.cc PROPERTIES COMPILE_OPTIONS
                             "-ffp-contract=off;-fno-fast-math")
 
+# The command-line scaffolding the host programs share (apps/cli.h).
+add_library(dodont_host_cli STATIC apps/cli.cc)
+target_include_directories(dodont_host_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dodont_host_cli PUBLIC CLI11::CLI11)
+dodont_target_options(dodont_host_cli)
+
 add_executable(dodont-bridge apps/dodont_bridge.cc)
-target_link_libraries(dodont-bridge PRIVATE dodont::host CLI11::CLI11)
+target_link_libraries(dodont-bridge PRIVATE dodont::host dodont_host_cli)
 dodont_target_options(dodont-bridge)
 install(TARGETS dodont-bridge RUNTIME DESTINATION bin)
 
@@ -47,7 +53,7 @@ target_link_libraries(dodont_runner PUBLIC dodont::host dodont::runtime dodont::
 dodont_target_options(dodont_runner)
 
 add_executable(dodont-run apps/dodont_run.cc)
-target_link_libraries(dodont-run PRIVATE dodont::runner CLI11::CLI11)
+target_link_libraries(dodont-run PRIVATE dodont::runner dodont_host_cli)
 dodont_target_options(dodont-run)
 install(TARGETS dodont-run RUNTIME DESTINATION bin)
 

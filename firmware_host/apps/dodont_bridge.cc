@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/cli.h"
 #include "bridge/bridge.h"
 #include "bridge/exit_status.h"
 #include "bridge/setpoint_line.h"
@@ -174,21 +175,6 @@ void print_status(const bridge::Bridge& b, const std::vector<std::string>& iface
   std::fflush(stdout);
 }
 
-std::vector<std::string> split_ifaces(const std::string& s) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (true) {
-    const size_t c = s.find(',', start);
-    out.push_back(s.substr(start, c == std::string::npos ? std::string::npos : c - start));
-    if (c == std::string::npos) break;
-    start = c + 1;
-  }
-  for (const auto& n : out) {
-    if (n.empty()) die(kExitUsage, "--can: empty interface name in '" + s + "'");
-  }
-  return out;
-}
-
 const char* kFooter = R"(Commands:
   status           poll every motor with zero-gain commands for --count periods (default 10),
                    print a table; exit 2 if a motor did not answer
@@ -245,14 +231,7 @@ Options parse_options(int argc, char** argv) {
   app.add_flag("--quiet", o.quiet, "do not print events");
   app.add_option("command", o.command, "status | zero | disable | enable | stream")->required();
   app.add_option("arg", o.arg, "zero: JOINT or all; stream: FILE or - (stdin)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    std::exit(app.exit(e));
-  } catch (const CLI::ParseError& e) {
-    std::string msg = e.what();
-    die(kExitUsage, msg + " (see --help)");
-  }
+  apps::parse_command_line(app, argc, argv, "dodont-bridge");
   const std::string& c = o.command;
   if (c != "status" && c != "zero" && c != "disable" && c != "enable" && c != "stream") {
     die(kExitUsage, "unknown command '" + c + "' (status, zero, disable, enable, stream)");
@@ -459,7 +438,8 @@ int main(int argc, char** argv) {
   profile::RobotProfile prof;
   std::string error;
   if (!profile::load_profile(o.profile_path, &prof, &error)) die(kExitUsage, error);
-  const std::vector<std::string> ifaces = split_ifaces(o.can_list);
+  std::vector<std::string> ifaces;
+  if (!apps::parse_can_list(o.can_list, &ifaces, &error)) die(kExitUsage, error);
   if (static_cast<int>(ifaces.size()) != prof.bus_count) {
     die(kExitUsage, "--can lists " + std::to_string(ifaces.size()) + " interface(s) but profile '" +
                         prof.name + "' has " + std::to_string(prof.bus_count) + " bus(es)");
@@ -494,11 +474,7 @@ int main(int argc, char** argv) {
     br.set_frame_sink(sink.get());
   }
 
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  apps::on_signals({SIGINT, SIGTERM}, on_signal);
 
   Session session(o, prof, ifaces, &br, reader.get());
   session.start(clock_ns(CLOCK_MONOTONIC), zero_motor);

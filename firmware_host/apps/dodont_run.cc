@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/cli.h"
 #include "bridge/bridge.h"
 #include "bridge/exit_status.h"
 #include "camera/converted_source.h"
@@ -65,21 +66,9 @@ training videos were (centre crop, area averaging); simbus:PATH takes frames a s
 rendered from a socket. --frames-log records what the camera gave every step, and
 --replay LOG --frames FILE replays the decisions from it.)";
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (start <= s.size()) {
-    const size_t c = s.find(',', start);
-    out.push_back(s.substr(start, c == std::string::npos ? std::string::npos : c - start));
-    if (c == std::string::npos) break;
-    start = c + 1;
-  }
-  return out;
-}
-
 bool parse_reals(const std::string& s, std::vector<double>* out) {
   out->clear();
-  for (const auto& part : split(s)) {
+  for (const auto& part : apps::split_commas(s)) {
     char* end = nullptr;
     const double v = std::strtod(part.c_str(), &end);
     if (part.empty() || *end != '\0' || !std::isfinite(v)) return false;
@@ -222,13 +211,7 @@ Options parse_options(int argc, char** argv) {
   app.add_option("--frames-log", o.frames_log_path,
                  "live: record the camera's input to every runner step (for --replay --frames)");
   app.add_option("--frames", o.frames_path, "replay: the live run's --frames-log");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    std::exit(app.exit(e));
-  } catch (const CLI::ParseError& e) {
-    std::exit(fail(std::string(e.what()) + " (see --help)"));
-  }
+  apps::parse_command_line(app, argc, argv, "dodont-run");
   const int modes =
       (o.skill.empty() ? 0 : 1) + (o.goal.empty() || o.controller ? 0 : 1) + (o.controller ? 1 : 0);
   if (modes > 1) std::exit(fail("choose one of --skill, --goal and --controller"));
@@ -292,12 +275,8 @@ int run_live_mode(const Options& o, const profile::RobotProfile& prof,
       !frames_log.open(o.frames_log_path, run->frame_width(), run->frame_height(), &error))
     return fail(error);
 
-  struct sigaction sa {};
-  sa.sa_handler = on_stop;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  sa.sa_handler = on_usr1;
-  sigaction(SIGUSR1, &sa, nullptr);
+  apps::on_signals({SIGINT, SIGTERM}, on_stop);
+  apps::on_signals({SIGUSR1}, on_usr1);
   if (std::string rt_error; !runner::enter_realtime(o.lock, o.fifo, &rt_error))
     return fail(rt_error);
 
@@ -333,8 +312,8 @@ int main(int argc, char** argv) {
   std::string error;
   profile::RobotProfile prof;
   if (!profile::load_profile(o.profile_path, &prof, &error)) return fail(error);
-  const std::vector<std::string> ifaces =
-      o.can_list.empty() ? std::vector<std::string>{} : split(o.can_list);
+  std::vector<std::string> ifaces;
+  if (!o.can_list.empty() && !apps::parse_can_list(o.can_list, &ifaces, &error)) return fail(error);
   if (o.replay_path.empty() && static_cast<int>(ifaces.size()) != prof.bus_count) {
     return fail("--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
                 prof.name + "' has " + std::to_string(prof.bus_count) + " buses");
