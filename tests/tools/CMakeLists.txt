@@ -1,5 +1,7 @@
 # Tests of the tools (tools/ ↔ tests/tools/).
 dodont_test(export_test SOURCES export_test.cc LIBS dodont_export dodont_metadata LABELS unit tools)
+dodont_test(float_semantics_test SOURCES float_semantics_test.cc
+            LIBS dodont_export dodont::nn dodont::checkpoint LABELS unit tools)
 add_test(NAME export_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export_cli_test.sh
          ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/export_cli)
 set_tests_properties(export_cli_test PROPERTIES LABELS "unit;tools")
