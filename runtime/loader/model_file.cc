@@ -130,11 +130,11 @@ Status check_sections(const uint8_t* data, uint64_t size, Model* m, Error* err) 
   extents[n++] = {table, table + uint64_t{count} * kSectionEntryBytes};
   for (uint32_t i = 0; i < count; ++i) {
     const uint8_t* e = data + table + uint64_t{i} * kSectionEntryBytes;
-    const uint32_t kind = load_u32(e);
-    const uint32_t flags = load_u32(e + 4);
-    const uint64_t offset = load_u64(e + 8);
-    const uint64_t bytes = load_u64(e + 16);
-    const uint64_t records = load_u64(e + 24);
+    const uint32_t kind = load_u32(e + section_entry::kKind);
+    const uint32_t flags = load_u32(e + section_entry::kFlags);
+    const uint64_t offset = load_u64(e + section_entry::kOffset);
+    const uint64_t bytes = load_u64(e + section_entry::kBytes);
+    const uint64_t records = load_u64(e + section_entry::kCount);
     if (flags & ~kSectionFlagOptional) {
       return Fail(err, Status::kBadSection).s("section ").u(i).s(" has unknown flags ").u(flags);
     }

@@ -357,10 +357,10 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
     const bool is_data = sections[i].kind == SectionKind::kData;
     pad_to(file, is_data ? kDataAlignment : kSectionAlignment);
     uint8_t* e = file.data() + kHeaderBytes + i * kSectionEntryBytes;
-    store_u32(e, static_cast<uint32_t>(sections[i].kind));
-    store_u64(e + 8, file.size());
-    store_u64(e + 16, sections[i].bytes->size());
-    store_u64(e + 24, sections[i].count);
+    store_u32(e + section_entry::kKind, static_cast<uint32_t>(sections[i].kind));
+    store_u64(e + section_entry::kOffset, file.size());
+    store_u64(e + section_entry::kBytes, sections[i].bytes->size());
+    store_u64(e + section_entry::kCount, sections[i].count);
     file.insert(file.end(), sections[i].bytes->begin(), sections[i].bytes->end());
   }
   store_u64(file.data() + header::kFileBytes, file.size());

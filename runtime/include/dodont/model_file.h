@@ -45,8 +45,12 @@ inline constexpr size_t kMagic = 0, kVersionMajor = 4, kVersionMinor = 6, kHeade
                         kFlags = 36, kArenaBytes = 40;
 }
 
-// Record field offsets (FORMAT.md §5.2-5.6). The loader reads and the writer writes every field
-// at these names, so the two cannot drift apart; arrays are consecutive u32 from their offset.
+// Section-table and record field offsets (FORMAT.md §3, §5.2-5.6). The loader reads and the writer
+// writes every field at these names, so the two cannot drift apart; arrays are consecutive u32 from
+// their offset.
+namespace section_entry {  // §3, kSectionEntryBytes
+inline constexpr size_t kKind = 0, kFlags = 4, kOffset = 8, kBytes = 16, kCount = 24;
+}
 namespace tensor_record {  // §5.2, kTensorRecordBytes
 inline constexpr size_t kName = 0, kDtype = 64, kRank = 68, kDims = 72, kDataOffset = 88;
 }
