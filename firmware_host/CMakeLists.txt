@@ -57,8 +57,15 @@ target_link_libraries(dodont-run PRIVATE dodont::runner dodont_host_cli)
 dodont_target_options(dodont-run)
 install(TARGETS dodont-run RUNTIME DESTINATION bin)
 
-# Loop benchmark: run_live against fake motors next to a bare clock_nanosleep loop (a program
+# The emulated MIT motor firmware and ideal motors on a transport: the far end of the bus for the
+# unit tests, dodont-bench-loop and tools/simbus. Never linked into dodont-run or dodont-bridge.
+add_library(dodont_emulator STATIC emulator/motor_firmware.cc emulator/ideal_motors.cc)
+add_library(dodont::emulator ALIAS dodont_emulator)
+target_link_libraries(dodont_emulator PUBLIC dodont::host)
+dodont_target_options(dodont_emulator)
+
+# Loop benchmark: run_live against ideal motors next to a bare clock_nanosleep loop (a program
 # that prints figures; tests/integration/host runs it on vcan in the VM).
 add_executable(dodont-bench-loop bench/dodont_bench_loop.cc)
-target_link_libraries(dodont-bench-loop PRIVATE dodont::runner CLI11::CLI11)
+target_link_libraries(dodont-bench-loop PRIVATE dodont::runner dodont::emulator dodont_host_cli)
 dodont_target_options(dodont-bench-loop)

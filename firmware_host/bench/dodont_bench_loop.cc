@@ -1,11 +1,12 @@
 // dodont-bench-loop: loop jitter of the real runner loop (run_live: real clock, absolute
-// deadlines, the command bridge, the runner) against fake motors, next to a peer measured in the
-// same run: a bare clock_nanosleep loop at the same period that does nothing (the timer floor of
-// the machine). A program that prints figures, not a test.
+// deadlines, the command bridge, the runner) against ideal motors (the emulated MIT firmware,
+// firmware_host/emulator/), next to a peer measured in the same run: a bare clock_nanosleep loop
+// at the same period that does nothing (the timer floor of the machine). A program that prints
+// figures, not a test.
 //
 //   dodont-bench-loop --model M --profile P [--seconds 10] [--can vcan0,vcan1] [--skill z|name]
 //
-// Without --can the motors sit on an in-process bus; with --can the bridge and the fake motors
+// Without --can the motors sit on an in-process bus; with --can the bridge and the ideal motors
 // each open their own SocketCAN socket on every interface (vcan: the kernel's real path). The
 // motors answer in the loop's thread just before it sleeps, so they add no jitter of their own.
 #include <sched.h>
@@ -19,10 +20,11 @@
 #include <string>
 #include <vector>
 
-#include "bench/fake_motors.h"
+#include "apps/cli.h"
 #include "bridge/exit_status.h"
 #include "can/inproc_bus.h"
 #include "can/socketcan.h"
+#include "emulator/ideal_motors.h"
 #include "profile/profile.h"
 #include "runner/live.h"
 #include "runner/loop_stats.h"
@@ -43,21 +45,21 @@ int fail(const std::string& msg) {
   return bridge::kExitUsage;
 }
 
-// The real host, plus: the fake motors answer this tick's commands before the loop sleeps.
+// The real host, plus: the ideal motors answer this tick's commands before the loop sleeps.
 class BenchHost final : public runner::RealTimeHost {
  public:
-  BenchHost(std::vector<std::unique_ptr<testing::FakeMotors>>* motors,
+  BenchHost(std::vector<emulator::IdealMotors>* motors,
             std::vector<std::unique_ptr<can::InprocBus>>* inproc)
       : RealTimeHost(&g_stop, nullptr), motors_(motors), inproc_(inproc) {}
   int64_t sleep_until(int64_t deadline_ns) override {
     const int64_t now = now_ns();
     for (auto& b : *inproc_) b->set_time_ns(now);  // receive stamps of the replies
-    for (auto& m : *motors_) m->service();
+    for (auto& m : *motors_) m.service(now);
     return RealTimeHost::sleep_until(deadline_ns);
   }
 
  private:
-  std::vector<std::unique_ptr<testing::FakeMotors>>* motors_;
+  std::vector<emulator::IdealMotors>* motors_;
   std::vector<std::unique_ptr<can::InprocBus>>* inproc_;
 };
 
@@ -106,7 +108,7 @@ void print_stats(const char* what, const runner::LoopStats& s, double seconds) {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "dodont-bench-loop: jitter of the real runner loop against fake motors, and of a "
+      "dodont-bench-loop: jitter of the real runner loop against ideal motors, and of a "
       "bare clock_nanosleep loop (the peer) in the same run"};
   std::string model_path, profile_path, can_list, skill = "0,0";
   double seconds = 10;
@@ -127,13 +129,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 99));
   app.add_flag("--mlock", lock, "mlockall before the loops");
   app.footer(bridge::kExitHelp);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    return fail(std::string(e.what()) + " (see --help)");
-  }
+  apps::parse_command_line(app, argc, argv, "dodont-bench-loop");
 
   std::string error;
   profile::RobotProfile prof;
@@ -196,12 +192,9 @@ int main(int argc, char** argv) {
     if (!can::open_buses(ifaces, motor_o, &motor_sockets, &motor_ports, &error)) return fail(error);
     bus_name = can_list;
   }
-  auto motors = testing::fake_robot(prof, motor_ports, 0.004f);
+  auto motors = emulator::ideal_robot(prof, motor_ports, 0.004f);
 
-  struct sigaction sa {};
-  sa.sa_handler = on_stop;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  apps::on_signals({SIGINT, SIGTERM}, on_stop);
   if (std::string rt_error; !runner::enter_realtime(lock, fifo, &rt_error)) return fail(rt_error);
 
   const int64_t period = prof.timing.period_ns;

@@ -9,7 +9,11 @@ dodont_test(can_transport_test SOURCES can_transport_test.cc LIBS dodont::host
             LABELS unit firmware_host)
 dodont_test(profile_test SOURCES profile_test.cc LIBS dodont::host LABELS unit firmware_host)
 dodont_test(limiter_test SOURCES limiter_test.cc LIBS dodont::host LABELS unit firmware_host)
-dodont_test(bridge_test SOURCES bridge_test.cc LIBS dodont::host LABELS unit firmware_host)
+dodont_test(bridge_test SOURCES bridge_test.cc LIBS dodont::host dodont::emulator
+            LABELS unit firmware_host)
+# The emulated MIT motor firmware and the ideal motors (firmware_host/emulator/).
+dodont_test(motor_firmware_test SOURCES motor_firmware_test.cc LIBS dodont::emulator
+            LABELS unit firmware_host)
 dodont_test(setpoint_line_test SOURCES setpoint_line_test.cc LIBS dodont::host
             LABELS unit firmware_host)
 dodont_test(dodont_bridge_cli_test SOURCES dodont_bridge_cli_test.cc LIBS dodont::host
@@ -33,7 +37,8 @@ dodont_target_options(dodont_runner_models)
 add_executable(runner_golden_gen runner_golden_gen.cc)
 target_link_libraries(runner_golden_gen PRIVATE dodont_runner_models dodont::host)
 dodont_target_options(runner_golden_gen)
-dodont_test(runner_test SOURCES runner_test.cc LIBS dodont::runner dodont_runner_models
+dodont_test(runner_test SOURCES runner_test.cc
+            LIBS dodont::runner dodont::emulator dodont_runner_models
             LABELS unit firmware_host bitexact)
 add_dependencies(runner_test dodont-run)
 dodont_test(runner_stages_test SOURCES runner_stages_test.cc LIBS dodont::runner dodont_runner_models

@@ -1,4 +1,4 @@
-// Command bridge over the in-process bus with fake MIT motors and a test-driven clock: enable
+// Command bridge over the in-process bus with ideal MIT motors and a test-driven clock: enable
 // sequence, INACTIVE write, limits, watchdogs, bus faults, ENOBUFS and the e-stop.
 #include "bridge/bridge.h"
 
@@ -10,14 +10,14 @@
 #include <string>
 #include <vector>
 
-#include "bench/fake_motors.h"
 #include "can/inproc_bus.h"
+#include "emulator/ideal_motors.h"
 
 namespace dodont::bridge {
 namespace {
 
-using testing::FakeMotor;
-using testing::FakeMotors;
+using emulator::IdealMotor;
+using emulator::IdealMotors;
 
 constexpr int64_t kMs = 1000000;
 
@@ -41,7 +41,7 @@ profile::RobotProfile make_profile() {
   }
   p.motors[1].direction = -1;
   p.motors[1].offset_rad = 0.25f;
-  // The fake motors have no dynamics (a commanded move never moves them): the encoder checks
+  // The ideal motors have no dynamics (a commanded move never moves them): the encoder checks
   // would rightly call them stuck. They are tested against the simbus's physics instead
   // (tests/simbus/bridge_closed_loop_test.cc).
   p.encoder.stuck_replies = 0;
@@ -59,7 +59,7 @@ struct Rig {
   can::InprocBus bus[2] = {can::InprocBus("inproc0"), can::InprocBus("inproc1")};
   can::InprocPort* host[2];
   can::InprocPort* motor_port[2];
-  std::unique_ptr<FakeMotors> motors[2];
+  std::unique_ptr<IdealMotors> motors[2];
   Bridge br;
   int64_t t = 1000 * kMs;
   std::vector<WireFrame> wire;  // every frame the bridge put on a bus
@@ -92,10 +92,10 @@ struct Rig {
     for (int b = 0; b < 2; ++b) {
       host[b] = bus[b].add_port("host");
       motor_port[b] = bus[b].add_port("motors");
-      std::vector<FakeMotor> ms(2);
-      ms[0].id = 1;
-      ms[1].id = 2;
-      motors[b] = std::make_unique<FakeMotors>(motor_port[b], ms);
+      std::vector<IdealMotor> ms(2);
+      ms[0].firmware.config().can_id = 1;
+      ms[1].firmware.config().can_id = 2;
+      motors[b] = std::make_unique<IdealMotors>(motor_port[b], ms);
       bus[b].set_tap([this, b](const can::CanFrame& f, const char* sender) {
         if (std::string(sender) == "host") wire.push_back({b, f});
       });
@@ -104,7 +104,8 @@ struct Rig {
     std::string error;
     EXPECT_TRUE(br.configure(prof, tr, &error)) << error;
   }
-  FakeMotor& fake(int i) { return motors[i / 2]->motor(static_cast<size_t>(i % 2)); }
+  IdealMotor& motor(int i) { return motors[i / 2]->motor(static_cast<size_t>(i % 2)); }
+  bool motor_mode(int i) { return motor(i).firmware.mode() == emulator::Mode::kMotor; }
   body_state::Sample body_sample(uint8_t counter) const {
     body_state::Sample smp;
     smp.counter = counter;
@@ -130,7 +131,7 @@ struct Rig {
     }
     br.read(t);
     br.write(t);
-    for (auto& m : motors) m->service();
+    for (auto& m : motors) m->service(t);
     t += prof.timing.period_ns;
   }
   void run_ms(int64_t ms) {
@@ -206,15 +207,15 @@ TEST(Bridge, InactiveWriteCannotMoveAJoint) {
     EXPECT_EQ(cmds.size(), 200u);  // polled once per cycle for feedback
     for (const auto& c : cmds) ASSERT_TRUE(zero_gain(c));
     EXPECT_EQ(r.specials_to(i, mit::FrameKind::kEnterMotorMode), 0);
-    EXPECT_FALSE(r.fake(i).motor_mode);
+    EXPECT_FALSE(r.motor_mode(i));
     EXPECT_GT(r.br.motor(i).replies, 190u);  // feedback stays live while inactive
   }
 }
 
 TEST(Bridge, EnableSequenceZeroGainThenEnterThenRamp) {
   Rig r;
-  r.fake(0).p = 0.3f;
-  r.fake(1).p = -0.5f;  // joint = -1 * -0.5 + 0.25 = 0.75
+  r.motor(0).p = 0.3f;
+  r.motor(1).p = -0.5f;  // joint = -1 * -0.5 + 0.25 = 0.75
   ASSERT_TRUE(r.enable());
   for (int i = 0; i < 4; ++i) {
     // The very first frame is a zero-gain command (kills the firmware's stored-command kick),
@@ -230,8 +231,8 @@ TEST(Bridge, EnableSequenceZeroGainThenEnterThenRamp) {
     EXPECT_EQ(kinds[0], mit::FrameKind::kCommand);
     EXPECT_EQ(kinds[1], mit::FrameKind::kEnterMotorMode);
     for (const auto& c : r.commands_to(i)) EXPECT_TRUE(zero_gain(c));
-    EXPECT_EQ(r.fake(i).commands_with_gain_in_menu, 0);
-    EXPECT_TRUE(r.fake(i).motor_mode);
+    EXPECT_EQ(r.motor(i).firmware.counters().menu_commands_with_gain, 0u);
+    EXPECT_TRUE(r.motor_mode(i));
   }
   EXPECT_NEAR(r.br.motor(0).joint.q, 0.3f, 1e-3f);
   EXPECT_NEAR(r.br.motor(1).joint.q, 0.75f, 1e-3f);
@@ -239,7 +240,7 @@ TEST(Bridge, EnableSequenceZeroGainThenEnterThenRamp) {
 
 TEST(Bridge, GainsRampWhileHolding) {
   Rig r;
-  r.fake(0).p = 0.3f;
+  r.motor(0).p = 0.3f;
   ASSERT_TRUE(r.enable());
   const size_t mark = r.wire.size();
   for (int k = 0; k < 300; ++k) {  // 600 ms of fresh hold setpoints
@@ -260,7 +261,7 @@ TEST(Bridge, GainsRampWhileHolding) {
 
 TEST(Bridge, EnableFailsWhenAMotorDoesNotReply) {
   Rig r;
-  r.fake(3).silent = true;
+  r.motor(3).silent = true;
   r.br.activate(r.t);
   r.run_ms(400);
   EXPECT_EQ(r.br.state(), State::kInactive);
@@ -268,13 +269,13 @@ TEST(Bridge, EnableFailsWhenAMotorDoesNotReply) {
   for (int i = 0; i < 4; ++i) {
     EXPECT_EQ(r.specials_to(i, mit::FrameKind::kExitMotorMode), Bridge::kExitFrames);
     for (const auto& c : r.commands_to(i)) EXPECT_EQ(c.kp, 0.0f);  // never a position gain
-    EXPECT_FALSE(r.fake(i).motor_mode);
+    EXPECT_FALSE(r.motor_mode(i));
   }
 }
 
 TEST(Bridge, EnableRefusedWhenAJointIsOutsideItsLimits) {
   Rig r;
-  r.fake(2).p = 1.5f;  // limit is 1.0 rad
+  r.motor(2).p = 1.5f;  // limit is 1.0 rad
   r.br.activate(r.t);
   r.run_ms(300);
   EXPECT_EQ(r.br.state(), State::kInactive);
@@ -289,8 +290,8 @@ TEST(Bridge, EnableRefusedWhenAJointIsOutsideItsLimits) {
 TEST(Bridge, EnableAcceptsAJointAtItsHardStopWithinTheTolerance) {
   Rig r;
   ASSERT_FLOAT_EQ(r.prof.enable_tolerance_rad, 0.03f);
-  r.fake(2).p = 1.02f;  // b_hip: limit 1.0 rad
-  r.fake(1).p = 1.27f;  // a_knee: direction -1, offset 0.25 -> joint -1.02, limit -1.0
+  r.motor(2).p = 1.02f;  // b_hip: limit 1.0 rad
+  r.motor(1).p = 1.27f;  // a_knee: direction -1, offset 0.25 -> joint -1.02, limit -1.0
   ASSERT_TRUE(r.enable());
   const size_t mark = r.wire.size();
   for (int k = 0; k < 50; ++k) {  // hold the measured pose, as dodont-bridge does
@@ -310,14 +311,14 @@ TEST(Bridge, EnableAcceptsAJointAtItsHardStopWithinTheTolerance) {
   EXPECT_GT(hip.back().kp, 0.0f);
 
   Rig beyond;  // past the tolerance: refused as before
-  beyond.fake(2).p = 1.04f;
+  beyond.motor(2).p = 1.04f;
   beyond.br.activate(beyond.t);
   beyond.run_ms(300);
   EXPECT_EQ(beyond.br.state(), State::kInactive);
   EXPECT_TRUE(beyond.has_event(EventKind::kEnableFailedOutOfLimits));
 
   Rig strict(0.0f);  // tolerance 0: exactly the limits
-  strict.fake(2).p = 1.005f;
+  strict.motor(2).p = 1.005f;
   strict.br.activate(strict.t);
   strict.run_ms(300);
   EXPECT_TRUE(strict.has_event(EventKind::kEnableFailedOutOfLimits));
@@ -325,7 +326,7 @@ TEST(Bridge, EnableAcceptsAJointAtItsHardStopWithinTheTolerance) {
 
 TEST(Bridge, EnableRefusedOnMotorErrorCode) {
   Rig r;
-  r.fake(1).error_code = 1;  // over-temperature
+  r.motor(1).firmware.set_error_code(1);  // over-temperature
   r.br.activate(r.t);
   r.run_ms(300);
   EXPECT_EQ(r.br.state(), State::kInactive);
@@ -334,9 +335,9 @@ TEST(Bridge, EnableRefusedOnMotorErrorCode) {
 
 TEST(Bridge, SixAndSevenByteRepliesAreAccepted) {
   Rig r;
-  r.fake(0).reply_len = 6;
-  r.fake(1).reply_len = 7;
-  r.fake(0).p = 0.5f;
+  r.motor(0).firmware.config().reply_len = 6;
+  r.motor(1).firmware.config().reply_len = 7;
+  r.motor(0).p = 0.5f;
   ASSERT_TRUE(r.enable());
   EXPECT_NEAR(r.br.motor(0).joint.q, 0.5f, 1e-3f);
   EXPECT_EQ(r.br.motor(0).raw.len, 6);
@@ -399,7 +400,7 @@ TEST(Bridge, StaleSetpointDampsThenExits) {
   EXPECT_EQ(r.br.state(), State::kInactive);
   for (int i = 0; i < 4; ++i) {
     EXPECT_EQ(r.specials_to(i, mit::FrameKind::kExitMotorMode), 3);
-    EXPECT_FALSE(r.fake(i).motor_mode);
+    EXPECT_FALSE(r.motor_mode(i));
   }
   EXPECT_GT(r.t - enabled_at, 500 * kMs);
 }
@@ -438,7 +439,7 @@ TEST(Bridge, WatchdogsUseTimeNotLoopTicks) {
 TEST(Bridge, SilentMotorDampsItsBusThenStopsIt) {
   Rig r;
   ASSERT_TRUE(r.enable());
-  r.fake(1).silent = true;  // bus 0, id 2
+  r.motor(1).silent = true;  // bus 0, id 2
   const size_t mark = r.wire.size();
   for (int k = 0; k < 5; ++k) {  // 10 ms of fresh setpoints
     for (int i = 0; i < 4; ++i) r.br.set_setpoint(i, {0, 0, 20, 0.5f, 0}, r.t);
@@ -543,7 +544,7 @@ TEST(Bridge, EstopDampsThenExitsAndLatches) {
   EXPECT_EQ(r.br.state(), State::kEstop);
   for (int i = 0; i < 4; ++i) {
     EXPECT_EQ(r.specials_to(i, mit::FrameKind::kExitMotorMode, mark), 3);
-    EXPECT_FALSE(r.fake(i).motor_mode);
+    EXPECT_FALSE(r.motor_mode(i));
   }
   const size_t quiet = r.wire.size();
   EXPECT_EQ(r.br.activate(r.t), Status::kError);
@@ -581,7 +582,7 @@ TEST(Bridge, BadRepliesAreCountedAndIgnored) {
 
 TEST(Bridge, SaturatedPositionIsNotFeedback) {
   Rig r;
-  r.fake(0).p = 20.0f;  // beyond P_MAX: the field saturates at 0xFFFF
+  r.motor(0).p = 20.0f;  // beyond P_MAX: the field saturates at 0xFFFF
   r.br.activate(r.t);
   r.run_ms(300);
   EXPECT_GT(r.br.motor(0).saturated, 0u);
@@ -593,13 +594,13 @@ TEST(Bridge, ZeroOnlyWhileInactiveThenQuiet) {
   Rig r;
   ASSERT_EQ(r.br.zero(-1, r.t), Status::kOk);
   r.cycle();
-  for (int i = 0; i < 4; ++i) EXPECT_EQ(r.fake(i).zeros, 1);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(r.motor(i).firmware.counters().zeros, 1u);
   EXPECT_EQ(r.br.activate(r.t), Status::kError);  // motors are writing flash
   r.run_ms(1600);
   ASSERT_TRUE(r.enable());
   EXPECT_EQ(r.br.zero(0, r.t), Status::kError);  // never while enabled
   r.run_ms(100);
-  for (int i = 0; i < 4; ++i) EXPECT_EQ(r.fake(i).zeros, 1);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(r.motor(i).firmware.counters().zeros, 1u);
 }
 
 }  // namespace
@@ -740,7 +741,7 @@ TEST(BridgeRaw, InactiveRawWriteCannotMoveAJoint) {
   EXPECT_EQ(r.br.counters().setpoints_rejected, 1u);
   for (int i = 0; i < 4; ++i) {
     for (const auto& c : r.commands_to(i)) ASSERT_TRUE(zero_gain(c));
-    EXPECT_FALSE(r.fake(i).motor_mode);
+    EXPECT_FALSE(r.motor_mode(i));
   }
 }
 

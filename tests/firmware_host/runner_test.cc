@@ -15,11 +15,11 @@
 #include <sstream>
 #include <string>
 
-#include "bench/fake_motors.h"
 #include "bridge/bridge.h"
 #include "bridge/joint_map.h"
 #include "can/inproc_bus.h"
 #include "dodont/model_file.h"
+#include "emulator/ideal_motors.h"
 #include "profile/profile.h"
 #include "runner/live.h"
 #include "runner/replay.h"
@@ -585,12 +585,12 @@ TEST(RunnerTorque, RefusalsAreOneClearLine) {
   EXPECT_EQ(r.action_mode(), ActionMode::kPosition);
 }
 
-// run_live over the in-process bus with servo fake motors and a simulated clock.
+// run_live over the in-process bus with ideal servo motors and a simulated clock.
 struct LiveRig final : LiveHost {
   profile::RobotProfile prof;
   std::vector<std::unique_ptr<can::InprocBus>> bus;
   std::vector<can::CanTransport*> host_ports, motor_ports;
-  std::vector<std::unique_ptr<testing::FakeMotors>> motors;
+  std::vector<emulator::IdealMotors> motors;
   int64_t t = 1000000000;
   int64_t estop_at = INT64_MAX;
 
@@ -606,7 +606,7 @@ struct LiveRig final : LiveHost {
       motor_ports.push_back(bus.back()->add_port("motors"));
     }
     if (with_node) node = bus[static_cast<size_t>(prof.body.bus)]->add_port("node");
-    motors = testing::fake_robot(prof, motor_ports, 0.004f);
+    motors = emulator::ideal_robot(prof, motor_ports, 0.004f);
     set_time();
   }
   void set_time() {
@@ -616,7 +616,7 @@ struct LiveRig final : LiveHost {
   // sent frames are logged on the in-process bus's wall clock, as received ones carry it
   int64_t wall_ns() override { return t + can::InprocBus::kWallEpochNs; }
   int64_t sleep_until(int64_t deadline) override {
-    for (auto& m : motors) m->service();  // replies to this tick's commands
+    for (auto& m : motors) m.service(t);  // replies to this tick's commands
     t = std::max(t, deadline);
     set_time();
     if (node != nullptr && t < node_stop_at) {
@@ -672,7 +672,7 @@ TEST(RunnerLive, ExitStatusIsTheBridgeConvention) {
   }
   {
     LiveRig rig(prof);
-    rig.motors[1]->motor(0).silent = true;  // one motor never answers: enable fails
+    rig.motors[1].motor(0).silent = true;  // one motor never answers: enable fails
     LiveResult res;
     EXPECT_EQ(live_status(rig, 1000000000, &res), bridge::kExitFault);
     EXPECT_EQ(res.steps, 0u);

@@ -1,7 +1,7 @@
-# tests/simbus: the simulated motor bus: firmware emulation (unit) and closed loops with the
-# command bridge over the in-process bus (integration).
-dodont_test(simbus_firmware_test SOURCES firmware_test.cc LIBS dodont::simbus
-            LABELS unit simbus)
+# tests/simbus: the simulated motor bus: the bus itself (unit; its firmware is tested in
+# tests/firmware_host/motor_firmware_test.cc) and closed loops with the command bridge over the
+# in-process bus (integration).
+dodont_test(simbus_test SOURCES simbus_test.cc LIBS dodont::simbus LABELS unit simbus)
 dodont_test(simbus_bridge_closed_loop_test SOURCES bridge_closed_loop_test.cc
             LIBS dodont::simbus LABELS integration simbus)
 dodont_test(simbus_runner_live_loop_test SOURCES runner_live_loop_test.cc

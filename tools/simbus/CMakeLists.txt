@@ -1,10 +1,11 @@
-# tools/simbus/: the simulated motor bus (MuJoCo model + emulated MIT motor firmware) and
-# dodont-simbus. Links MuJoCo through dodont::envs: never part of the robot-host binaries.
-add_library(dodont_simbus STATIC firmware.cc faults.cc body_node.cc command_check.cc sim_model.cc simbus.cc
+# tools/simbus/: the simulated motor bus (MuJoCo model + emulated MIT motor firmware of
+# firmware_host/emulator/) and dodont-simbus. Links MuJoCo through dodont::envs: never part of the
+# robot-host binaries.
+add_library(dodont_simbus STATIC faults.cc body_node.cc command_check.cc sim_model.cc simbus.cc
             video_plugin_loader.cc)
 add_library(dodont::simbus ALIAS dodont_simbus)
 target_include_directories(dodont_simbus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dodont_simbus PUBLIC dodont::host dodont::envs ${CMAKE_DL_LIBS})
+target_link_libraries(dodont_simbus PUBLIC dodont::host dodont::emulator dodont::envs ${CMAKE_DL_LIBS})
 dodont_target_options(dodont_simbus)
 
 add_executable(dodont-simbus dodont_simbus.cc)

@@ -61,14 +61,14 @@ bool SimBus::configure(const std::string& robot_or_path, const profile::RobotPro
   for (int i = 0; i < profile_.motor_count; ++i) {
     const profile::MotorProfile& mp = profile_.motors[i];
     by_id_[mp.bus][mp.can_id] = static_cast<int8_t>(i);
-    FirmwareConfig fc;
+    emulator::FirmwareConfig fc;
     fc.can_id = mp.can_id;
     fc.host_id = profile_.host_id;
     fc.ranges = mp.ranges;
     fc.reply_len = options.reply_len;
     fc.watchdog_ns = options.watchdog_ns;
     fc.zero_silence_ns = options.zero_silence_ns;
-    firmware_[i] = MotorFirmware(fc);
+    firmware_[i] = emulator::MotorFirmware(fc);
   }
   faults_ = std::move(faults);
   fault_active_.assign(faults_.size(), 0);
@@ -201,7 +201,8 @@ void SimBus::handle_frame(int b, const can::CanFrame& f, int64_t now_ns) {
   // Faults on the way in: the host's controller is bus-off, the motor's link is dead, or the
   // frame is lost.
   int64_t delay_ns = 0;
-  int reply_len = -1, error_code = 0;
+  int reply_len = -1;
+  uint8_t error_code = 0;  // motor-error: the firmware puts it in its reply
   for (size_t k = 0; k < faults_.size(); ++k) {
     if (!active(static_cast<int>(k), i)) continue;
     const Fault& ft = faults_[k];
@@ -223,7 +224,7 @@ void SimBus::handle_frame(int b, const can::CanFrame& f, int64_t now_ns) {
         reply_len = static_cast<int>(ft.value);
         break;
       case FaultKind::kMotorError:
-        error_code = static_cast<int>(ft.value);
+        error_code = static_cast<uint8_t>(ft.value);
         break;
       default:
         break;
@@ -231,13 +232,10 @@ void SimBus::handle_frame(int b, const can::CanFrame& f, int64_t now_ns) {
   }
   float p = 0, v = 0;
   encoder(i, &p, &v);
+  firmware_[i].set_error_code(error_code);
   can::CanFrame reply;
   if (!firmware_[i].receive(f.data, f.len, now_ns, p, v, &reply)) return;
   // Faults on the way out.
-  if (error_code != 0) {
-    reply.len = 8;  // the error byte exists only in the 8-byte (CubeMars) reply
-    reply.data[7] = static_cast<uint8_t>(error_code);
-  }
   if (reply_len >= 0) {
     for (int k = reply_len; k < 8; ++k) reply.data[k] = 0;
     reply.len = static_cast<uint8_t>(reply_len);
@@ -427,7 +425,7 @@ void SimBus::report(FILE* out) const {
     const MotorTraffic& t = traffic_[i];
     std::fprintf(
         out, "%-20s %3d %3d %-5s %8llu %8llu %8llu %6llu %7llu %5llu %10llu %9.4f\n", mp.joint,
-        mp.bus, mp.can_id, firmware_[i].mode() == Mode::kMotor ? "motor" : "menu",
+        mp.bus, mp.can_id, firmware_[i].mode() == emulator::Mode::kMotor ? "motor" : "menu",
         static_cast<unsigned long long>(t.frames), static_cast<unsigned long long>(t.commands),
         static_cast<unsigned long long>(t.replies_sent), static_cast<unsigned long long>(t.lost),
         static_cast<unsigned long long>(t.replies_faulted),

@@ -22,8 +22,8 @@
 
 #include "body_node.h"
 #include "can/transport.h"
+#include "emulator/motor_firmware.h"
 #include "faults.h"
-#include "firmware.h"
 #include "profile/profile.h"
 #include "sim_model.h"
 
@@ -114,7 +114,7 @@ class SimBus {
   double joint_q(int motor) const;
   double joint_qd(int motor) const;
   double joint_tau(int motor) const;
-  const MotorFirmware& firmware(int motor) const { return firmware_[motor]; }
+  const emulator::MotorFirmware& firmware(int motor) const { return firmware_[motor]; }
   const MotorTraffic& traffic(int motor) const { return traffic_[motor]; }
   const BodyNode& body() const { return body_; }
   const SimCounters& counters() const { return counters_; }
@@ -153,7 +153,7 @@ class SimBus {
   mjData* data_ = nullptr;
   std::string model_path_;
   std::array<JointBinding, profile::kMaxMotors> joints_{};
-  std::array<MotorFirmware, profile::kMaxMotors> firmware_{};
+  std::array<emulator::MotorFirmware, profile::kMaxMotors> firmware_{};
   std::array<MotorTraffic, profile::kMaxMotors> traffic_{};
   std::array<int, profile::kMaxMotors> frames_since_step_{};
   std::array<float, profile::kMaxMotors> stuck_p_{};

@@ -1,4 +1,4 @@
-# Payload of vm_loop_bench: dodont-bench-loop (the real runner loop against fake motors, next to
+# Payload of vm_loop_bench: dodont-bench-loop (the real runner loop against ideal motors, next to
 # a bare clock_nanosleep loop) on vcan0/vcan1 and on the in-process bus, inside the VM. It prints
 # figures only: the checks are that the program runs and reports, never its timing (the guest
 # runs under TCG on a shared host; its jitter says nothing about a robot host).

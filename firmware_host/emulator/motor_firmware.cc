@@ -1,10 +1,10 @@
 // MIT motor firmware emulation: the frame handler, state machine, watchdog and control law.
-#include "firmware.h"
+#include "emulator/motor_firmware.h"
 
 #include <algorithm>
 #include <cmath>
 
-namespace dodont::simbus {
+namespace dodont::emulator {
 namespace {
 
 constexpr double kCycleS = 25e-6;  // bgkatz FSM / current loop period (40 kHz)
@@ -23,7 +23,7 @@ void MotorFirmware::check_watchdog(int64_t now_ns) {
   }
 }
 
-void MotorFirmware::build_reply(float shaft_rad, float shaft_rad_s, can::CanFrame* reply) const {
+void MotorFirmware::reply(float shaft_rad, float shaft_rad_s, can::CanFrame* out) {
   const mit::Ranges& r = config_.ranges;
   mit::ReplyRaw raw;
   raw.motor_id = config_.can_id;
@@ -33,22 +33,30 @@ void MotorFirmware::build_reply(float shaft_rad, float shaft_rad_s, can::CanFram
       static_cast<uint16_t>(mit::float_to_uint(shaft_rad_s, -r.v_max, r.v_max, mit::kVelocityBits));
   raw.t = static_cast<uint16_t>(mit::float_to_uint(torque_, -r.t_max, r.t_max, mit::kTorqueBits));
   raw.byte6 = config_.temperature;
-  raw.error_code = 0;
-  *reply = {};
-  reply->id = config_.host_id;
-  reply->len = static_cast<uint8_t>(mit::pack_reply(raw, config_.reply_len, reply->data));
+  raw.error_code = error_code_;
+  *out = {};
+  out->id = config_.host_id;
+  out->len = static_cast<uint8_t>(mit::pack_reply(raw, config_.reply_len, out->data));
+  if (error_code_ != 0 && out->len < 8) {
+    // The error byte exists only in the 8-byte (CubeMars) reply; bytes the shorter layout does
+    // not write stay 0.
+    out->len = 8;
+    out->data[7] = error_code_;
+  }
+  ++counters_.replies;
 }
 
-bool MotorFirmware::receive(const uint8_t* data, uint8_t len, int64_t now_ns, float shaft_rad,
-                            float shaft_rad_s, can::CanFrame* reply) {
+std::optional<mit::FrameKind> MotorFirmware::handle(const uint8_t* data, uint8_t len,
+                                                    int64_t now_ns, float shaft_rad) {
   if (now_ns < silent_until_ns_) {
     // The flash write after set-zero blocks the main loop: frames are lost, nothing answers.
     ++counters_.silenced;
-    return false;
+    return std::nullopt;
   }
   ++counters_.frames;
   check_watchdog(now_ns);
-  switch (mit::classify_frame(data, len)) {
+  const mit::FrameKind kind = mit::classify_frame(data, len);
+  switch (kind) {
     case mit::FrameKind::kEnterMotorMode:
       ++counters_.enters;
       if (mode_ != Mode::kMotor) {
@@ -76,21 +84,34 @@ bool MotorFirmware::receive(const uint8_t* data, uint8_t len, int64_t now_ns, fl
         ++counters_.zeros_ignored;  // update_fsm() handles ZERO_CMD only under MENU_MODE
       }
       break;
-    case mit::FrameKind::kCommand:
+    case mit::FrameKind::kCommand: {
       // Stored in any mode; only motor mode turns it into torque.
       ++counters_.commands;
-      command_ = mit::dequantize(config_.ranges, mit::unpack_command(data));
+      const mit::CommandRaw raw = mit::unpack_command(data);
+      const mit::Ranges& r = config_.ranges;
+      if (mode_ == Mode::kMenu &&
+          (raw.kp != 0 || raw.kd != 0 ||
+           raw.t != mit::float_to_uint(0.0f, -r.t_max, r.t_max, mit::kTorqueBits))) {
+        ++counters_.menu_commands_with_gain;
+      }
+      command_ = mit::dequantize(r, raw);
       last_command_ns_ = now_ns;
       zeroed_by_watchdog_ = false;
       break;
+    }
     case mit::FrameKind::kMalformed:
       ++counters_.malformed;
       break;
   }
+  return kind;
+}
+
+bool MotorFirmware::receive(const uint8_t* data, uint8_t len, int64_t now_ns, float shaft_rad,
+                            float shaft_rad_s, can::CanFrame* out) {
+  if (!handle(data, len, now_ns, shaft_rad)) return false;
   // One reply per received frame, whatever the state, built after the frame was handled (the
   // reply to set-zero already reads the new zero).
-  build_reply(shaft_rad, shaft_rad_s, reply);
-  ++counters_.replies;
+  reply(shaft_rad, shaft_rad_s, out);
   return true;
 }
 
@@ -111,4 +132,4 @@ float MotorFirmware::torque(float shaft_rad, float shaft_rad_s, int64_t now_ns, 
   return torque_;
 }
 
-}  // namespace dodont::simbus
+}  // namespace dodont::emulator

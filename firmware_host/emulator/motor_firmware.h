@@ -1,15 +1,18 @@
 // One emulated MIT-protocol motor controller, behaving like the common open firmware
 // (bgkatz/motorcontrol HEAD): menu / motor mode, one reply per received frame, the CAN command
-// watchdog, set-zero, and the command kept from before enable. No MuJoCo: the caller supplies the
-// shaft angle and velocity and applies the torque.
+// watchdog, set-zero, the command kept from before enable, and the CubeMars error code. No
+// physics: the caller supplies the shaft angle and velocity and applies the torque. The one
+// emulator behind the simbus (MuJoCo shafts), the unit tests and dodont-bench-loop (ideal
+// shafts, ideal_motors.h); frames go through the codec of protocol/mit.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 
 #include "can/can_frame.h"
 #include "protocol/mit/codec.h"
 
-namespace dodont::simbus {
+namespace dodont::emulator {
 
 struct FirmwareConfig {
   uint8_t can_id = 1;                    // 1..127; replies carry it in byte 0
@@ -21,6 +24,7 @@ struct FirmwareConfig {
   uint8_t temperature = 25;              // reply byte 6 (CubeMars temperature, raw)
 };
 
+// The firmware's states (fsm.c MENU_MODE, MOTOR_MODE).
 enum class Mode { kMenu, kMotor };
 
 struct FirmwareCounters {
@@ -32,6 +36,9 @@ struct FirmwareCounters {
   uint64_t malformed = 0;       // not 8 bytes: replied to, content ignored
   uint64_t silenced = 0;        // frames lost while the flash write after set-zero ran
   uint64_t watchdog_trips = 0;  // commands zeroed after watchdog_ns without a setpoint
+  // Setpoints stored in menu mode with kp, kd or t not at zero: enter would apply them at once
+  // (the "kick"), so a host must never leave one behind.
+  uint64_t menu_commands_with_gain = 0;
 };
 
 class MotorFirmware {
@@ -39,17 +46,30 @@ class MotorFirmware {
   MotorFirmware() = default;
   explicit MotorFirmware(const FirmwareConfig& config) : config_(config) {}
 
-  // One frame addressed to this motor (id filter already passed), received at now_ns.
-  // shaft_rad / shaft_rad_s: the encoder's raw multi-turn shaft angle and velocity (motor side,
-  // after any encoder fault). Returns true and fills *reply when the firmware answers (always,
-  // except during the set-zero flash write).
+  // One frame addressed to this motor (id filter already passed), received at now_ns, acted on.
+  // shaft_rad: the encoder's raw multi-turn shaft angle (motor side, after any encoder fault),
+  // which set-zero takes as the new zero. Returns the frame's kind, or nothing when the frame
+  // was lost (during the set-zero flash write): then nothing answers it.
+  std::optional<mit::FrameKind> handle(const uint8_t* data, uint8_t len, int64_t now_ns,
+                                       float shaft_rad);
+  // The reply to the frame just handled, on the encoder's shaft angle and velocity at that time
+  // (a shaft that moved in between reports where it is now).
+  void reply(float shaft_rad, float shaft_rad_s, can::CanFrame* out);
+  // handle() then reply() on the same shaft state. Returns true and fills *out when the
+  // firmware answers (always, except during the set-zero flash write).
   bool receive(const uint8_t* data, uint8_t len, int64_t now_ns, float shaft_rad, float shaft_rad_s,
-               can::CanFrame* reply);
+               can::CanFrame* out);
 
   // Runs the control law for dt_s seconds ending at now_ns: watchdog, then
   // tau = kp (p_des - theta) + kd (v_des - omega) + t_ff_filtered, clamped to +-t_max. 0 in
   // menu mode (gate driver off). theta = shaft - zero offset.
   float torque(float shaft_rad, float shaft_rad_s, int64_t now_ns, double dt_s);
+
+  // The CubeMars error code the motor reports (0: none), a fault the caller injects
+  // (1 over-temperature, ...). Only the 8-byte reply has the byte, so a motor reporting one
+  // replies with 8 bytes whatever its reply_len.
+  void set_error_code(uint8_t code) { error_code_ = code; }
+  uint8_t error_code() const { return error_code_; }
 
   Mode mode() const { return mode_; }
   const mit::Command& command() const { return command_; }  // as stored (decoded, motor units)
@@ -57,10 +77,11 @@ class MotorFirmware {
   float last_torque() const { return torque_; }
   const FirmwareCounters& counters() const { return counters_; }
   const FirmwareConfig& config() const { return config_; }
+  // Flash parameters; changing them between frames is what the firmware's setup menu does.
+  FirmwareConfig& config() { return config_; }
 
  private:
   void check_watchdog(int64_t now_ns);
-  void build_reply(float shaft_rad, float shaft_rad_s, can::CanFrame* reply) const;
 
   FirmwareConfig config_;
   Mode mode_ = Mode::kMenu;
@@ -71,7 +92,8 @@ class MotorFirmware {
   int64_t last_command_ns_ = 0;  // watchdog reference: later of last setpoint and enter
   int64_t silent_until_ns_ = 0;
   bool zeroed_by_watchdog_ = false;
+  uint8_t error_code_ = 0;
   FirmwareCounters counters_;
 };
 
-}  // namespace dodont::simbus
+}  // namespace dodont::emulator

@@ -1,6 +1,7 @@
-// Unit tests of the emulated MIT motor firmware, alone and behind the simbus on the in-process
-// bus: one reply per frame, reply encoding, watchdog, enter / exit / set-zero, the kept command,
-// the PD law, profile checks and the limit counter.
+// The simulated bus on the in-process bus: the profile against the model, one reply per frame
+// with the motor id, PD tracking on the MuJoCo joint, lockstep, the fault log and held physics;
+// the limit check of received commands and the fault grammar. The firmware behind it is tested
+// alone in tests/firmware_host/motor_firmware_test.cc.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,7 +10,6 @@
 
 #include "command_check.h"
 #include "faults.h"
-#include "firmware.h"
 #include "rig.h"
 
 namespace dodont::simbus {
@@ -20,131 +20,6 @@ constexpr int64_t kMs = 1000000;
 // Packs a command with the given ranges (what a host sends).
 void command_bytes(const mit::Ranges& r, const mit::Command& c, uint8_t out[8]) {
   ASSERT_TRUE(mit::pack_command(r, c, out));
-}
-
-FirmwareConfig config() {
-  FirmwareConfig c;
-  c.can_id = 3;
-  c.ranges = {12.5f, 50.0f, 500.0f, 5.0f, 18.0f};
-  return c;
-}
-
-TEST(MotorFirmware, RepliesOnceToEveryFrameKindInAnyMode) {
-  MotorFirmware fw(config());
-  can::CanFrame reply;
-  uint8_t cmd[8];
-  command_bytes(fw.config().ranges, {0.1f, 0, 5, 0.1f, 0}, cmd);
-  const uint8_t short_frame[3] = {1, 2, 3};
-  int64_t t = 10 * kMs;
-  EXPECT_TRUE(fw.receive(cmd, 8, t, 0, 0, &reply));                        // menu: command
-  EXPECT_TRUE(fw.receive(short_frame, 3, t, 0, 0, &reply));                // malformed
-  EXPECT_TRUE(fw.receive(mit::kEnterMotorModeFrame, 8, t, 0, 0, &reply));  // enter
-  EXPECT_TRUE(fw.receive(mit::kSetZeroFrame, 8, t, 0, 0, &reply));         // ignored in motor
-  EXPECT_TRUE(fw.receive(cmd, 8, t, 0, 0, &reply));
-  EXPECT_TRUE(fw.receive(mit::kExitMotorModeFrame, 8, t, 0, 0, &reply));
-  EXPECT_EQ(fw.counters().replies, 6u);
-  EXPECT_EQ(fw.counters().malformed, 1u);
-  EXPECT_EQ(fw.counters().zeros_ignored, 1u);
-  EXPECT_EQ(reply.id, mit::kHostId);
-  EXPECT_EQ(reply.data[0], 3);
-}
-
-TEST(MotorFirmware, ReplyEncodesPositionVelocityTorqueAtEachLength) {
-  for (const uint8_t len : {uint8_t{6}, uint8_t{7}, uint8_t{8}}) {
-    FirmwareConfig c = config();
-    c.reply_len = len;
-    MotorFirmware fw(c);
-    can::CanFrame reply;
-    ASSERT_TRUE(fw.receive(mit::kEnterMotorModeFrame, 8, kMs, 1.0f, -2.0f, &reply));
-    ASSERT_EQ(reply.len, len);
-    mit::Reply r;
-    ASSERT_TRUE(mit::unpack_reply(c.ranges, reply.data, reply.len, &r));
-    EXPECT_EQ(r.motor_id, 3);
-    EXPECT_NEAR(r.p, 1.0f, 4e-4f);
-    EXPECT_NEAR(r.v, -2.0f, 0.03f);
-    EXPECT_NEAR(r.t, 0.0f, 0.01f);
-    // The facts' test vector (p 1, v -2, t 3, V +-65) has the same p field bits: 0x8A3C.
-    EXPECT_EQ(reply.data[1], 0x8A);
-    EXPECT_EQ(reply.data[2], 0x3C);
-  }
-}
-
-TEST(MotorFirmware, PdLawWithClampAndFilteredFeedForward) {
-  MotorFirmware fw(config());
-  can::CanFrame reply;
-  uint8_t cmd[8];
-  fw.receive(mit::kEnterMotorModeFrame, 8, kMs, 0, 0, &reply);
-  command_bytes(fw.config().ranges, {0.5f, 1.0f, 20.0f, 0.5f, 2.0f}, cmd);
-  fw.receive(cmd, 8, kMs, 0, 0, &reply);
-  const mit::Command c = fw.command();  // quantised values, as the firmware sees them
-  // After many 25 us cycles the filtered t_ff has reached t_ff.
-  const float tau = fw.torque(0.2f, -0.4f, 2 * kMs, 0.01);
-  EXPECT_NEAR(tau, c.kp * (c.p - 0.2f) + c.kd * (c.v + 0.4f) + c.t, 1e-4f);
-  // One cycle after a step in t_ff only 10 % of the step has passed the filter.
-  command_bytes(fw.config().ranges, {0.0f, 0.0f, 0.0f, 0.0f, 10.0f}, cmd);
-  fw.receive(cmd, 8, 3 * kMs, 0, 0, &reply);
-  EXPECT_NEAR(fw.torque(0, 0, 3 * kMs, 25e-6), c.t + 0.1f * (fw.command().t - c.t), 0.01f);
-  // Far from the target the torque saturates at t_max.
-  command_bytes(fw.config().ranges, {10.0f, 0.0f, 500.0f, 0.0f, 0.0f}, cmd);
-  fw.receive(cmd, 8, 4 * kMs, 0, 0, &reply);
-  EXPECT_FLOAT_EQ(fw.torque(0, 0, 4 * kMs, 0.001), 18.0f);
-  EXPECT_FLOAT_EQ(fw.torque(20.0f, 0, 4 * kMs, 0.001), -18.0f);
-}
-
-TEST(MotorFirmware, WatchdogZeroesTheCommandAfter25ms) {
-  MotorFirmware fw(config());
-  can::CanFrame reply;
-  uint8_t cmd[8];
-  fw.receive(mit::kEnterMotorModeFrame, 8, 0, 0, 0, &reply);
-  command_bytes(fw.config().ranges, {0.5f, 0, 20.0f, 0.5f, 0}, cmd);
-  fw.receive(cmd, 8, 10 * kMs, 0, 0, &reply);
-  EXPECT_GT(fw.torque(0, 0, 34 * kMs, 0.001), 5.0f);  // 24 ms after the command
-  EXPECT_EQ(fw.counters().watchdog_trips, 0u);
-  // 26 ms: limp (only the t_ff filter's residue of the -0.004 Nm zero code), still in motor mode
-  EXPECT_NEAR(fw.torque(0, 0, 36 * kMs, 0.001), 0.0f, 1e-3f);
-  EXPECT_EQ(fw.counters().watchdog_trips, 1u);
-  EXPECT_EQ(fw.mode(), Mode::kMotor);
-  EXPECT_EQ(fw.command().kp, 0.0f);
-  EXPECT_EQ(fw.command().kd, 0.0f);
-  // A special frame does not feed the watchdog; a fresh setpoint does.
-  fw.receive(cmd, 8, 40 * kMs, 0, 0, &reply);
-  EXPECT_GT(fw.torque(0, 0, 41 * kMs, 0.001), 5.0f);
-  fw.receive(mit::kEnterMotorModeFrame, 8, 60 * kMs, 0, 0, &reply);
-  EXPECT_NEAR(fw.torque(0, 0, 66 * kMs, 0.001), 0.0f, 1e-3f);
-  EXPECT_EQ(fw.counters().watchdog_trips, 2u);
-}
-
-TEST(MotorFirmware, CommandFromBeforeEnableIsAppliedOnEnter) {
-  MotorFirmware fw(config());
-  can::CanFrame reply;
-  uint8_t cmd[8];
-  command_bytes(fw.config().ranges, {1.0f, 0, 30.0f, 0, 0}, cmd);
-  fw.receive(cmd, 8, kMs, 0, 0, &reply);
-  EXPECT_EQ(fw.torque(0, 0, 2 * kMs, 0.001), 0.0f);  // menu mode: gate driver off
-  fw.receive(mit::kEnterMotorModeFrame, 8, 3 * kMs, 0, 0, &reply);
-  EXPECT_NEAR(fw.torque(0, 0, 4 * kMs, 0.001), 18.0f, 1e-4f);  // the kick: 30 Nm/rad, clamped
-  // Exit zeroes the commands: entering again gives no torque.
-  fw.receive(mit::kExitMotorModeFrame, 8, 5 * kMs, 0, 0, &reply);
-  fw.receive(mit::kEnterMotorModeFrame, 8, 6 * kMs, 0, 0, &reply);
-  EXPECT_EQ(fw.torque(0, 0, 7 * kMs, 0.001), 0.0f);
-}
-
-TEST(MotorFirmware, SetZeroOnlyInMenuModeThenSilentForASecond) {
-  MotorFirmware fw(config());
-  can::CanFrame reply;
-  ASSERT_TRUE(fw.receive(mit::kSetZeroFrame, 8, kMs, 0.7f, 0, &reply));
-  mit::Reply r;
-  ASSERT_TRUE(mit::unpack_reply(fw.config().ranges, reply.data, reply.len, &r));
-  EXPECT_NEAR(r.p, 0.0f, 4e-4f);  // the reply already reads the new zero
-  EXPECT_FALSE(fw.receive(mit::kEnterMotorModeFrame, 8, 500 * kMs, 0.7f, 0, &reply));
-  EXPECT_EQ(fw.counters().silenced, 1u);
-  EXPECT_EQ(fw.mode(), Mode::kMenu);  // the lost frame was not acted on
-  ASSERT_TRUE(fw.receive(mit::kEnterMotorModeFrame, 8, 1002 * kMs, 0.9f, 0, &reply));
-  ASSERT_TRUE(mit::unpack_reply(fw.config().ranges, reply.data, reply.len, &r));
-  EXPECT_NEAR(r.p, 0.2f, 4e-4f);
-  // In motor mode set-zero is ignored (zero unchanged).
-  fw.receive(mit::kSetZeroFrame, 8, 1003 * kMs, 0.9f, 0, &reply);
-  EXPECT_FLOAT_EQ(fw.zero_offset(), 0.7f);
 }
 
 TEST(CommandCheck, FlagsTargetsAndTorquesOutsideTheProfile) {
