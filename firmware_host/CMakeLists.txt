@@ -49,7 +49,7 @@ add_library(dodont_runner STATIC runner/runner.cc runner/observation_map.cc runn
 add_library(dodont::runner ALIAS dodont_runner)
 target_include_directories(dodont_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dodont_runner PUBLIC dodont::host dodont::runtime dodont::camera
-                                     PRIVATE dodont::metadata)
+                                     PRIVATE dodont::metadata dodont::file_io)
 dodont_target_options(dodont_runner)
 
 add_executable(dodont-run apps/dodont_run.cc)

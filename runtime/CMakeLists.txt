@@ -54,6 +54,15 @@ target_include_directories(dodont_model_writer PUBLIC
 target_link_libraries(dodont_model_writer PUBLIC dodont_runtime)
 dodont_target_options(dodont_model_writer)
 
+# Reading a model file into aligned storage, for every host program (the exporter, the trainer,
+# the tools and the robot host's runner); file IO and allocation keep it out of the runtime core.
+add_library(dodont_file_io STATIC file_io/file_io.cc)
+add_library(dodont::file_io ALIAS dodont_file_io)
+target_include_directories(dodont_file_io PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(dodont_file_io PUBLIC cxx_std_20)
+dodont_target_options(dodont_file_io)
+
 # Typed metadata reads for host-side configuration code (allocates; not in the runtime core).
 add_library(dodont_metadata STATIC metadata/metadata.cc)
 add_library(dodont::metadata ALIAS dodont_metadata)
@@ -61,11 +70,13 @@ target_link_libraries(dodont_metadata PUBLIC dodont_runtime)
 dodont_target_options(dodont_metadata)
 
 # Installed as a CMake package: find_package(dodont_runtime) gives dodont::runtime,
-# dodont::model_writer and dodont::metadata.
+# dodont::model_writer, dodont::metadata and dodont::file_io.
 set_target_properties(dodont_runtime PROPERTIES EXPORT_NAME runtime)
 set_target_properties(dodont_model_writer PROPERTIES EXPORT_NAME model_writer)
 set_target_properties(dodont_metadata PROPERTIES EXPORT_NAME metadata)
-install(TARGETS dodont_runtime dodont_model_writer dodont_metadata EXPORT dodont_runtime_targets
+set_target_properties(dodont_file_io PROPERTIES EXPORT_NAME file_io)
+install(TARGETS dodont_runtime dodont_model_writer dodont_metadata dodont_file_io
+  EXPORT dodont_runtime_targets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/dodont DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT dodont_runtime_targets NAMESPACE dodont::

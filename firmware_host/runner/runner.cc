@@ -2,12 +2,10 @@
 // each stage in the order its refusals have always come) and the integer step through them.
 #include "runner/runner.h"
 
-#include <cerrno>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 
+#include "dodont/file_io.h"
 #include "dodont/metadata.h"
 
 namespace dodont::runner {
@@ -16,32 +14,21 @@ using format::DType;
 
 bool load_model_file(const std::string& path, std::vector<uint64_t>* storage, Model* model,
                      std::string* error) {
+  // A directory or a FIFO is refused before reading: one line instead of a read error or a hang.
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     *error = path + ": " + (ec ? ec.message() : std::string("not a regular file"));
     return false;
   }
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) {
-    *error = path + ": " + std::strerror(errno);
-    return false;
-  }
-  const std::streamoff size = in.tellg();
-  if (size <= 0) {
+  size_t size = 0;
+  if (!read_file_aligned(path, storage, &size, error)) return false;
+  if (size == 0) {
     *error = path + ": empty file";
     return false;
   }
-  storage->assign((static_cast<size_t>(size) + 7) / 8, 0);
-  in.seekg(0);
-  in.read(reinterpret_cast<char*>(storage->data()), static_cast<std::streamsize>(size));
-  if (!in) {
-    *error = path + ": read failed";
-    return false;
-  }
   Error err{};
-  const Status s = model_load(reinterpret_cast<const uint8_t*>(storage->data()),
-                              static_cast<size_t>(size), model, &err);
-  if (s != Status::kOk) {
+  if (model_load(reinterpret_cast<const uint8_t*>(storage->data()), size, model, &err) !=
+      Status::kOk) {
     *error = path + ": " + err.message;
     return false;
   }

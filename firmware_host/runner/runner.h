@@ -141,7 +141,8 @@ class Runner {
   StepCounters counters_;
 };
 
-// Reads a whole model file into 8-byte aligned storage and loads it (checksum verified).
+// Reads a whole model file into 8-byte aligned storage (read_file_aligned, dodont/file_io.h) and
+// loads it (checksum verified); a path that is not a regular file or is empty is refused.
 bool load_model_file(const std::string& path, std::vector<uint64_t>* storage, Model* model,
                      std::string* error);
 

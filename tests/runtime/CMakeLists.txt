@@ -6,8 +6,9 @@ dodont_test(executor_test SOURCES executor_test.cc LIBS ${RT_LIBS} LABELS unit r
 dodont_test(writer_test SOURCES writer_test.cc LIBS ${RT_LIBS} LABELS unit runtime)
 dodont_test(runner_keys_test SOURCES runner_keys_test.cc
             LIBS ${RT_LIBS} dodont::metadata dodont::model_writer LABELS unit runtime)
-dodont_test(kernel_equivalence_test SOURCES kernel_equivalence_test.cc LIBS ${RT_LIBS}
-            LABELS unit bitexact runtime)
+# The cases are tests/golden/check/'s harness, shared with dodont-kernel-equivalence-check.
+dodont_test(kernel_equivalence_test SOURCES kernel_equivalence_test.cc
+            LIBS dodont::runtime dodont_kernel_equivalence LABELS unit bitexact runtime)
 
 # Heap-allocation counting replaces malloc, which the sanitizers also replace.
 if(NOT DODONT_SANITIZE)

@@ -7,27 +7,12 @@
 #include <vector>
 
 #include "dodont/model_writer.h"
+#include "dodont/splitmix64.h"
 
 namespace dodont::testing {
 
-// splitmix64: a tiny portable PRNG, so seeds give the same models on every platform.
-class Rng {
- public:
-  explicit Rng(uint64_t seed) : state_(seed) {}
-  uint64_t next() {
-    uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  // uniform integer in [lo, hi]
-  int64_t uniform(int64_t lo, int64_t hi) {
-    return lo + static_cast<int64_t>(next() % static_cast<uint64_t>(hi - lo + 1));
-  }
-
- private:
-  uint64_t state_;
-};
+// The tests' generator (dodont/splitmix64.h): seeds give the same models on every platform.
+using Rng = SplitMix64;
 
 // A 16x8 MLP policy: obs (s16) and skill (s16) concatenated, hidden layers with relu, tanh output.
 struct MlpSpec {

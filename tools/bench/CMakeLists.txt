@@ -21,6 +21,6 @@ set_source_files_properties(packed_fc_prototype.cc PROPERTIES
 target_include_directories(dodont-bench-runtime PRIVATE ${XNNPACK_INCLUDE_DIR}
                                                         ${PROJECT_SOURCE_DIR}/runtime
                                                         ${PROJECT_SOURCE_DIR}/tools)
-target_link_libraries(dodont-bench-runtime PRIVATE dodont::model_writer dodont_export dodont_bench_eigen
+target_link_libraries(dodont-bench-runtime PRIVATE dodont::model_writer dodont::file_io dodont_export dodont_bench_eigen
                       ${XNNPACK_LIBRARY} ${PTHREADPOOL_LIBRARY})
 dodont_target_options(dodont-bench-runtime)

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "bench_models.h"
-#include "dodont/model_writer.h"
+#include "dodont/file_io.h"
 #include "dodont/runtime.h"
 #include "export/export.h"
 #include "packed_fc_prototype.h"

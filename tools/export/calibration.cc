@@ -3,6 +3,7 @@
 
 #include <cstring>
 
+#include "dodont/file_io.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
 

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "dodont/file_io.h"
 #include "dodont/model_writer.h"
 #include "export/export.h"
 #include "export/onnx_export.h"

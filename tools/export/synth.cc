@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "dodont/model_writer.h"
+#include "dodont/splitmix64.h"
 
 namespace dodont::exporter {
 
@@ -13,25 +14,8 @@ using namespace format;
 
 namespace {
 
-// splitmix64 with Box-Muller: deterministic for a seed
-class Rng {
- public:
-  explicit Rng(uint64_t seed) : s_(seed) {}
-  uint64_t next() {
-    uint64_t z = (s_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-  double normal() {
-    const double u = 1.0 - uniform(), v = uniform();
-    return std::sqrt(-2.0 * std::log(u)) * std::cos(6.283185307179586 * v);
-  }
-
- private:
-  uint64_t s_;
-};
+// Deterministic for a seed: the checkpoints and calibration data feed golden logs and testdata.
+using Rng = SplitMix64;
 
 bool parse_list(const std::string& text, char sep, std::vector<uint32_t>* out) {
   out->clear();
@@ -53,8 +37,8 @@ void add_layer(ModelWriter& w, const std::string& prefix, std::vector<uint32_t> 
   for (uint32_t d : wdims) count *= d;
   const double limit = std::sqrt(6.0 / static_cast<double>(fan_in + fan_out));
   std::vector<float> weights(count), bias(wdims[0]);
-  for (float& x : weights) x = static_cast<float>((2 * rng.uniform() - 1) * limit);
-  for (float& x : bias) x = static_cast<float>((2 * rng.uniform() - 1) * 0.1);
+  for (float& x : weights) x = static_cast<float>((2 * rng.uniform01() - 1) * limit);
+  for (float& x : bias) x = static_cast<float>((2 * rng.uniform01() - 1) * 0.1);
   op.tensors[kSlotWeights] = w.add_tensor(prefix + ".weight", DType::kF32, wdims, weights.data());
   op.tensors[kSlotBias] = w.add_tensor(prefix + ".bias", DType::kF32, {wdims[0]}, bias.data());
 }
@@ -129,7 +113,7 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint,
     w.set_graph_io(g, inputs, {x});
     // observations of mixed units: per-element spreads from 0.1 to 10; skills on the unit sphere
     std::vector<double> spread(obs_dim);
-    for (double& s : spread) s = std::pow(10.0, 2 * rng.uniform() - 1);
+    for (double& s : spread) s = std::pow(10.0, 2 * rng.uniform01() - 1);
     for (uint32_t r = 0; r < spec.calib_rows; ++r) {
       std::vector<std::vector<double>> row(inputs.size());
       for (uint32_t e = 0; e < obs_dim; ++e) row[0].push_back(spread[e] * rng.normal());
@@ -197,13 +181,13 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint,
     // frames: smooth random images in [0, 1] (a low-frequency pattern plus pixel noise)
     for (uint32_t r = 0; r < spec.calib_rows; ++r) {
       std::vector<double> img(uint64_t{hwc[0]} * hwc[1] * hwc[2]);
-      const double fx = 0.05 + 0.3 * rng.uniform(), fy = 0.05 + 0.3 * rng.uniform(),
-                   ph = 6.28 * rng.uniform();
+      const double fx = 0.05 + 0.3 * rng.uniform01(), fy = 0.05 + 0.3 * rng.uniform01(),
+                   ph = 6.28 * rng.uniform01();
       for (uint32_t y = 0; y < hwc[0]; ++y) {
         for (uint32_t xx = 0; xx < hwc[1]; ++xx) {
           for (uint32_t ch = 0; ch < hwc[2]; ++ch) {
             const double v =
-                0.5 + 0.4 * std::sin(fx * xx + fy * y + ph + ch) + 0.1 * (rng.uniform() - 0.5);
+                0.5 + 0.4 * std::sin(fx * xx + fy * y + ph + ch) + 0.1 * (rng.uniform01() - 0.5);
             img[(uint64_t{y} * hwc[1] + xx) * hwc[2] + ch] = std::clamp(v, 0.0, 1.0);
           }
         }

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "dodont/model_writer.h"
+#include "dodont/file_io.h"
 #include "dodont/runtime.h"
 
 namespace {

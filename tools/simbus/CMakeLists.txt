@@ -41,7 +41,8 @@ install(TARGETS dodont-simbus RUNTIME DESTINATION bin)
 # trainer's env on the other.
 add_library(dodont_simbus_compare STATIC return_gap.cc)
 target_include_directories(dodont_simbus_compare PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dodont_simbus_compare PUBLIC dodont::simbus dodont::runner dodont_export)
+target_link_libraries(dodont_simbus_compare PUBLIC dodont::simbus dodont::runner dodont_export
+                      PRIVATE dodont::file_io)
 dodont_target_options(dodont_simbus_compare)
 add_executable(dodont-simbus-compare dodont_simbus_compare.cc)
 target_link_libraries(dodont-simbus-compare PRIVATE dodont_simbus_compare CLI11::CLI11)

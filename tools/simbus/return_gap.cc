@@ -16,6 +16,7 @@
 #include "bridge/safety/limiter.h"
 #include "can/inproc_bus.h"
 #include "can/socketcan.h"
+#include "dodont/file_io.h"
 #include "dodont/metadata.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
@@ -56,8 +57,12 @@ struct LoadedModel {
   bool load(const std::vector<uint8_t>& bytes, const char* what, std::string* error) {
     storage.assign(bytes.size() / 8 + 1, 0);
     std::memcpy(storage.data(), bytes.data(), bytes.size());
+    return load_storage(bytes.size(), what, error);
+  }
+  // storage already holds the file's `size` bytes
+  bool load_storage(size_t size, const char* what, std::string* error) {
     Error err{};
-    if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), bytes.size(), &model, &err) !=
+    if (model_load(reinterpret_cast<const uint8_t*>(storage.data()), size, &model, &err) !=
         Status::kOk) {
       *error = std::string(what) + ": " + err.message;
       return false;
@@ -768,20 +773,14 @@ bool bus_episode(const Setup& s, const Model& dep, const runner::RunnerOptions& 
   return true;
 }
 
-// A model file read into aligned storage and loaded.
+// A model file read into aligned storage and loaded; errors read "WHAT PATH: reason".
 bool load_file(const std::string& path, const char* what, LoadedModel* out, std::string* error) {
-  std::vector<uint8_t> bytes;
-  FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) {
-    *error = std::string(what) + " " + path + ": " + std::strerror(errno);
+  size_t size = 0;
+  if (!read_file_aligned(path, &out->storage, &size, error)) {
+    *error = std::string(what) + " " + *error;
     return false;
   }
-  uint8_t buf[65536];
-  for (size_t got; (got = std::fread(buf, 1, sizeof buf, f)) > 0;) {
-    bytes.insert(bytes.end(), buf, buf + got);
-  }
-  std::fclose(f);
-  return out->load(bytes, (std::string(what) + " " + path).c_str(), error);
+  return out->load_storage(size, (std::string(what) + " " + path).c_str(), error);
 }
 
 // Widens each body_state field to the range its element of every graph input can represent

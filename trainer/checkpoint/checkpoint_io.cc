@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "dodont/file_io.h"
 #include "dodont/runner_keys.h"
 
 namespace dodont::checkpoint {

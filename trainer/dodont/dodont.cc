@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "dodont/model_writer.h"
+#include "dodont/file_io.h"
 #include "dodont/runtime.h"
 #include "nn/checkpoint.h"
 

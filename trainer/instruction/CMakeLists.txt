@@ -23,7 +23,7 @@ add_library(dodont_instruction STATIC
 add_library(dodont::instruction ALIAS dodont_instruction)
 target_include_directories(dodont_instruction PUBLIC ${PROJECT_SOURCE_DIR}/trainer)
 target_link_libraries(dodont_instruction PUBLIC dodont::nn dodont::render dodont::video
-                                         PRIVATE nlohmann_json::nlohmann_json)
+                                         PRIVATE dodont::file_io nlohmann_json::nlohmann_json)
 dodont_target_options(dodont_instruction)
 
 # The subcommands `instruction` and `distill` of dodont-train are built in trainer/apps

@@ -1,6 +1,7 @@
 // Building, folding, writing and loading the instruction network.
 #include "instruction/instruction_net.h"
 
+#include "dodont/file_io.h"
 #include "nn/checkpoint.h"
 #include "nn/conv2d.h"
 #include "nn/init.h"

@@ -94,9 +94,6 @@ class ModelWriter {
   std::vector<Graph> graphs_;
 };
 
-// Reads a whole file into an 8-byte-aligned buffer; false with a message when it cannot.
-bool read_file_aligned(const std::string& path, std::vector<uint64_t>* storage, size_t* size,
-                       std::string* error);
 // Writes bytes atomically (temporary file, then rename), so an existing file is never left half
 // written.
 bool write_file_atomic(const std::string& path, const std::vector<uint8_t>& bytes,

@@ -1,11 +1,14 @@
 // dodont-golden-check: runs every self-test vector of the given model files, op by op, on every
 // kernel set this machine has, and prints one FNV-1a hash per layer (the output of each op over
-// all vectors) and one over everything. It links the runtime alone, so tests/golden/bitexact.sh
-// builds it for every target and compiler and compares the hashes with the committed ones.
+// all vectors) and one over everything. It links the runtime alone (and its file reader), so
+// tests/golden/bitexact.sh builds it for every target and compiler and compares the hashes with
+// the committed ones.
 #include <cstdio>
 #include <cstring>
+#include <string>
 #include <vector>
 
+#include "dodont/file_io.h"
 #include "dodont/runtime.h"
 #include "kernels/kernel_set.h"
 
@@ -18,17 +21,6 @@ struct Fnv {
     for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 0x100000001b3ull;
   }
 };
-
-std::vector<unsigned char> read_file(const char* path) {
-  std::vector<unsigned char> bytes;
-  FILE* f = std::fopen(path, "rb");
-  if (!f) return bytes;
-  unsigned char buf[65536];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) bytes.insert(bytes.end(), buf, buf + n);
-  std::fclose(f);
-  return bytes;
-}
 
 const char* base_name(const char* path) {
   const char* slash = std::strrchr(path, '/');
@@ -46,15 +38,16 @@ int main(int argc, char** argv) {
   Fnv all;
   int status = 0;
   for (int a = 1; a < argc; ++a) {
-    const std::vector<unsigned char> bytes = read_file(argv[a]);
-    std::vector<uint64_t> words(bytes.size() / 8 + 1);
-    if (!bytes.empty()) std::memcpy(words.data(), bytes.data(), bytes.size());
+    std::vector<uint64_t> words;
+    size_t size = 0;
+    std::string read_error;
+    const bool readable = read_file_aligned(argv[a], &words, &size, &read_error) && size > 0;
     Model m;
     Error err;
-    if (bytes.empty() || model_load(reinterpret_cast<uint8_t*>(words.data()), bytes.size(), &m,
-                                    &err) != Status::kOk) {
+    if (!readable ||
+        model_load(reinterpret_cast<uint8_t*>(words.data()), size, &m, &err) != Status::kOk) {
       std::fprintf(stderr, "dodont-golden-check: %s: %s\n", argv[a],
-                   bytes.empty() ? "cannot read the file" : err.message);
+                   readable ? err.message : "cannot read the file");
       return 1;
     }
     std::vector<uint64_t> arena_words(static_cast<size_t>(m.arena_bytes / 8 + 16));
