@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # tools/repro/report.sh regenerates what docs/REPRODUCTION.md shows from the committed result files:
 # on a copy of tools/repro/results, every table.md comes out equal to the committed one, and every
-# learning-curve SVG parses and holds one mean curve and one shaded interval per method. A results
+# learning-curve SVG (coverage and each task of the robot: run, run_backward, flip for the cheetah,
+# walk, run, upright for the quadruped) parses and holds one mean curve and one shaded interval per
+# method. A results
 # folder without result files is refused with exit 1.
 #   repro_report_test.sh SOURCE_DIR
 set -euo pipefail
@@ -15,7 +17,11 @@ n=0
 for dir in "$src"/tools/repro/results/*/; do
   name=$(basename "$dir")
   cmp -s "$dir/table.md" "$work/results/$name/table.md" || fail "$name/table.md differs from the regenerated one"
-  for svg in coverage run run_backward flip; do
+  # one curve per column of the runs' curve files: coverage and each of the robot's tasks
+  curve=$(ls "$dir"/*.curve.csv | head -1)
+  metrics=$(head -1 "$curve" | tr ',' '\n' | grep -v -x -e epoch -e env_steps)
+  echo "$metrics" | grep -qx coverage || fail "$name: $curve has no coverage column"
+  for svg in $metrics; do
     f=$work/results/$name/$svg.svg
     [ -f "$f" ] || fail "$name: no $svg.svg"
     methods=$(ls "$dir" | sed -n 's/^\(.*\)_s[0-9]*\.curve\.csv$/\1/p' | sort -u | wc -l)
