@@ -52,14 +52,7 @@ OpType output_activation(const std::string& graph, bool* has) {
 
 namespace {
 
-uint32_t add_activation(ModelWriter& w, uint32_t g, OpType type, uint32_t x,
-                        std::array<uint32_t, 3> dims) {
-  const uint32_t y = w.add_value(g, DType::kF32, dims);
-  w.add_op(g, OpSpec{type, {x}, y});
-  return y;
-}
-
-// What synth_mlp and synth_cnn share: the graph being written and its output activation.
+// One graph being written: the MLP and CNN builders below fill it and its calibration rows.
 struct SynthGraph {
   const SynthSpec& spec;
   ModelWriter& w;
@@ -67,17 +60,19 @@ struct SynthGraph {
   Rng& rng;
   bool has_out_act;
   OpType out_act;
+  InputRows rows;
+
+  uint32_t add_activation(OpType type, uint32_t x, std::array<uint32_t, 3> dims) {
+    const uint32_t y = w.add_value(g, DType::kF32, dims);
+    w.add_op(g, OpSpec{type, {x}, y});
+    return y;
+  }
+  bool mlp(std::string* error);
+  bool cnn(std::string* error);
 };
 
 // mlp:IN-H1-...-OUT, its inputs split into observation and skill; calibration rows of mixed units.
-bool synth_mlp(SynthGraph& sg, InputRows* out_rows, std::string* error) {
-  const SynthSpec& spec = sg.spec;
-  ModelWriter& w = sg.w;
-  const uint32_t g = sg.g;
-  Rng& rng = sg.rng;
-  const bool has_out_act = sg.has_out_act;
-  const OpType out_act = sg.out_act;
-  InputRows& rows = *out_rows;
+bool SynthGraph::mlp(std::string* error) {
   std::vector<uint32_t> dims;
   if (!parse_list(spec.arch.substr(4), '-', &dims) || dims.size() < 2) {
     *error = "--arch mlp:IN-H1-...-OUT needs at least two positive sizes (got '" + spec.arch + "')";
@@ -107,8 +102,8 @@ bool synth_mlp(SynthGraph& sg, InputRows* out_rows, std::string* error) {
     w.add_op(g, op);
     x = y;
     const bool last = l + 1 == dims.size();
-    if (!last) x = add_activation(w, g, hidden, x, {1, 1, dims[l]});
-    if (last && has_out_act) x = add_activation(w, g, out_act, x, {1, 1, dims[l]});
+    if (!last) x = add_activation(hidden, x, {1, 1, dims[l]});
+    if (last && has_out_act) x = add_activation(out_act, x, {1, 1, dims[l]});
   }
   w.set_graph_io(g, inputs, {x});
   // observations of mixed units: per-element spreads from 0.1 to 10; skills on the unit sphere
@@ -132,14 +127,7 @@ bool synth_mlp(SynthGraph& sg, InputRows* out_rows, std::string* error) {
 
 // cnn:HxWxC:C1-...-Ck:F1-...-OUT (4x4 stride-2 convolutions, then dense layers); smooth random
 // frames in [0, 1] as calibration rows.
-bool synth_cnn(SynthGraph& sg, InputRows* out_rows, std::string* error) {
-  const SynthSpec& spec = sg.spec;
-  ModelWriter& w = sg.w;
-  const uint32_t g = sg.g;
-  Rng& rng = sg.rng;
-  const bool has_out_act = sg.has_out_act;
-  const OpType out_act = sg.out_act;
-  InputRows& rows = *out_rows;
+bool SynthGraph::cnn(std::string* error) {
   const std::string body = spec.arch.substr(4);
   const size_t a = body.find(':'), b = body.find(':', a == std::string::npos ? 0 : a + 1);
   std::vector<uint32_t> hwc, convs, fcs;
@@ -166,7 +154,7 @@ bool synth_cnn(SynthGraph& sg, InputRows* out_rows, std::string* error) {
               16ull * convs[l], rng, op);
     op.stride_h = op.stride_w = 2;
     w.add_op(g, op);
-    x = add_activation(w, g, OpType::kRelu, y, {ho, wo, convs[l]});
+    x = add_activation(OpType::kRelu, y, {ho, wo, convs[l]});
     h = ho;
     wd = wo;
     c = convs[l];
@@ -179,8 +167,8 @@ bool synth_cnn(SynthGraph& sg, InputRows* out_rows, std::string* error) {
     w.add_op(g, op);
     x = y;
     const bool last = l + 1 == fcs.size();
-    if (!last) x = add_activation(w, g, OpType::kRelu, x, {1, 1, fcs[l]});
-    if (last && has_out_act) x = add_activation(w, g, out_act, x, {1, 1, fcs[l]});
+    if (!last) x = add_activation(OpType::kRelu, x, {1, 1, fcs[l]});
+    if (last && has_out_act) x = add_activation(out_act, x, {1, 1, fcs[l]});
     k = fcs[l];
   }
   w.set_graph_io(g, {image}, {x});
@@ -230,18 +218,17 @@ bool synth_checkpoint(const SynthSpec& spec, std::vector<uint8_t>* checkpoint,
   const uint32_t g = w.add_graph(spec.graph, true);
   bool has_out_act = false;
   const OpType out_act = output_activation(spec.graph, &has_out_act);
-  InputRows rows;
-  SynthGraph sg{spec, w, g, rng, has_out_act, out_act};
+  SynthGraph sg{spec, w, g, rng, has_out_act, out_act, {}};
   if (spec.arch.rfind("mlp:", 0) == 0) {
-    if (!synth_mlp(sg, &rows, error)) return false;
+    if (!sg.mlp(error)) return false;
   } else if (spec.arch.rfind("cnn:", 0) == 0) {
-    if (!synth_cnn(sg, &rows, error)) return false;
+    if (!sg.cnn(error)) return false;
   } else {
     *error = "--arch must start with mlp: or cnn: (got '" + spec.arch + "')";
     return false;
   }
   if (!w.finish(checkpoint, error)) return false;
-  if (calib) calib->graphs[spec.graph] = std::move(rows);
+  if (calib) calib->graphs[spec.graph] = std::move(sg.rows);
   return true;
 }
 

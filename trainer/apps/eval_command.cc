@@ -137,14 +137,7 @@ void register_eval_command(CLI::App& app) {
       const std::string& path = args->checkpoint;
       checkpoint::LoadedFile f;
       checkpoint::load_file(path, &f);
-      std::string env_name;
-      try {
-        env_name = checkpoint::meta_string(f.model, "dodont.train.env");
-      } catch (const std::runtime_error&) {
-        throw std::runtime_error(path + ": not a skills checkpoint (no dodont.train.env)");
-      }
-      robot = envs::robot_from_name(env_name);
-      if (!robot) throw std::runtime_error(path + ": unknown env '" + env_name + "'");
+      robot = evaluation::skills_checkpoint_robot(f, path);
       std::string error;
       if (!nn::read_sequential(f.model, "policy", &policy, &error) ||
           !nn::read_sequential(f.model, "phi", &phi, &error))

@@ -128,10 +128,7 @@ EvalResult evaluate_random(Robot robot, HazardSide hazard, int trajectories, uin
   return r;
 }
 
-EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int trajectories,
-                               uint64_t seed) {
-  checkpoint::LoadedFile f;
-  checkpoint::load_file(path, &f);
+envs::Robot skills_checkpoint_robot(const checkpoint::LoadedFile& f, const std::string& path) {
   std::string env_name;
   try {
     env_name = checkpoint::meta_string(f.model, "dodont.train.env");
@@ -140,6 +137,14 @@ EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int t
   }
   const auto robot = envs::robot_from_name(env_name);
   if (!robot) throw std::runtime_error(path + ": unknown env '" + env_name + "'");
+  return *robot;
+}
+
+EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int trajectories,
+                               uint64_t seed) {
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(path, &f);
+  const envs::Robot robot = skills_checkpoint_robot(f, path);
   uint32_t d = 0;
   if (!model_meta_u32(f.model, "dodont.train.skill_dim", &d)) {
     throw std::runtime_error(path + ": no dodont.train.skill_dim");
@@ -148,7 +153,7 @@ EvalResult evaluate_checkpoint(const std::string& path, HazardSide hazard, int t
   std::string error;
   if (!nn::read_sequential(f.model, "policy", &policy, &error))
     throw std::runtime_error(path + ": " + error);
-  return evaluate_policy(*robot, policy, static_cast<int>(d), hazard, trajectories, seed);
+  return evaluate_policy(robot, policy, static_cast<int>(d), hazard, trajectories, seed);
 }
 
 void write_paths_csv(const std::string& path, const EvalResult& r) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "checkpoint/checkpoint_io.h"
 #include "envs/env.h"
 #include "nn/sequential.h"
 
@@ -51,6 +52,10 @@ EvalResult evaluate_policy(envs::Robot robot, nn::Sequential& policy, int skill_
                            HazardSide hazard, int trajectories, uint64_t seed);
 // A uniformly random policy on the same protocol (the baseline coverage).
 EvalResult evaluate_random(envs::Robot robot, HazardSide hazard, int trajectories, uint64_t seed);
+
+// The robot a skills checkpoint was trained on (its dodont.train.env). Throws std::runtime_error
+// (one line naming `path`) when the key is missing or names no robot.
+envs::Robot skills_checkpoint_robot(const checkpoint::LoadedFile& f, const std::string& path);
 
 // Loads graph `policy` and the env / skill metadata from a skills checkpoint and evaluates it.
 // Throws std::runtime_error (one line) on a bad file.
