@@ -318,7 +318,7 @@ int main(int argc, char** argv) {
     return fail("--can lists " + std::to_string(ifaces.size()) + " interfaces, profile '" +
                 prof.name + "' has " + std::to_string(prof.bus_count) + " buses");
   }
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model model{};
   if (!runner::load_model_file(o.model_path, &storage, &model, &error)) return fail(error);
   runner::RunnerOptions opt;

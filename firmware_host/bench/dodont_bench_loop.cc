@@ -134,7 +134,7 @@ int main(int argc, char** argv) {
   std::string error;
   profile::RobotProfile prof;
   if (!profile::load_profile(profile_path, &prof, &error)) return fail(error);
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model model{};
   if (!runner::load_model_file(model_path, &storage, &model, &error)) return fail(error);
   runner::RunnerOptions opt;

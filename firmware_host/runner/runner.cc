@@ -12,7 +12,7 @@ namespace dodont::runner {
 
 using format::DType;
 
-bool load_model_file(const std::string& path, std::vector<uint64_t>* storage, Model* model,
+bool load_model_file(const std::string& path, FileStorage* storage, Model* model,
                      std::string* error) {
   // A directory or a FIFO is refused before reading: one line instead of a read error or a hang.
   std::error_code ec;

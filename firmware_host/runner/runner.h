@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "dodont/file_io.h"
 #include "dodont/runtime.h"
 #include "profile/profile.h"
 #include "protocol/mit/codec.h"
@@ -141,9 +142,9 @@ class Runner {
   StepCounters counters_;
 };
 
-// Reads a whole model file into 8-byte aligned storage (read_file_aligned, dodont/file_io.h) and
+// Reads a whole model file into 64-byte aligned storage (read_file_aligned, dodont/file_io.h) and
 // loads it (checksum verified); a path that is not a regular file or is empty is refused.
-bool load_model_file(const std::string& path, std::vector<uint64_t>* storage, Model* model,
+bool load_model_file(const std::string& path, FileStorage* storage, Model* model,
                      std::string* error);
 
 }  // namespace dodont::runner

@@ -31,6 +31,8 @@ FullyConnectedParams fc_params(const Model& m, const OpView& o, const ValueView&
   const TensorView w = model_tensor(m, o.tensors[kSlotWeights]);
   if (w.dtype == static_cast<uint32_t>(DType::kS16)) {
     p.weights16 = static_cast<const int16_t*>(w.data);
+  } else if (w.dtype == static_cast<uint32_t>(DType::kS8Blocked)) {
+    p.weights_blocked = static_cast<const int8_t*>(w.data);
   } else {
     p.weights = static_cast<const int8_t*>(w.data);
   }
@@ -97,8 +99,10 @@ void run_op(const Model& m, State& s, const KernelSet& k, const OpView& o) {
     case OpType::kFullyConnected:
       if (is16) {
         const FullyConnectedParams p = fc_params(m, o, in, out);
-        (p.weights16 ? k.fully_connected_16x16 : k.fully_connected_16x8)(
-            p, reinterpret_cast<const int16_t*>(x), reinterpret_cast<int16_t*>(y));
+        (p.weights16         ? k.fully_connected_16x16
+         : p.weights_blocked ? k.fully_connected_16x8_blocked
+                             : k.fully_connected_16x8)(p, reinterpret_cast<const int16_t*>(x),
+                                                       reinterpret_cast<int16_t*>(y));
       } else {
         k.fully_connected_8x8(fc_params(m, o, in, out), reinterpret_cast<const int8_t*>(x),
                               reinterpret_cast<int8_t*>(y));

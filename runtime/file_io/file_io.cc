@@ -7,7 +7,7 @@
 
 namespace dodont {
 
-bool read_file_aligned(const std::string& path, std::vector<uint64_t>* storage, size_t* size,
+bool read_file_aligned(const std::string& path, FileStorage* storage, size_t* size,
                        std::string* error) {
   FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) {

@@ -11,6 +11,7 @@ namespace {
 constexpr KernelSet kKernelsReference = {
     "reference",
     ref::fully_connected_16x8,
+    ref::fully_connected_16x8_blocked,
     ref::fully_connected_16x16,
     ref::fully_connected_8x8,
     ref::conv2d_8x8,

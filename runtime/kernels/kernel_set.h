@@ -11,6 +11,8 @@ namespace dodont {
 struct KernelSet {
   const char* name;
   void (*fully_connected_16x8)(const FullyConnectedParams& p, const int16_t* in, int16_t* out);
+  void (*fully_connected_16x8_blocked)(const FullyConnectedParams& p, const int16_t* in,
+                                       int16_t* out);
   void (*fully_connected_16x16)(const FullyConnectedParams& p, const int16_t* in, int16_t* out);
   void (*fully_connected_8x8)(const FullyConnectedParams& p, const int8_t* in, int8_t* out);
   void (*conv2d_8x8)(const Conv2dParams& p, const int8_t* in, int8_t* out);

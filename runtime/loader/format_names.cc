@@ -15,6 +15,8 @@ const char* dtype_name(uint32_t dtype) {
       return "s32";
     case DType::kS64:
       return "s64";
+    case DType::kS8Blocked:
+      return "s8_blocked";
   }
   return "?";
 }

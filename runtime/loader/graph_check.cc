@@ -88,13 +88,36 @@ Status check_requant(const Model& m, const GraphView& g, uint32_t oi, const OpVi
   return Status::kOk;
 }
 
-// |weight| of element k of a weight row: s8 rows in [-127, 127], s16 rows (16x16) in
+// |weight| of one weight: s8 rows in [-127, 127], s16 rows (16x16) in
 // [-32767, 32767]; -1 for the excluded most negative value (-128 or -32768).
 template <typename W>
-int64_t weight_magnitude(const W* row, uint64_t k) {
+int64_t weight_magnitude(W weight) {
   constexpr int64_t limit = sizeof(W) == 1 ? 127 : kWeightMax16x16;
-  const int64_t w = row[k];
+  const int64_t w = weight;
   return w < -limit ? -1 : (w < 0 ? -w : w);
+}
+
+// Element [c, k] of a weight tensor: row-major (s8, s16) or s8_blocked.
+template <typename W>
+struct WeightMatrix {
+  const W* data;
+  uint64_t taps;
+  bool blocked;
+  W at(uint64_t c, uint64_t k) const {
+    return data[blocked ? blocked_index(c, k, taps) : c * taps + k];
+  }
+};
+
+// An s8_blocked tensor's padding (channels n.. of the last block, inputs taps.. of each group)
+// must be zero, so that kernels may multiply it with anything.
+bool blocked_padding_zero(const int8_t* w, uint32_t n, uint64_t taps) {
+  const uint64_t rows = round_up(n, kBlockChannels), cols = round_up(taps, kBlockTaps);
+  for (uint64_t c = 0; c < rows; ++c) {
+    for (uint64_t k = c < n ? taps : 0; k < cols; ++k) {
+      if (w[blocked_index(c, k, taps)] != 0) return false;
+    }
+  }
+  return true;
 }
 
 // Weighted layers (fully_connected, conv2d): weights in [-127, 127] (s8) or [-32767, 32767] (s16,
@@ -102,7 +125,15 @@ int64_t weight_magnitude(const W* row, uint64_t k) {
 template <typename W>
 Status check_weighted(const Model& m, const GraphView& g, uint32_t oi, const OpView& o, uint32_t n,
                       uint64_t taps, bool is16, Error* err) {
-  const W* w = static_cast<const W*>(model_tensor(m, o.tensors[kSlotWeights]).data);
+  const TensorView wt = model_tensor(m, o.tensors[kSlotWeights]);
+  const WeightMatrix<W> w{static_cast<const W*>(wt.data), taps,
+                          wt.dtype == static_cast<uint32_t>(DType::kS8Blocked)};
+  if constexpr (sizeof(W) == 1) {
+    if (w.blocked && !blocked_padding_zero(w.data, n, taps)) {
+      return op_fail(err, Status::kBadQuantization, g, oi, o.op)
+          .s("s8_blocked weights must be zero in their padding");
+    }
+  }
   const uint32_t bdims[1] = {n};
   const uint32_t bias_dtype = static_cast<uint32_t>(is16 ? DType::kS64 : DType::kS32);
   if (!tensor_is(m, o.tensors[kSlotBias], bias_dtype, 1, bdims)) {
@@ -130,9 +161,8 @@ Status check_weighted(const Model& m, const GraphView& g, uint32_t oi, const OpV
           .s(" is outside the accumulator");
     }
     int64_t worst = b < 0 ? -b : b;
-    const W* row = w + uint64_t{c} * taps;
     for (uint64_t k = 0; k < taps; ++k) {
-      const int64_t magnitude = weight_magnitude(row, k);
+      const int64_t magnitude = weight_magnitude(w.at(c, k));
       if (magnitude < 0) {
         return op_fail(err, Status::kBadQuantization, g, oi, o.op)
             .s("weight [")
@@ -140,7 +170,7 @@ Status check_weighted(const Model& m, const GraphView& g, uint32_t oi, const OpV
             .s(", ")
             .u(k)
             .s("] is ")
-            .i(row[k])
+            .i(w.at(c, k))
             .s("; weights must be in ")
             .s(sizeof(W) == 1 ? "[-127, 127]" : "[-32767, 32767]");
       }
@@ -213,11 +243,14 @@ Status check_op(const Model& m, const GraphView& g, uint32_t oi, const OpView& o
       }
       const uint32_t s16 = static_cast<uint32_t>(DType::kS16);
       const bool w16 = is16 && tensor_is(m, o.tensors[kSlotWeights], s16, 2, wdims);
-      if ((!w16 &&
+      const bool blocked = is16 && tensor_is(m, o.tensors[kSlotWeights],
+                                             static_cast<uint32_t>(DType::kS8Blocked), 2, wdims);
+      if ((!w16 && !blocked &&
            !tensor_is(m, o.tensors[kSlotWeights], static_cast<uint32_t>(DType::kS8), 2, wdims)) ||
           !slots_empty(o, kSlotTable)) {
         return op_fail(err, Status::kBadOp, g, oi, o.op)
-            .s(is16 ? "weights must be s8 (16x8) or s16 (16x16) [" : "weights must be s8 [")
+            .s(is16 ? "weights must be s8 or s8_blocked (16x8) or s16 (16x16) ["
+                    : "weights must be s8 [")
             .u(n)
             .s(", ")
             .u(in.elements)

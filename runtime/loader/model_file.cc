@@ -428,9 +428,22 @@ Status check_tensors(const Model& m, Error* err) {
           .u(rank)
           .s(" must be in [1, 4]");
     }
+    if (dtype == static_cast<uint32_t>(DType::kS8Blocked)) {
+      // a 1.1 reader refuses the dtype as unknown, so a file holding it must say 1.2
+      if (rank != 2 || m.version_minor < kVersionMinorBlocked) {
+        return Fail(err, Status::kBadTensor)
+            .s("tensor '")
+            .name(r, len)
+            .s("': s8_blocked weights are rank 2 [N, K] and need format version 1.2, the file "
+               "says 1.")
+            .u(m.version_minor);
+      }
+    }
     uint64_t elements = 1;
+    uint32_t dims[4];
     for (uint32_t d = 0; d < 4; ++d) {
       const uint32_t dim = load_u32(r + tensor_record::kDims + 4 * d);
+      dims[d] = dim;
       if (d < rank ? dim == 0 : dim != 0) {
         return Fail(err, Status::kBadTensor)
             .s("tensor '")
@@ -450,7 +463,7 @@ Status check_tensors(const Model& m, Error* err) {
       }
     }
     const uint64_t offset = load_u64(r + tensor_record::kDataOffset);
-    const uint64_t bytes = elements * dtype_size(dtype);
+    const uint64_t bytes = tensor_bytes(dtype, elements, dims);
     if (offset % kDataAlignment != 0 || offset < data_end ||
         !range_inside(offset, bytes, data_bytes)) {
       return Fail(err, Status::kBadTensor)

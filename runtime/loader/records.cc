@@ -40,7 +40,7 @@ TensorView model_tensor(const Model& m, uint32_t index) {
     t.dims[d] = load_u32(r + tensor_record::kDims + 4 * d);
     if (d < t.rank) t.elements *= t.dims[d];
   }
-  t.bytes = t.elements * dtype_size(t.dtype);
+  t.bytes = tensor_bytes(t.dtype, t.elements, t.dims);
   t.file_offset = m.section_offsets[static_cast<uint32_t>(SectionKind::kData)] +
                   load_u64(r + tensor_record::kDataOffset);
   t.data = m.file + t.file_offset;

@@ -125,8 +125,10 @@ uint32_t ModelWriter::add_tensor(const std::string& name, DType dtype,
                                  const std::vector<uint32_t>& dims, const void* data) {
   uint64_t elements = 1;
   for (uint32_t d : dims) elements *= d;
+  uint32_t d4[4] = {0, 0, 0, 0};
+  for (size_t i = 0; i < dims.size() && i < 4; ++i) d4[i] = dims[i];
   Tensor t{name, dtype, dims,
-           std::vector<uint8_t>(elements * dtype_size(static_cast<uint32_t>(dtype)))};
+           std::vector<uint8_t>(tensor_bytes(static_cast<uint32_t>(dtype), elements, d4))};
   if (!t.bytes.empty()) std::memcpy(t.bytes.data(), data, t.bytes.size());
   tensors_.push_back(std::move(t));
   return static_cast<uint32_t>(tensors_.size() - 1);
@@ -333,16 +335,20 @@ bool ModelWriter::serialise(const std::vector<Tensor>& tensors,
     sections.push_back({SectionKind::kSelftest, &srecords, selftest_count});
   sections.push_back({SectionKind::kData, &data, 0});
 
-  // the lowest minor that holds the content (FORMAT.md §9): 1.1 only for 16x16 fully_connected
+  // the lowest minor that holds the content (FORMAT.md §9): 1.1 for 16x16 fully_connected, 1.2
+  // for s8_blocked weights
   uint16_t minor = 0;
   for (const Graph& g : graphs_) {
     for (const OpSpec& o : g.ops) {
       const uint32_t w = o.tensors[kSlotWeights];
       if (!g.is_float && o.op == OpType::kFullyConnected && w != kNone && w < tensors.size() &&
           tensors[w].dtype == DType::kS16) {
-        minor = kVersionMinor16x16;
+        minor = std::max(minor, kVersionMinor16x16);
       }
     }
+  }
+  for (const Tensor& t : tensors) {
+    if (t.dtype == DType::kS8Blocked) minor = std::max(minor, kVersionMinorBlocked);
   }
   std::vector<uint8_t> file(kHeaderBytes, 0);
   std::memcpy(file.data(), kMagic, 4);
@@ -526,6 +532,16 @@ bool write_file_atomic(const std::string& path, const std::vector<uint8_t>& byte
     return false;
   }
   return true;
+}
+
+std::vector<int8_t> pack_blocked_s8(const int8_t* row_major, uint32_t n, uint32_t k) {
+  std::vector<int8_t> packed(static_cast<size_t>(format::blocked_bytes(n, k)), 0);
+  for (uint64_t r = 0; r < n; ++r) {
+    for (uint64_t i = 0; i < k; ++i) {
+      packed[static_cast<size_t>(format::blocked_index(r, i, k))] = row_major[r * k + i];
+    }
+  }
+  return packed;
 }
 
 }  // namespace dodont

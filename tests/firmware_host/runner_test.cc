@@ -1254,7 +1254,7 @@ TEST(RunnerHostile, AnArenaLargerThanThePlanIsRefused) {
   std::ofstream(path, std::ios::binary)
       .write(reinterpret_cast<const char*>(bytes.data()),
              static_cast<std::streamsize>(bytes.size()));
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model m{};
   std::string error;
   EXPECT_FALSE(load_model_file(path, &storage, &m, &error));
@@ -1265,7 +1265,7 @@ TEST(RunnerHostile, AnArenaLargerThanThePlanIsRefused) {
 
 // dodont-run --model DIR used to abort on an uncaught std::length_error.
 TEST(RunnerHostile, ADirectoryAsTheModelIsOneLine) {
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model m{};
   std::string error;
   EXPECT_FALSE(load_model_file(::testing::TempDir(), &storage, &m, &error));

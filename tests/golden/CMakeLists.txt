@@ -5,7 +5,8 @@ target_link_libraries(dodont-make-golden PRIVATE dodont_test_support)
 dodont_target_options(dodont-make-golden)
 
 set(GOLDEN_FILES ${CMAKE_CURRENT_SOURCE_DIR}/policy_mlp.ddnt ${CMAKE_CURRENT_SOURCE_DIR}/cnn_scorer.ddnt
-                 ${CMAKE_CURRENT_SOURCE_DIR}/every_op.ddnt ${CMAKE_CURRENT_SOURCE_DIR}/policy_mixed.ddnt)
+                 ${CMAKE_CURRENT_SOURCE_DIR}/every_op.ddnt ${CMAKE_CURRENT_SOURCE_DIR}/policy_mixed.ddnt
+                 ${CMAKE_CURRENT_SOURCE_DIR}/policy_blocked.ddnt)
 # The writer and builders still produce the committed bytes.
 add_test(NAME golden_files_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/files_test.sh
          $<TARGET_FILE:dodont-make-golden> ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/regenerated)

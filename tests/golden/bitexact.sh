@@ -9,7 +9,7 @@ set -euo pipefail
 src=$1 work=$2
 expected=$src/tests/golden/expected_hashes.txt
 models=("$src/tests/golden/policy_mlp.ddnt" "$src/tests/golden/cnn_scorer.ddnt" "$src/tests/golden/every_op.ddnt"
-        "$src/tests/golden/policy_mixed.ddnt")
+        "$src/tests/golden/policy_mixed.ddnt" "$src/tests/golden/policy_blocked.ddnt")
 tc=$src/cmake/toolchains
 # name | C compiler | C++ compiler | flags | toolchain file | emulator | kernel equivalence
 # (empty: not run; "any": the sets the build has; a set name: that set must be there)

@@ -4,7 +4,7 @@ set -euo pipefail
 make_golden=$1 src=$2 out=$3
 mkdir -p "$out"
 "$make_golden" "$out"
-for f in policy_mlp.ddnt cnn_scorer.ddnt every_op.ddnt policy_mixed.ddnt; do
+for f in policy_mlp.ddnt cnn_scorer.ddnt every_op.ddnt policy_mixed.ddnt policy_blocked.ddnt; do
   if ! cmp -s "$src/$f" "$out/$f"; then
     echo "tests/golden/$f differs from what the writer produces now ($out/$f)."
     echo "If the format or the builders changed on purpose, regenerate: dodont-make-golden tests/golden"

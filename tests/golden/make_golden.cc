@@ -18,7 +18,8 @@ int main(int argc, char** argv) {
   } files[] = {{"policy_mlp.ddnt", dodont::testing::golden_policy_mlp},
                {"cnn_scorer.ddnt", dodont::testing::golden_cnn_scorer},
                {"every_op.ddnt", dodont::testing::golden_every_op},
-               {"policy_mixed.ddnt", dodont::testing::golden_policy_mixed}};
+               {"policy_mixed.ddnt", dodont::testing::golden_policy_mixed},
+               {"policy_blocked.ddnt", dodont::testing::golden_policy_blocked}};
   for (const auto& f : files) {
     std::string error;
     if (!dodont::write_file_atomic(dir + "/" + f.name, f.make(), &error)) {

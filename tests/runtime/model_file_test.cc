@@ -280,25 +280,54 @@ TEST_F(ModelFileTest, RejectsAnAccumulatorThatCouldOverflow) {
 }
 
 // Format 1.1: 16x16 fully connected layers (int16 weights) in the mixed-precision golden policy.
+// Loads `golden` with n bytes at byte `at` of tensor `tensor`'s data replaced (nothing when tensor
+// is null) and the header's minor version set to `minor`.
+Status load_damaged(const std::vector<uint8_t>& golden, const char* tensor, uint64_t at,
+                    const void* bytes, size_t n, uint16_t minor, std::string* message) {
+  File f(golden);
+  Model m;
+  EXPECT_EQ(f.load(&m), Status::kOk);
+  if (tensor) {
+    const uint32_t t = model_find_tensor(m, tensor);
+    EXPECT_NE(t, kNone) << tensor;
+    std::memcpy(f.bytes() + model_tensor(m, t).file_offset + at, bytes, n);
+  }
+  store_u16(f.bytes() + header::kVersionMinor, minor);
+  f.recrc();
+  Error err;
+  const Status s = f.load(&m, &err);
+  if (message) *message = err.message;
+  return s;
+}
+
+// What the writer says of a one-layer 8x8 graph whose weights [1, 2] are `weights` of `dtype`.
+std::string finish_8x8_layer(DType dtype, const void* weights) {
+  ModelWriter w;
+  const uint32_t g = w.add_graph("safety", false);
+  const uint32_t x = w.add_value(g, DType::kS8, {1, 1, 2});
+  const uint32_t y = w.add_value(g, DType::kS8, {1, 1, 1});
+  OpSpec op{OpType::kFullyConnected, {x}, y};
+  const int32_t bias = 0, mult = 1 << 30, shift = 30;
+  op.tensors[kSlotWeights] = w.add_tensor("safety/fc0.weight", dtype, {1, 2}, weights);
+  op.tensors[kSlotBias] = w.add_tensor("safety/fc0.bias", DType::kS32, {1}, &bias);
+  op.tensors[kSlotMultiplier] = w.add_tensor("safety/fc0.multiplier", DType::kS32, {1}, &mult);
+  op.tensors[kSlotShift] = w.add_tensor("safety/fc0.shift", DType::kS32, {1}, &shift);
+  op.act_min = -128;
+  op.act_max = 127;
+  w.add_op(g, op);
+  w.set_graph_io(g, {x}, {y});
+  std::vector<uint8_t> bytes;
+  std::string error;
+  EXPECT_FALSE(w.finish(&bytes, &error));
+  return error;
+}
+
 class Mixed16x16Test : public ::testing::Test {
  protected:
   void SetUp() override { golden_ = testing::golden_policy_mixed(); }
   Status damaged(const char* tensor, uint64_t at, const void* bytes, size_t n,
                  std::string* message = nullptr, uint16_t minor = 1) {
-    File f(golden_);
-    Model m;
-    EXPECT_EQ(f.load(&m), Status::kOk);
-    if (tensor) {
-      const uint32_t t = model_find_tensor(m, tensor);
-      EXPECT_NE(t, kNone) << tensor;
-      std::memcpy(f.bytes() + model_tensor(m, t).file_offset + at, bytes, n);
-    }
-    store_u16(f.bytes() + header::kVersionMinor, minor);
-    f.recrc();
-    Error err;
-    const Status s = f.load(&m, &err);
-    if (message) *message = err.message;
-    return s;
+    return load_damaged(golden_, tensor, at, bytes, n, minor, message);
   }
   std::vector<uint8_t> golden_;
 };
@@ -357,24 +386,8 @@ TEST_F(Mixed16x16Test, RejectsInt16WeightsInAVersion10File) {
 
 TEST_F(Mixed16x16Test, RejectsInt16WeightsOnInt8Activations) {
   // the 16x16 weights tensor named by an 8x8 layer: s16 weights need s16 activations
-  ModelWriter w;
-  const uint32_t g = w.add_graph("safety", false);
-  const uint32_t x = w.add_value(g, DType::kS8, {1, 1, 2});
-  const uint32_t y = w.add_value(g, DType::kS8, {1, 1, 1});
-  OpSpec op{OpType::kFullyConnected, {x}, y};
   const int16_t wt[2] = {1, 2};
-  const int32_t bias = 0, mult = 1 << 30, shift = 30;
-  op.tensors[kSlotWeights] = w.add_tensor("safety/fc0.weight", DType::kS16, {1, 2}, wt);
-  op.tensors[kSlotBias] = w.add_tensor("safety/fc0.bias", DType::kS32, {1}, &bias);
-  op.tensors[kSlotMultiplier] = w.add_tensor("safety/fc0.multiplier", DType::kS32, {1}, &mult);
-  op.tensors[kSlotShift] = w.add_tensor("safety/fc0.shift", DType::kS32, {1}, &shift);
-  op.act_min = -128;
-  op.act_max = 127;
-  w.add_op(g, op);
-  w.set_graph_io(g, {x}, {y});
-  std::vector<uint8_t> bytes;
-  std::string error;
-  EXPECT_FALSE(w.finish(&bytes, &error));
+  const std::string error = finish_8x8_layer(DType::kS16, wt);
   EXPECT_NE(error.find("weights must be s8"), std::string::npos) << error;
 }
 
@@ -408,6 +421,114 @@ TEST_F(Mixed16x16Test, SurvivesEverySingleByteMutationAndRunsWhatLoads) {
   }
   EXPECT_GT(rejected, 0u);
   EXPECT_GT(ran, 0u);
+}
+
+// Format 1.2: golden_policy_blocked() holds golden_policy_mlp()'s weights as s8_blocked.
+class BlockedWeightsTest : public ::testing::Test {
+ protected:
+  void SetUp() override { golden_ = testing::golden_policy_blocked(); }
+  // Loads the golden file with `n` bytes at element [row, col] of fc0's weights replaced (none
+  // when bytes is null) and the header's minor version set to `minor`.
+  Status damaged(uint64_t row, uint64_t col, const void* bytes, size_t n, std::string* message,
+                 uint16_t minor = 2) {
+    constexpr uint64_t kInputs = 22;  // fc0's K: obs 20 + skill 2
+    return load_damaged(golden_, bytes ? "policy/fc0.weight" : nullptr,
+                        blocked_index(row, col, kInputs), bytes, n, minor, message);
+  }
+  std::vector<uint8_t> golden_;
+};
+
+TEST_F(BlockedWeightsTest, LoadsAsVersion12WithPaddedWeights) {
+  File f(golden_);
+  Model m;
+  Error err;
+  ASSERT_EQ(f.load(&m, &err), Status::kOk) << err.message;
+  EXPECT_EQ(m.version_minor, 2);
+  const TensorView w = model_tensor(m, model_find_tensor(m, "policy/fc0.weight"));
+  EXPECT_EQ(w.dtype, static_cast<uint32_t>(DType::kS8Blocked));
+  EXPECT_EQ(w.dims[0], 48u);
+  EXPECT_EQ(w.dims[1], 22u);              // obs 20 + skill 2
+  EXPECT_EQ(w.bytes, uint64_t{48} * 24);  // K padded to whole groups of 4
+  const TensorView out = model_tensor(m, model_find_tensor(m, "policy/fc2.weight"));
+  EXPECT_EQ(out.bytes, uint64_t{16} * 40);  // 6 outputs padded to one block of 16
+}
+
+// The blocked file and the row-major one compute the same bytes on every kernel set, for inputs
+// the self-tests do not hold.
+TEST_F(BlockedWeightsTest, GivesTheRowMajorFilesOutputsOnEveryKernelSet) {
+  File blocked(golden_), row_major(testing::golden_policy_mlp());
+  Model mb, mr;
+  ASSERT_EQ(blocked.load(&mb), Status::kOk);
+  ASSERT_EQ(row_major.load(&mr), Status::kOk);
+  std::vector<uint64_t> wb(mb.arena_bytes / 8 + 16), wr(mr.arena_bytes / 8 + 16);
+  const auto align = [](std::vector<uint64_t>& v) {
+    return reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(v.data()) + 63) / 64 * 64);
+  };
+  State sb, sr;
+  Error err;
+  ASSERT_EQ(state_init(mb, align(wb), mb.arena_bytes, KernelChoice::kAuto, &sb, &err), Status::kOk);
+  ASSERT_EQ(state_init(mr, align(wr), mr.arena_bytes, KernelChoice::kAuto, &sr, &err), Status::kOk);
+  const uint32_t gb = model_find_graph(mb, "policy"), gr = model_find_graph(mr, "policy");
+  testing::Rng rng(5);
+  for (int set = 0; set < kernels_count(); ++set) {
+    ASSERT_EQ(state_use_kernels(sb, kernels_name(set), &err), Status::kOk);
+    ASSERT_EQ(state_use_kernels(sr, kernels_name(set), &err), Status::kOk);
+    ASSERT_EQ(model_selftest(mb, sb, &err), Status::kOk)
+        << kernels_name(set) << ": " << err.message;
+    for (int trial = 0; trial < 50; ++trial) {
+      for (uint32_t i = 0; i < 2; ++i) {
+        auto* xb = static_cast<int16_t*>(graph_input(mb, sb, gb, i));
+        auto* xr = static_cast<int16_t*>(graph_input(mr, sr, gr, i));
+        const uint64_t n = model_value(mb, model_graph(mb, gb).inputs[i]).elements;
+        for (uint64_t e = 0; e < n; ++e) {
+          xb[e] = xr[e] = static_cast<int16_t>(rng.uniform(-32768, 32767));
+        }
+      }
+      graph_run(mb, sb, gb);
+      graph_run(mr, sr, gr);
+      const ValueView y = model_value(mb, model_graph(mb, gb).outputs[0]);
+      ASSERT_EQ(std::memcmp(graph_output(mb, sb, gb, 0), graph_output(mr, sr, gr, 0), y.bytes), 0)
+          << kernels_name(set) << " trial " << trial;
+    }
+  }
+}
+
+TEST_F(BlockedWeightsTest, RejectsNonZeroPadding) {
+  std::string msg;
+  const int8_t one = 1;
+  EXPECT_EQ(damaged(0, 22, &one, 1, &msg), Status::kBadQuantization);  // input padding
+  EXPECT_NE(msg.find("padding"), std::string::npos) << msg;
+  EXPECT_EQ(damaged(0, 3, &one, 1, nullptr), Status::kOk);  // the same byte one group earlier
+}
+
+TEST_F(BlockedWeightsTest, RejectsAWeightOfMinus128) {
+  std::string msg;
+  const int8_t minus128 = -128;
+  EXPECT_EQ(damaged(3, 5, &minus128, 1, &msg), Status::kBadQuantization);
+  EXPECT_NE(msg.find("weight [3, 5] is -128"), std::string::npos) << msg;
+}
+
+TEST_F(BlockedWeightsTest, RejectsBlockedWeightsInAVersion11File) {
+  std::string msg;
+  EXPECT_EQ(damaged(0, 0, nullptr, 0, &msg, 1), Status::kBadTensor);
+  EXPECT_NE(msg.find("version 1.2"), std::string::npos) << msg;
+}
+
+TEST_F(BlockedWeightsTest, RejectsABlockedTensorOfRankOtherThanTwo) {
+  ModelWriter w;
+  const int8_t bytes[4] = {1, 2, 3, 4};
+  w.add_tensor("x", DType::kS8Blocked, {4}, bytes);
+  std::vector<uint8_t> out;
+  std::string error;
+  EXPECT_FALSE(w.finish(&out, &error));
+  EXPECT_NE(error.find("rank 2"), std::string::npos) << error;
+}
+
+// s8_blocked weights on 8x8 activations are refused: only the 16x8 kernel reads them.
+TEST_F(BlockedWeightsTest, RejectsBlockedWeightsOnInt8Activations) {
+  const int8_t row[2] = {1, 2};
+  const std::string error = finish_8x8_layer(DType::kS8Blocked, pack_blocked_s8(row, 1, 2).data());
+  EXPECT_NE(error.find("weights must be s8 ["), std::string::npos) << error;
 }
 
 TEST_F(ModelFileTest, RejectsBrokenGraphs) {

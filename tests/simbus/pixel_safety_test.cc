@@ -269,7 +269,7 @@ TEST(PixelSafetyOnTheBus, AReplayWithTheRecordedFramesRepeatsTheDecisions) {
   ASSERT_TRUE(bl.close(&error)) << error;
   ASSERT_GE(p.r.trip_step, 0);
 
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model model{};
   ASSERT_TRUE(runner::load_model_file(pixel_model(), &storage, &model, &error)) << error;
   profile::RobotProfile prof;
@@ -311,7 +311,7 @@ TEST(PixelSafetyOnTheBus, AReplayWithTheRecordedFramesRepeatsTheDecisions) {
 }
 
 TEST(PixelSafetyOnTheBus, AModelScoredFromFramesRefusesToRunWithoutACamera) {
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model model{};
   std::string error;
   ASSERT_TRUE(runner::load_model_file(pixel_model(), &storage, &model, &error)) << error;

@@ -45,11 +45,11 @@ void add_requant(ModelWriter& w, const std::string& prefix, uint32_t n, double a
   op.tensors[format::kSlotShift] = w.add_tensor(prefix + ".shift", DType::kS32, {n}, shift.data());
 }
 
-// Adds a fully connected layer (16x8 when s16, 16x16 with w16 too, else 8x8) and returns its
-// output value.
+// Adds a fully connected layer (16x8 when s16, 16x16 with w16 too, else 8x8; a 16x8 one's weights
+// s8_blocked with `blocked`) and returns its output value.
 uint32_t add_fc(ModelWriter& w, uint32_t g, const std::string& prefix, uint32_t input, uint32_t k,
                 uint32_t n, DType dtype, double input_sd, double output_sd, bool relu,
-                int32_t out_zp, Rng& rng, bool w16 = false) {
+                int32_t out_zp, Rng& rng, bool w16 = false, bool blocked = false) {
   const bool is16 = dtype == DType::kS16;
   const uint32_t out = w.add_value(g, dtype, {1, 1, n}, out_zp);
   OpSpec op{OpType::kFullyConnected, {input}, out};
@@ -63,7 +63,9 @@ uint32_t add_fc(ModelWriter& w, uint32_t g, const std::string& prefix, uint32_t 
   } else {
     const std::vector<int8_t> weights = random_weights(rng, uint64_t{n} * k);
     op.tensors[format::kSlotWeights] =
-        w.add_tensor(prefix + ".weight", DType::kS8, {n, k}, weights.data());
+        blocked && is16 ? w.add_tensor(prefix + ".weight", DType::kS8Blocked, {n, k},
+                                       pack_blocked_s8(weights.data(), n, k).data())
+                        : w.add_tensor(prefix + ".weight", DType::kS8, {n, k}, weights.data());
   }
   const double acc_sd = std::sqrt(static_cast<double>(k)) * input_sd * weight_sd;
   const int64_t bias_range = static_cast<int64_t>(acc_sd);
@@ -112,12 +114,12 @@ void add_mlp_policy(ModelWriter& w, const MlpSpec& spec, uint64_t seed) {
   };
   for (size_t l = 0; l < spec.hidden.size(); ++l) {
     x = add_fc(w, g, spec.graph + "/fc" + std::to_string(l), x, k, spec.hidden[l], DType::kS16, sd,
-               6000, true, 0, rng, w16(l));
+               6000, true, 0, rng, w16(l), spec.blocked);
     k = spec.hidden[l];
     sd = 4000;  // relu halves the spread
   }
   x = add_fc(w, g, spec.graph + "/fc" + std::to_string(spec.hidden.size()), x, k, spec.out,
-             DType::kS16, sd, 8000, false, 0, rng, w16(spec.hidden.size()));
+             DType::kS16, sd, 8000, false, 0, rng, w16(spec.hidden.size()), spec.blocked);
   // tanh of an input with scale 2^-12 (|x| < 8), output scale 2^-15
   const uint32_t action =
       add_table_op(w, g, spec.graph + "/tanh.table", OpType::kTanh, Activation::kTanh, x,
@@ -314,15 +316,26 @@ void common_meta(ModelWriter& w, const char* name) {
 }
 }  // namespace
 
-std::vector<uint8_t> golden_policy_mlp() {
+namespace {
+std::vector<uint8_t> golden_policy(bool blocked) {
   ModelWriter w;
-  common_meta(w, "golden policy mlp");
+  common_meta(w, blocked ? "golden policy mlp, s8_blocked" : "golden policy mlp");
   MlpSpec spec;
   spec.obs = 20;
   spec.skill = 2;
   spec.hidden = {48, 40};
+  spec.blocked = blocked;
   add_mlp_policy(w, spec, 1);
   return finish_or_die(w);
+}
+}  // namespace
+
+std::vector<uint8_t> golden_policy_mlp() {
+  return golden_policy(false);
+}
+
+std::vector<uint8_t> golden_policy_blocked() {
+  return golden_policy(true);
 }
 
 std::vector<uint8_t> golden_cnn_scorer() {

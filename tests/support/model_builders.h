@@ -22,6 +22,7 @@ struct MlpSpec {
   uint32_t selftest_vectors = 8;
   std::string graph = "policy";
   std::vector<uint32_t> layers16;  // fully connected layers (0 = first) with int16 weights (16x16)
+  bool blocked = false;            // the 16x8 layers' weights s8_blocked (format 1.2)
 };
 void add_mlp_policy(ModelWriter& w, const MlpSpec& spec, uint64_t seed);
 
@@ -44,5 +45,7 @@ std::vector<uint8_t> golden_policy_mlp();
 std::vector<uint8_t> golden_cnn_scorer();
 std::vector<uint8_t> golden_every_op();
 std::vector<uint8_t> golden_policy_mixed();  // format 1.1: 16x16 first and last layers
+// format 1.2: golden_policy_mlp's weights, s8_blocked, so its per-layer hashes are policy_mlp's
+std::vector<uint8_t> golden_policy_blocked();
 
 }  // namespace dodont::testing

@@ -734,14 +734,14 @@ TEST(Export, PromotesExactlyTheLayerThatNeeds16x16) {
   EXPECT_EQ(g.precision[2].precision, "16x8") << e.report.to_table();
   EXPECT_TRUE(g.pass);
   EXPECT_EQ(g.mode, "16x8+16x16");
-  // the file: fc0's weights are s16, the others s8, and it says 1.1
+  // the file: fc0's weights are s16, the other (16x8) layers s8_blocked, and it says 1.2
   Loaded dep(e.model);
   ASSERT_EQ(dep.status, Status::kOk);
-  EXPECT_EQ(dep.model.version_minor, 1);
+  EXPECT_EQ(dep.model.version_minor, 2);
   EXPECT_EQ(model_tensor(dep.model, model_find_tensor(dep.model, "policy/fc0.weight")).dtype,
             static_cast<uint32_t>(DType::kS16));
   EXPECT_EQ(model_tensor(dep.model, model_find_tensor(dep.model, "policy/fc1.weight")).dtype,
-            static_cast<uint32_t>(DType::kS8));
+            static_cast<uint32_t>(DType::kS8Blocked));
   // independently of the report: within 1 % of the action range [-1, 1] on the calibration rows
   // (the budget is checked on the held-out ones; allow the others a little more)
   EXPECT_LE(max_output_error(e, "policy"), 0.015 * 2.0);
@@ -955,8 +955,15 @@ TEST(Export, AllLayersStay16x8WithinTheBudget) {
     EXPECT_EQ(p.reason, "not needed") << p.layer;
   }
   EXPECT_EQ(g.mode, "16x8");
+  // every fully connected layer is written s8_blocked, so the file says 1.2
   Loaded dep(e.model);
-  EXPECT_EQ(dep.model.version_minor, 0);
+  EXPECT_EQ(dep.model.version_minor, 2);
+  for (uint32_t t = 0; t < dep.model.tensor_count; ++t) {
+    const TensorView v = model_tensor(dep.model, t);
+    if (std::string(v.name).find(".weight") != std::string::npos) {
+      EXPECT_EQ(v.dtype, static_cast<uint32_t>(DType::kS8Blocked)) << v.name;
+    }
+  }
 }
 
 }  // namespace

@@ -12,14 +12,8 @@ dodont_target_options(dodont_bench_eigen)
 # gcc 12 flags its own AVX-512 intrinsic headers once Eigen's packets inline (GCC PR 105593)
 target_compile_options(dodont_bench_eigen PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
-add_executable(dodont-bench-runtime runtime_bench.cc bench_models.cc xnnpack_peer.cc
-                                    packed_fc_prototype.cc)
-# the packed-weight prototype calls the runtime-internal kernels (kernels/) and uses AVX-512 VNNI
-# (it checks the CPU before running)
-set_source_files_properties(packed_fc_prototype.cc PROPERTIES
-  COMPILE_OPTIONS "-mavx2;-mavx512f;-mavx512bw;-mavx512vl;-mavx512vnni")
+add_executable(dodont-bench-runtime runtime_bench.cc bench_models.cc xnnpack_peer.cc)
 target_include_directories(dodont-bench-runtime PRIVATE ${XNNPACK_INCLUDE_DIR}
-                                                        ${PROJECT_SOURCE_DIR}/runtime
                                                         ${PROJECT_SOURCE_DIR}/tools)
 target_link_libraries(dodont-bench-runtime PRIVATE dodont::model_writer dodont::file_io dodont_export dodont_bench_eigen
                       ${XNNPACK_LIBRARY} ${PTHREADPOOL_LIBRARY})

@@ -67,7 +67,7 @@ struct Builder {
 }  // namespace
 
 std::vector<uint8_t> build_mlp_16x8(const std::vector<uint32_t>& dims, uint64_t seed,
-                                    const std::vector<uint32_t>& layers16) {
+                                    const std::vector<uint32_t>& layers16, bool row_major) {
   Builder b{{}, std::mt19937_64(seed)};
   b.g = b.w.add_graph("policy", false);
   const uint32_t input = b.w.add_value(b.g, DType::kS16, {1, 1, dims[0]});
@@ -88,7 +88,9 @@ std::vector<uint8_t> build_mlp_16x8(const std::vector<uint32_t>& dims, uint64_t 
     } else {
       const std::vector<int8_t> wt = b.weights(uint64_t{n} * k);
       op.tensors[format::kSlotWeights] =
-          b.w.add_tensor(name + ".weight", DType::kS8, {n, k}, wt.data());
+          row_major ? b.w.add_tensor(name + ".weight", DType::kS8, {n, k}, wt.data())
+                    : b.w.add_tensor(name + ".weight", DType::kS8Blocked, {n, k},
+                                     pack_blocked_s8(wt.data(), n, k).data());
     }
     const double acc_sd = std::sqrt(static_cast<double>(k)) * sd * (w16 ? kWeightSd16 : kWeightSd);
     std::vector<int64_t> bias(n);

@@ -20,7 +20,6 @@
 #include "dodont/file_io.h"
 #include "dodont/runtime.h"
 #include "export/export.h"
-#include "packed_fc_prototype.h"
 #include "peer.h"
 
 namespace dodont::bench {
@@ -59,11 +58,12 @@ struct Row {
 class RuntimeNet {
  public:
   explicit RuntimeNet(std::vector<uint8_t> bytes, const char* graph)
-      : storage_((bytes.size() + 7) / 8) {
-    std::memcpy(storage_.data(), bytes.data(), bytes.size());
+      : storage_((bytes.size() + 7) / 8 + 8) {
+    uint8_t* file = reinterpret_cast<uint8_t*>(storage_.data());
+    file += (64 - reinterpret_cast<uintptr_t>(file) % 64) % 64;
+    std::memcpy(file, bytes.data(), bytes.size());
     Error err;
-    if (model_load(reinterpret_cast<const uint8_t*>(storage_.data()), bytes.size(), &model_,
-                   &err) != Status::kOk) {
+    if (model_load(file, bytes.size(), &model_, &err) != Status::kOk) {
       fail(err.message);
     }
     arena_.resize(model_.arena_bytes + 64);
@@ -157,6 +157,11 @@ void bench_mlp(const std::vector<uint32_t>& dims) {
   RuntimeNet net(build_mlp_16x8(dims, 1), "policy");
   std::vector<Row> rows;
   ours(net, rows);
+  // the same weights row-major (format 1.1's only layout), on the fastest set
+  RuntimeNet row_major(build_mlp_16x8(dims, 1, {}, true), "policy");
+  row_major.use(kernels_auto_name());
+  rows.push_back({std::string("dodont ") + kernels_auto_name() + " row-major",
+                  median_us([&] { row_major.run(); }), true});
   std::unique_ptr<Peer> eigen = make_eigen_mlp(dims);
   rows.push_back({"Eigen fp32", median_us([&] { eigen->run(); }), false});
   if (std::unique_ptr<Peer> xf = make_xnnpack_mlp_f32(dims)) {
@@ -283,7 +288,7 @@ int bench_checkpoint(const std::string& checkpoint, const std::string& calib_pat
                      double max_action_error) {
   using namespace dodont::exporter;
   std::string error;
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   size_t size = 0;
   CalibrationSet calib;
   if (!read_file_aligned(checkpoint, &storage, &size, &error) ||
@@ -395,15 +400,5 @@ int main(int argc, char** argv) {
   bench_mixed_mlp({85, 256, 256, 12}, {0, 2});
   bench_mixed_mlp({85, 1024, 1024, 12}, {0});
   bench_cnn(CnnShape{64, 64, 6, {32, 64, 128, 256}, 4, 2, {256, 256, 1}});
-  // what a pre-packed weight layout in the model file would give (a proposed format change)
-  PackedFcResult r{};
-  if (packed_fc_prototype(1024, 1024, median_us, &r)) {
-    std::printf(
-        "\nprototype, 16x8 fully connected 1024 -> 1024 with weights pre-packed channel-in-lane "
-        "[N/16][K/4][16][4]:\n  row-major (today's format, %s kernels) %8.2f us\n  pre-packed "
-        "prototype %32.2f us  (%.2fx; outputs %s the reference)\n",
-        dodont::kernels_auto_name(), r.row_major_us, r.packed_us, r.row_major_us / r.packed_us,
-        r.equal ? "equal" : "DIFFER FROM");
-  }
   return 0;
 }

@@ -47,7 +47,7 @@ bool write_calibration(const std::string& path, const CalibrationSet& set, std::
 }
 
 bool read_calibration(const std::string& path, CalibrationSet* set, std::string* error) {
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   size_t size = 0;
   if (!read_file_aligned(path, &storage, &size, error)) return false;
   Model m;

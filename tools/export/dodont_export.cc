@@ -40,7 +40,7 @@ int run_synth(const exporter::SynthSpec& spec, const std::string& out,
 // dodont-export onnx: a float checkpoint's graph out as an ONNX model.
 int run_onnx_out(const std::string& onnx_ckpt, std::string onnx_out_graph, const std::string& out) {
   std::string error;
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   size_t size = 0;
   Model m{};
   Error err;
@@ -61,7 +61,7 @@ int run_onnx_out(const std::string& onnx_ckpt, std::string onnx_out_graph, const
 int run_import(const std::string& import_path, const std::string& import_graph,
                const std::string& with_path, const std::string& out) {
   std::string error;
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   size_t size = 0;
   Model with{};
   if (!with_path.empty()) {
@@ -125,7 +125,7 @@ bool read_inputs(const std::vector<std::string>& checkpoints, const std::string&
       inputs->push_back({path, std::move(bytes)});
       continue;
     }
-    std::vector<uint64_t> storage;
+    FileStorage storage;
     size_t size = 0;
     if (!read_file_aligned(path, &storage, &size, error)) return false;
     const uint8_t* p = reinterpret_cast<const uint8_t*>(storage.data());

@@ -19,6 +19,10 @@ std::vector<double> tensor_as_double(const Model& m, uint32_t tensor) {
       case DType::kS8:
         out[i] = static_cast<const int8_t*>(t.data)[i];
         break;
+      case DType::kS8Blocked:  // the [N, K] matrix in row-major order
+        out[i] = static_cast<const int8_t*>(
+            t.data)[blocked_index(i / t.dims[1], i % t.dims[1], t.dims[1])];
+        break;
       case DType::kS16:
         out[i] = static_cast<const int16_t*>(t.data)[i];
         break;

@@ -582,9 +582,16 @@ class GraphQuantizer {
       if (!quantize_weight_row(l, r, q_.is16, error)) return false;
     }
     std::vector<uint32_t> wdims(wt.dims, wt.dims + wt.rank);
-    op.tensors[kSlotWeights] =
-        l.w16 ? w_.add_tensor(prefix + ".weight", DType::kS16, wdims, l.wq16.data())
-              : w_.add_tensor(prefix + ".weight", DType::kS8, wdims, l.wq.data());
+    if (l.w16) {
+      op.tensors[kSlotWeights] =
+          w_.add_tensor(prefix + ".weight", DType::kS16, wdims, l.wq16.data());
+    } else if (q_.is16 && !l.conv) {  // 16x8: output channels in lanes (FORMAT.md 1.2)
+      const uint32_t taps = static_cast<uint32_t>(l.taps);
+      op.tensors[kSlotWeights] = w_.add_tensor(prefix + ".weight", DType::kS8Blocked, {l.n, taps},
+                                               pack_blocked_s8(l.wq.data(), l.n, taps).data());
+    } else {
+      op.tensors[kSlotWeights] = w_.add_tensor(prefix + ".weight", DType::kS8, wdims, l.wq.data());
+    }
     op.tensors[kSlotBias] =
         q_.is16 ? w_.add_tensor(prefix + ".bias", DType::kS64, {l.n}, l.bias64.data())
                 : w_.add_tensor(prefix + ".bias", DType::kS32, {l.n}, l.bias32.data());

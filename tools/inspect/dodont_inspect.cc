@@ -376,7 +376,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "dodont-inspect: %s (see --help)\n", e.what());
     return 2;
   }
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   size_t size = 0;
   std::string error;
   if (!read_file_aligned(path, &storage, &size, &error)) die(error);

@@ -52,7 +52,7 @@ using DataPtr = std::unique_ptr<mjData, DataDeleter>;
 
 // A model file's bytes in 8-byte aligned storage, loaded.
 struct LoadedModel {
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model model{};
   bool load(const std::vector<uint8_t>& bytes, const char* what, std::string* error) {
     storage.assign(bytes.size() / 8 + 1, 0);

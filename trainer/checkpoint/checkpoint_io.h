@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "dodont/file_io.h"
 #include "dodont/model_writer.h"
 #include "dodont/runtime.h"
 #include "envs/host_layout.h"
@@ -17,7 +18,7 @@ namespace dodont::checkpoint {
 
 // A validated file kept in memory (the Model points into storage).
 struct LoadedFile {
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model model{};
 };
 // Throws std::runtime_error "path: reason" when the file is missing or invalid.

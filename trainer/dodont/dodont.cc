@@ -81,7 +81,7 @@ Scorer::Scorer(nn::Sequential net, std::string graph)
 }
 
 Scorer Scorer::load(const std::string& path, int obs_dim) {
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   size_t size = 0;
   std::string error;
   if (!read_file_aligned(path, &storage, &size, &error)) throw std::runtime_error(error);

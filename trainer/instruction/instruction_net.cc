@@ -64,8 +64,7 @@ bool add_instruction_graph(ModelWriter& w, const nn::Sequential& deploy_net, int
 namespace {
 
 // The checkpoint file loaded; error names the file.
-bool load_model(const std::string& path, std::vector<uint64_t>* storage, Model* m,
-                std::string* error) {
+bool load_model(const std::string& path, FileStorage* storage, Model* m, std::string* error) {
   size_t size = 0;
   if (!read_file_aligned(path, storage, &size, error)) return false;
   Error err;
@@ -80,7 +79,7 @@ bool load_model(const std::string& path, std::vector<uint64_t>* storage, Model* 
 
 bool load_float_graph(const std::string& path, const std::string& graph, nn::Sequential* net,
                       std::string* error) {
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model m{};
   if (!load_model(path, &storage, &m, error)) return false;
   if (!nn::read_sequential(m, graph, net, error)) {
@@ -92,7 +91,7 @@ bool load_float_graph(const std::string& path, const std::string& graph, nn::Seq
 
 bool load_instruction_net(const std::string& path, nn::Sequential* deploy_net, int* height,
                           int* width, std::optional<CameraRecord>* camera, std::string* error) {
-  std::vector<uint64_t> storage;
+  FileStorage storage;
   Model m{};
   if (!load_model(path, &storage, &m, error)) return false;
   if (!nn::read_sequential(m, "instruction", deploy_net, error)) {

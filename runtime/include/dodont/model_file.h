@@ -11,9 +11,10 @@ inline constexpr uint8_t kMagic[4] = {'D', 'D', 'N', 'T'};
 inline constexpr uint16_t kVersionMajor = 1;
 // The newest minor this reader knows; the writer writes the lowest minor that holds a file's
 // content (1.0 unless an op needs a later one, FORMAT.md §9).
-inline constexpr uint16_t kVersionMinor = 1;
-inline constexpr uint16_t kVersionMinor16x16 = 1;  // first minor with 16x16 fully_connected
-inline constexpr uint32_t kNone = 0xFFFFFFFFu;     // absent index
+inline constexpr uint16_t kVersionMinor = 2;
+inline constexpr uint16_t kVersionMinor16x16 = 1;    // first minor with 16x16 fully_connected
+inline constexpr uint16_t kVersionMinorBlocked = 2;  // first minor with s8_blocked weights
+inline constexpr uint32_t kNone = 0xFFFFFFFFu;       // absent index
 
 inline constexpr size_t kHeaderBytes = 64;
 inline constexpr size_t kSectionEntryBytes = 32;
@@ -105,7 +106,28 @@ enum class DType : uint32_t {
   kS16 = 3,
   kS32 = 4,
   kS64 = 5,
+  // 16x8 fully_connected weights [N, K] stored with output channels in vector lanes (1.2):
+  // [ceil(N/16)][ceil(K/4)][16][4], zero padded; element [n, k] at blocked_index(n, k, K).
+  kS8Blocked = 6,
 };
+
+// The s8_blocked layout: 16 output channels a block (one 512-bit vector of int32 lanes), 4 inputs
+// a group (the 4 bytes vpdpbusd and sdot sum into one lane).
+inline constexpr uint32_t kBlockChannels = 16;
+inline constexpr uint32_t kBlockTaps = 4;
+constexpr uint64_t round_up(uint64_t x, uint64_t to) {
+  return (x + to - 1) / to * to;
+}
+constexpr uint64_t blocked_index(uint64_t n, uint64_t k, uint64_t input_elements) {
+  const uint64_t groups = round_up(input_elements, kBlockTaps) / kBlockTaps;
+  return ((n / kBlockChannels * groups + k / kBlockTaps) * kBlockChannels + n % kBlockChannels) *
+             kBlockTaps +
+         k % kBlockTaps;
+}
+// Bytes of an s8_blocked [n, k] tensor, padding included.
+constexpr uint64_t blocked_bytes(uint64_t n, uint64_t k) {
+  return round_up(n, kBlockChannels) * round_up(k, kBlockTaps);
+}
 
 // Ops (FORMAT.md §7).
 enum class OpType : uint32_t {
@@ -154,6 +176,7 @@ constexpr size_t dtype_size(uint32_t dtype) {
     case DType::kF32:
       return 4;
     case DType::kS8:
+    case DType::kS8Blocked:
       return 1;
     case DType::kS16:
       return 2;
@@ -163,6 +186,13 @@ constexpr size_t dtype_size(uint32_t dtype) {
       return 8;
   }
   return 0;
+}
+
+// Bytes of a tensor's data: elements x dtype size, but an s8_blocked tensor (rank 2) holds its
+// padding too.
+constexpr uint64_t tensor_bytes(uint32_t dtype, uint64_t elements, const uint32_t* dims) {
+  return dtype == static_cast<uint32_t>(DType::kS8Blocked) ? blocked_bytes(dims[0], dims[1])
+                                                           : elements * dtype_size(dtype);
 }
 
 // Human-readable names, for messages and the inspector ("?" when unknown).

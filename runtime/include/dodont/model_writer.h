@@ -42,6 +42,7 @@ class ModelWriter {
   void set_raw(const std::string& key, uint32_t type, const uint8_t* raw, uint64_t raw_bytes);
 
   // Adds a tensor (data copied, dims outermost first) and returns its handle for OpSpec::tensors.
+  // `data` holds the tensor's bytes as stored: for s8_blocked, pack_blocked_s8's output.
   uint32_t add_tensor(const std::string& name, format::DType dtype,
                       const std::vector<uint32_t>& dims, const void* data);
 
@@ -98,5 +99,8 @@ class ModelWriter {
 // written.
 bool write_file_atomic(const std::string& path, const std::vector<uint8_t>& bytes,
                        std::string* error);
+
+// Row-major s8 weights [n, k] in the s8_blocked layout (FORMAT.md §5.2), padding zero.
+std::vector<int8_t> pack_blocked_s8(const int8_t* row_major, uint32_t n, uint32_t k);
 
 }  // namespace dodont

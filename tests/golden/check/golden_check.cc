@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
   Fnv all;
   int status = 0;
   for (int a = 1; a < argc; ++a) {
-    std::vector<uint64_t> words;
+    FileStorage words;
     size_t size = 0;
     std::string read_error;
     const bool readable = read_file_aligned(argv[a], &words, &size, &read_error) && size > 0;

@@ -144,9 +144,36 @@ struct Checker {
           p.output_elements, [&](int16_t* y) { ref::fully_connected_16x16(p, x, y); },
           [&](const KernelSet& s, int16_t* y) { s.fully_connected_16x16(p, x, y); });
     }
+    if (!compare<int16_t>(
+            p.output_elements, [&](int16_t* y) { ref::fully_connected_16x8(p, x, y); },
+            [&](const KernelSet& s, int16_t* y) { s.fully_connected_16x8(p, x, y); })) {
+      return false;
+    }
+    return fully_connected_blocked(p, x);
+  }
+  // Every 16x8 case again with its weights packed s8_blocked (format 1.2, padding zero and a
+  // guard page right after it): the blocked reference and every set's blocked kernel must give the
+  // row-major reference's bytes.
+  bool fully_connected_blocked(const FullyConnectedParams& p, const int16_t* x) {
+    const uint32_t k = p.input_elements, n = p.output_elements;
+    Guarded<int8_t> packed(static_cast<size_t>(format::blocked_bytes(n, k)));
+    for (uint64_t r = 0; r < n; ++r) {
+      for (uint64_t i = 0; i < k; ++i) {
+        packed[static_cast<size_t>(format::blocked_index(r, i, k))] =
+            p.weights[static_cast<size_t>(r * k + i)];
+      }
+    }
+    FullyConnectedParams b = p;
+    b.weights = nullptr;
+    b.weights_blocked = packed.data();
+    std::strncat(g_case, " s8_blocked", sizeof g_case - std::strlen(g_case) - 1);
+    std::vector<int16_t> row_major(n), blocked(n);
+    ref::fully_connected_16x8(p, x, row_major.data());
+    ref::fully_connected_16x8_blocked(b, x, blocked.data());
+    if (!same("reference (s8_blocked)", row_major, blocked, n)) return false;
     return compare<int16_t>(
-        p.output_elements, [&](int16_t* y) { ref::fully_connected_16x8(p, x, y); },
-        [&](const KernelSet& s, int16_t* y) { s.fully_connected_16x8(p, x, y); });
+        n, [&](int16_t* y) { ref::fully_connected_16x8(p, x, y); },
+        [&](const KernelSet& s, int16_t* y) { s.fully_connected_16x8_blocked(b, x, y); });
   }
   bool fully_connected(const FullyConnectedParams& p, const int8_t* x) {
     return compare<int8_t>(
