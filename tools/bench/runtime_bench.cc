@@ -58,9 +58,8 @@ struct Row {
 class RuntimeNet {
  public:
   explicit RuntimeNet(std::vector<uint8_t> bytes, const char* graph)
-      : storage_((bytes.size() + 7) / 8 + 8) {
+      : storage_((bytes.size() + 7) / 8) {  // 64-byte aligned, as read_file_aligned gives hosts
     uint8_t* file = reinterpret_cast<uint8_t*>(storage_.data());
-    file += (64 - reinterpret_cast<uintptr_t>(file) % 64) % 64;
     std::memcpy(file, bytes.data(), bytes.size());
     Error err;
     if (model_load(file, bytes.size(), &model_, &err) != Status::kOk) {
@@ -103,7 +102,7 @@ class RuntimeNet {
     std::fprintf(stderr, "dodont-bench-runtime: %s\n", what);
     std::exit(1);
   }
-  std::vector<uint64_t> storage_;
+  FileStorage storage_;
   std::vector<uint8_t> arena_;
   Model model_{};
   State state_{};
