@@ -1,8 +1,11 @@
 // The graph executor: runs a validated integer graph op by op in the caller's arena, and checks
-// the file's self-test vectors. No allocation, no floating point, no error path but float graphs.
+// the file's self-test vectors. state_init decodes the ops once (executor/op_plan.h); graph_run
+// only dispatches. No allocation, no floating point, no error path but float graphs.
 #include <cstring>
+#include <new>
 
 #include "dodont/runtime.h"
+#include "executor/op_plan.h"
 #include "kernels/kernel_set.h"
 #include "kernels/reference/elementwise.h"
 #include "loader/message.h"
@@ -73,88 +76,139 @@ Conv2dParams conv_params(const Model& m, const OpView& o, const ValueView& in,
 }
 
 template <typename In>
-void run_requantize_from(const Model& m, const OpView& o, const In* x, uint8_t* y,
-                         const ValueView& out) {
-  const int32_t* offset = o.tensors[kSlotInputOffset] == kNone
-                              ? nullptr
-                              : tensor_data<int32_t>(m, o.tensors[kSlotInputOffset]);
-  const int32_t* mult = tensor_data<int32_t>(m, o.tensors[kSlotMultiplier]);
-  const int32_t* shift = tensor_data<int32_t>(m, o.tensors[kSlotShift]);
-  if (out.dtype == static_cast<uint32_t>(DType::kS8)) {
-    ref::requantize_elements(x, reinterpret_cast<int8_t*>(y), out.elements, offset, mult, shift,
-                             out.zero_point, o.act_min, o.act_max);
+void requantize_from(const RequantizeParams& p, const In* x, uint8_t* y) {
+  if (p.output_dtype == static_cast<uint32_t>(DType::kS8)) {
+    ref::requantize_elements(x, reinterpret_cast<int8_t*>(y), p.elements, p.offset, p.multiplier,
+                             p.shift, p.output_zero_point, p.act_min, p.act_max);
   } else {
-    ref::requantize_elements(x, reinterpret_cast<int16_t*>(y), out.elements, offset, mult, shift,
-                             out.zero_point, o.act_min, o.act_max);
+    ref::requantize_elements(x, reinterpret_cast<int16_t*>(y), p.elements, p.offset, p.multiplier,
+                             p.shift, p.output_zero_point, p.act_min, p.act_max);
   }
 }
 
-void run_op(const Model& m, State& s, const KernelSet& k, const OpView& o) {
+// Decodes op `index` of a validated model into `p`: the only place that reads op records for the
+// executor.
+void prepare_op(const Model& m, uint8_t* arena, uint32_t index, PreparedOp* p) {
+  const OpView o = model_op(m, index);
   const ValueView in = model_value(m, o.inputs[0]);
   const ValueView out = model_value(m, o.output);
-  const uint8_t* x = value_ptr(m, s, o.inputs[0]);
-  uint8_t* y = value_ptr(m, s, o.output);
+  p->input = arena + in.arena_offset;
+  p->output = arena + out.arena_offset;
   const bool is16 = in.dtype == static_cast<uint32_t>(DType::kS16);
   switch (static_cast<OpType>(o.op)) {
     case OpType::kFullyConnected:
-      if (is16) {
-        const FullyConnectedParams p = fc_params(m, o, in, out);
-        (p.weights16         ? k.fully_connected_16x16
-         : p.weights_blocked ? k.fully_connected_16x8_blocked
-                             : k.fully_connected_16x8)(p, reinterpret_cast<const int16_t*>(x),
-                                                       reinterpret_cast<int16_t*>(y));
-      } else {
-        k.fully_connected_8x8(fc_params(m, o, in, out), reinterpret_cast<const int8_t*>(x),
-                              reinterpret_cast<int8_t*>(y));
-      }
+      p->fully_connected = fc_params(m, o, in, out);
+      p->step = !is16                                ? Step::kFullyConnected8x8
+                : p->fully_connected.weights16       ? Step::kFullyConnected16x16
+                : p->fully_connected.weights_blocked ? Step::kFullyConnected16x8Blocked
+                                                     : Step::kFullyConnected16x8;
       return;
     case OpType::kConv2d:
-      k.conv2d_8x8(conv_params(m, o, in, out), reinterpret_cast<const int8_t*>(x),
-                   reinterpret_cast<int8_t*>(y));
+      p->conv2d = conv_params(m, o, in, out);
+      p->step = Step::kConv2d8x8;
       return;
     case OpType::kRelu:
-      if (is16) {
-        ref::relu(reinterpret_cast<const int16_t*>(x), reinterpret_cast<int16_t*>(y), in.elements,
-                  in.zero_point);
-      } else if (in.dtype == static_cast<uint32_t>(DType::kS8)) {
-        ref::relu(reinterpret_cast<const int8_t*>(x), reinterpret_cast<int8_t*>(y), in.elements,
-                  in.zero_point);
-      } else {
-        ref::relu(reinterpret_cast<const int32_t*>(x), reinterpret_cast<int32_t*>(y), in.elements,
-                  in.zero_point);
-      }
+      p->elementwise = ElementwiseParams{nullptr, in.elements, in.zero_point};
+      p->step = is16                                            ? Step::kRelu16
+                : in.dtype == static_cast<uint32_t>(DType::kS8) ? Step::kRelu8
+                                                                : Step::kRelu32;
       return;
     case OpType::kTanh:
     case OpType::kSigmoid:
     case OpType::kElu:
-      if (is16) {
-        k.lookup_s16(tensor_data<int16_t>(m, o.tensors[kSlotTable]),
-                     reinterpret_cast<const int16_t*>(x), reinterpret_cast<int16_t*>(y),
-                     in.elements);
-      } else {
-        k.lookup_s8(tensor_data<int8_t>(m, o.tensors[kSlotTable]),
-                    reinterpret_cast<const int8_t*>(x), reinterpret_cast<int8_t*>(y), in.elements);
-      }
+      p->elementwise =
+          ElementwiseParams{model_tensor(m, o.tensors[kSlotTable]).data, in.elements, 0};
+      p->step = is16 ? Step::kLookup16 : Step::kLookup8;
       return;
-    case OpType::kConcat: {
-      uint64_t at = 0;
+    case OpType::kConcat:
+      p->concat = ConcatParams{};
+      p->concat.input_count = o.input_count;
       for (uint32_t i = 0; i < o.input_count; ++i) {
         const ValueView v = model_value(m, o.inputs[i]);
-        std::memcpy(y + at, value_ptr(m, s, o.inputs[i]), static_cast<size_t>(v.bytes));
-        at += v.bytes;
+        p->concat.inputs[i] = arena + v.arena_offset;
+        p->concat.bytes[i] = v.bytes;
+      }
+      p->step = Step::kConcat;
+      return;
+    case OpType::kRequantize: {
+      RequantizeParams& r = p->requantize;
+      r.offset = o.tensors[kSlotInputOffset] == kNone
+                     ? nullptr
+                     : tensor_data<int32_t>(m, o.tensors[kSlotInputOffset]);
+      r.multiplier = tensor_data<int32_t>(m, o.tensors[kSlotMultiplier]);
+      r.shift = tensor_data<int32_t>(m, o.tensors[kSlotShift]);
+      r.elements = out.elements;
+      r.input_dtype = in.dtype;
+      r.output_dtype = out.dtype;
+      r.output_zero_point = out.zero_point;
+      r.act_min = o.act_min;
+      r.act_max = o.act_max;
+      p->step = Step::kRequantize;
+      return;
+    }
+  }
+}
+
+void run_op(const KernelSet& k, const PreparedOp& p) {
+  const uint8_t* x = p.input;
+  uint8_t* y = p.output;
+  const auto* x16 = reinterpret_cast<const int16_t*>(x);
+  auto* y16 = reinterpret_cast<int16_t*>(y);
+  const auto* x8 = reinterpret_cast<const int8_t*>(x);
+  auto* y8 = reinterpret_cast<int8_t*>(y);
+  const ElementwiseParams& e = p.elementwise;
+  switch (p.step) {
+    case Step::kNone:
+      return;
+    case Step::kFullyConnected16x8:
+      k.fully_connected_16x8(p.fully_connected, x16, y16);
+      return;
+    case Step::kFullyConnected16x8Blocked:
+      k.fully_connected_16x8_blocked(p.fully_connected, x16, y16);
+      return;
+    case Step::kFullyConnected16x16:
+      k.fully_connected_16x16(p.fully_connected, x16, y16);
+      return;
+    case Step::kFullyConnected8x8:
+      k.fully_connected_8x8(p.fully_connected, x8, y8);
+      return;
+    case Step::kConv2d8x8:
+      k.conv2d_8x8(p.conv2d, x8, y8);
+      return;
+    case Step::kRelu8:
+      ref::relu(x8, y8, e.elements, e.zero_point);
+      return;
+    case Step::kRelu16:
+      ref::relu(x16, y16, e.elements, e.zero_point);
+      return;
+    case Step::kRelu32:
+      ref::relu(reinterpret_cast<const int32_t*>(x), reinterpret_cast<int32_t*>(y), e.elements,
+                e.zero_point);
+      return;
+    case Step::kLookup8:
+      k.lookup_s8(static_cast<const int8_t*>(e.table), x8, y8, e.elements);
+      return;
+    case Step::kLookup16:
+      k.lookup_s16(static_cast<const int16_t*>(e.table), x16, y16, e.elements);
+      return;
+    case Step::kConcat: {
+      uint64_t at = 0;
+      for (uint32_t i = 0; i < p.concat.input_count; ++i) {
+        std::memcpy(y + at, p.concat.inputs[i], static_cast<size_t>(p.concat.bytes[i]));
+        at += p.concat.bytes[i];
       }
       return;
     }
-    case OpType::kRequantize:
-      switch (static_cast<DType>(in.dtype)) {
+    case Step::kRequantize:
+      switch (static_cast<DType>(p.requantize.input_dtype)) {
         case DType::kS8:
-          run_requantize_from(m, o, reinterpret_cast<const int8_t*>(x), y, out);
+          requantize_from(p.requantize, x8, y);
           return;
         case DType::kS16:
-          run_requantize_from(m, o, reinterpret_cast<const int16_t*>(x), y, out);
+          requantize_from(p.requantize, x16, y);
           return;
         default:
-          run_requantize_from(m, o, reinterpret_cast<const int32_t*>(x), y, out);
+          requantize_from(p.requantize, reinterpret_cast<const int32_t*>(x), y);
           return;
       }
   }
@@ -204,6 +258,19 @@ Status state_init(const Model& m, uint8_t* arena, size_t arena_bytes, KernelChoi
   out->arena = arena;
   out->arena_bytes = arena_bytes;
   out->kernels = kernels == KernelChoice::kReference ? kKernelSetReference : kernel_set_auto();
+  out->plan = nullptr;
+  const uint32_t planned = planned_op_count(m);
+  if (planned == 0) return Status::kOk;
+  // The records go where the loader sized them (Model::arena_bytes); placement new only.
+  auto* plan = reinterpret_cast<PreparedOp*>(arena + plan_offset(m.activation_bytes));
+  for (uint32_t i = 0; i < planned; ++i) new (&plan[i]) PreparedOp{};
+  for (uint32_t gi = 0; gi < m.graph_count; ++gi) {
+    const GraphView g = model_graph(m, gi);
+    if (g.flags & kGraphFlagFloat) continue;  // float graphs run in the host's float code
+    for (uint32_t oi = g.first_op; oi < g.first_op + g.op_count; ++oi)
+      prepare_op(m, arena, oi, &plan[oi]);
+  }
+  out->plan = plan;
   return Status::kOk;
 }
 
@@ -223,8 +290,8 @@ Status graph_run(const Model& m, State& s, uint32_t graph) {
   const GraphView g = model_graph(m, graph);
   if (g.flags & kGraphFlagFloat) return Status::kFloatGraph;
   const KernelSet& k = *kernel_set(s.kernels);
-  for (uint32_t oi = g.first_op; oi < g.first_op + g.op_count; ++oi)
-    run_op(m, s, k, model_op(m, oi));
+  const PreparedOp* plan = s.plan + g.first_op;
+  for (uint32_t i = 0; i < g.op_count; ++i) run_op(k, plan[i]);
   return Status::kOk;
 }
 
@@ -232,7 +299,7 @@ Status graph_run_op(const Model& m, State& s, uint32_t graph, uint32_t k) {
   const GraphView g = model_graph(m, graph);
   if (g.flags & kGraphFlagFloat) return Status::kFloatGraph;
   if (k >= g.op_count) return Status::kNotFound;
-  run_op(m, s, *kernel_set(s.kernels), model_op(m, g.first_op + k));
+  run_op(*kernel_set(s.kernels), s.plan[g.first_op + k]);
   return Status::kOk;
 }
 

@@ -645,7 +645,7 @@ Status check_arena(const Model& m, uint32_t gi, uint64_t* region_begin, uint64_t
     const ValueView va = model_value(m, g.first_value + a);
     if (last[a] < first[a]) last[a] = first[a];  // written but unread: live at its op
     if (va.arena_offset % kDataAlignment != 0 ||
-        uint64_t{va.arena_offset} + va.bytes > m.arena_bytes) {
+        uint64_t{va.arena_offset} + va.bytes > m.activation_bytes) {
       return Fail(err, Status::kBadArenaPlan)
           .s("graph '")
           .s(g.name)
@@ -656,7 +656,7 @@ Status check_arena(const Model& m, uint32_t gi, uint64_t* region_begin, uint64_t
           .s(" + ")
           .u(va.bytes)
           .s(" is misaligned or exceeds arena_bytes ")
-          .u(m.arena_bytes);
+          .u(m.activation_bytes);
     }
     if (va.arena_offset < *region_begin) *region_begin = va.arena_offset;
     if (va.arena_offset + va.bytes > *region_end) *region_end = va.arena_offset + va.bytes;
@@ -789,10 +789,10 @@ Status check_graphs(const Model& m, Error* err) {
   for (uint32_t gi = 0; gi < m.graph_count; ++gi)
     plan_end = end[gi] > plan_end ? end[gi] : plan_end;
   const uint64_t need = (plan_end + kDataAlignment - 1) / kDataAlignment * kDataAlignment;
-  if (m.arena_bytes > need) {
+  if (m.activation_bytes > need) {
     return Fail(err, Status::kBadArenaPlan)
         .s("arena_bytes ")
-        .u(m.arena_bytes)
+        .u(m.activation_bytes)
         .s(" is more than the plan needs (")
         .u(need)
         .s(")");

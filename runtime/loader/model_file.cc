@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "dodont/runtime.h"
+#include "executor/op_plan.h"
 #include "loader/graph_check.h"
 #include "loader/message.h"
 #include "loader/records.h"
@@ -551,11 +552,12 @@ Status model_load(const uint8_t* data, size_t size, Model* out, Error* err,
   m.file_bytes = size;
   m.version_major = load_u16(data + header::kVersionMajor);
   m.version_minor = load_u16(data + header::kVersionMinor);
-  m.arena_bytes = load_u64(data + header::kArenaBytes);
+  m.activation_bytes = load_u64(data + header::kArenaBytes);
   if ((s = check_sections(data, size, &m, err)) != Status::kOk) return s;
   if ((s = check_metadata(m, err)) != Status::kOk) return s;
   if ((s = check_tensors(m, err)) != Status::kOk) return s;
   if ((s = check_graphs(m, err)) != Status::kOk) return s;
+  m.arena_bytes = executor_arena_bytes(m.activation_bytes, planned_op_count(m));
   *out = m;
   return Status::kOk;
 }

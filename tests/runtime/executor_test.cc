@@ -159,7 +159,7 @@ TEST(Executor, GraphsDoNotOverwriteEachOthersOutputs) {
             Status::kOk);
   const uint32_t safety = model_find_graph(l.model, "safety");
   const uint32_t policy = model_find_graph(l.model, "policy");
-  std::memset(l.arena(), 0x11, l.model.arena_bytes);
+  std::memset(l.arena(), 0x11, l.model.activation_bytes);  // the activations, not the op plan
   graph_run(l.model, s, safety);
   const ValueView out = model_value(l.model, model_graph(l.model, safety).outputs[1]);
   std::vector<uint8_t> before(
@@ -167,6 +167,39 @@ TEST(Executor, GraphsDoNotOverwriteEachOthersOutputs) {
       static_cast<const uint8_t*>(graph_output(l.model, s, safety, 1)) + out.bytes);
   graph_run(l.model, s, policy);
   EXPECT_EQ(std::memcmp(before.data(), graph_output(l.model, s, safety, 1), out.bytes), 0);
+}
+
+// The arena is the activations' plan (the header's arena_bytes) rounded up to 64, then one
+// 128-byte record per op: the size a host allocates, known at load.
+TEST(Executor, ArenaHoldsTheActivationsThenOneRecordPerOp) {
+  for (const auto& file : {testing::golden_policy_mlp(), testing::golden_every_op()}) {
+    Loaded l(file);
+    ASSERT_EQ(l.status, Status::kOk);
+    EXPECT_EQ(l.model.activation_bytes, load_u64(file.data() + header::kArenaBytes));
+    EXPECT_EQ(l.model.arena_bytes,
+              round_up(l.model.activation_bytes, 64) + uint64_t{l.model.op_count} * 128);
+  }
+}
+
+// state_init decodes every op; graph_run reads no op record after it. Proof: with the file's op
+// records overwritten after state_init, every graph still gives the self-test outputs, on every
+// kernel set (the plan names no set).
+TEST(Executor, RunsFromTheOpPlanWithoutReadingOpRecords) {
+  Loaded l(testing::golden_every_op());
+  ASSERT_EQ(l.status, Status::kOk);
+  State s;
+  Error err;
+  ASSERT_EQ(state_init(l.model, l.arena(), l.model.arena_bytes, KernelChoice::kReference, &s, &err),
+            Status::kOk);
+  auto* ops = reinterpret_cast<uint8_t*>(l.words.data()) +
+              l.model.section_offsets[static_cast<uint32_t>(SectionKind::kOps)];
+  std::memset(ops, 0xA5, l.model.section_bytes[static_cast<uint32_t>(SectionKind::kOps)]);
+  for (int k = 0; k < kernels_count(); ++k) {
+    ASSERT_EQ(state_use_kernels(s, kernels_name(k), &err), Status::kOk);
+    std::memset(l.arena(), 0, l.model.activation_bytes);
+    EXPECT_EQ(model_selftest(l.model, s, &err), Status::kOk)
+        << kernels_name(k) << ": " << err.message;
+  }
 }
 
 }  // namespace

@@ -602,7 +602,7 @@ TEST_F(ModelFileTest, RejectsAnOverlappingArenaPlan) {
   store_u64(big, (uint64_t{1} << 31) - 1);
   EXPECT_EQ(damaged(header::kArenaBytes, big, 8, &msg), Status::kBadArenaPlan);
   EXPECT_NE(msg.find("more than the plan needs"), std::string::npos) << msg;
-  store_u64(big, model_.arena_bytes + 64);
+  store_u64(big, model_.activation_bytes + 64);
   EXPECT_EQ(damaged(header::kArenaBytes, big, 8), Status::kBadArenaPlan);
 }
 

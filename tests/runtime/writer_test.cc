@@ -84,7 +84,7 @@ TEST(Writer, ArenaPlanReusesMemoryOfDeadValues) {
   uint64_t sum = 0;
   for (uint32_t v = 0; v < m.value_count; ++v) sum += model_value(m, v).bytes;
   // four hidden layers of 512 bytes are never all live: the plan is well below their sum
-  EXPECT_LT(m.arena_bytes, sum * 2 / 3) << "arena " << m.arena_bytes << " of " << sum;
+  EXPECT_LT(m.activation_bytes, sum * 2 / 3) << "arena " << m.activation_bytes << " of " << sum;
 }
 
 TEST(Writer, ReportsAnOpOnAMissingValue) {

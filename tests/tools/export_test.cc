@@ -944,7 +944,7 @@ TEST(Export, TanhInputRangeStopsAtSaturation) {
   EXPECT_LT(g.layers[1].max_abs_error, g.layers[0].max_abs_error + 1e-3) << e.report.to_table();
 }
 
-// Without a need, nothing is promoted and the file stays 1.0.
+// Without a need, nothing is promoted.
 TEST(Export, AllLayersStay16x8WithinTheBudget) {
   SynthSpec spec = policy_27_3_5();
   const Exported e = synth_and_export(spec);
@@ -955,15 +955,20 @@ TEST(Export, AllLayersStay16x8WithinTheBudget) {
     EXPECT_EQ(p.reason, "not needed") << p.layer;
   }
   EXPECT_EQ(g.mode, "16x8");
-  // every fully connected layer is written s8_blocked, so the file says 1.2
+  // every fully connected layer of 16 outputs or more is written s8_blocked (so the file says
+  // 1.2), the narrower action layer row-major
   Loaded dep(e.model);
   EXPECT_EQ(dep.model.version_minor, 2);
+  int blocked = 0, row_major = 0;
   for (uint32_t t = 0; t < dep.model.tensor_count; ++t) {
     const TensorView v = model_tensor(dep.model, t);
-    if (std::string(v.name).find(".weight") != std::string::npos) {
-      EXPECT_EQ(v.dtype, static_cast<uint32_t>(DType::kS8Blocked)) << v.name;
-    }
+    if (std::string(v.name).find(".weight") == std::string::npos) continue;
+    const bool wide = v.dims[0] >= 16;
+    EXPECT_EQ(v.dtype, static_cast<uint32_t>(wide ? DType::kS8Blocked : DType::kS8)) << v.name;
+    ++(wide ? blocked : row_major);
   }
+  EXPECT_GT(blocked, 0);
+  EXPECT_GT(row_major, 0);
 }
 
 }  // namespace

@@ -88,9 +88,10 @@ std::vector<uint8_t> build_mlp_16x8(const std::vector<uint32_t>& dims, uint64_t 
     } else {
       const std::vector<int8_t> wt = b.weights(uint64_t{n} * k);
       op.tensors[format::kSlotWeights] =
-          row_major ? b.w.add_tensor(name + ".weight", DType::kS8, {n, k}, wt.data())
-                    : b.w.add_tensor(name + ".weight", DType::kS8Blocked, {n, k},
-                                     pack_blocked_s8(wt.data(), n, k).data());
+          row_major || !blocked_weights_pay(n)
+              ? b.w.add_tensor(name + ".weight", DType::kS8, {n, k}, wt.data())
+              : b.w.add_tensor(name + ".weight", DType::kS8Blocked, {n, k},
+                               pack_blocked_s8(wt.data(), n, k).data());
     }
     const double acc_sd = std::sqrt(static_cast<double>(k)) * sd * (w16 ? kWeightSd16 : kWeightSd);
     std::vector<int64_t> bias(n);

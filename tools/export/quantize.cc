@@ -585,7 +585,8 @@ class GraphQuantizer {
     if (l.w16) {
       op.tensors[kSlotWeights] =
           w_.add_tensor(prefix + ".weight", DType::kS16, wdims, l.wq16.data());
-    } else if (q_.is16 && !l.conv) {  // 16x8: output channels in lanes (FORMAT.md 1.2)
+    } else if (q_.is16 && !l.conv &&
+               blocked_weights_pay(l.n)) {  // channels in lanes (FORMAT.md 1.2)
       const uint32_t taps = static_cast<uint32_t>(l.taps);
       op.tensors[kSlotWeights] = w_.add_tensor(prefix + ".weight", DType::kS8Blocked, {l.n, taps},
                                                pack_blocked_s8(l.wq.data(), l.n, taps).data());

@@ -111,7 +111,8 @@ std::string quant_text(const Model& m, const OpView& o) {
 void print_summary(const Model& m) {
   std::printf("dodont model file, format %u.%u, %" PRIu64 " bytes, crc32c %08x\n", m.version_major,
               m.version_minor, m.file_bytes, load_u32(m.file + header::kCrc32c));
-  std::printf("arena: %" PRIu64 " bytes\n", m.arena_bytes);
+  std::printf("arena: %" PRIu64 " bytes (%" PRIu64 " of activations, then the decoded ops)\n",
+              m.arena_bytes, m.activation_bytes);
   std::printf("\nsections:\n");
   for (uint32_t k = 1; k < kSectionKindCount; ++k) {
     if (!m.sections[k]) continue;

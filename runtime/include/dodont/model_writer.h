@@ -103,4 +103,12 @@ bool write_file_atomic(const std::string& path, const std::vector<uint8_t>& byte
 // Row-major s8 weights [n, k] in the s8_blocked layout (FORMAT.md §5.2), padding zero.
 std::vector<int8_t> pack_blocked_s8(const int8_t* row_major, uint32_t n, uint32_t k);
 
+// Whether the writers store a 16x8 layer of n output channels s8_blocked: from one whole block of
+// 16 channels up. A narrower layer fills one block partly and leaves the kernel a single latency
+// chain, so row-major is faster there (dodont-bench-runtime, avx512vnni: 1024->12 0.15 us
+// row-major against 0.23 us blocked, 256->12 0.08 against 0.10).
+constexpr bool blocked_weights_pay(uint32_t n) {
+  return n >= format::kBlockChannels;
+}
+
 }  // namespace dodont

@@ -4,8 +4,8 @@
 // Lifetimes and ownership (all of it belongs to the caller):
 //   - the file bytes: read in place, never written, must outlive the Model and be 8-byte aligned;
 //   - the Model: a plain view of those bytes, filled by model_load(), immutable afterwards;
-//   - the arena: every mutable byte (activations); at least model.arena_bytes bytes, 64-byte
-//   aligned.
+//   - the arena: every mutable byte (the activations, then the ops decoded by state_init); at
+//   least model.arena_bytes bytes, 64-byte aligned.
 // Nothing here allocates, throws, uses floating point or calls libm. Functions that read the model
 // take it first; functions that change state take the State second (MuJoCo's mj_ convention).
 #pragma once
@@ -116,6 +116,9 @@ struct Model {
   const uint8_t* file;
   uint64_t file_bytes;
   uint16_t version_major, version_minor;
+  uint64_t activation_bytes;  // the header's arena_bytes: the activations' plan (FORMAT.md §6)
+  // What state_init needs: the activations rounded up to 64 bytes, then one decoded record per op
+  // (the op plan, executor/op_plan.h), so graph_run reads no file record.
   uint64_t arena_bytes;
   const uint8_t* sections[format::kSectionKindCount];  // nullptr when absent
   uint64_t section_bytes[format::kSectionKindCount];
@@ -162,14 +165,20 @@ const char* kernels_auto_name();
 int kernels_count();
 const char* kernels_name(int index);
 
+struct PreparedOp;  // an op decoded for the executor (executor/op_plan.h)
+
 // The mutable half (like mjData): the arena and the chosen kernels.
 struct State {
   uint8_t* arena;
   size_t arena_bytes;
-  int kernels;  // internal kernel-set index
+  int kernels;             // internal kernel-set index
+  const PreparedOp* plan;  // model.op_count records in the arena, after the activations
 };
 
-// Binds an arena to a model. Fails when the arena is too small or not 64-byte aligned.
+// Binds an arena to a model and decodes every op of its integer graphs into the arena's op plan
+// (once, like TFLM's Prepare), so graph_run only dispatches. Fails when the arena is too small or
+// not 64-byte aligned. The arena must not move while the state is used, and the caller writes only
+// graph inputs into it (the op plan lives past model.activation_bytes).
 Status state_init(const Model& m, uint8_t* arena, size_t arena_bytes, KernelChoice kernels,
                   State* out, Error* err);
 
