@@ -535,12 +535,8 @@ bool write_file_atomic(const std::string& path, const std::vector<uint8_t>& byte
 }
 
 std::vector<int8_t> pack_blocked_s8(const int8_t* row_major, uint32_t n, uint32_t k) {
-  std::vector<int8_t> packed(static_cast<size_t>(format::blocked_bytes(n, k)), 0);
-  for (uint64_t r = 0; r < n; ++r) {
-    for (uint64_t i = 0; i < k; ++i) {
-      packed[static_cast<size_t>(format::blocked_index(r, i, k))] = row_major[r * k + i];
-    }
-  }
+  std::vector<int8_t> packed(static_cast<size_t>(format::blocked_bytes(n, k)));
+  format::pack_blocked(row_major, n, k, packed.data());
   return packed;
 }
 

@@ -30,7 +30,8 @@ void register_expert_command(CLI::App& app) {
       "  dodont-render --env cheetah --task-expert runs/expert-run/checkpoint.dodont --out do/");
   cmd->add_option("--env", args->env, "cheetah | quadruped | point")->required();
   cmd->add_option("--task", args->task,
-                  "cheetah: run, run_backward, flip; quadruped: walk, run, upright; point: reach, "
+                  "cheetah: run, run_backward, flip; quadruped: walk, run, upright, run_backward; "
+                  "point: reach, "
                   "move_right")
       ->required();
   cmd->add_option("--steps", args->steps, "env steps (200000), rounded up to a whole episode");

@@ -43,7 +43,7 @@ inline double ctrl_from_action(double a, double lo, double hi) {
 
 class Env {
  public:
-  static constexpr int kMaxTasks = 3;
+  static constexpr int kMaxTasks = 4;
 
   // Allocates the mjData and buffers. The env must be reset() before the first step().
   explicit Env(std::shared_ptr<const RobotModel> model);

@@ -20,9 +20,11 @@ constexpr double kPointGoalRadius = 0.3;
 constexpr double kPointGoalMargin = 3.0;
 constexpr double kPointRightSpeed = 1.0;
 
-// DMC quadruped Move.get_reward's move term: torso-frame forward velocity against speed s.
-double quadruped_move(const RobotModel& model, const mjData* d, double speed) {
-  double v_forward = d->sensordata[model.index().velocimeter];
+// DMC quadruped Move.get_reward's move term: torso-frame forward velocity against speed s;
+// direction -1 rewards the same speed backward.
+double quadruped_move(const RobotModel& model, const mjData* d, double speed,
+                      double direction = 1.0) {
+  double v_forward = direction * d->sensordata[model.index().velocimeter];
   return tolerance_linear(v_forward, speed, kInf, speed, 0.5);
 }
 
@@ -73,6 +75,9 @@ double task_reward(Task task, const RobotModel& model, const mjData* d) {
     case Task::kQuadrupedUpright:
       require(Robot::kQuadruped);
       return quadruped_upright(model, d);
+    case Task::kQuadrupedRunBackward:
+      require(Robot::kQuadruped);
+      return quadruped_upright(model, d) * quadruped_move(model, d, kQuadrupedRunSpeed, -1.0);
     case Task::kPointMassReach: {
       require(Robot::kPointMass);
       double dx = d->qpos[0] - kPointMassGoal[0];

@@ -9,7 +9,7 @@ namespace {
 constexpr std::array kCheetahTasks = {Task::kCheetahRun, Task::kCheetahRunBackward,
                                       Task::kCheetahFlip};
 constexpr std::array kQuadrupedTasks = {Task::kQuadrupedWalk, Task::kQuadrupedRun,
-                                        Task::kQuadrupedUpright};
+                                        Task::kQuadrupedUpright, Task::kQuadrupedRunBackward};
 constexpr std::array kPointMassTasks = {Task::kPointMassReach, Task::kPointMassMoveRight};
 
 // Action repeat 2 and 200-step episodes are METRA's DMC settings (facts §0.8, §1.5).
@@ -68,6 +68,8 @@ const char* task_name(Task task) {
       return "run";
     case Task::kQuadrupedUpright:
       return "upright";
+    case Task::kQuadrupedRunBackward:
+      return "run_backward";
     case Task::kPointMassReach:
       return "reach";
     case Task::kPointMassMoveRight:

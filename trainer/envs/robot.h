@@ -20,6 +20,10 @@ enum class Task {
   kQuadrupedUpright,    // DMC's upright term alone: (1 + torso_z . world_z) / 2
   kPointMassReach,      // ours: 1 within 0.3 m of kPointMassGoal, falling linearly to 0 over 3 m
   kPointMassMoveRight,  // ours: clip(v_x / 1 m/s, 0, 1)
+  // Ours, the quadruped's run mirrored as HILP/URLB mirror the cheetah's: upright * move(-v, 5 m/s)
+  // with v the torso-frame forward velocity. The quadruped starts facing +x, so this runs toward
+  // -x: the Don't expert of the hazard experiment (left hazardous).
+  kQuadrupedRunBackward,
 };
 
 // The point-mass reach goal (x, y) in metres.

@@ -1,6 +1,6 @@
 // The task expert behind `dodont-train expert`: plain SAC on one task reward of a robot (cheetah
-// run / run_backward / flip, quadruped walk / run / upright, point-mass reach / move_right), to
-// record Do videos with `dodont-render --task-expert`.
+// run / run_backward / flip, quadruped walk / run / upright / run_backward, point-mass reach /
+// move_right), to record Do videos with `dodont-render --task-expert`.
 //
 // Files in the output directory:
 //   checkpoint.dodont   graph `policy` (observation -> tanh of the mean action) and metadata

@@ -128,6 +128,14 @@ constexpr uint64_t blocked_index(uint64_t n, uint64_t k, uint64_t input_elements
 constexpr uint64_t blocked_bytes(uint64_t n, uint64_t k) {
   return round_up(n, kBlockChannels) * round_up(k, kBlockTaps);
 }
+// Row-major s8 weights [n, k] into the caller's blocked_bytes(n, k) bytes at `out`, padding zero
+// (the one packing loop: the writer's pack_blocked_s8 and the kernel harness use it).
+inline void pack_blocked(const int8_t* row_major, uint64_t n, uint64_t k, int8_t* out) {
+  for (uint64_t i = 0; i < blocked_bytes(n, k); ++i) out[i] = 0;
+  for (uint64_t r = 0; r < n; ++r) {
+    for (uint64_t c = 0; c < k; ++c) out[blocked_index(r, c, k)] = row_major[r * k + c];
+  }
+}
 
 // Ops (FORMAT.md §7).
 enum class OpType : uint32_t {

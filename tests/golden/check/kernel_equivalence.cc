@@ -157,12 +157,7 @@ struct Checker {
   bool fully_connected_blocked(const FullyConnectedParams& p, const int16_t* x) {
     const uint32_t k = p.input_elements, n = p.output_elements;
     Guarded<int8_t> packed(static_cast<size_t>(format::blocked_bytes(n, k)));
-    for (uint64_t r = 0; r < n; ++r) {
-      for (uint64_t i = 0; i < k; ++i) {
-        packed[static_cast<size_t>(format::blocked_index(r, i, k))] =
-            p.weights[static_cast<size_t>(r * k + i)];
-      }
-    }
+    format::pack_blocked(p.weights, n, k, packed.data());
     FullyConnectedParams b = p;
     b.weights = nullptr;
     b.weights_blocked = packed.data();

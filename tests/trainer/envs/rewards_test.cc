@@ -98,8 +98,12 @@ TEST(QuadrupedRewards, WalkAndRunScaleWithForwardSpeed) {
   push(env, 0, 1.0);  // 1 m/s forward (the torso faces +x at reset)
   EXPECT_GT(task_reward(Task::kQuadrupedWalk, *model, d), 0.98);
   EXPECT_NEAR(task_reward(Task::kQuadrupedRun, *model, d), 0.6, 0.01);
+  EXPECT_NEAR(task_reward(Task::kQuadrupedRunBackward, *model, d), 0.4, 0.01);
   push(env, 0, -1.0);
   EXPECT_LT(task_reward(Task::kQuadrupedWalk, *model, d), 0.01);
+  // run_backward is run mirrored: 1 m/s toward -x scores what 1 m/s toward +x scores on run
+  EXPECT_NEAR(task_reward(Task::kQuadrupedRunBackward, *model, d), 0.6, 0.01);
+  EXPECT_LT(task_reward(Task::kQuadrupedRun, *model, d), 0.45);
 }
 
 TEST(PointMassRewards, MovingRightAndReachingTheGoal) {
