@@ -11,4 +11,7 @@ endif()
 # `instruction` and `distill` (trainer/instruction).
 target_sources(dodont_train PRIVATE instruction_command.cc)
 target_link_libraries(dodont_train PRIVATE dodont::instruction)
+# `collect` (trainer/offline).
+target_sources(dodont_train PRIVATE collect_command.cc)
+target_link_libraries(dodont_train PRIVATE dodont::offline)
 dodont_target_options(dodont_train)

@@ -24,6 +24,9 @@ void register_calibrate_command(CLI::App& app);
 // `layout`: a robot's runner.* keys alone, for a policy trained elsewhere (layout_command.cc).
 void register_layout_command(CLI::App& app);
 
+// `collect`: an offline dataset of random-action transitions (collect_command.cc).
+void register_collect_command(CLI::App& app);
+
 // Set by SIGINT / SIGTERM; long jobs checkpoint and return when it becomes non-zero.
 extern volatile int g_stop;
 

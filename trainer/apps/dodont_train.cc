@@ -19,7 +19,7 @@ void on_signal(int) {
 int main(int argc, char** argv) {
   CLI::App app{
       "dodont-train: train DoDont's networks (skills, eval, expert, controller, instruction, "
-      "distill, calibrate, layout)"};
+      "distill, calibrate, layout, collect)"};
   app.require_subcommand(1);
   dodont::apps::register_skills_command(app);
   dodont::apps::register_eval_command(app);
@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   dodont::apps::register_oracle_command(app);
   dodont::apps::register_calibrate_command(app);
   dodont::apps::register_layout_command(app);
+  dodont::apps::register_collect_command(app);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   try {

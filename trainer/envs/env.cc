@@ -11,8 +11,13 @@
 
 namespace dodont::envs {
 
-Env::Env(std::shared_ptr<const RobotModel> model) : model_(std::move(model)) {
+Env::Env(std::shared_ptr<const RobotModel> model, int episode_steps) : model_(std::move(model)) {
   if (!model_) throw EnvError("Env needs a loaded RobotModel, got null");
+  if (episode_steps < 0) {
+    throw EnvError(std::string(spec().name) + ": episode length " + std::to_string(episode_steps) +
+                   " is negative");
+  }
+  episode_steps_ = episode_steps > 0 ? episode_steps : spec().episode_steps;
   const mjModel* m = model_->mj();
   if (spec().tasks.size() > kMaxTasks) throw EnvError("robot has more tasks than Env::kMaxTasks");
   data_ = mj_makeData(m);

@@ -1,5 +1,6 @@
 // One simulated episode stream of a robot: reset(seed) -> observation, step(action) ->
-// observation, 200 env steps per episode, evaluation rewards and the x-y position for coverage.
+// observation, 200 env steps per episode (unless constructed with another length), evaluation
+// rewards and the x-y position for coverage.
 //
 // Lifecycle (mjpc's Allocate / Reset): the constructor allocates everything (one mjData, the
 // observation and control buffers); reset() and step() never allocate. The RobotModel is shared
@@ -46,7 +47,9 @@ class Env {
   static constexpr int kMaxTasks = 4;
 
   // Allocates the mjData and buffers. The env must be reset() before the first step().
-  explicit Env(std::shared_ptr<const RobotModel> model);
+  // episode_steps: env steps per episode, 0 for the robot's spec().episode_steps (METRA's 200);
+  // offline datasets (ExORL, HILP) record longer episodes (1000) from the same dynamics.
+  explicit Env(std::shared_ptr<const RobotModel> model, int episode_steps = 0);
   ~Env();
   Env(const Env&) = delete;
   Env& operator=(const Env&) = delete;
@@ -68,9 +71,10 @@ class Env {
   // size, a non-finite value, a step before reset() or after done().
   std::span<const float> step(std::span<const float> action);
 
-  // True after episode_steps steps: the last transition of an episode (METRA stores it with
+  // True after episode_steps() steps: the last transition of an episode (METRA stores it with
   // done = 1). Nothing terminates earlier.
-  bool done() const { return steps_ >= spec().episode_steps; }
+  bool done() const { return steps_ >= episode_steps_; }
+  int episode_steps() const { return episode_steps_; }
   // Env steps taken since reset().
   int steps() const { return steps_; }
 
@@ -103,6 +107,7 @@ class Env {
   std::vector<float> obs_;
   std::vector<double> ctrl_lo_, ctrl_hi_;  // per actuator, from ctrlrange
   std::array<double, kMaxTasks> rewards_{};
+  int episode_steps_ = 0;
   int steps_ = 0;
   bool started_ = false;
 };

@@ -65,6 +65,23 @@ TEST_P(EveryRobot, EpisodeIs200StepsThenStepThrows) {
   EXPECT_EQ(env.steps(), 0);
 }
 
+// Offline datasets record longer episodes (ExORL / HILP: 1000 steps) of the same dynamics.
+TEST_P(EveryRobot, EpisodeLengthOverridesTheSpecs) {
+  Env env(load_robot(GetParam()), 230);
+  EXPECT_EQ(env.episode_steps(), 230);
+  std::vector<float> zero(static_cast<size_t>(env.action_dim()), 0.0f);
+  env.reset(3);
+  int steps = 0;
+  while (!env.done()) {
+    env.step(zero);
+    ++steps;
+  }
+  EXPECT_EQ(steps, 230);
+  EXPECT_THROW(env.step(zero), EnvError);
+  EXPECT_EQ(Env(load_robot(GetParam()), 0).episode_steps(), env.spec().episode_steps);
+  EXPECT_THROW(Env(load_robot(GetParam()), -1), EnvError);
+}
+
 TEST_P(EveryRobot, SameSeedSameTrajectoryBitForBit) {
   auto model = load_robot(GetParam());
   Env a(model), b(model);

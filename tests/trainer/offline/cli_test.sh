@@ -1,0 +1,38 @@
+#!/bin/sh
+# dodont-train collect: bad input gives one stderr line, a non-zero exit and no output file; a
+# short collection on the point mass and the cheetah writes a dataset file of whole episodes.
+bin="$1"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+check() {  # expected-status-nonzero args...
+  "$bin" "$@" >"$tmp/out" 2>"$tmp/err"; rc=$?
+  lines=$(wc -l <"$tmp/err")
+  if [ "$rc" -eq 0 ] || [ "$lines" -ne 1 ]; then
+    echo "FAIL: dodont-train $* -> exit $rc, $lines stderr lines:"; cat "$tmp/err"; fail=1
+  fi
+  if [ -n "$(ls "$tmp" | grep -v '^out$\|^err$')" ]; then
+    echo "FAIL: dodont-train $* left files:"; ls "$tmp"; fail=1
+  fi
+}
+check collect --env dog --episodes 2 -o "$tmp/d.dodont"
+check collect --env point --episodes 0 -o "$tmp/d.dodont"
+check collect --env point --episodes 2 --episode-length 0 -o "$tmp/d.dodont"
+check collect --env point --episodes 2 --policy expert -o "$tmp/d.dodont"
+check collect --env point --episodes 2 --seed -1 -o "$tmp/d.dodont"
+check collect --env point --episodes 2 -o "$tmp/no/such/dir/d.dodont"
+check collect --env point --episodes 2 -o "$tmp"
+check collect --env point -o "$tmp/d.dodont"
+"$bin" collect --help >/dev/null || { echo "FAIL: collect --help"; fail=1; }
+"$bin" collect --env point --episodes 2 --episode-length 50 --seed 3 -o "$tmp/p.dodont" >"$tmp/out" ||
+  { echo "FAIL: collect point"; fail=1; }
+grep -q "100 transitions, 2 episodes of 50 steps, point_mass, policy random, seed 3" "$tmp/out" ||
+  { echo "FAIL: collect summary"; cat "$tmp/out"; fail=1; }
+[ -s "$tmp/p.dodont" ] || { echo "FAIL: no dataset file"; fail=1; }
+"$bin" collect --env cheetah --episodes 2 --episode-length 50 --quiet -o "$tmp/c.dodont" >"$tmp/out" ||
+  { echo "FAIL: collect cheetah"; fail=1; }
+[ -s "$tmp/c.dodont" ] && [ ! -s "$tmp/out" ] || { echo "FAIL: collect cheetah outputs"; fail=1; }
+# The same seed gives the same file, byte for byte.
+"$bin" collect --env point --episodes 2 --episode-length 50 --seed 3 --quiet -o "$tmp/p2.dodont" &&
+  cmp -s "$tmp/p.dodont" "$tmp/p2.dodont" || { echo "FAIL: collect not deterministic"; fail=1; }
+exit $fail
