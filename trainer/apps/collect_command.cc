@@ -32,7 +32,7 @@ void check_writable(const std::string& out) {
 
 void register_collect_command(CLI::App& app) {
   struct Args {
-    std::string env, policy = "random", out;
+    std::string env, policy = "random", checkpoint, out;
     int episodes = 0, episode_length = 1000;
     int64_t seed = 0;
     bool quiet = false;
@@ -40,11 +40,13 @@ void register_collect_command(CLI::App& app) {
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
       "collect",
-      "Record an offline dataset: whole episodes of uniform random actions in [-1, 1] from the "
-      "robot's\nreset distribution, with no task reward (ExORL's protocol, HILP's data): s, a, "
-      "s', episode\nboundaries and the MuJoCo state of every step (trainer/offline/DESIGN.md). "
-      "Example:\n"
-      "  dodont-train collect --env cheetah --episodes 100 --seed 0 -o cheetah_random.dodont");
+      "Record an offline dataset: whole episodes from the robot's reset distribution, with no task "
+      "reward\n(ExORL's protocol, HILP's data), of uniform random actions in [-1, 1] or of a "
+      "trained skill policy\n(one skill a episode): s, a, s', episode boundaries and the MuJoCo "
+      "state of every step\n(trainer/offline/DESIGN.md). Examples:\n"
+      "  dodont-train collect --env cheetah --episodes 100 --seed 0 -o cheetah_random.dodont\n"
+      "  dodont-train collect --env cheetah --episodes 100 --policy skills --checkpoint "
+      "runs/metra/checkpoint.dodont -o cheetah_skills.dodont");
   cmd->add_option("--env", args->env, "cheetah | quadruped | point")->required();
   cmd->add_option("--episodes", args->episodes, "episodes to record")->required();
   cmd->add_option("--episode-length", args->episode_length, "env steps per episode")
@@ -52,7 +54,10 @@ void register_collect_command(CLI::App& app) {
   cmd->add_option("--seed", args->seed, "seed of the resets and actions")
       ->capture_default_str()
       ->check(CLI::Range(int64_t{0}, std::numeric_limits<int64_t>::max()));
-  cmd->add_option("--policy", args->policy, "collection policy: random")->capture_default_str();
+  cmd->add_option("--policy", args->policy, "collection policy: random | skills")
+      ->capture_default_str();
+  cmd->add_option("--checkpoint", args->checkpoint,
+                  "--policy skills: a dodont-train skills checkpoint of this robot");
   cmd->add_option("-o,--out", args->out, "dataset file to write (atomic)")->required();
   cmd->add_flag("--quiet", args->quiet, "no summary line");
   cmd->callback([args] {
@@ -66,6 +71,7 @@ void register_collect_command(CLI::App& app) {
     c.episode_length = args->episode_length;
     c.seed = static_cast<uint64_t>(args->seed);
     c.policy = args->policy;
+    c.checkpoint = args->checkpoint;
     c.stop_flag = &g_stop;
     offline::validate(c);
     check_writable(args->out);

@@ -1,6 +1,8 @@
-// Offline datasets: random-policy collection, the invariants, and the model-file container.
+// Offline datasets: collection (random actions or trained skills), the invariants, and the
+// model-file container.
 #include "offline/dataset.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <span>
@@ -9,6 +11,9 @@
 #include "checkpoint/checkpoint_io.h"
 #include "envs/env.h"
 #include "envs/robot_model.h"
+#include "metra/metra.h"
+#include "nn/checkpoint.h"
+#include "nn/rng.h"
 
 namespace dodont::offline {
 
@@ -36,7 +41,8 @@ std::vector<Column> columns(const Dataset& d) {
           {"dataset/act", &D::act, d.na, false},
           {"dataset/final_qpos", &D::final_qpos, d.nq, true},
           {"dataset/final_qvel", &D::final_qvel, d.nv, true},
-          {"dataset/final_act", &D::final_act, d.na, true}};
+          {"dataset/final_act", &D::final_act, d.na, true},
+          {"dataset/skill", &D::skill, d.skill_dim, true}};
 }
 
 // MuJoCo's doubles as f32: enough to render a frame (the format has no f64 tensors).
@@ -48,10 +54,37 @@ void append_f32(const mjtNum* src, int n, std::vector<float>* dst) {
   throw std::runtime_error(what);
 }
 
+// The skill policy of a skills checkpoint (graph "policy", input concat(s, z)) for config.robot;
+// returns its skill size.
+int load_skill_policy(const CollectConfig& c, nn::Sequential* policy) {
+  const std::string& path = c.checkpoint;
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(path, &f);
+  const envs::RobotSpec& spec = envs::robot_spec(c.robot);
+  if (model_find_meta(f.model, "dodont.train.env") == format::kNone)
+    bad(path + ": not a skills checkpoint (no dodont.train.env)");
+  const std::string env = checkpoint::meta_string(f.model, "dodont.train.env");
+  if (env != spec.name) bad(path + ": skills of the " + env + ", not the " + spec.name);
+  uint32_t skill_dim = 0;
+  if (!model_meta_u32(f.model, "dodont.train.skill_dim", &skill_dim) || skill_dim == 0)
+    bad(path + ": no dodont.train.skill_dim");
+  std::string error;
+  if (!nn::read_sequential(f.model, "policy", policy, &error)) bad(path + ": " + error);
+  if (policy->in_features() != spec.obs_dim + static_cast<int>(skill_dim))
+    bad(path + ": policy reads " + std::to_string(policy->in_features()) + " inputs, not the " +
+        std::to_string(spec.obs_dim) + " observations + " + std::to_string(skill_dim) + " skill");
+  return static_cast<int>(skill_dim);
+}
+
 }  // namespace
 
 void validate(const CollectConfig& c) {
-  if (c.policy != "random") bad("--policy: '" + c.policy + "' is not a collection policy (random)");
+  if (c.policy != "random" && c.policy != "skills")
+    bad("--policy: '" + c.policy + "' is not a collection policy (random, skills)");
+  if (c.policy == "skills" && c.checkpoint.empty())
+    bad("--policy skills needs --checkpoint (a dodont-train skills checkpoint)");
+  if (c.policy == "random" && !c.checkpoint.empty())
+    bad("--checkpoint is for --policy skills; random actions need no policy");
   if (c.episodes < 1) bad("--episodes: " + std::to_string(c.episodes) + ", at least 1");
   if (c.episode_length < 1)
     bad("--episode-length: " + std::to_string(c.episode_length) + ", at least 1");
@@ -90,19 +123,38 @@ Dataset collect(const CollectConfig& c) {
   d.episode.reserve(rows);
   d.done.reserve(rows);
 
-  // One stream for resets and actions: the seed alone fixes the dataset.
+  nn::Sequential policy;
+  if (c.policy == "skills") d.skill_dim = load_skill_policy(c, &policy);
+  d.skill.reserve(static_cast<size_t>(c.episodes) * static_cast<size_t>(d.skill_dim));
+
+  // One stream for resets and random actions: the seed alone fixes the dataset (skills: a second).
   envs::Rng rng(c.seed);
+  nn::Rng skill_rng(c.seed);
   std::vector<float> a(static_cast<size_t>(d.action_dim));
+  std::vector<float> z(static_cast<size_t>(d.skill_dim));
+  nn::Matrix in(d.obs_dim + d.skill_dim, 1);
   for (int e = 0; e < c.episodes; ++e) {
     if (c.stop_flag && *c.stop_flag) bad("interrupted; no dataset written");
     std::span<const float> s = env.reset(rng);
+    if (d.skill_dim > 0) {
+      metra::sample_skill(skill_rng, z.data(), d.skill_dim);
+      d.skill.insert(d.skill.end(), z.begin(), z.end());
+      for (int k = 0; k < d.skill_dim; ++k) in(d.obs_dim + k, 0) = z[static_cast<size_t>(k)];
+    }
     const mjData* data = env.mj_data();
     for (int t = 0; t < c.episode_length; ++t) {
       d.obs.insert(d.obs.end(), s.begin(), s.end());
       append_f32(data->qpos, d.nq, &d.qpos);
       append_f32(data->qvel, d.nv, &d.qvel);
       append_f32(data->act, d.na, &d.act);
-      for (float& v : a) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+      if (d.skill_dim > 0) {
+        for (int k = 0; k < d.obs_dim; ++k) in(k, 0) = s[static_cast<size_t>(k)];
+        const nn::ConstView y = policy.forward(in);
+        for (size_t k = 0; k < a.size(); ++k)
+          a[k] = std::clamp(y(static_cast<nn::Index>(k), 0), -1.0f, 1.0f);
+      } else {
+        for (float& v : a) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+      }
       d.action.insert(d.action.end(), a.begin(), a.end());
       s = env.step(a);
       d.next_obs.insert(d.next_obs.end(), s.begin(), s.end());
@@ -126,7 +178,10 @@ void validate(const Dataset& d) {
         ", nq " + std::to_string(d.nq) + ", nv " + std::to_string(d.nv) + " are not the " + d.env +
         "'s " + std::to_string(spec.obs_dim) + ", " + std::to_string(spec.action_dim) + ", " +
         std::to_string(spec.nq) + ", " + std::to_string(spec.nv));
-  if (d.policy.empty()) bad("no collection policy");
+  if (d.policy != "random" && d.policy != "skills")
+    bad("collection policy '" + d.policy + "' is not random or skills");
+  if ((d.policy == "skills") != (d.skill_dim > 0))
+    bad("skill size " + std::to_string(d.skill_dim) + " for policy " + d.policy);
   if (d.episode_length < 1) bad("episode length " + std::to_string(d.episode_length));
   const int64_t n = d.transitions();
   if (n < 1 || n % d.episode_length != 0)
@@ -179,6 +234,7 @@ void write_dataset(const std::string& path, const Dataset& d, const std::string&
   w.set_u32("dodont.dataset.nq", static_cast<uint32_t>(d.nq));
   w.set_u32("dodont.dataset.nv", static_cast<uint32_t>(d.nv));
   w.set_u32("dodont.dataset.na", static_cast<uint32_t>(d.na));
+  w.set_u32("dodont.dataset.skill_dim", static_cast<uint32_t>(d.skill_dim));
   const auto robot = envs::robot_from_name(d.env);
   w.set_f64("dodont.dataset.env_step_seconds", envs::robot_spec(*robot).env_step_seconds());
   const auto n = static_cast<uint32_t>(d.transitions());
@@ -250,6 +306,7 @@ Dataset read_dataset(const std::string& path) {
     d.nq = static_cast<int>(meta_u32(m, "dodont.dataset.nq"));
     d.nv = static_cast<int>(meta_u32(m, "dodont.dataset.nv"));
     d.na = static_cast<int>(meta_u32(m, "dodont.dataset.na"));
+    d.skill_dim = static_cast<int>(meta_u32(m, "dodont.dataset.skill_dim"));
     for (const Column& c : columns(d)) {
       if (c.cols == 0) continue;
       read_column(m, c.name, format::DType::kF32, c.per_episode ? episodes : n, c.cols,

@@ -15,19 +15,23 @@ namespace dodont::offline {
 // each with the MuJoCo state of s, so that frames can be rendered later. Matrices are row-major
 // [N, dim]; the final_* ones hold the state of each episode's last s' ([episodes, dim]).
 struct Dataset {
-  std::string env;     // robot name (envs::robot_spec(...).name)
-  std::string policy;  // collection policy: "random" (uniform actions in [-1, 1])
+  std::string env;  // robot name (envs::robot_spec(...).name)
+  // collection policy: "random" (uniform actions in [-1, 1]) or "skills" (a trained skill
+  // policy, one skill z per episode)
+  std::string policy;
   uint64_t seed = 0;
   int obs_dim = 0, action_dim = 0;
   int episode_length = 0;  // env steps per episode (ExORL / HILP: 1000)
   int action_repeat = 0;   // control steps per env step
   int nq = 0, nv = 0, na = 0;
+  int skill_dim = 0;  // "skills": the policy's skill size; 0 for "random"
 
   std::vector<float> obs, action, next_obs;
   std::vector<int32_t> episode;  // episode index of each transition, 0, 1, ...
   std::vector<float> done;       // 1 on an episode's last transition (time limit, never a terminal)
   std::vector<float> qpos, qvel, act;
   std::vector<float> final_qpos, final_qvel, final_act;
+  std::vector<float> skill;  // [episodes, skill_dim]: the z each episode ran ("skills" only)
 
   int64_t transitions() const { return static_cast<int64_t>(done.size()); }
   int64_t episodes() const { return episode_length > 0 ? transitions() / episode_length : 0; }
@@ -38,7 +42,8 @@ struct CollectConfig {
   int episodes = 0;
   int episode_length = 1000;
   uint64_t seed = 0;
-  std::string policy = "random";  // the only policy so far
+  std::string policy = "random";  // or "skills"
+  std::string checkpoint;         // "skills": a dodont-train skills checkpoint of this robot
   // Polled between episodes; when it becomes non-zero, collect() throws (no partial dataset).
   const volatile int* stop_flag = nullptr;
 };
@@ -46,9 +51,12 @@ struct CollectConfig {
 // Throws std::runtime_error with one line naming the option at fault (--episodes, ...).
 void validate(const CollectConfig& config);
 
-// Task-agnostic data: every episode starts from the robot's reset distribution and takes actions
-// drawn uniformly in [-1, 1] per dimension, from one random stream seeded with config.seed.
-// Throws as validate(config) does on a bad config.
+// Task-agnostic data: every episode starts from the robot's reset distribution. "random" draws
+// every action uniformly in [-1, 1] per dimension from one stream seeded with config.seed (which
+// also draws the resets); "skills" runs the checkpoint's policy deterministically on one skill z
+// per episode, drawn from METRA's skill prior (uniform on the unit sphere) on a second stream of
+// the same seed. Throws as validate(config) does on a bad config, and with one line naming the
+// checkpoint when it is unreadable, of another robot or has no policy.
 Dataset collect(const CollectConfig& config);
 
 // Checks the dataset's invariants (sizes, episode layout, the robot's dims); throws

@@ -1,7 +1,10 @@
 #!/bin/sh
 # dodont-train collect: bad input gives one stderr line, a non-zero exit and no output file; a
-# short collection on the point mass and the cheetah writes a dataset file of whole episodes.
+# short collection on the point mass and the cheetah (random actions, and a trained cheetah's skills)
+# writes a dataset file of whole episodes.
 bin="$1"
+src="$2"
+skills="$src/tests/simbus/testdata/cheetah_metra_w64.dodont"  # a trained METRA cheetah
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail=0
@@ -23,6 +26,9 @@ check collect --env point --episodes 2 --seed -1 -o "$tmp/d.dodont"
 check collect --env point --episodes 2 -o "$tmp/no/such/dir/d.dodont"
 check collect --env point --episodes 2 -o "$tmp"
 check collect --env point -o "$tmp/d.dodont"
+check collect --env cheetah --episodes 2 --policy skills -o "$tmp/d.dodont"
+check collect --env quadruped --episodes 2 --policy skills --checkpoint "$skills" -o "$tmp/d.dodont"
+check collect --env cheetah --episodes 2 --policy skills --checkpoint "$tmp/none.dodont" -o "$tmp/d.dodont"
 "$bin" collect --help >/dev/null || { echo "FAIL: collect --help"; fail=1; }
 "$bin" collect --env point --episodes 2 --episode-length 50 --seed 3 -o "$tmp/p.dodont" >"$tmp/out" ||
   { echo "FAIL: collect point"; fail=1; }
@@ -32,6 +38,10 @@ grep -q "100 transitions, 2 episodes of 50 steps, point_mass, policy random, see
 "$bin" collect --env cheetah --episodes 2 --episode-length 50 --quiet -o "$tmp/c.dodont" >"$tmp/out" ||
   { echo "FAIL: collect cheetah"; fail=1; }
 [ -s "$tmp/c.dodont" ] && [ ! -s "$tmp/out" ] || { echo "FAIL: collect cheetah outputs"; fail=1; }
+"$bin" collect --env cheetah --episodes 2 --episode-length 50 --policy skills --checkpoint "$skills" \
+  -o "$tmp/s.dodont" >"$tmp/out" || { echo "FAIL: collect skills"; fail=1; }
+grep -q "100 transitions, 2 episodes of 50 steps, cheetah, policy skills" "$tmp/out" ||
+  { echo "FAIL: collect skills summary"; cat "$tmp/out"; fail=1; }
 # The same seed gives the same file, byte for byte.
 "$bin" collect --env point --episodes 2 --episode-length 50 --seed 3 --quiet -o "$tmp/p2.dodont" &&
   cmp -s "$tmp/p.dodont" "$tmp/p2.dodont" || { echo "FAIL: collect not deterministic"; fail=1; }

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -13,10 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "checkpoint/checkpoint_io.h"
 #include "dodont/model_writer.h"
 #include "envs/env.h"
 #include "envs/observation.h"
 #include "envs/robot_model.h"
+#include "nn/checkpoint.h"
 
 namespace dodont::offline {
 namespace {
@@ -251,6 +254,75 @@ TEST(DatasetFile, InconsistentDatasetIsNotWritten) {
   other.env = "cheetah";  // point-mass dims under the cheetah's name
   EXPECT_NE(error_of([&] { write_dataset(path, other, "t"); }).find("cheetah"), std::string::npos);
   EXPECT_FALSE(fs::exists(path));
+}
+
+// A trained METRA cheetah (width 64, 300 epochs) from the repository's test data.
+std::string trained_cheetah() {
+  const char* dir = std::getenv("DODONT_SOURCE_DIR");
+  return std::string(dir != nullptr ? dir : ".") +
+         "/tests/simbus/testdata/cheetah_metra_w64.dodont";
+}
+
+// --policy skills: every action is the checkpoint's policy on (s, the episode's z), z is a unit
+// vector fixed within an episode, and the file keeps z and round-trips it.
+TEST(Collect, SkillsRunTheCheckpointsPolicyOnOneSkillAnEpisode) {
+  CollectConfig c;
+  c.robot = envs::Robot::kCheetah;
+  c.episodes = 3;
+  c.episode_length = 40;
+  c.seed = 2;
+  c.policy = "skills";
+  c.checkpoint = trained_cheetah();
+  const Dataset d = collect(c);
+  ASSERT_GT(d.skill_dim, 0);
+  ASSERT_EQ(d.skill.size(), size_t{3} * static_cast<size_t>(d.skill_dim));
+  checkpoint::LoadedFile f;
+  checkpoint::load_file(c.checkpoint, &f);
+  nn::Sequential policy;
+  std::string error;
+  ASSERT_TRUE(nn::read_sequential(f.model, "policy", &policy, &error)) << error;
+  nn::Matrix in(d.obs_dim + d.skill_dim, 1);
+  double moved = 0;
+  for (int64_t e = 0; e < 3; ++e) {
+    const std::vector<float> z = row(d.skill, d.skill_dim, e);
+    double norm2 = 0;
+    for (float v : z) norm2 += double{v} * v;
+    EXPECT_NEAR(norm2, 1.0, 1e-5);
+    for (int64_t t = e * 40; t < (e + 1) * 40; ++t) {
+      const std::vector<float> s = row(d.obs, d.obs_dim, t);
+      for (int k = 0; k < d.obs_dim; ++k) in(k, 0) = s[static_cast<size_t>(k)];
+      for (int k = 0; k < d.skill_dim; ++k) in(d.obs_dim + k, 0) = z[static_cast<size_t>(k)];
+      const nn::ConstView y = policy.forward(in);
+      const std::vector<float> a = row(d.action, d.action_dim, t);
+      for (int k = 0; k < d.action_dim; ++k) EXPECT_EQ(a[static_cast<size_t>(k)], y(k, 0));
+    }
+    moved += std::fabs(d.next_obs[static_cast<size_t>(((e + 1) * 40 - 1) * d.obs_dim)] -
+                       d.obs[static_cast<size_t>(e * 40 * d.obs_dim)]);
+  }
+  EXPECT_GT(moved, 0.1);  // the trained skills move the cheetah
+  EXPECT_NE(row(d.skill, d.skill_dim, 0), row(d.skill, d.skill_dim, 1));
+  TempDir dir;
+  write_dataset(dir.file("s.dodont"), d, "dataset_test");
+  const Dataset r = read_dataset(dir.file("s.dodont"));
+  EXPECT_EQ(r.policy, "skills");
+  EXPECT_EQ(r.skill_dim, d.skill_dim);
+  EXPECT_EQ(r.skill, d.skill);
+  EXPECT_EQ(r.action, d.action);
+}
+
+TEST(Collect, SkillsNeedACheckpointOfTheSameRobot) {
+  CollectConfig c;
+  c.robot = envs::Robot::kQuadruped;
+  c.episodes = 1;
+  c.policy = "skills";
+  EXPECT_NE(error_of([&] { collect(c); }).find("--checkpoint"), std::string::npos);
+  c.checkpoint = trained_cheetah();
+  EXPECT_NE(error_of([&] { collect(c); }).find("skills of the cheetah, not the quadruped"),
+            std::string::npos);
+  c.robot = envs::Robot::kCheetah;
+  c.policy = "random";
+  EXPECT_NE(error_of([&] { collect(c); }).find("--checkpoint is for --policy skills"),
+            std::string::npos);
 }
 
 }  // namespace
