@@ -7,7 +7,7 @@ option(DODONT_TRAINER_NATIVE "Compile the trainer for the build machine's CPU (-
 
 # The trainer's parts, in dependency order, then apps/ (the dodont-train binary); render/ and
 # video/ come in through instruction/. Every part is required: a missing one stops the configure.
-foreach(dir nn envs sac metra checkpoint offline evaluation tasks dodont instruction apps)
+foreach(dir nn envs sac metra hilp checkpoint offline evaluation tasks dodont instruction apps)
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     message(FATAL_ERROR "trainer/${dir}/CMakeLists.txt is missing: trainer/${dir} is a required "
                         "part of the trainer (configure with -DDODONT_BUILD_TRAINER=OFF to build "
