@@ -32,7 +32,7 @@ void check_writable(const std::string& out) {
 
 void register_collect_command(CLI::App& app) {
   struct Args {
-    std::string env, policy = "random", checkpoint, out;
+    std::string env, policy = "random", checkpoint, protocol = "metra", out;
     int episodes = 0, episode_length = 1000;
     int64_t seed = 0;
     bool quiet = false;
@@ -58,6 +58,10 @@ void register_collect_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--checkpoint", args->checkpoint,
                   "--policy skills: a dodont-train skills checkpoint of this robot");
+  cmd->add_option("--protocol", args->protocol,
+                  "metra (the online runs' env) | dmc (stock dm_control as HILP reads ExORL: no "
+                  "global position in s, action repeat 1)")
+      ->capture_default_str();
   cmd->add_option("-o,--out", args->out, "dataset file to write (atomic)")->required();
   cmd->add_flag("--quiet", args->quiet, "no summary line");
   cmd->callback([args] {
@@ -65,8 +69,12 @@ void register_collect_command(CLI::App& app) {
     const auto robot = envs::robot_from_name(args->env);
     if (!robot)
       throw std::runtime_error("--env: '" + args->env + "' is not cheetah, quadruped or point");
+    const auto protocol = envs::protocol_from_name(args->protocol);
+    if (!protocol)
+      throw std::runtime_error("--protocol: '" + args->protocol + "' is not metra or dmc");
     offline::CollectConfig c;
     c.robot = *robot;
+    c.protocol = *protocol;
     c.episodes = args->episodes;
     c.episode_length = args->episode_length;
     c.seed = static_cast<uint64_t>(args->seed);
@@ -79,10 +87,11 @@ void register_collect_command(CLI::App& app) {
     offline::write_dataset(args->out, d, "dodont-train collect");
     if (!args->quiet)
       std::printf(
-          "wrote %s: %lld transitions, %lld episodes of %d steps, %s, policy %s, seed %llu\n",
+          "wrote %s: %lld transitions, %lld episodes of %d steps, %s, policy %s, seed %llu, "
+          "protocol %s (s of %d)\n",
           args->out.c_str(), static_cast<long long>(d.transitions()),
           static_cast<long long>(d.episodes()), d.episode_length, d.env.c_str(), d.policy.c_str(),
-          static_cast<unsigned long long>(d.seed));
+          static_cast<unsigned long long>(d.seed), d.protocol.c_str(), d.obs_dim);
   });
 }
 

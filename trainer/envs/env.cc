@@ -11,18 +11,24 @@
 
 namespace dodont::envs {
 
-Env::Env(std::shared_ptr<const RobotModel> model, int episode_steps) : model_(std::move(model)) {
+Env::Env(std::shared_ptr<const RobotModel> model, int episode_steps, Protocol protocol)
+    : model_(std::move(model)), protocol_(protocol) {
   if (!model_) throw EnvError("Env needs a loaded RobotModel, got null");
   if (episode_steps < 0) {
     throw EnvError(std::string(spec().name) + ": episode length " + std::to_string(episode_steps) +
                    " is negative");
   }
-  episode_steps_ = episode_steps > 0 ? episode_steps : spec().episode_steps;
+  const bool stock = protocol == Protocol::kStockDmc;
+  const int default_steps = stock ? kStockDmcEpisodeSteps : spec().episode_steps;
+  episode_steps_ = episode_steps > 0 ? episode_steps : default_steps;
+  action_repeat_ = stock ? 1 : spec().action_repeat;
+  dropped_entries_ = stock ? global_position_entries(spec().robot) : 0;
   const mjModel* m = model_->mj();
   if (spec().tasks.size() > kMaxTasks) throw EnvError("robot has more tasks than Env::kMaxTasks");
   data_ = mj_makeData(m);
   if (data_ == nullptr) throw EnvError(std::string(spec().name) + ": mj_makeData failed");
-  obs_.assign(static_cast<size_t>(spec().obs_dim), 0.0f);
+  obs_.assign(static_cast<size_t>(spec().obs_dim - dropped_entries_), 0.0f);
+  if (stock) metra_obs_.assign(static_cast<size_t>(spec().obs_dim), 0.0f);
   for (int i = 0; i < m->nu; ++i) {
     ctrl_lo_.push_back(m->actuator_ctrlrange[2 * i]);
     ctrl_hi_.push_back(m->actuator_ctrlrange[2 * i + 1]);
@@ -39,7 +45,7 @@ std::span<const float> Env::reset(uint64_t seed) {
 }
 
 std::span<const float> Env::reset(Rng& rng) {
-  sample_initial_state(*model_, data_, rng);
+  sample_initial_state(*model_, data_, rng, protocol_);
   rewards_.fill(0.0);
   steps_ = 0;
   started_ = true;
@@ -65,7 +71,7 @@ std::span<const float> Env::step(std::span<const float> action) {
         ctrl_from_action(a, ctrl_lo_[static_cast<size_t>(i)], ctrl_hi_[static_cast<size_t>(i)]);
   }
   rewards_.fill(0.0);
-  for (int r = 0; r < s.action_repeat; ++r) {
+  for (int r = 0; r < action_repeat_; ++r) {
     // dm_control legacy step: mj_step1 has already run for the current state (reset ends in
     // mj_forward), so each physics step is mj_step2 (forces, integration) then mj_step1.
     for (int k = 0; k < s.control_substeps; ++k) {
@@ -105,7 +111,12 @@ void Env::refresh_observation() {
 }
 
 void Env::write_observation() {
-  envs::write_observation(*model_, data_, obs_);
+  if (dropped_entries_ == 0) {
+    envs::write_observation(*model_, data_, obs_);
+    return;
+  }
+  envs::write_observation(*model_, data_, metra_obs_);
+  std::copy(metra_obs_.begin() + dropped_entries_, metra_obs_.end(), obs_.begin());
 }
 
 }  // namespace dodont::envs

@@ -6,13 +6,13 @@
 // observation and control buffers); reset() and step() never allocate. The RobotModel is shared
 // and never written; one Env per thread.
 //
-// One env step = action_repeat (2) control steps; one control step = control_substeps physics
-// steps with ctrl held (cheetah 1 x 0.01 s, quadruped 4 x 0.005 s, point mass 1 x 0.01 s). The
-// stepping follows dm_control's legacy step: mj_step2 then mj_step1 per physics step, so positions,
-// velocities and velocity sensors describe the final state, and acceleration-stage sensors
-// (accelerometer, force, torque) come from the last mj_step2. Task rewards are evaluated after
-// each control step and summed over the action repeat, as METRA's ActionRepeatWrapper does, so
-// each lies in [0, action_repeat] per env step.
+// One env step = action_repeat (2; 1 under the stock DMC protocol) control steps; one control step
+// = control_substeps physics steps with ctrl held (cheetah 1 x 0.01 s, quadruped 4 x 0.005 s, point
+// mass 1 x 0.01 s). The stepping follows dm_control's legacy step: mj_step2 then mj_step1 per
+// physics step, so positions, velocities and velocity sensors describe the final state, and
+// acceleration-stage sensors (accelerometer, force, torque) come from the last mj_step2. Task
+// rewards are evaluated after each control step and summed over the action repeat, as METRA's
+// ActionRepeatWrapper does, so each lies in [0, action_repeat] per env step.
 #pragma once
 
 #include <mujoco/mujoco.h>
@@ -47,16 +47,25 @@ class Env {
   static constexpr int kMaxTasks = 4;
 
   // Allocates the mjData and buffers. The env must be reset() before the first step().
-  // episode_steps: env steps per episode, 0 for the robot's spec().episode_steps (METRA's 200);
-  // offline datasets (ExORL, HILP) record longer episodes (1000) from the same dynamics.
-  explicit Env(std::shared_ptr<const RobotModel> model, int episode_steps = 0);
+  // episode_steps: env steps per episode, 0 for the protocol's (METRA's 200, stock DMC's 1000);
+  // offline datasets (ExORL, HILP) record longer episodes. protocol: METRA's env (every online
+  // run) or stock dm_control's (HILP's offline data), robot.h; EnvError for the point mass with
+  // kStockDmc.
+  explicit Env(std::shared_ptr<const RobotModel> model, int episode_steps = 0,
+               Protocol protocol = Protocol::kMetra);
   ~Env();
   Env(const Env&) = delete;
   Env& operator=(const Env&) = delete;
 
   const RobotModel& model() const { return *model_; }
   const RobotSpec& spec() const { return model_->spec(); }
-  int obs_dim() const { return spec().obs_dim; }
+  Protocol protocol() const { return protocol_; }
+  // spec().obs_dim under kMetra; without the global position's entries under kStockDmc.
+  int obs_dim() const { return static_cast<int>(obs_.size()); }
+  int action_repeat() const { return action_repeat_; }
+  double env_step_seconds() const {
+    return spec().physics_timestep * spec().control_substeps * action_repeat_;
+  }
   int action_dim() const { return spec().action_dim; }
 
   // Starts an episode from the robot's reset distribution (see env.cc, per robot) and returns the
@@ -105,9 +114,13 @@ class Env {
   std::shared_ptr<const RobotModel> model_;
   mjData* data_ = nullptr;
   std::vector<float> obs_;
+  std::vector<float> metra_obs_;           // kStockDmc: the full observation obs_ is cut from
   std::vector<double> ctrl_lo_, ctrl_hi_;  // per actuator, from ctrlrange
   std::array<double, kMaxTasks> rewards_{};
   int episode_steps_ = 0;
+  Protocol protocol_ = Protocol::kMetra;
+  int action_repeat_ = 0;
+  int dropped_entries_ = 0;  // leading observation entries kStockDmc drops
   int steps_ = 0;
   bool started_ = false;
 };

@@ -16,9 +16,9 @@ void reset_cheetah(const mjModel* m, mjData* d, Rng& rng) {
   d->time = 0.0;
 }
 
-void reset_quadruped(const mjModel* m, mjData* d, Rng& rng) {
+void reset_quadruped(const mjModel* m, mjData* d, Rng& rng, bool any_orientation) {
   double q[4] = {1.0, 0.0, 0.0, 0.0};
-  for (double& c : q) c += kQuadrupedQuatNoise * rng.normal();
+  for (double& c : q) c = any_orientation ? rng.normal() : c + kQuadrupedQuatNoise * rng.normal();
   mju_normalize4(q);
   d->qpos[0] = 0.0;
   d->qpos[1] = 0.0;
@@ -40,7 +40,7 @@ void reset_point_mass(const mjModel*, mjData* d, Rng& rng) {
 
 }  // namespace
 
-void sample_initial_state(const RobotModel& model, mjData* d, Rng& rng) {
+void sample_initial_state(const RobotModel& model, mjData* d, Rng& rng, Protocol protocol) {
   const mjModel* m = model.mj();
   mj_resetData(m, d);
   switch (model.spec().robot) {
@@ -48,7 +48,7 @@ void sample_initial_state(const RobotModel& model, mjData* d, Rng& rng) {
       reset_cheetah(m, d, rng);
       break;
     case Robot::kQuadruped:
-      reset_quadruped(m, d, rng);
+      reset_quadruped(m, d, rng, protocol == Protocol::kStockDmc);
       break;
     case Robot::kPointMass:
       reset_point_mass(m, d, rng);

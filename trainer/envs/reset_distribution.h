@@ -23,6 +23,9 @@ inline constexpr double kQuadrupedQuatNoise = 0.02;
 //               and velocities 0, height raised from 0 in 1 cm steps until nothing touches
 //               (DMC _find_non_contacting_height, at most 10000 tries, else EnvError);
 //   point mass: (x, y) ~ U(-0.1, 0.1)^2, at rest.
-void sample_initial_state(const RobotModel& model, mjData* d, Rng& rng);
+// Protocol::kStockDmc changes the quadruped's orientation to normalise(N(0, I4)), uniform over
+// all orientations (DMC quadruped Move.initialize_episode); the rest is the same.
+void sample_initial_state(const RobotModel& model, mjData* d, Rng& rng,
+                          Protocol protocol = Protocol::kMetra);
 
 }  // namespace dodont::envs

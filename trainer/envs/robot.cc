@@ -3,6 +3,8 @@
 
 #include <array>
 
+#include "envs/robot_model.h"
+
 namespace dodont::envs {
 namespace {
 
@@ -76,6 +78,28 @@ const char* task_name(Task task) {
       return "move_right";
   }
   return "?";
+}
+
+const char* protocol_name(Protocol p) {
+  return p == Protocol::kMetra ? "metra" : "dmc";
+}
+
+std::optional<Protocol> protocol_from_name(std::string_view name) {
+  if (name == "metra") return Protocol::kMetra;
+  if (name == "dmc") return Protocol::kStockDmc;
+  return std::nullopt;
+}
+
+int global_position_entries(Robot robot) {
+  switch (robot) {
+    case Robot::kCheetah:
+      return 1;  // rootx, qpos[0]
+    case Robot::kQuadruped:
+      return 3;  // the torso's xyz
+    case Robot::kPointMass:
+      break;
+  }
+  throw EnvError("the point mass is ours: it has no stock dm_control protocol");
 }
 
 std::optional<Task> task_from_name(Robot robot, std::string_view name) {

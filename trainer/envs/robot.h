@@ -26,6 +26,21 @@ enum class Task {
   kQuadrupedRunBackward,
 };
 
+// Which env a run sees. kMetra (every online run): METRA's DMC settings, the global position in
+// the observation (cheetah qpos[0], the quadruped's torso xyz), action repeat 2, 200-step
+// episodes, the quadruped reset near upright. kStockDmc (HILP's offline protocol on ExORL data):
+// stock dm_control, the observation without the global position (cheetah 17, quadruped 78), action
+// repeat 1, 1000-step episodes, the quadruped reset in a uniformly random orientation. Same
+// physics and actions; the point mass is ours and has only kMetra.
+enum class Protocol { kMetra, kStockDmc };
+const char* protocol_name(Protocol p);  // "metra", "dmc"
+std::optional<Protocol> protocol_from_name(std::string_view name);
+// Leading observation entries kStockDmc drops (the global position); throws EnvError for the
+// point mass.
+int global_position_entries(Robot robot);
+// Stock dm_control's episode length of the cheetah and quadruped (10 s, 20 s).
+inline constexpr int kStockDmcEpisodeSteps = 1000;
+
 // The point-mass reach goal (x, y) in metres.
 inline constexpr double kPointMassGoal[2] = {2.0, 2.0};
 

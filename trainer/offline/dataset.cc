@@ -85,6 +85,10 @@ void validate(const CollectConfig& c) {
     bad("--policy skills needs --checkpoint (a dodont-train skills checkpoint)");
   if (c.policy == "random" && !c.checkpoint.empty())
     bad("--checkpoint is for --policy skills; random actions need no policy");
+  if (c.policy == "skills" && c.protocol != envs::Protocol::kMetra)
+    bad("--policy skills runs on --protocol metra: the skills read METRA's observation");
+  if (c.protocol == envs::Protocol::kStockDmc && c.robot == envs::Robot::kPointMass)
+    bad("--protocol dmc: the point mass is ours and has no stock dm_control protocol");
   if (c.episodes < 1) bad("--episodes: " + std::to_string(c.episodes) + ", at least 1");
   if (c.episode_length < 1)
     bad("--episode-length: " + std::to_string(c.episode_length) + ", at least 1");
@@ -100,16 +104,17 @@ Dataset collect(const CollectConfig& c) {
   validate(c);
   const envs::RobotSpec& spec = envs::robot_spec(c.robot);
   const int64_t n = static_cast<int64_t>(c.episodes) * c.episode_length;
-  envs::Env env(envs::load_robot(c.robot), c.episode_length);
+  envs::Env env(envs::load_robot(c.robot), c.episode_length, c.protocol);
   const mjModel* m = env.mj_model();
   Dataset d;
   d.env = spec.name;
   d.policy = c.policy;
   d.seed = c.seed;
-  d.obs_dim = spec.obs_dim;
+  d.protocol = envs::protocol_name(c.protocol);
+  d.obs_dim = env.obs_dim();
   d.action_dim = spec.action_dim;
   d.episode_length = c.episode_length;
-  d.action_repeat = spec.action_repeat;
+  d.action_repeat = env.action_repeat();
   d.nq = m->nq;
   d.nv = m->nv;
   d.na = m->na;
@@ -172,11 +177,20 @@ void validate(const Dataset& d) {
   const auto robot = envs::robot_from_name(d.env);
   if (!robot) bad("dataset of an unknown env '" + d.env + "'");
   const envs::RobotSpec& spec = envs::robot_spec(*robot);
-  if (d.obs_dim != spec.obs_dim || d.action_dim != spec.action_dim || d.nq != spec.nq ||
+  const auto protocol = envs::protocol_from_name(d.protocol);
+  if (!protocol) bad("protocol '" + d.protocol + "' is not metra or dmc");
+  const bool stock = *protocol == envs::Protocol::kStockDmc;
+  if (stock && *robot == envs::Robot::kPointMass) bad("the point mass has no dmc protocol");
+  const int want_obs = spec.obs_dim - (stock ? envs::global_position_entries(*robot) : 0);
+  const int want_repeat = stock ? 1 : spec.action_repeat;
+  if (d.action_repeat != want_repeat)
+    bad("action repeat " + std::to_string(d.action_repeat) + " is not protocol " + d.protocol +
+        "'s " + std::to_string(want_repeat));
+  if (d.obs_dim != want_obs || d.action_dim != spec.action_dim || d.nq != spec.nq ||
       d.nv != spec.nv || d.na < 0)
     bad("dims obs " + std::to_string(d.obs_dim) + ", action " + std::to_string(d.action_dim) +
         ", nq " + std::to_string(d.nq) + ", nv " + std::to_string(d.nv) + " are not the " + d.env +
-        "'s " + std::to_string(spec.obs_dim) + ", " + std::to_string(spec.action_dim) + ", " +
+        "'s " + std::to_string(want_obs) + ", " + std::to_string(spec.action_dim) + ", " +
         std::to_string(spec.nq) + ", " + std::to_string(spec.nv));
   if (d.policy != "random" && d.policy != "skills")
     bad("collection policy '" + d.policy + "' is not random or skills");
@@ -224,6 +238,7 @@ void write_dataset(const std::string& path, const Dataset& d, const std::string&
   w.set_string("dodont.producer", producer);
   w.set_string("dodont.dataset.env", d.env);
   w.set_string("dodont.dataset.policy", d.policy);
+  w.set_string("dodont.dataset.protocol", d.protocol);
   w.set_i64("dodont.dataset.seed", static_cast<int64_t>(d.seed));
   w.set_i64("dodont.dataset.transitions", d.transitions());
   w.set_i64("dodont.dataset.episodes", d.episodes());
@@ -235,8 +250,9 @@ void write_dataset(const std::string& path, const Dataset& d, const std::string&
   w.set_u32("dodont.dataset.nv", static_cast<uint32_t>(d.nv));
   w.set_u32("dodont.dataset.na", static_cast<uint32_t>(d.na));
   w.set_u32("dodont.dataset.skill_dim", static_cast<uint32_t>(d.skill_dim));
-  const auto robot = envs::robot_from_name(d.env);
-  w.set_f64("dodont.dataset.env_step_seconds", envs::robot_spec(*robot).env_step_seconds());
+  const envs::RobotSpec& spec = envs::robot_spec(*envs::robot_from_name(d.env));
+  w.set_f64("dodont.dataset.env_step_seconds",
+            spec.physics_timestep * spec.control_substeps * d.action_repeat);
   const auto n = static_cast<uint32_t>(d.transitions());
   const auto episodes = static_cast<uint32_t>(d.episodes());
   for (const Column& c : columns(d)) {
@@ -291,6 +307,7 @@ Dataset read_dataset(const std::string& path) {
     Dataset d;
     d.env = checkpoint::meta_string(m, "dodont.dataset.env");
     d.policy = checkpoint::meta_string(m, "dodont.dataset.policy");
+    d.protocol = checkpoint::meta_string(m, "dodont.dataset.protocol");
     d.seed = static_cast<uint64_t>(checkpoint::meta_i64(m, "dodont.dataset.seed"));
     const int64_t n = checkpoint::meta_i64(m, "dodont.dataset.transitions");
     const int64_t episodes = checkpoint::meta_i64(m, "dodont.dataset.episodes");

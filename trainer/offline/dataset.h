@@ -20,6 +20,9 @@ struct Dataset {
   // policy, one skill z per episode)
   std::string policy;
   uint64_t seed = 0;
+  // the env's protocol (envs/robot.h): "metra" (METRA's observation and action repeat 2) or "dmc"
+  // (stock dm_control as HILP reads ExORL: no global position, action repeat 1)
+  std::string protocol = "metra";
   int obs_dim = 0, action_dim = 0;
   int episode_length = 0;  // env steps per episode (ExORL / HILP: 1000)
   int action_repeat = 0;   // control steps per env step
@@ -41,6 +44,7 @@ struct CollectConfig {
   envs::Robot robot = envs::Robot::kPointMass;
   int episodes = 0;
   int episode_length = 1000;
+  envs::Protocol protocol = envs::Protocol::kMetra;
   uint64_t seed = 0;
   std::string policy = "random";  // or "skills"
   std::string checkpoint;         // "skills": a dodont-train skills checkpoint of this robot

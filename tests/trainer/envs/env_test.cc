@@ -9,6 +9,7 @@
 #include "envs/env.h"
 #include "envs/observation.h"
 #include "envs/reset_distribution.h"
+#include "envs/rewards.h"
 
 namespace dodont::envs {
 namespace {
@@ -264,6 +265,63 @@ TEST(Quadruped, StandsThroughAnEpisodeAtZeroAction) {
   EXPECT_GT(env.observation()[quadruped_obs::kXyz + 2], 0.4f);
   EXPECT_LT(std::hypot(env.position().x, env.position().y), 0.2);
   EXPECT_EQ(env.simulation_warnings(), 0);
+}
+
+}  // namespace
+}  // namespace dodont::envs
+
+namespace dodont::envs {
+namespace {
+
+// The stock dm_control protocol (HILP's offline data): the cheetah resets as under METRA and its
+// observation is METRA's without rootx; one env step is one control step; episodes are 1000 steps.
+TEST(StockDmcProtocol, CheetahIsMetrasWithoutRootxAtActionRepeatOne) {
+  auto model = load_robot(Robot::kCheetah);
+  Env metra(model), stock(model, 0, Protocol::kStockDmc);
+  EXPECT_EQ(stock.obs_dim(), 17);
+  EXPECT_EQ(stock.action_repeat(), 1);
+  EXPECT_DOUBLE_EQ(stock.env_step_seconds(), 0.01);
+  EXPECT_EQ(stock.episode_steps(), 1000);
+  EXPECT_EQ(metra.obs_dim(), 18);
+  const std::span<const float> reset = metra.reset(4);
+  const std::vector<float> full(reset.begin(), reset.end());
+  const std::span<const float> cut = stock.reset(4);
+  EXPECT_EQ(std::vector<float>(full.begin() + 1, full.end()),
+            std::vector<float>(cut.begin(), cut.end()));
+  const std::vector<float> a(6, 0.5f);
+  metra.step(a);
+  stock.step(a);
+  EXPECT_DOUBLE_EQ(stock.mj_data()->time, 0.01);
+  EXPECT_DOUBLE_EQ(metra.mj_data()->time, 0.02);
+}
+
+// The quadruped resets in any orientation (DMC's Move task; METRA's stays near upright), and its
+// observation is METRA's of the same state without the torso's xyz.
+TEST(StockDmcProtocol, QuadrupedStartsInAnyOrientationWithoutTheTorsoPosition) {
+  auto model = load_robot(Robot::kQuadruped);
+  Env metra(model), stock(model, 0, Protocol::kStockDmc);
+  ASSERT_EQ(stock.obs_dim(), 78);
+  int upside_down = 0;
+  for (uint64_t seed = 0; seed < 40; ++seed) {
+    stock.reset(seed);
+    if (task_reward(Task::kQuadrupedUpright, *model, stock.mj_data()) < 0.5) ++upside_down;
+    metra.reset(seed);
+    EXPECT_GT(task_reward(Task::kQuadrupedUpright, *model, metra.mj_data()), 0.99);
+  }
+  EXPECT_GT(upside_down, 5);  // about half of uniform orientations point the torso down
+  const mjData* s = stock.mj_data();
+  mjData* m = metra.mj_data();
+  mju_copy(m->qpos, s->qpos, model->mj()->nq);
+  mju_copy(m->qvel, s->qvel, model->mj()->nv);
+  mju_copy(m->act, s->act, model->mj()->na);
+  metra.refresh_observation();
+  const std::span<const float> full = metra.observation(), cut = stock.observation();
+  EXPECT_EQ(std::vector<float>(full.begin() + 3, full.end()),
+            std::vector<float>(cut.begin(), cut.end()));
+}
+
+TEST(StockDmcProtocol, ThePointMassHasNone) {
+  EXPECT_THROW(Env(load_robot(Robot::kPointMass), 0, Protocol::kStockDmc), EnvError);
 }
 
 }  // namespace

@@ -27,6 +27,8 @@ check collect --env point --episodes 2 -o "$tmp/no/such/dir/d.dodont"
 check collect --env point --episodes 2 -o "$tmp"
 check collect --env point -o "$tmp/d.dodont"
 check collect --env cheetah --episodes 2 --policy skills -o "$tmp/d.dodont"
+check collect --env cheetah --episodes 2 --protocol exorl -o "$tmp/d.dodont"
+check collect --env point --episodes 2 --protocol dmc -o "$tmp/d.dodont"
 check collect --env quadruped --episodes 2 --policy skills --checkpoint "$skills" -o "$tmp/d.dodont"
 check collect --env cheetah --episodes 2 --policy skills --checkpoint "$tmp/none.dodont" -o "$tmp/d.dodont"
 "$bin" collect --help >/dev/null || { echo "FAIL: collect --help"; fail=1; }
@@ -42,6 +44,9 @@ grep -q "100 transitions, 2 episodes of 50 steps, point_mass, policy random, see
   -o "$tmp/s.dodont" >"$tmp/out" || { echo "FAIL: collect skills"; fail=1; }
 grep -q "100 transitions, 2 episodes of 50 steps, cheetah, policy skills" "$tmp/out" ||
   { echo "FAIL: collect skills summary"; cat "$tmp/out"; fail=1; }
+"$bin" collect --env quadruped --episodes 1 --episode-length 20 --protocol dmc -o "$tmp/q.dodont" \
+  >"$tmp/out" || { echo "FAIL: collect --protocol dmc"; fail=1; }
+grep -q "protocol dmc (s of 78)" "$tmp/out" || { echo "FAIL: dmc summary"; cat "$tmp/out"; fail=1; }
 # The same seed gives the same file, byte for byte.
 "$bin" collect --env point --episodes 2 --episode-length 50 --seed 3 --quiet -o "$tmp/p2.dodont" &&
   cmp -s "$tmp/p.dodont" "$tmp/p2.dodont" || { echo "FAIL: collect not deterministic"; fail=1; }

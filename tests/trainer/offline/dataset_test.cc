@@ -325,5 +325,36 @@ TEST(Collect, SkillsNeedACheckpointOfTheSameRobot) {
             std::string::npos);
 }
 
+// --protocol dmc (HILP's view of ExORL): s without the global position, action repeat 1, and the
+// file says so; skills and the point mass are refused under it.
+TEST(Collect, StockDmcProtocolRoundTrips) {
+  CollectConfig c;
+  c.robot = envs::Robot::kCheetah;
+  c.episodes = 2;
+  c.episode_length = 30;
+  c.protocol = envs::Protocol::kStockDmc;
+  const Dataset d = collect(c);
+  EXPECT_EQ(d.protocol, "dmc");
+  EXPECT_EQ(d.obs_dim, 17);
+  EXPECT_EQ(d.action_repeat, 1);
+  TempDir dir;
+  write_dataset(dir.file("d.dodont"), d, "dataset_test");
+  const Dataset r = read_dataset(dir.file("d.dodont"));
+  EXPECT_EQ(r.protocol, "dmc");
+  EXPECT_EQ(r.obs, d.obs);
+  Dataset wrong = d;
+  wrong.action_repeat = 2;
+  EXPECT_NE(
+      error_of([&] { write_dataset(dir.file("w.dodont"), wrong, "t"); }).find("action repeat"),
+      std::string::npos);
+  c.policy = "skills";
+  c.checkpoint = trained_cheetah();
+  EXPECT_NE(error_of([&] { collect(c); }).find("--protocol metra"), std::string::npos);
+  c.policy = "random";
+  c.checkpoint.clear();
+  c.robot = envs::Robot::kPointMass;
+  EXPECT_NE(error_of([&] { collect(c); }).find("--protocol dmc"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace dodont::offline
