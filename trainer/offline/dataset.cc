@@ -180,7 +180,6 @@ void validate(const Dataset& d) {
   const auto protocol = envs::protocol_from_name(d.protocol);
   if (!protocol) bad("protocol '" + d.protocol + "' is not metra or dmc");
   const bool stock = *protocol == envs::Protocol::kStockDmc;
-  if (stock && *robot == envs::Robot::kPointMass) bad("the point mass has no dmc protocol");
   const int want_obs = spec.obs_dim - (stock ? envs::global_position_entries(*robot) : 0);
   const int want_repeat = stock ? 1 : spec.action_repeat;
   if (d.action_repeat != want_repeat)

@@ -1,16 +1,7 @@
 #!/bin/sh
 # dodont-train: bad input gives exactly one line on stderr and a non-zero exit; help exits 0.
 bin="$1"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() {  # expected-status-nonzero args...
-  "$bin" "$@" >"$tmp/out" 2>"$tmp/err"; rc=$?
-  lines=$(wc -l <"$tmp/err")
-  if [ "$rc" -eq 0 ] || [ "$lines" -ne 1 ]; then
-    echo "FAIL: dodont-train $* -> exit $rc, $lines stderr lines:"; cat "$tmp/err"; fail=1
-  fi
-}
+. "$(dirname "$0")/../cli_check.sh"
 check
 check skills
 check skills --env dog --out "$tmp/x"

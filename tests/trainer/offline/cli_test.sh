@@ -5,32 +5,26 @@
 bin="$1"
 src="$2"
 skills="$src/tests/simbus/testdata/cheetah_metra_w64.dodont"  # a trained METRA cheetah
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-check() {  # expected-status-nonzero args...
-  "$bin" "$@" >"$tmp/out" 2>"$tmp/err"; rc=$?
-  lines=$(wc -l <"$tmp/err")
-  if [ "$rc" -eq 0 ] || [ "$lines" -ne 1 ]; then
-    echo "FAIL: dodont-train $* -> exit $rc, $lines stderr lines:"; cat "$tmp/err"; fail=1
-  fi
+. "$(dirname "$0")/../cli_check.sh"
+check_clean() {  # check, and nothing left behind
+  check "$@"
   if [ -n "$(ls "$tmp" | grep -v '^out$\|^err$')" ]; then
     echo "FAIL: dodont-train $* left files:"; ls "$tmp"; fail=1
   fi
 }
-check collect --env dog --episodes 2 -o "$tmp/d.dodont"
-check collect --env point --episodes 0 -o "$tmp/d.dodont"
-check collect --env point --episodes 2 --episode-length 0 -o "$tmp/d.dodont"
-check collect --env point --episodes 2 --policy expert -o "$tmp/d.dodont"
-check collect --env point --episodes 2 --seed -1 -o "$tmp/d.dodont"
-check collect --env point --episodes 2 -o "$tmp/no/such/dir/d.dodont"
-check collect --env point --episodes 2 -o "$tmp"
-check collect --env point -o "$tmp/d.dodont"
-check collect --env cheetah --episodes 2 --policy skills -o "$tmp/d.dodont"
-check collect --env cheetah --episodes 2 --protocol exorl -o "$tmp/d.dodont"
-check collect --env point --episodes 2 --protocol dmc -o "$tmp/d.dodont"
-check collect --env quadruped --episodes 2 --policy skills --checkpoint "$skills" -o "$tmp/d.dodont"
-check collect --env cheetah --episodes 2 --policy skills --checkpoint "$tmp/none.dodont" -o "$tmp/d.dodont"
+check_clean collect --env dog --episodes 2 -o "$tmp/d.dodont"
+check_clean collect --env point --episodes 0 -o "$tmp/d.dodont"
+check_clean collect --env point --episodes 2 --episode-length 0 -o "$tmp/d.dodont"
+check_clean collect --env point --episodes 2 --policy expert -o "$tmp/d.dodont"
+check_clean collect --env point --episodes 2 --seed -1 -o "$tmp/d.dodont"
+check_clean collect --env point --episodes 2 -o "$tmp/no/such/dir/d.dodont"
+check_clean collect --env point --episodes 2 -o "$tmp"
+check_clean collect --env point -o "$tmp/d.dodont"
+check_clean collect --env cheetah --episodes 2 --policy skills -o "$tmp/d.dodont"
+check_clean collect --env cheetah --episodes 2 --protocol exorl -o "$tmp/d.dodont"
+check_clean collect --env point --episodes 2 --protocol dmc -o "$tmp/d.dodont"
+check_clean collect --env quadruped --episodes 2 --policy skills --checkpoint "$skills" -o "$tmp/d.dodont"
+check_clean collect --env cheetah --episodes 2 --policy skills --checkpoint "$tmp/none.dodont" -o "$tmp/d.dodont"
 "$bin" collect --help >/dev/null || { echo "FAIL: collect --help"; fail=1; }
 "$bin" collect --env point --episodes 2 --episode-length 50 --seed 3 -o "$tmp/p.dodont" >"$tmp/out" ||
   { echo "FAIL: collect point"; fail=1; }
